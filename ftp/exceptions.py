@@ -1,0 +1,114 @@
+"""One exception family for everything ``ftp`` refuses.
+
+Every error a user can cause (a malformed task file, an unknown frame, a path
+the arm cannot reach, arrays of the wrong shape) is an :class:`FtpError`. The
+subclasses keep the offending field and, where there is a closed set of valid
+answers, the valid choices, so that a caller can print one clear line.
+Errors from Pinocchio, coal or the TOML parser are caught and re-raised as
+members of this family, so that no backend exception leaks to the user.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from pathlib import Path
+
+__all__ = [
+    "FtpError",
+    "TaskFileError",
+    "RobotError",
+    "FrameNotFound",
+    "UnreachablePath",
+    "ShapeError",
+]
+
+
+class FtpError(Exception):
+    """Root of every error raised by ``ftp``."""
+
+
+def _choices_text(choices: Iterable[str] | None) -> str:
+    if not choices:
+        return ""
+    return " (valid: " + ", ".join(str(c) for c in choices) + ")"
+
+
+class TaskFileError(FtpError):
+    """A task file is malformed: missing key, wrong type or shape, bad value.
+
+    Attributes:
+        file: Path of the task file, or ``None`` for a task built in memory.
+        field: Dotted name of the offending key, e.g. ``"path.points"``.
+        reason: What is wrong with it.
+        choices: The valid values, when they form a closed set.
+    """
+
+    def __init__(
+        self,
+        file: str | Path | None,
+        field: str,
+        reason: str,
+        choices: Iterable[str] | None = None,
+    ) -> None:
+        self.file = None if file is None else str(file)
+        self.field = field
+        self.reason = reason
+        self.choices = list(choices) if choices is not None else None
+        where = f"{self.file}: " if self.file else ""
+        super().__init__(f"{where}[{field}] {reason}{_choices_text(self.choices)}")
+
+
+class RobotError(FtpError):
+    """A robot description cannot be loaded or is not supported."""
+
+
+class FrameNotFound(RobotError):
+    """A frame name that the robot model does not have.
+
+    Attributes:
+        frame: The name asked for.
+        frames: The frame names the model has.
+    """
+
+    def __init__(self, frame: str, frames: Iterable[str]) -> None:
+        self.frame = frame
+        self.frames = list(frames)
+        super().__init__(f"unknown frame {frame!r}{_choices_text(self.frames)}")
+
+
+class UnreachablePath(TaskFileError):
+    """A point of the Cartesian path lies outside the arm's workspace.
+
+    Attributes:
+        time: Path time of the first unreachable point [s].
+        point: That point, in task coordinates.
+    """
+
+    def __init__(
+        self, file: str | Path | None, time: float, point: Iterable[float]
+    ) -> None:
+        self.time = float(time)
+        self.point = [float(x) for x in point]
+        pretty = ", ".join(f"{x:.4g}" for x in self.point)
+        super().__init__(
+            file,
+            "path",
+            f"point ({pretty}) at t = {self.time:.3f} s is outside the workspace "
+            "of the arm (no posture reaches it)",
+        )
+
+
+class ShapeError(FtpError):
+    """An array passed to the API has the wrong shape.
+
+    Attributes:
+        name: Name of the argument.
+        expected: The expected shape, as text such as ``"(N, 3)"``.
+        got: The shape received.
+    """
+
+    def __init__(self, name: str, expected: str, got: tuple[int, ...]) -> None:
+        self.name = name
+        self.expected = expected
+        self.got = tuple(got)
+        super().__init__(f"{name} must have shape {expected}, got {self.got}")

@@ -1,0 +1,164 @@
+"""Vectorised forward kinematics and Jacobians of a serial chain of revolute joints.
+
+Pinocchio evaluates one posture per call. The planner evaluates thousands of
+postures per path step, so its hot loops use this evaluator instead: it is built
+from the joint placements, joint axes and tip-frame placement of the Pinocchio
+model and evaluates a whole batch ``Q`` of shape ``(N, n)`` with numpy. Pinocchio
+stays the reference: ``tests/test_kinematics.py`` checks both against each other
+to 1e-12.
+
+For joint ``i`` with placement :math:`(R^0_i, t^0_i)` in its parent and unit
+axis :math:`a_i` (in its own frame),
+
+.. math::
+
+    R_i = R_{i-1} R^0_i \\exp([a_i]_\\times q_i), \\qquad
+    o_i = o_{i-1} + R_{i-1} t^0_i,
+
+the tip is :math:`o_{tip} = o_n + R_n t_{tip}`, and the world-aligned Jacobian
+columns are :math:`J^{lin}_i = z_i \\times (o_{tip} - o_i)`,
+:math:`J^{ang}_i = z_i` with :math:`z_i = R_i a_i`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import RobotError
+
+__all__ = ["SerialChain", "ChainState"]
+
+_AXES = {
+    "JointModelRX": np.array([1.0, 0.0, 0.0]),
+    "JointModelRY": np.array([0.0, 1.0, 0.0]),
+    "JointModelRZ": np.array([0.0, 0.0, 1.0]),
+}
+
+
+@dataclass(frozen=True)
+class ChainState:
+    """Batched kinematic state of a chain.
+
+    Attributes:
+        tip_rotation_world: Tip orientations, shape ``(N, 3, 3)``.
+        tip_position_world: Tip positions [m], shape ``(N, 3)``.
+        jacobian_world: World-aligned tip Jacobians, shape ``(N, 6, n)``; rows
+            0-2 linear [m/rad], rows 3-5 angular [rad/rad].
+    """
+
+    tip_rotation_world: np.ndarray
+    tip_position_world: np.ndarray
+    jacobian_world: np.ndarray
+
+
+class SerialChain:
+    """Batched kinematics of the serial chain from the root to a frame.
+
+    Args:
+        model: Pinocchio model whose joints, from the universe to the tip
+            frame's parent joint, are all revolute (one degree of freedom each)
+            and form one chain (joint ``i``'s parent is joint ``i - 1``).
+        frame_id: Index of the tip frame in ``model.frames``.
+
+    Raises:
+        RobotError: If the model is not a serial chain of revolute joints.
+    """
+
+    def __init__(self, model: pin.Model, frame_id: int) -> None:
+        frame = model.frames[frame_id]
+        chain = []
+        joint = int(frame.parentJoint)
+        while joint > 0:
+            chain.append(joint)
+            joint = int(model.parents[joint])
+        chain.reverse()
+        if chain != list(range(1, model.njoints)):
+            raise RobotError(
+                "the tip frame's chain must contain every joint of the model "
+                f"(chain {chain}, model has {model.njoints - 1} joints)"
+            )
+        rotations, translations, axes = [], [], []
+        for j in chain:
+            jm = model.joints[j]
+            name = jm.shortname()
+            if name in _AXES:
+                axis = _AXES[name]
+            elif name == "JointModelRevoluteUnaligned":
+                axis = np.asarray(jm.extract().axis, dtype=float)
+            else:
+                raise RobotError(
+                    f"joint {model.names[j]!r} is {name}; ftp supports revolute "
+                    "joints (RX, RY, RZ, revolute unaligned) only"
+                )
+            placement = model.jointPlacements[j]
+            rotations.append(np.array(placement.rotation))
+            translations.append(np.array(placement.translation))
+            axes.append(axis / np.linalg.norm(axis))
+        self.n = len(chain)
+        # Every joint becomes a rotation about z in a re-based frame: with B_i
+        # mapping z onto axis a_i, R^0_i exp([a_i] q) = (R^0_i B_i) Rz(q) B_i^T,
+        # and B_i^T is folded into the next placement (or the tip's).
+        rot0, trans0 = [], []
+        carry = np.eye(3)
+        for rot, trans, axis in zip(rotations, translations, axes):
+            basis = _basis_z_to(axis)
+            rot0.append(carry @ rot @ basis)
+            trans0.append(carry @ trans)
+            carry = basis.T
+        self._rot0 = np.array(rot0)  # (n, 3, 3)
+        self._trans0 = np.array(trans0)  # (n, 3)
+        self._tip_rot = carry @ np.array(frame.placement.rotation)
+        self._tip_trans = carry @ np.array(frame.placement.translation)
+
+    def evaluate(self, q_batch: np.ndarray, jacobian: bool = True) -> ChainState:
+        """Tip pose and (optionally) the world-aligned Jacobian for a batch.
+
+        Args:
+            q_batch: Joint angles [rad], shape ``(N, n)``.
+            jacobian: Whether to compute the Jacobian (zeros otherwise).
+
+        Returns:
+            The batched :class:`ChainState`.
+        """
+        q_batch = np.atleast_2d(q_batch)
+        batch = q_batch.shape[0]
+        rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
+        pos = np.zeros((batch, 3))
+        origins = np.empty((self.n, batch, 3))
+        z_axes = np.empty((self.n, batch, 3))
+        sin, cos = np.sin(q_batch), np.cos(q_batch)
+        for i in range(self.n):
+            pos = pos + (rot.reshape(-1, 3) @ self._trans0[i]).reshape(batch, 3)
+            rot = (rot.reshape(-1, 3) @ self._rot0[i]).reshape(batch, 3, 3)
+            origins[i] = pos
+            z_axes[i] = rot[:, :, 2]
+            c, s = cos[:, i, None], sin[:, i, None]
+            col0, col1 = rot[:, :, 0], rot[:, :, 1]
+            turned = np.empty_like(rot)
+            turned[:, :, 0] = c * col0 + s * col1
+            turned[:, :, 1] = c * col1 - s * col0
+            turned[:, :, 2] = rot[:, :, 2]
+            rot = turned
+        tip_pos = pos + (rot.reshape(-1, 3) @ self._tip_trans).reshape(batch, 3)
+        tip_rot = (rot.reshape(-1, 3) @ self._tip_rot).reshape(batch, 3, 3)
+        jac = np.zeros((batch, 6, self.n))
+        if jacobian:
+            lever = tip_pos[None, :, :] - origins  # (n, N, 3)
+            z = z_axes
+            jac[:, 0, :] = (z[..., 1] * lever[..., 2] - z[..., 2] * lever[..., 1]).T
+            jac[:, 1, :] = (z[..., 2] * lever[..., 0] - z[..., 0] * lever[..., 2]).T
+            jac[:, 2, :] = (z[..., 0] * lever[..., 1] - z[..., 1] * lever[..., 0]).T
+            jac[:, 3:, :] = z.transpose(1, 2, 0)
+        return ChainState(tip_rot, tip_pos, jac)
+
+
+def _basis_z_to(axis: np.ndarray) -> np.ndarray:
+    """A rotation whose third column is the unit vector ``axis``."""
+    z = axis / np.linalg.norm(axis)
+    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])

@@ -1,0 +1,142 @@
+"""Part 2b: the connectivity graph of regions and its search (paper Fig. 9)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+
+from .regions import Region
+
+__all__ = ["build_graph", "search", "Blocking", "diagnose"]
+
+START, GOAL = "start", "goal"
+
+
+def build_graph(
+    regions: list[list[Region]], links: list[dict[tuple[int, int], int]]
+) -> nx.DiGraph:
+    """Directed graph with a node ``(k, i)`` per region and an edge per link.
+
+    Edge weights favour large regions: entering region ``v`` costs
+    ``1 / size(v)``, so the search prefers sequences with room to move.
+    """
+    graph = nx.DiGraph()
+    for step_regions in regions:
+        for r in step_regions:
+            graph.add_node(
+                (r.step, r.index), step=r.step, size=r.size,
+                component=r.component, whole_loop=r.whole_loop,
+            )
+    for k, step_links in enumerate(links):
+        for (i, j), count in step_links.items():
+            size = regions[k + 1][j].size
+            graph.add_edge((k, i), (k + 1, j), count=count, weight=1.0 / size)
+    return graph
+
+
+def search(graph: nx.DiGraph, last_step: int) -> list[tuple[int, int]] | None:
+    """Region sequence from the first step to the last, or ``None``."""
+    g = graph.copy()
+    g.add_node(START)
+    g.add_node(GOAL)
+    for node, data in graph.nodes(data=True):
+        if data["step"] == 0:
+            g.add_edge(START, node, weight=1.0 / data["size"])
+        if data["step"] == last_step:
+            g.add_edge(node, GOAL, weight=0.0)
+    try:
+        path = nx.shortest_path(g, START, GOAL, weight="weight")
+    except nx.NetworkXNoPath:
+        return None
+    return [node for node in path if node not in (START, GOAL)]
+
+
+@dataclass
+class Blocking:
+    """Why no fault-tolerant trajectory exists.
+
+    Attributes:
+        empty_steps: Steps where A is empty.
+        joints_empty: For each joint name, the steps where F_j alone is empty.
+        furthest_step: Last step a region sequence from the start reaches.
+        message: One paragraph for the user.
+    """
+
+    empty_steps: list[int] = field(default_factory=list)
+    joints_empty: dict[str, list[int]] = field(default_factory=dict)
+    blocking_joints: list[str] = field(default_factory=list)
+    furthest_step: int = -1
+    message: str = ""
+
+
+def _ranges(steps: list[int], times: np.ndarray) -> str:
+    if not steps:
+        return "none"
+    out, start, prev = [], steps[0], steps[0]
+    for s in [*steps[1:], None]:
+        if s is not None and s == prev + 1:
+            prev = s
+            continue
+        out.append(
+            f"{start}-{prev} (t = {times[start]:.2f}-{times[prev]:.2f} s)"
+            if prev != start
+            else f"{start} (t = {times[start]:.2f} s)"
+        )
+        if s is not None:
+            start = prev = s
+    return ", ".join(out)
+
+
+def diagnose(
+    graph: nx.DiGraph,
+    acceptable_counts: np.ndarray,
+    tolerant_counts: np.ndarray,
+    joint_names: list[str],
+    times: np.ndarray,
+) -> Blocking:
+    """Explain a failed search: which joints and which steps empty A.
+
+    Args:
+        graph: The region graph.
+        acceptable_counts: Acceptable samples per step (P,).
+        tolerant_counts: Tolerant samples per joint and step (n, P).
+        joint_names: Joint names in model order.
+        times: Step times [s].
+    """
+    empty = [int(k) for k in np.flatnonzero(acceptable_counts == 0)]
+    joints_empty = {
+        name: [int(k) for k in np.flatnonzero(tolerant_counts[j] == 0)]
+        for j, name in enumerate(joint_names)
+    }
+    reach = -1
+    starts = [v for v, d in graph.nodes(data=True) if d["step"] == 0]
+    if starts:
+        seen = set()
+        for s in starts:
+            seen |= nx.descendants(graph, s) | {s}
+        reach = max(graph.nodes[v]["step"] for v in seen)
+    blocking = [name for name, steps in joints_empty.items() if steps]
+    lines = ["no fault-tolerant trajectory exists for this task."]
+    if empty:
+        lines.append(f"The acceptable set A is empty at steps {_ranges(empty, times)}.")
+        for name in blocking:
+            lines.append(
+                f"  {name}: no posture is tolerant to its failure at steps "
+                f"{_ranges(joints_empty[name], times)}."
+            )
+        if not blocking:
+            worst = int(np.argmin(tolerant_counts[:, empty].sum(axis=1)))
+            blocking = [joint_names[worst]]
+            lines.append(
+                "  every F_j is non-empty there but they do not intersect; "
+                f"the most restrictive is {joint_names[worst]}."
+            )
+    else:
+        lines.append(
+            "A is non-empty at every step, but its regions do not connect: "
+            f"from the start, region sequences reach step {reach} "
+            f"(t = {times[max(reach, 0)]:.2f} s) and no further."
+        )
+    return Blocking(empty, joints_empty, blocking, reach, "\n".join(lines))

@@ -1,0 +1,209 @@
+"""The planner's front door and its result: :func:`plan` returns a :class:`Plan`."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import networkx as nx
+import numpy as np
+
+from ..preimage import wrap
+from ..settings import PlannerSettings
+from ..task import Task
+from .graph import Blocking, build_graph, diagnose, search
+from .problem import PlanningProblem
+from .regions import Region, find_regions, link_regions, region_labels
+from .sweep import StepSets, compute_preimages, sweep_tolerant_sets
+from .trajectory import select_trajectory
+
+__all__ = ["Plan", "plan", "solve"]
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class Plan:
+    """Result of planning one task.
+
+    Attributes:
+        task_name: Name of the task.
+        joint_names: Joint names in model order.
+        times: Step times ``t_k`` (P,) [s].
+        targets: Path points ``p_k`` (P, d) [m].
+        fault_tolerant: Whether a fault-tolerant trajectory was found.
+        trajectory: The trajectory (P, n) [rad], or ``None``.
+        sets: Preimage, S and F_j per step (Part 1).
+        regions: Regions of A per step.
+        graph: Region connectivity graph (nodes ``(k, i)``).
+        region_path: The region sequence used, or ``None``.
+        blocking: Why planning failed, or ``None``.
+        timings: Wall time of each phase [s].
+        alternate_steps: Alternate-trajectory steps evaluated (posture, joint,
+            path step).
+        settings: Settings used.
+    """
+
+    task_name: str
+    joint_names: list[str]
+    times: np.ndarray
+    targets: np.ndarray
+    fault_tolerant: bool
+    trajectory: np.ndarray | None
+    sets: list[StepSets]
+    regions: list[list[Region]]
+    graph: nx.DiGraph
+    region_path: list[tuple[int, int]] | None
+    blocking: Blocking | None
+    timings: dict[str, float] = field(default_factory=dict)
+    alternate_steps: int = 0
+    settings: PlannerSettings = field(default_factory=PlannerSettings)
+
+    @property
+    def regions_per_step(self) -> list[int]:
+        """Number of disjoint regions of A at each step."""
+        return [len(r) for r in self.regions]
+
+    @property
+    def elapsed_s(self) -> float:
+        """Total planning wall time [s]."""
+        return float(sum(self.timings.values()))
+
+    def check(self, problem: PlanningProblem | None = None) -> list[str]:
+        """Self-check the result; returns a list of problems (empty when sound).
+
+        Checks that the trajectory has one posture per step, lies in A at every
+        step (located on the step's preimage) and that consecutive regions of
+        the sequence are linked in the graph. With ``problem`` it also checks
+        that every posture maps onto its path point to 1e-6 m.
+        """
+        problems: list[str] = []
+        if not self.fault_tolerant:
+            return problems if self.trajectory is None else ["trajectory without a plan"]
+        traj = self.trajectory
+        assert traj is not None and self.region_path is not None
+        if traj.shape[0] != len(self.times):
+            problems.append(f"trajectory has {traj.shape[0]} rows, expected {len(self.times)}")
+        for a, b in zip(self.region_path[:-1], self.region_path[1:]):
+            if not self.graph.has_edge(a, b):
+                problems.append(f"regions {a} and {b} are not linked")
+        for k, sets in enumerate(self.sets):
+            a, b, s, dist = sets.preimage.locate(wrap(traj[k : k + 1]))
+            acc = sets.acceptable
+            if dist[0] > 1e-6 or not (acc[a[0]] and acc[b[0]]):
+                problems.append(f"step {k}: posture not in A")
+        if problem is not None:
+            err, _ = problem.kmap.error_and_jacobian(wrap(traj), problem.targets[0], jacobian=False)
+            for k in range(len(traj)):
+                e, _ = problem.kmap.error_and_jacobian(traj[k : k + 1], problem.targets[k], jacobian=False)
+                if np.linalg.norm(e) > 1e-6:
+                    problems.append(f"step {k}: tip is {np.linalg.norm(e):.2e} m off the path")
+        return problems
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        tol_counts = np.array([s.tolerant.sum(axis=1) for s in self.sets]).T
+        out: dict[str, Any] = {
+            "task": self.task_name,
+            "fault_tolerant": bool(self.fault_tolerant),
+            "steps": len(self.times),
+            "joints": list(self.joint_names),
+            "regions_per_step": self.regions_per_step,
+            "max_regions": max(self.regions_per_step) if self.regions_per_step else 0,
+            "preimage_components_per_step": [s.preimage.n_components for s in self.sets],
+            "preimage_samples_per_step": [s.preimage.size for s in self.sets],
+            "acceptable_per_step": [int(s.acceptable.sum()) for s in self.sets],
+            "tolerant_per_joint_step": {
+                name: [int(x) for x in tol_counts[j]] for j, name in enumerate(self.joint_names)
+            },
+            "alternate_trajectory_steps": int(self.alternate_steps),
+            "elapsed_s": round(self.elapsed_s, 4),
+            "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
+            "settings": dict(self.settings.__dict__),
+        }
+        if self.blocking is not None:
+            out["blocking"] = {
+                "message": self.blocking.message,
+                "joints": self.blocking.blocking_joints,
+                "empty_steps": self.blocking.empty_steps,
+                "furthest_step": self.blocking.furthest_step,
+            }
+        return out
+
+
+def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
+    """Run both parts of the algorithm on a built problem."""
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    preimages = compute_preimages(problem, progress)
+    timings["preimages"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    sets, evaluated = sweep_tolerant_sets(problem, preimages, progress)
+    timings["tolerant_sets"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    regions = [find_regions(k, s) for k, s in enumerate(sets)]
+    labels = [region_labels(s.preimage.size, r) for s, r in zip(sets, regions)]
+    links = [
+        link_regions(problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures)
+        for k in range(problem.steps - 1)
+    ]
+    graph = build_graph(regions, links)
+    sequence = search(graph, problem.steps - 1)
+    timings["graph"] = time.perf_counter() - clock
+
+    clock = time.perf_counter()
+    trajectory = None
+    blocking = None
+    names = problem.robot.joint_names
+    if sequence is None:
+        blocking = diagnose(
+            graph,
+            np.array([s.acceptable.sum() for s in sets]),
+            np.array([s.tolerant.sum(axis=1) for s in sets]).T,
+            names,
+            problem.times,
+        )
+    else:
+        trajectory = select_trajectory(
+            [regions[k][i] for k, i in sequence],
+            sets,
+            problem.spacing,
+            float(np.deg2rad(problem.settings.margin_deg)),
+            problem.settings.smoothness,
+        )
+    timings["trajectory"] = time.perf_counter() - clock
+    return Plan(
+        task_name=problem.task.name,
+        joint_names=names,
+        times=problem.times,
+        targets=problem.targets,
+        fault_tolerant=sequence is not None,
+        trajectory=trajectory,
+        sets=sets,
+        regions=regions,
+        graph=graph,
+        region_path=sequence,
+        blocking=blocking,
+        timings=timings,
+        alternate_steps=evaluated,
+        settings=problem.settings,
+    )
+
+
+def plan(task: Task, settings: PlannerSettings | None = None, progress: Progress | None = None) -> Plan:
+    """Plan a fault-tolerant trajectory for a task.
+
+    Args:
+        task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
+        settings: Overrides the task's ``[planner]`` settings.
+        progress: Called as ``progress(phase, done, total)``.
+
+    Returns:
+        The :class:`Plan`; ``plan.fault_tolerant`` is ``False`` (with
+        ``plan.blocking`` saying why) when no fault-tolerant trajectory exists.
+    """
+    return solve(PlanningProblem.from_task(task, settings), progress)

@@ -1,0 +1,78 @@
+"""A planning problem: the robot, the sampled path and the settings, built once."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import FtpError
+from ..preimage import KinematicMap
+from ..resolution import DampedLeastSquares
+from ..robot import Robot
+from ..settings import PlannerSettings
+from ..task import Task
+
+__all__ = ["PlanningProblem"]
+
+
+@dataclass
+class PlanningProblem:
+    """Everything the planner needs, with the path already sampled.
+
+    Attributes:
+        task: The task it was built from.
+        robot: The loaded robot (limits, obstacles, task space applied).
+        kmap: Batched forward map used on the hot paths.
+        times: Planner instants ``t_k`` (P,) [s].
+        targets: Path points ``p_k`` (P, d) [m].
+        settings: Planner settings.
+        resolution: The redundancy-resolution law assumed after a failure
+            (the executor runs the same object).
+    """
+
+    task: Task
+    robot: Robot
+    kmap: KinematicMap
+    times: np.ndarray
+    targets: np.ndarray
+    settings: PlannerSettings
+    resolution: DampedLeastSquares
+
+    @classmethod
+    def from_task(cls, task: Task, settings: PlannerSettings | None = None) -> PlanningProblem:
+        """Load the robot and sample the path.
+
+        Raises:
+            FtpError: If the robot cannot be loaded, or the redundancy is not 1
+                (the only degree this planner handles so far).
+        """
+        settings = settings or task.settings
+        robot = task.build_robot()
+        if robot.r != 1:
+            raise FtpError(
+                f"{task.file or task.name}: the planner handles redundancy r = 1; "
+                f"this task has n = {robot.n}, m = {robot.m}, r = {robot.r} "
+                "(valid: tasks with n - m = 1)"
+            )
+        times = task.times()
+        resolution = DampedLeastSquares(damping=settings.damping, threshold=settings.sigma_min * 2)
+        return cls(
+            task=task,
+            robot=robot,
+            kmap=KinematicMap(robot.chain, robot.space),
+            times=times,
+            targets=np.asarray(task.path.position(times)),
+            settings=settings,
+            resolution=resolution,
+        )
+
+    @property
+    def steps(self) -> int:
+        """Number of path samples ``P``."""
+        return len(self.times)
+
+    @property
+    def spacing(self) -> float:
+        """Preimage sample spacing [rad]."""
+        return float(np.deg2rad(self.settings.spacing_deg))

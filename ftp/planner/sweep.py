@@ -1,0 +1,193 @@
+"""Part 1 of the algorithm: preimages along the path and the tolerant sets F_j.
+
+For the last path point every posture in S is tolerant (paper eq. 3). Sweeping
+backwards, a posture :math:`\\theta \\in \\Sigma(p_k)` is tolerant to a failure of
+joint ``j`` when it is in S and the alternate trajectory
+:math:`\\theta(t_{k+1}, j, t_k)` (the redundancy-resolution law run with joint
+``j`` locked, in sub-steps) stays within the limits and away from
+singularities and lands on :math:`\\Sigma(p_{k+1})` in :math:`F_j^{t_{k+1}}`
+(paper eq. 5). Membership is kept as a value in [0, 1] per sample and read at
+the landing posture by linear interpolation along the polyline segment it lies
+on, so the landing point is never snapped to a sample (which would let the
+locked angle drift) and verdicts converge as the sampling is refined. A sample
+is tolerant when its value is at least 1/2.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..exceptions import UnreachablePath
+from ..preimage import Preimage, continue_preimage, find_preimage, project
+from ..resolution import smallest_singular_values
+from .problem import PlanningProblem
+
+__all__ = ["StepSets", "compute_preimages", "sweep_tolerant_sets", "feasibility"]
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class StepSets:
+    """The sets of one path step.
+
+    Attributes:
+        preimage: :math:`\\Sigma(p_k)`.
+        in_s: Whether each sample is in S for a failure of each joint (n, N):
+            within limits, collision free and the reduced arm's smallest
+            singular value above the floor.
+        tolerance: Membership value of :math:`F_j` (n, N) in [0, 1].
+    """
+
+    preimage: Preimage
+    in_s: np.ndarray
+    tolerance: np.ndarray
+
+    @property
+    def tolerant(self) -> np.ndarray:
+        """:math:`F_j` membership (n, N)."""
+        return self.tolerance >= 0.5
+
+    @property
+    def acceptable(self) -> np.ndarray:
+        """:math:`A = \\cap_j F_j` membership (N,)."""
+        return self.tolerant.all(axis=0)
+
+
+def compute_preimages(problem: PlanningProblem, progress: Progress | None = None) -> list[Preimage]:
+    """:math:`\\Sigma(p_k)` for every path point, by continuation along the path.
+
+    Raises:
+        UnreachablePath: At the first point no posture reaches.
+    """
+    settings = problem.settings
+    rng = np.random.default_rng(settings.seed)
+    spacing = problem.spacing
+    trace_step = float(np.deg2rad(settings.trace_step_deg))
+    result: list[Preimage] = []
+    for k, target in enumerate(problem.targets):
+        pre = None
+        if result:
+            pre = continue_preimage(result[-1], problem.kmap, target, spacing, rng)
+        if pre is None:
+            pre = find_preimage(
+                problem.kmap, target, spacing, rng, settings.seeds, trace_step,
+                reference=result[-1] if result else None,
+            )
+        if pre is None:
+            raise UnreachablePath(problem.task.file, problem.times[k], target)
+        result.append(pre)
+        if progress:
+            progress("preimages", k + 1, problem.steps)
+    return result
+
+
+def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Membership in S for a failure of each joint, (n, N).
+
+    S: joint limits, no collision (coal), and
+    :math:`\\sigma_{min}(J_{\\bar j}) \\ge` ``sigma_min`` for the reduced arm.
+    """
+    robot = problem.robot
+    n = robot.n
+    ok = robot.within_limits(postures) & ~robot.collisions(postures)
+    _, jac = problem.kmap.error_and_jacobian(postures, target)
+    sig = np.empty((n, len(postures)))
+    for j in range(n):
+        sig[j] = smallest_singular_values(np.delete(jac, j, axis=2))
+    return ok[None, :] & (sig >= problem.settings.sigma_min)
+
+
+def trace_alternate(
+    problem: PlanningProblem, postures: np.ndarray, locked: np.ndarray, k: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
+
+    Runs the redundancy-resolution law with the locked joints' columns zeroed,
+    in ``substeps`` sub-steps of the path, then two corrector iterations.
+
+    Args:
+        problem: The planning problem.
+        postures: Start postures (K, n) on :math:`\\Sigma(p_k)`.
+        locked: Locked-joint masks (K, n).
+        k: Path step.
+
+    Returns:
+        ``(end postures (K, n), ok (K,))``: ok when limits and the singularity
+        margin held at every sub-step and the end posture reached the path.
+    """
+    settings = problem.settings
+    robot = problem.robot
+    law = problem.resolution
+    path = problem.task.path
+    t0, t1 = problem.times[k], problem.times[k + 1]
+    sub_times = np.linspace(t0, t1, settings.substeps + 1)[1:]
+    q = postures.copy()
+    ok = np.ones(len(q), dtype=bool)
+    targets = list(path.position(sub_times)) + [problem.targets[k + 1]] * 2
+    for target in targets:
+        err, jac = problem.kmap.error_and_jacobian(q, target)
+        reduced = law.lock(jac, locked)
+        ok &= smallest_singular_values(reduced) >= settings.sigma_min
+        q = q + law.velocity(jac, err, locked=locked, gain=1.0)
+        ok &= robot.within_limits(q)
+    err, _ = problem.kmap.error_and_jacobian(q, problem.targets[k + 1], jacobian=False)
+    ok &= np.linalg.norm(err, axis=1) < 1e-6
+    return q, ok
+
+
+def sweep_tolerant_sets(
+    problem: PlanningProblem,
+    preimages: list[Preimage],
+    progress: Progress | None = None,
+) -> tuple[list[StepSets], int]:
+    """Backward sweep of Part 1.
+
+    Returns:
+        ``(sets per step, number of alternate-trajectory steps evaluated)``.
+    """
+    n = problem.robot.n
+    last = problem.steps - 1
+    sets: list[StepSets | None] = [None] * problem.steps
+    evaluated = 0
+    eye = np.eye(n, dtype=bool)
+    for k in range(last, -1, -1):
+        pre = preimages[k]
+        in_s = feasibility(problem, pre.postures, problem.targets[k])
+        if k == last:
+            tolerance = in_s.astype(float)
+        else:
+            nxt = sets[k + 1]
+            assert nxt is not None
+            count = pre.size
+            starts = np.tile(pre.postures, (n, 1))
+            locked = np.repeat(eye, count, axis=0)
+            ends, ok = trace_alternate(problem, starts, locked, k)
+            value = np.empty(n * count)
+            dist = np.empty(n * count)
+            for j in range(n):
+                block = slice(j * count, (j + 1) * count)
+                value[block], dist[block] = preimages[k + 1].interpolate(
+                    nxt.tolerance[j], ends[block]
+                )
+            landed = ok & (dist < 2.0 * problem.spacing)
+            tolerance = in_s * np.where(landed, value, 0.0).reshape(n, count)
+            evaluated += n * count
+        sets[k] = StepSets(pre, in_s, tolerance)
+        if progress:
+            progress("tolerant sets", last - k + 1, problem.steps)
+    return [s for s in sets if s is not None], evaluated
+
+
+def timed(fn: Callable[[], object]) -> tuple[object, float]:
+    """Run ``fn`` and return its result with the wall time [s]."""
+    start = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - start
+
+
+__all__ += ["trace_alternate", "project"]

@@ -1,0 +1,77 @@
+"""Part 2c: a smooth trajectory through a region sequence, away from boundaries.
+
+Inside the chosen sequence of regions, one posture per step is picked by
+dynamic programming over candidate samples of each region, minimising
+
+.. math::
+
+    \\sum_k \\Big(1 - \\frac{\\min(d_k, d_{max})}{d_{max}}\\Big)^2
+    + w \\sum_k \\Big(\\frac{\\lVert \\theta_{k+1} - \\theta_k \\rVert}{\\delta}\\Big)^2,
+
+with :math:`d_k` the distance to the region boundary along the preimage,
+:math:`d_{max}` the margin beyond which a posture counts as safe, :math:`w` the
+smoothness weight and :math:`\\delta` the median least-norm joint motion per
+step (so the second term is scale free).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..preimage import wrap
+from .regions import Region
+from .sweep import StepSets
+
+__all__ = ["select_trajectory"]
+
+MAX_CANDIDATES = 64
+
+
+def _candidates(region: Region) -> np.ndarray:
+    """Positions (into ``region.samples``) of at most MAX_CANDIDATES samples."""
+    if region.size <= MAX_CANDIDATES:
+        return np.arange(region.size)
+    return np.unique(np.linspace(0, region.size - 1, MAX_CANDIDATES).round().astype(int))
+
+
+def select_trajectory(
+    sequence: list[Region],
+    sets: list[StepSets],
+    spacing: float,
+    margin_cap: float,
+    smoothness: float,
+) -> np.ndarray:
+    """Postures (P, n) [rad], one per step, continuous in time (unwrapped).
+
+    Args:
+        sequence: One region per step, consecutive regions linked.
+        sets: The sets of every step (for the preimage samples).
+        spacing: Preimage sample spacing [rad].
+        margin_cap: :math:`d_{max}` [rad].
+        smoothness: :math:`w`.
+    """
+    postures, costs = [], []
+    for region in sequence:
+        pos = _candidates(region)
+        samples = sets[region.step].preimage.postures[region.samples[pos]]
+        margin = region.margins(spacing, margin_cap)[pos]
+        postures.append(samples)
+        costs.append((1.0 - margin / margin_cap) ** 2)
+    motions = [
+        np.linalg.norm(wrap(b[None, :, :] - a[:, None, :]), axis=2)
+        for a, b in zip(postures[:-1], postures[1:])
+    ]
+    scale = max(float(np.median([m.min() for m in motions])) if motions else 1.0, 1e-6)
+    total = costs[0].copy()
+    back = []
+    for k, motion in enumerate(motions):
+        step_cost = total[:, None] + smoothness * (motion / scale) ** 2
+        arg = np.argmin(step_cost, axis=0)
+        back.append(arg)
+        total = step_cost[arg, np.arange(step_cost.shape[1])] + costs[k + 1]
+    choice = [int(np.argmin(total))]
+    for arg in reversed(back):
+        choice.append(int(arg[choice[-1]]))
+    choice.reverse()
+    path = np.array([postures[k][c] for k, c in enumerate(choice)])
+    return np.unwrap(path, axis=0)

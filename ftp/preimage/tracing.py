@@ -1,0 +1,228 @@
+"""Numerical computation of preimages for r = 1.
+
+A component of :math:`\\Sigma(p)` is found by projecting random seed postures
+onto :math:`f(\\theta) = p` (least-norm Newton steps) and tracing the curve by
+tangent continuation: predictor along the null vector :math:`t` of the task
+Jacobian (:math:`J t = 0`), corrector by Newton projection, until the curve
+closes on the torus. Seeds that fall on no traced component start new ones, so
+every component that a seed reaches is found.
+
+Along the path, :func:`continue_preimage` moves the samples of
+:math:`\\Sigma(p_k)` onto :math:`\\Sigma(p_{k+1})` by least-norm projection and
+resamples them; a fresh search is made when that fails (the topology changed)
+or when a random seed lands on no known component.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..kinematics import SerialChain
+from ..task_space import TaskSpace
+from .polyline import Preimage, resample, wrap
+
+__all__ = ["KinematicMap", "project", "find_preimage", "continue_preimage"]
+
+RESIDUAL_TOL = 1e-9  # [m] a posture is on the preimage when |p - f| is below
+
+
+@dataclass(frozen=True)
+class KinematicMap:
+    """The forward map :math:`f` of an arm in its task space, batched."""
+
+    chain: SerialChain
+    space: TaskSpace
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.chain.n
+
+    def error_and_jacobian(
+        self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
+        state = self.chain.evaluate(q_batch, jacobian=jacobian)
+        err = self.space.error(state.tip_rotation_world, state.tip_position_world, target)
+        return err, self.space.jacobian(state.jacobian_world)
+
+
+def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) -> np.ndarray:
+    gram = jac @ np.transpose(jac, (0, 2, 1)) + damping * np.eye(jac.shape[1])
+    return np.einsum("nji,nj->ni", jac, np.linalg.solve(gram, err[..., None])[..., 0])
+
+
+def project(
+    kmap: KinematicMap,
+    q_batch: np.ndarray,
+    target: np.ndarray,
+    iterations: int = 6,
+    max_step: float = 0.3,
+    tol: float = RESIDUAL_TOL,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Least-norm Newton projection of postures onto :math:`f(\\theta) = p`.
+
+    Each iteration is :math:`\\theta \\leftarrow \\theta + J^+ (p - f(\\theta))`,
+    the step clipped to ``max_step`` [rad].
+
+    Returns:
+        ``(projected postures (N, n), converged mask (N,))``.
+    """
+    q = np.array(q_batch, dtype=float)
+    err = np.zeros((len(q), kmap.space.dim))
+    for _ in range(iterations):
+        err, jac = kmap.error_and_jacobian(q, target)
+        if np.all(np.linalg.norm(err, axis=1) < tol):
+            break
+        step = _least_norm_step(jac, err)
+        norm = np.linalg.norm(step, axis=1, keepdims=True)
+        q = q + step * np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
+    err, _ = kmap.error_and_jacobian(q, target, jacobian=False)
+    return wrap(q), np.linalg.norm(err, axis=1) < tol
+
+
+def _null_vector(jac: np.ndarray) -> np.ndarray:
+    """Unit null vector of an (m, m + 1) Jacobian."""
+    _, _, vt = np.linalg.svd(jac)
+    return vt[-1]
+
+
+def trace_component(
+    kmap: KinematicMap, q0: np.ndarray, target: np.ndarray, step: float, max_steps: int = 20000
+) -> tuple[np.ndarray, bool]:
+    """Trace the component through ``q0`` by tangent continuation.
+
+    Returns:
+        ``(vertices (M, n), closed)``; vertices are spaced about ``step`` [rad].
+    """
+    points = [wrap(q0)]
+    _, jac = kmap.error_and_jacobian(q0[None], target)
+    tangent = _null_vector(jac[0])
+    q = points[0]
+    travelled = 0.0
+    for _ in range(max_steps):
+        h = step
+        while True:
+            candidate, ok = project(kmap, (q + h * tangent)[None], target, iterations=8)
+            if ok[0] and np.linalg.norm(wrap(candidate[0] - q)) < 2.0 * h:
+                break
+            h /= 2.0
+            if h < step / 64:
+                return np.array(points), False
+        q_new = candidate[0]
+        travelled += float(np.linalg.norm(wrap(q_new - q)))
+        if travelled > 3 * step and np.linalg.norm(wrap(q_new - points[0])) < 0.75 * step:
+            return np.array(points), True
+        _, jac = kmap.error_and_jacobian(q_new[None], target)
+        new_tangent = _null_vector(jac[0])
+        tangent = new_tangent if new_tangent @ tangent >= 0 else -new_tangent
+        points.append(q_new)
+        q = q_new
+    return np.array(points), False
+
+
+def _orient_like(loop: np.ndarray, reference: Preimage | None) -> np.ndarray:
+    """Roll (and maybe reverse) a closed loop to start near a reference origin."""
+    if reference is None or reference.size == 0:
+        return loop
+    origins = reference.postures[reference.offsets[:-1]]
+    d = np.linalg.norm(wrap(loop[:, None, :] - origins[None]), axis=2)
+    i, c = np.unravel_index(np.argmin(d), d.shape)
+    loop = np.roll(loop, -i, axis=0)
+    ref = reference.component(c)
+    if len(ref) > 1 and len(loop) > 1 and wrap(loop[1] - loop[0]) @ wrap(ref[1] - ref[0]) < 0:
+        loop = np.vstack([loop[:1], loop[:0:-1]])
+    return loop
+
+
+def find_preimage(
+    kmap: KinematicMap,
+    target: np.ndarray,
+    spacing: float,
+    rng: np.random.Generator,
+    seeds: int = 64,
+    trace_step: float = 0.035,
+    reference: Preimage | None = None,
+) -> Preimage | None:
+    """Fresh search for every component of :math:`\\Sigma(p)`.
+
+    Args:
+        kmap: The forward map.
+        target: The point ``p`` (position part of the task coordinates).
+        spacing: Sample spacing of the result [rad].
+        rng: Random generator for the seeds.
+        seeds: Number of random seed postures.
+        trace_step: Continuation step [rad].
+        reference: Preimage of the previous path point, to align the
+            parameter origin and direction of the new components.
+
+    Returns:
+        The preimage, or ``None`` when no seed reaches ``p`` (unreachable).
+    """
+    starts = rng.uniform(-np.pi, np.pi, (seeds, kmap.n))
+    on, ok = project(kmap, starts, target, iterations=60)
+    on = on[ok]
+    if len(on) == 0:
+        return None
+    loops: list[np.ndarray] = []
+    closed: list[bool] = []
+    uncovered = np.ones(len(on), dtype=bool)
+    while uncovered.any():
+        first = int(np.flatnonzero(uncovered)[0])
+        q0 = on[first]
+        verts, is_closed = trace_component(kmap, q0, target, trace_step)
+        loop = resample(verts, is_closed, spacing)
+        loop, _ = project(kmap, loop, target, iterations=4)
+        loops.append(_orient_like(loop, reference) if is_closed else loop)
+        closed.append(is_closed)
+        dist, _ = Preimage.from_loops([verts], [is_closed]).nearest(on)
+        uncovered &= dist > 1.5 * trace_step
+        uncovered[first] = False
+    return Preimage.from_loops(loops, closed)
+
+
+def continue_preimage(
+    previous: Preimage,
+    kmap: KinematicMap,
+    target: np.ndarray,
+    spacing: float,
+    rng: np.random.Generator,
+    probes: int = 8,
+) -> Preimage | None:
+    """Carry :math:`\\Sigma(p_k)` to :math:`\\Sigma(p_{k+1})` by least-norm motion.
+
+    Every sample is projected onto the new point, each component is resampled
+    from its (moved) first sample, and a few random probes check that no new
+    component appeared.
+
+    Returns:
+        The new preimage, or ``None`` when the topology may have changed (a
+        sample failed to converge, a component tore, or a probe found a
+        component that is not covered); the caller then searches afresh.
+    """
+    moved, ok = project(kmap, previous.postures, target, iterations=6)
+    if not ok.all():
+        return None
+    loops = []
+    for c in range(previous.n_components):
+        part = moved[previous.offsets[c] : previous.offsets[c + 1]]
+        closed = bool(previous.closed[c])
+        gaps = np.linalg.norm(wrap(np.diff(part, axis=0, append=part[:1] if closed else None)), axis=1)
+        if gaps.size and gaps.max() > 4.0 * spacing:
+            return None
+        loop = resample(part, closed, spacing)
+        loop, ok = project(kmap, loop, target, iterations=4)
+        if not ok.all():
+            return None
+        loops.append(loop)
+    result = Preimage.from_loops(loops, list(previous.closed))
+    if probes:
+        starts = rng.uniform(-np.pi, np.pi, (probes, kmap.n))
+        on, ok = project(kmap, starts, target, iterations=40)
+        if ok.any():
+            dist, _ = result.nearest(on[ok])
+            if np.any(dist > 2.0 * spacing + 1e-6):
+                return None
+    return result

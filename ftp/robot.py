@@ -1,0 +1,360 @@
+"""The robot: one object around a Pinocchio model, its data and coal geometry.
+
+:class:`Robot` is the only place that touches Pinocchio and coal. It loads an
+arm from a URDF file or string, a xacro file (expanded by xacrodoc) or an
+example-robot-data name; knows the tip frame, the joint limits and the task
+space; and answers, for one posture or a batch ``Q`` of shape ``(N, n)``: tip
+pose, task Jacobian, joint-limit and collision status against the obstacles.
+Derived state (limits overrides, obstacle pairs, geometry pools) lives on this
+object, never on ``pin.Model``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import FrameNotFound, RobotError, ShapeError
+from .kinematics import SerialChain
+from .obstacles import Obstacle
+from .task_space import TASK_SPACES, TaskSpace
+
+__all__ = ["Robot"]
+
+
+def _check_batch(name: str, q_batch: np.ndarray, n: int) -> np.ndarray:
+    q_batch = np.asarray(q_batch, dtype=float)
+    if q_batch.ndim == 1:
+        q_batch = q_batch[None, :]
+    if q_batch.ndim != 2 or q_batch.shape[1] != n:
+        raise ShapeError(name, f"(N, {n})", q_batch.shape)
+    return q_batch
+
+
+class Robot:
+    """A serial arm of revolute joints with a tip frame and a task space.
+
+    Args:
+        model: Pinocchio kinematic model (revolute joints only).
+        collision_model: Its collision geometry (coal through Pinocchio).
+        tip: Name of the tip frame.
+        space: Task space name, one of ``"xy"``, ``"xyz"``, ``"pose"``.
+        rotation_tool_world: Tool orientation for ``space = "pose"``.
+        lower: Lower joint limits [rad]; the model's when ``None``.
+        upper: Upper joint limits [rad]; the model's when ``None``.
+        obstacles: Obstacles the links must not touch.
+        clearance: Security margin added to every robot-obstacle pair [m].
+        name: Display name.
+        urdf_text: The URDF the model came from (kept so the robot can be
+            rebuilt in another process).
+
+    Raises:
+        FrameNotFound: If ``tip`` is not a frame of the model.
+        RobotError: If the model is not a serial chain of revolute joints or
+            the task space is unknown.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        collision_model: pin.GeometryModel,
+        tip: str,
+        space: str = "xyz",
+        rotation_tool_world: np.ndarray | None = None,
+        lower: Sequence[float] | None = None,
+        upper: Sequence[float] | None = None,
+        obstacles: Sequence[Obstacle] = (),
+        clearance: float = 0.0,
+        name: str = "robot",
+        urdf_text: str | None = None,
+    ) -> None:
+        if space not in TASK_SPACES:
+            raise RobotError(f"unknown task space {space!r} (valid: xy, xyz, pose)")
+        frames = [f.name for f in model.frames]
+        if tip not in frames or not model.existFrame(tip):
+            raise FrameNotFound(tip, frames[1:])
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.urdf_text = urdf_text
+        self.tip = tip
+        self.tip_frame_id = model.getFrameId(tip)
+        self.chain = SerialChain(model, self.tip_frame_id)
+        if space == "pose" and rotation_tool_world is None:
+            rotation_tool_world = np.eye(3)
+        self.space = TaskSpace(space, rotation_tool_world)
+        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
+        self.lower = np.array(model.lowerPositionLimit if lower is None else lower)
+        self.upper = np.array(model.upperPositionLimit if upper is None else upper)
+        for label, lim in (("lower", self.lower), ("upper", self.upper)):
+            if lim.shape != (self.n,):
+                raise ShapeError(f"limits.{label}", f"({self.n},)", lim.shape)
+        self.obstacles = list(obstacles)
+        self.clearance = float(clearance)
+        self.collision_model = collision_model.copy()
+        self._robot_geometry_count = len(self.collision_model.geometryObjects)
+        self._add_obstacles()
+        self.collision_data = self.collision_model.createData()
+        self._set_margins(self.collision_data)
+        self._pool: pin.GeometryPool | None = None
+
+    # -- construction ---------------------------------------------------------
+
+    @classmethod
+    def from_urdf_string(
+        cls,
+        urdf_text: str,
+        tip: str,
+        package_dirs: Sequence[str] = (),
+        **kwargs: object,
+    ) -> Robot:
+        """Build from URDF text (plain data, so a worker process can do it).
+
+        Args:
+            urdf_text: The URDF XML.
+            tip: Tip frame name.
+            package_dirs: Directories to resolve ``package://`` mesh paths.
+            **kwargs: Passed to :class:`Robot`.
+
+        Raises:
+            RobotError: If Pinocchio cannot parse the URDF.
+        """
+        with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as fh:
+            fh.write(urdf_text)
+            tmp = fh.name
+        try:
+            return cls.from_urdf(tmp, tip, package_dirs, urdf_text=urdf_text, **kwargs)
+        finally:
+            os.unlink(tmp)
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        tip: str,
+        package_dirs: Sequence[str] = (),
+        **kwargs: object,
+    ) -> Robot:
+        """Build from a URDF file.
+
+        Raises:
+            RobotError: If the file is missing or Pinocchio cannot parse it.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise RobotError(f"URDF file not found: {path}")
+        dirs = [str(path.parent), *package_dirs]
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+            collision = pin.buildGeomFromUrdf(
+                model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs
+            )
+        except (RuntimeError, ValueError) as exc:
+            raise RobotError(f"cannot parse URDF {path}: {exc}") from None
+        kwargs.setdefault("name", model.name or path.stem)
+        if "urdf_text" not in kwargs:
+            kwargs["urdf_text"] = path.read_text()
+        return cls(model, collision, tip, **kwargs)  # type: ignore[arg-type]
+
+    @classmethod
+    def from_xacro(
+        cls, path: str | Path, tip: str, **kwargs: object
+    ) -> Robot:
+        """Build from a xacro file, expanded with xacrodoc (no ROS needed).
+
+        Raises:
+            RobotError: If the file is missing or xacro expansion fails.
+        """
+        from xacrodoc import XacroDoc
+
+        path = Path(path)
+        if not path.is_file():
+            raise RobotError(f"xacro file not found: {path}")
+        try:
+            text = XacroDoc.from_file(str(path)).to_urdf_string()
+        except Exception as exc:  # xacrodoc raises assorted types
+            raise RobotError(f"cannot expand xacro {path}: {exc}") from None
+        kwargs.setdefault("name", path.name.split(".")[0])
+        return cls.from_urdf_string(text, tip, **kwargs)  # type: ignore[arg-type]
+
+    # -- sizes ----------------------------------------------------------------
+
+    @property
+    def n(self) -> int:
+        """Number of joints (degrees of freedom)."""
+        return self.chain.n
+
+    @property
+    def m(self) -> int:
+        """Task dimension."""
+        return self.space.dim
+
+    @property
+    def r(self) -> int:
+        """Degree of redundancy ``n - m``."""
+        return self.n - self.m
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of the model's frames (excluding the universe)."""
+        return [f.name for f in self.model.frames][1:]
+
+    # -- single posture (Pinocchio) -------------------------------------------
+
+    def update(self, q: np.ndarray) -> None:
+        """Run forward kinematics and Jacobians once for posture ``q``."""
+        q = _check_batch("q", q, self.n)[0]
+        pin.computeJointJacobians(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+
+    def tip_pose_world(self, q: np.ndarray) -> pin.SE3:
+        """Tip placement in the world frame for posture ``q``."""
+        self.update(q)
+        return self.data.oMf[self.tip_frame_id].copy()
+
+    def tip_position_world(self, q: np.ndarray) -> np.ndarray:
+        """Tip position in the world [m], shape (3,)."""
+        return np.array(self.tip_pose_world(q).translation)
+
+    def task_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian (m, n) from Pinocchio, world-aligned."""
+        self.update(q)
+        jac = pin.getFrameJacobian(
+            self.model, self.data, self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return self.space.jacobian(jac[None])[0]
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """Whether posture ``q`` touches an obstacle (coal, with clearance)."""
+        q = _check_batch("q", q, self.n)[0]
+        return bool(
+            pin.computeCollisions(
+                self.model, self.data, self.collision_model, self.collision_data,
+                q, True,
+            )
+        )
+
+    def obstacle_distance(self, q: np.ndarray) -> float:
+        """Smallest distance between a link and an obstacle [m] (inf if none)."""
+        q = _check_batch("q", q, self.n)[0]
+        if not self.collision_model.collisionPairs:
+            return float("inf")
+        pin.computeDistances(
+            self.model, self.data, self.collision_model, self.collision_data, q
+        )
+        return float(min(r.min_distance for r in self.collision_data.distanceResults))
+
+    # -- batches --------------------------------------------------------------
+
+    def tip_positions_world(self, q_batch: np.ndarray) -> np.ndarray:
+        """Tip positions (N, 3) for a batch, from Pinocchio (reference path)."""
+        q_batch = _check_batch("Q", q_batch, self.n)
+        return np.array([self.tip_position_world(q) for q in q_batch])
+
+    def task_jacobians(self, q_batch: np.ndarray) -> np.ndarray:
+        """Task Jacobians (N, m, n) for a batch, from Pinocchio."""
+        q_batch = _check_batch("Q", q_batch, self.n)
+        return np.array([self.task_jacobian(q) for q in q_batch])
+
+    def task_values(self, q_batch: np.ndarray) -> np.ndarray:
+        """Task coordinates of the tip (position part), (N, position_dim)."""
+        q_batch = _check_batch("Q", q_batch, self.n)
+        state = self.chain.evaluate(q_batch, jacobian=False)
+        return state.tip_position_world[:, : self.space.position_dim]
+
+    def within_limits(self, q_batch: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """Whether each posture (N, n) respects the joint limits -> (N,)."""
+        q_batch = _check_batch("Q", q_batch, self.n)
+        return np.all(
+            (q_batch >= self.lower - tol) & (q_batch <= self.upper + tol), axis=1
+        )
+
+    def collisions(self, q_batch: np.ndarray) -> np.ndarray:
+        """Collision status (N,) of a batch, in one Pinocchio call.
+
+        Uses ``pin.computeCollisionsInParallel`` with a ``GeometryPool``.
+        """
+        q_batch = _check_batch("Q", q_batch, self.n)
+        if not self.collision_model.collisionPairs or len(q_batch) == 0:
+            return np.zeros(len(q_batch), dtype=bool)
+        if self._pool is None:
+            self._pool = pin.GeometryPool(self.model, self.collision_model, 1)
+            for gdata in self._pool.getGeometryDatas():
+                self._set_margins(gdata)
+        q_cols = np.asfortranarray(q_batch.T)
+        return np.asarray(
+            pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool
+        )
+
+    # -- internals ------------------------------------------------------------
+
+    def _add_obstacles(self) -> None:
+        robot_ids = range(self._robot_geometry_count)
+        for index, obstacle in enumerate(self.obstacles):
+            geometry, placement = obstacle.collision_geometry()
+            obj = pin.GeometryObject(f"obstacle_{index}", 0, placement, geometry)
+            gid = self.collision_model.addGeometryObject(obj)
+            for rid in robot_ids:
+                self.collision_model.addCollisionPair(pin.CollisionPair(rid, gid))
+
+    def _set_margins(self, gdata: pin.GeometryData) -> None:
+        for request in gdata.collisionRequests:
+            request.security_margin = self.clearance
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot(name={self.name!r}, n={self.n}, tip={self.tip!r}, "
+            f"space={self.space.name!r}, obstacles={len(self.obstacles)})"
+        )
+
+
+def _lock_joints_off_chain(
+    model: pin.Model, collision: pin.GeometryModel, tip: str
+) -> tuple[pin.Model, pin.GeometryModel]:
+    """Reduce a model to the chain of joints from the root to ``tip``.
+
+    Joints off that chain (gripper fingers, other branches) are locked at the
+    neutral posture with ``pin.buildReducedModel``.
+    """
+    frame = model.frames[model.getFrameId(tip)]
+    chain = set()
+    joint = int(frame.parentJoint)
+    while joint > 0:
+        chain.add(joint)
+        joint = int(model.parents[joint])
+    locked = [j for j in range(1, model.njoints) if j not in chain]
+    if not locked:
+        return model, collision
+    q0 = pin.neutral(model)
+    reduced, (geom,) = pin.buildReducedModel(model, [collision], locked, q0)
+    return reduced, geom
+
+
+def load_example_robot(name: str, tip: str, **kwargs: object) -> Robot:
+    """Load an arm from example-robot-data by name.
+
+    Joints that are not on the chain from the root to ``tip`` are locked.
+
+    Raises:
+        RobotError: If the name is unknown (the message lists the names).
+        FrameNotFound: If ``tip`` is not a frame of the model.
+    """
+    import example_robot_data as erd
+
+    names = sorted(erd.robots_loader.ROBOTS)
+    if name not in names:
+        raise RobotError(
+            f"unknown example-robot-data model {name!r} (valid: {', '.join(names)})"
+        )
+    wrapper = erd.load(name)
+    model, collision = wrapper.model, wrapper.collision_model
+    if not model.existFrame(tip):
+        raise FrameNotFound(tip, [f.name for f in model.frames][1:])
+    model, collision = _lock_joints_off_chain(model, collision, tip)
+    kwargs.setdefault("name", name)
+    return Robot(model, collision, tip, **kwargs)  # type: ignore[arg-type]

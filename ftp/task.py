@@ -1,0 +1,421 @@
+"""Task files: the robot, the Cartesian path, the obstacles, limits and settings.
+
+A task file is TOML. The keys below are a user-facing contract::
+
+    name = "planar3r-paredis"
+    [robot]
+    urdf = "../robots/planar3r.urdf"  # relative to the task file
+    # or: model = "panda" (example-robot-data), or: xacro = "..."
+    tip = "tip"
+    [task]
+    space = "xy"        # "xy" | "xyz" | "pose"
+    duration = 10.0     # [s]
+    steps = 200         # path discretisation P (optional)
+    rpy_deg = [0, 0, 0] # tool orientation for space = "pose" (optional)
+    [path]
+    kind = "polyline"   # "polyline" (points, closed) | "circle"
+    points = [[...], ...]
+    closed = true
+    [[obstacles]]
+    kind = "cylinder"   # "sphere" | "cylinder" | "box" | "halfspace"
+    ...
+    [limits]            # optional override [deg]
+    lower = [...]
+    upper = [...]
+    [planner]           # optional, see PlannerSettings
+    spacing_deg = 0.5
+
+Every problem found while reading raises :class:`~ftp.exceptions.TaskFileError`
+naming the file and the dotted field.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .exceptions import FtpError, RobotError, TaskFileError
+from .obstacles import OBSTACLE_KINDS, Obstacle
+from .path import CirclePath, Path as CartesianPath, PolylinePath
+from .robot import Robot, load_example_robot
+from .settings import PlannerSettings
+from .task_space import TASK_SPACES
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+__all__ = ["Task", "RobotSpec", "load_task", "parse_task"]
+
+PATH_KINDS = ("polyline", "circle")
+ROBOT_SOURCES = ("urdf", "xacro", "model")
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Where the robot comes from.
+
+    Attributes:
+        source: ``"urdf"``, ``"xacro"`` or ``"model"``.
+        location: Absolute file path, or the example-robot-data name.
+        tip: Tip frame name.
+    """
+
+    source: str
+    location: str
+    tip: str
+
+
+@dataclass(frozen=True)
+class Task:
+    """A parsed, validated task (plain data: safe to send to another process).
+
+    Attributes:
+        name: Task name.
+        file: The task file, or ``None``.
+        robot: Robot source and tip frame.
+        space: Task space name.
+        rotation_tool_world: Tool orientation for ``"pose"`` tasks.
+        path: The Cartesian path.
+        steps: Number of path samples ``P``.
+        obstacles: Obstacles.
+        lower: Joint-limit override [rad], or ``None``.
+        upper: Joint-limit override [rad], or ``None``.
+        clearance: Margin between links and obstacles [m].
+        settings: Planner settings.
+    """
+
+    name: str
+    file: str | None
+    robot: RobotSpec
+    space: str
+    path: CartesianPath
+    steps: int
+    obstacles: tuple[Obstacle, ...] = ()
+    rotation_tool_world: np.ndarray | None = None
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    clearance: float = 0.0
+    settings: PlannerSettings = field(default_factory=PlannerSettings)
+
+    @property
+    def duration(self) -> float:
+        """Path duration [s]."""
+        return self.path.duration
+
+    def times(self) -> np.ndarray:
+        """Planner instants ``t_k`` [s]."""
+        return self.path.times(self.steps)
+
+    def build_robot(self) -> Robot:
+        """Load the robot with this task's limits, obstacles and task space.
+
+        Raises:
+            TaskFileError: If the robot cannot be loaded (wraps the cause).
+        """
+        kwargs: dict[str, Any] = {
+            "space": self.space,
+            "rotation_tool_world": self.rotation_tool_world,
+            "lower": self.lower,
+            "upper": self.upper,
+            "obstacles": self.obstacles,
+            "clearance": self.clearance,
+        }
+        spec = self.robot
+        try:
+            if spec.source == "urdf":
+                robot = Robot.from_urdf(spec.location, spec.tip, **kwargs)
+            elif spec.source == "xacro":
+                robot = Robot.from_xacro(spec.location, spec.tip, **kwargs)
+            else:
+                robot = load_example_robot(spec.location, spec.tip, **kwargs)
+        except FtpError as exc:
+            field_name = "robot.tip" if "frame" in str(exc) else f"robot.{spec.source}"
+            if isinstance(exc, RobotError) and "limits" in str(exc):
+                field_name = "limits"
+            raise TaskFileError(self.file, field_name, str(exc)) from None
+        if robot.m >= robot.n:
+            raise TaskFileError(
+                self.file,
+                "task.space",
+                f"space {self.space!r} has dimension {robot.m} but the arm has "
+                f"only {robot.n} joints: it needs at least {robot.m + 1} for "
+                "redundancy",
+            )
+        return robot
+
+
+# -- parsing helpers ----------------------------------------------------------
+
+
+class _Reader:
+    """Typed access to a TOML table that reports the dotted field on error."""
+
+    def __init__(self, file: str | None, table: dict[str, Any], prefix: str) -> None:
+        self.file, self.table, self.prefix = file, table, prefix
+
+    def _field(self, key: str) -> str:
+        return f"{self.prefix}.{key}" if self.prefix else key
+
+    def error(self, key: str, reason: str, choices: Any = None) -> TaskFileError:
+        return TaskFileError(self.file, self._field(key), reason, choices)
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def get(self, key: str, default: Any = ...) -> Any:
+        if key not in self.table:
+            if default is ...:
+                raise self.error(key, "missing required key")
+            return default
+        return self.table[key]
+
+    def number(self, key: str, default: Any = ..., positive: bool = False) -> float:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(key, f"must be a number, got {value!r}")
+        if positive and value <= 0:
+            raise self.error(key, f"must be positive, got {value!r}")
+        return float(value)
+
+    def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"must be an integer, got {value!r}")
+        if value < minimum:
+            raise self.error(key, f"must be at least {minimum}, got {value}")
+        return int(value)
+
+    def string(self, key: str, default: Any = ..., choices: Any = None) -> str:
+        value = self.get(key, default)
+        if not isinstance(value, str):
+            raise self.error(key, f"must be a string, got {value!r}", choices)
+        if choices is not None and value not in choices:
+            raise self.error(key, f"unknown value {value!r}", choices)
+        return value
+
+    def boolean(self, key: str, default: Any = ...) -> bool:
+        value = self.get(key, default)
+        if not isinstance(value, bool):
+            raise self.error(key, f"must be true or false, got {value!r}")
+        return value
+
+    def array(self, key: str, shape: tuple[int | None, ...], default: Any = ...) -> np.ndarray:
+        value = self.get(key, default)
+        text = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise self.error(key, f"must be an array of numbers of shape {text}") from None
+        ok = arr.ndim == len(shape) and all(
+            want is None or want == got for want, got in zip(shape, arr.shape)
+        )
+        if not ok:
+            raise self.error(key, f"must have shape {text}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise self.error(key, "must contain finite numbers")
+        return arr
+
+    def subtable(self, key: str, required: bool = True) -> _Reader:
+        value = self.get(key, ... if required else {})
+        if not isinstance(value, dict):
+            raise self.error(key, "must be a table")
+        return _Reader(self.file, value, self._field(key))
+
+    def reject_unknown(self, allowed: Any) -> None:
+        for key in self.table:
+            if key not in allowed:
+                raise self.error(key, "unknown key", sorted(allowed))
+
+
+def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
+    sources = [s for s in ROBOT_SOURCES if r.has(s)]
+    if len(sources) != 1:
+        raise r.error(
+            "urdf",
+            "give exactly one robot source" if sources else "missing robot source",
+            ROBOT_SOURCES,
+        )
+    source = sources[0]
+    location = r.string(source)
+    if source != "model":
+        path = (base / location).resolve()
+        if not path.is_file():
+            raise r.error(source, f"file not found: {path}")
+        location = str(path)
+    r.reject_unknown({*ROBOT_SOURCES, "tip"})
+    return RobotSpec(source, location, r.string("tip"))
+
+
+def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:
+    kind = p.string("kind", choices=PATH_KINDS)
+    if kind == "polyline":
+        p.reject_unknown({"kind", "points", "closed"})
+        points = p.array("points", (None, dim))
+        if len(points) < 2:
+            raise p.error("points", "needs at least two points")
+        closed = p.boolean("closed", False)
+        path: CartesianPath = PolylinePath(points, duration, closed)
+        if path.length <= 0:
+            raise p.error("points", "the path has zero length")
+        return path
+    p.reject_unknown({"kind", "center", "radius", "normal", "start", "turns"})
+    center = p.array("center", (dim,))
+    radius = p.number("radius", positive=True)
+    normal = p.array("normal", (3,), [0.0, 0.0, 1.0])
+    if np.linalg.norm(normal) < 1e-12:
+        raise p.error("normal", "must be a non-zero vector")
+    default_start = center + np.eye(dim)[0] * radius
+    start = p.array("start", (dim,), default_start.tolist())
+    rel = np.zeros(3)
+    rel[:dim] = start - center
+    rel = rel - (rel @ normal) * normal / (normal @ normal)
+    if np.linalg.norm(rel) < 1e-9:
+        raise p.error("start", "must not lie on the circle's axis")
+    turns = p.number("turns", 1.0, positive=True)
+    return CirclePath(center, radius, normal, start, duration, turns)
+
+
+_OBSTACLE_KEYS = {
+    "sphere": {"center": (3,), "radius": None},
+    "cylinder": {"center": (3,), "radius": None, "axis": (3,), "length": None},
+    "box": {"center": (3,), "size": (3,)},
+    "halfspace": {"point": (3,), "normal": (3,)},
+}
+
+
+def _parse_obstacle(o: _Reader, index: int) -> Obstacle:
+    kind = o.string("kind", choices=OBSTACLE_KINDS)
+    keys = _OBSTACLE_KEYS[kind]
+    o.reject_unknown({"kind", "name", *keys})
+    params: dict[str, Any] = {}
+    for key, shape in keys.items():
+        if shape is None:
+            params[key] = o.number(key, positive=True)
+        else:
+            params[key] = o.array(key, shape).tolist()
+    for key in ("axis", "normal", "size"):
+        if key in params and np.linalg.norm(params[key]) < 1e-12:
+            raise o.error(key, "must be a non-zero vector")
+    if kind == "box" and min(params["size"]) <= 0:
+        raise o.error("size", "must be positive")
+    name = o.string("name", f"{kind}_{index}")
+    return Obstacle(kind, params, name)
+
+
+def _parse_settings(s: _Reader) -> PlannerSettings:
+    s.reject_unknown(set(PlannerSettings.names()))
+    values: dict[str, Any] = {}
+    for name in PlannerSettings.names():
+        if not s.has(name):
+            continue
+        default = getattr(PlannerSettings(), name)
+        if isinstance(default, int):
+            values[name] = s.integer(name, minimum=0 if name == "seed" else 1)
+        else:
+            values[name] = s.number(name, positive=True)
+    return PlannerSettings(**values)
+
+
+def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None = None) -> Task:
+    """Validate a task given as a dictionary (the parsed TOML).
+
+    Args:
+        data: The task table.
+        file: Name of the file it came from, for messages.
+        base: Directory that relative paths are resolved against.
+
+    Raises:
+        TaskFileError: Naming the file and the dotted field of the problem.
+    """
+    base = base or Path.cwd()
+    top = _Reader(file, data, "")
+    top.reject_unknown({"name", "robot", "task", "path", "obstacles", "limits", "planner"})
+    name = top.string("name", Path(file).stem if file else "task")
+    robot = _parse_robot(top.subtable("robot"), base)
+    t = top.subtable("task")
+    t.reject_unknown({"space", "duration", "steps", "rpy_deg", "clearance"})
+    space = t.string("space", choices=TASK_SPACES)
+    duration = t.number("duration", positive=True)
+    steps = t.integer("steps", 200, minimum=3)
+    clearance = t.number("clearance", 0.0)
+    if clearance < 0:
+        raise t.error("clearance", "must not be negative")
+    rotation = None
+    if space == "pose":
+        rpy = t.array("rpy_deg", (3,), [0.0, 0.0, 0.0])
+        rotation = Rotation.from_euler("xyz", rpy, degrees=True).as_matrix()
+    elif t.has("rpy_deg"):
+        raise t.error("rpy_deg", "only applies to space = \"pose\"")
+    dim = 2 if space == "xy" else 3
+    path = _parse_path(top.subtable("path"), dim, duration)
+    raw_obstacles = top.get("obstacles", [])
+    if not isinstance(raw_obstacles, list):
+        raise top.error("obstacles", "must be an array of tables ([[obstacles]])")
+    obstacles = []
+    for i, item in enumerate(raw_obstacles):
+        if not isinstance(item, dict):
+            raise top.error(f"obstacles[{i}]", "must be a table")
+        obstacles.append(_parse_obstacle(_Reader(file, item, f"obstacles[{i}]"), i))
+    lower = upper = None
+    if top.has("limits"):
+        lim = top.subtable("limits")
+        lim.reject_unknown({"lower", "upper"})
+        lower = np.deg2rad(lim.array("lower", (None,)))
+        upper = np.deg2rad(lim.array("upper", (None,)))
+        if lower.shape != upper.shape:
+            raise lim.error("upper", f"must have as many entries as lower ({len(lower)})")
+        if np.any(lower >= upper):
+            raise lim.error("upper", "every upper limit must exceed its lower limit")
+    settings = _parse_settings(top.subtable("planner", required=False))
+    task = Task(
+        name=name,
+        file=file,
+        robot=robot,
+        space=space,
+        path=path,
+        steps=steps,
+        obstacles=tuple(obstacles),
+        rotation_tool_world=rotation,
+        lower=lower,
+        upper=upper,
+        clearance=clearance,
+        settings=settings,
+    )
+    return task
+
+
+def load_task(path: str | Path) -> Task:
+    """Read and validate a task file.
+
+    Args:
+        path: The TOML task file.
+
+    Returns:
+        The validated :class:`Task`. The robot is loaded once to check the tip
+        frame, the limits' length and the redundancy.
+
+    Raises:
+        TaskFileError: If the file is missing, is not TOML, or any field is
+            wrong; the message names the file and the field.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise TaskFileError(str(path), "file", "task file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise TaskFileError(str(path), "file", f"not valid TOML: {exc}") from None
+    task = parse_task(data, str(path), path.parent)
+    robot = task.build_robot()
+    if task.lower is not None and len(task.lower) != robot.n:
+        raise TaskFileError(
+            task.file, "limits.lower", f"must have {robot.n} entries (one per joint)"
+        )
+    return task
