@@ -1,0 +1,45 @@
+"""ftp: fault-tolerant trajectory planning for redundant robot arms.
+
+Implements Paredis & Khosla, "Fault Tolerant Task Execution through Global
+Trajectory Planning" (1996)::
+
+    import ftp
+    task = ftp.load_task("tasks/planar3r_paredis.toml")
+    plan = ftp.plan(task)
+    plan.fault_tolerant, plan.trajectory
+"""
+
+from .exceptions import (
+    FrameNotFound,
+    FtpError,
+    RobotError,
+    ShapeError,
+    TaskFileError,
+    UnreachablePath,
+)
+from .planner import Plan, PlanningProblem, plan, solve
+from .robot import Robot, load_example_robot
+from .settings import PlannerSettings
+from .task import Task, load_task, parse_task
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "__version__",
+    "FtpError",
+    "TaskFileError",
+    "RobotError",
+    "FrameNotFound",
+    "UnreachablePath",
+    "ShapeError",
+    "Robot",
+    "load_example_robot",
+    "Task",
+    "load_task",
+    "parse_task",
+    "PlannerSettings",
+    "PlanningProblem",
+    "Plan",
+    "plan",
+    "solve",
+]

@@ -125,34 +125,55 @@ class SerialChain:
         """
         q_batch = np.atleast_2d(q_batch)
         batch = q_batch.shape[0]
-        rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
-        pos = np.zeros((batch, 3))
-        origins = np.empty((self.n, batch, 3))
-        z_axes = np.empty((self.n, batch, 3))
-        sin, cos = np.sin(q_batch), np.cos(q_batch)
+        # The rotation is kept as its three columns, each stored (3, N) so that
+        # every operation runs over contiguous rows; products with the constant
+        # placements skip zero coefficients (placements are often axis-aligned).
+        cols: list[np.ndarray | None] = [None, None, None]  # None: unit column
+        pos = np.zeros((3, batch))
+        origins = np.empty((self.n, 3, batch))
+        z_axes = np.empty((self.n, 3, batch))
+        sin, cos = np.sin(q_batch.T), np.cos(q_batch.T)
         for i in range(self.n):
-            pos = pos + (rot.reshape(-1, 3) @ self._trans0[i]).reshape(batch, 3)
-            rot = (rot.reshape(-1, 3) @ self._rot0[i]).reshape(batch, 3, 3)
+            pos = pos + _combine(cols, self._trans0[i], batch)
+            cols = [_combine(cols, self._rot0[i][:, k], batch) for k in range(3)]
             origins[i] = pos
-            z_axes[i] = rot[:, :, 2]
-            c, s = cos[:, i, None], sin[:, i, None]
-            col0, col1 = rot[:, :, 0], rot[:, :, 1]
-            turned = np.empty_like(rot)
-            turned[:, :, 0] = c * col0 + s * col1
-            turned[:, :, 1] = c * col1 - s * col0
-            turned[:, :, 2] = rot[:, :, 2]
-            rot = turned
-        tip_pos = pos + (rot.reshape(-1, 3) @ self._tip_trans).reshape(batch, 3)
-        tip_rot = (rot.reshape(-1, 3) @ self._tip_rot).reshape(batch, 3, 3)
+            z_axes[i] = cols[2]
+            c, s = cos[i], sin[i]
+            x, y = cols[0], cols[1]
+            assert x is not None and y is not None
+            cols = [c * x + s * y, c * y - s * x, cols[2]]
+        tip_pos = pos + _combine(cols, self._tip_trans, batch)
+        full = [_combine(cols, self._tip_rot[:, k], batch) for k in range(3)]
+        tip_rot = np.stack(full, axis=1).transpose(2, 0, 1)
         jac = np.zeros((batch, 6, self.n))
         if jacobian:
-            lever = tip_pos[None, :, :] - origins  # (n, N, 3)
+            lever = tip_pos[None] - origins  # (n, 3, N)
             z = z_axes
-            jac[:, 0, :] = (z[..., 1] * lever[..., 2] - z[..., 2] * lever[..., 1]).T
-            jac[:, 1, :] = (z[..., 2] * lever[..., 0] - z[..., 0] * lever[..., 2]).T
-            jac[:, 2, :] = (z[..., 0] * lever[..., 1] - z[..., 1] * lever[..., 0]).T
-            jac[:, 3:, :] = z.transpose(1, 2, 0)
-        return ChainState(tip_rot, tip_pos, jac)
+            jac[:, 0, :] = (z[:, 1] * lever[:, 2] - z[:, 2] * lever[:, 1]).T
+            jac[:, 1, :] = (z[:, 2] * lever[:, 0] - z[:, 0] * lever[:, 2]).T
+            jac[:, 2, :] = (z[:, 0] * lever[:, 1] - z[:, 1] * lever[:, 0]).T
+            jac[:, 3:, :] = z.transpose(2, 1, 0)
+        return ChainState(tip_rot, tip_pos.T, jac)
+
+
+def _combine(cols: list[np.ndarray | None], coef: np.ndarray, batch: int) -> np.ndarray:
+    """:math:`\\sum_j c_j \\, col_j` for batched columns (3, N), skipping zeros.
+
+    A column given as ``None`` is the unit vector :math:`e_j` (identity
+    rotation so far), which keeps the first products free of work.
+    """
+    constant = np.zeros((3, 1))
+    out: np.ndarray | None = None
+    for j, (col, c) in enumerate(zip(cols, coef)):
+        if abs(c) < 1e-15:
+            continue
+        if col is None:
+            constant[j, 0] += c
+        else:
+            out = c * col if out is None else out + c * col
+    if out is None:
+        return np.repeat(constant, batch, axis=1)
+    return out + constant if constant.any() else out
 
 
 def _basis_z_to(axis: np.ndarray) -> np.ndarray:

@@ -24,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .linalg import gram, min_eigenvalue, solve_spd
+
 __all__ = ["DampedLeastSquares", "smallest_singular_values"]
 
 
 def smallest_singular_values(jacobians: np.ndarray) -> np.ndarray:
     """Smallest singular value of each (m, k) matrix in a batch (N, m, k), m <= k."""
-    gram = jacobians @ np.transpose(jacobians, (0, 2, 1))
-    eig = np.linalg.eigvalsh(gram)[:, 0]
-    return np.sqrt(np.clip(eig, 0.0, None))
+    return np.sqrt(np.clip(min_eigenvalue(gram(jacobians)), 0.0, None))
 
 
 @dataclass(frozen=True)
@@ -52,20 +52,34 @@ class DampedLeastSquares:
     gain: float = 50.0
     nullspace_gain: float = 5.0
 
+    def _damping(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Damping :math:`\\lambda^2` (N,) and :math:`\\sigma_{min}` (N,) from Gram matrices."""
+        sigma2 = np.clip(min_eigenvalue(g), 0.0, None)
+        eps2 = self.threshold**2
+        lam2 = np.where(sigma2 < eps2, self.damping**2 * (1.0 - sigma2 / eps2), 0.0)
+        return lam2, np.sqrt(sigma2)
+
+    def apply_inverse(self, jacobians: np.ndarray, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:math:`J^* c` for a batch, and :math:`\\sigma_{min}(J)`.
+
+        Args:
+            jacobians: Task Jacobians (N, m, n) (locked columns already zeroed).
+            command: Task-space commands (N, m).
+
+        Returns:
+            ``(J^* c (N, n), smallest singular values (N,))``.
+        """
+        g = gram(jacobians)
+        lam2, sigma = self._damping(g)
+        g = g + lam2[:, None, None] * np.eye(g.shape[1])
+        return np.einsum("nji,nj->ni", jacobians, solve_spd(g, command)), sigma
+
     def inverse(self, jacobians: np.ndarray) -> np.ndarray:
         """Singularity-robust inverses (N, n, m) of task Jacobians (N, m, n)."""
-        m = jacobians.shape[1]
-        gram = jacobians @ np.transpose(jacobians, (0, 2, 1))
-        sigma2 = np.clip(np.linalg.eigvalsh(gram)[:, 0], 0.0, None)
-        eps2 = self.threshold**2
-        lam2 = np.where(
-            sigma2 < eps2, self.damping**2 * (1.0 - sigma2 / eps2), 0.0
-        )
-        damped = gram + lam2[:, None, None] * np.eye(m)
-        # J^T (J J^T + lambda^2 I)^{-1}: solve instead of inverting.
-        return np.transpose(
-            np.linalg.solve(damped, jacobians), (0, 2, 1)
-        )
+        g = gram(jacobians)
+        lam2, _ = self._damping(g)
+        damped = g + lam2[:, None, None] * np.eye(g.shape[1])
+        return np.transpose(np.linalg.solve(damped, jacobians), (0, 2, 1))
 
     @staticmethod
     def lock(jacobians: np.ndarray, locked: np.ndarray | None) -> np.ndarray:
@@ -77,8 +91,26 @@ class DampedLeastSquares:
         """
         if locked is None:
             return jacobians
-        mask = np.broadcast_to(~np.asarray(locked, dtype=bool), (len(jacobians), jacobians.shape[2]))
-        return jacobians * mask[:, None, :]
+        keep = ~np.broadcast_to(np.asarray(locked, dtype=bool), (len(jacobians), jacobians.shape[2]))
+        return jacobians * keep[:, None, :]
+
+    def step(
+        self,
+        jacobians: np.ndarray,
+        task_error: np.ndarray,
+        locked: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One discrete step :math:`\\Delta\\theta = J^* e` (gain 1, no null space).
+
+        This is :meth:`velocity` integrated over one sub-step ``dt`` with
+        :math:`\\alpha = 1/dt`, the form the planner uses to trace alternate
+        trajectories of a non-redundant reduced arm.
+
+        Returns:
+            ``(joint steps (N, n) [rad], sigma_min of the locked Jacobian (N,))``.
+        """
+        jac = self.lock(jacobians, locked)
+        return self.apply_inverse(jac, task_error)
 
     def velocity(
         self,
@@ -88,7 +120,6 @@ class DampedLeastSquares:
         q: np.ndarray | None = None,
         q_reference: np.ndarray | None = None,
         locked: np.ndarray | None = None,
-        gain: float | None = None,
     ) -> np.ndarray:
         """Joint velocities [rad/s] of eq. (8) for a batch.
 
@@ -99,21 +130,18 @@ class DampedLeastSquares:
             q: Current postures (N, n), needed for the null-space term.
             q_reference: Planned postures :math:`\\theta_{ft}` (N, n).
             locked: Locked-joint mask (N, n) or (n,).
-            gain: Overrides :attr:`gain` (the planner uses ``1/dt``).
 
         Returns:
             Joint velocities (N, n); exactly zero for locked joints.
         """
-        alpha = self.gain if gain is None else gain
         jac = self.lock(jacobians, locked)
-        inv = self.inverse(jac)
-        command = alpha * task_error
+        command = self.gain * task_error
         if task_velocity is not None:
             command = command + task_velocity
-        qdot = np.einsum("nij,nj->ni", inv, command)
+        qdot, _ = self.apply_inverse(jac, command)
         if q is not None and q_reference is not None and self.nullspace_gain > 0:
             n = jac.shape[2]
-            projector = np.eye(n) - inv @ jac
+            projector = np.eye(n) - self.inverse(jac) @ jac
             diff = np.arctan2(np.sin(q_reference - q), np.cos(q_reference - q))
             qdot = qdot + self.nullspace_gain * np.einsum("nij,nj->ni", projector, diff)
         if locked is not None:

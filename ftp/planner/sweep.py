@@ -15,18 +15,23 @@ is tolerant when its value is at least 1/2.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..exceptions import UnreachablePath
-from ..preimage import Preimage, continue_preimage, find_preimage, project
+from ..preimage import Preimage, continue_preimage, find_preimage
 from ..resolution import smallest_singular_values
 from .problem import PlanningProblem
 
-__all__ = ["StepSets", "compute_preimages", "sweep_tolerant_sets", "feasibility"]
+__all__ = [
+    "StepSets",
+    "compute_preimages",
+    "sweep_tolerant_sets",
+    "feasibility",
+    "trace_alternate",
+]
 
 Progress = Callable[[str, int, int], None]
 
@@ -128,12 +133,12 @@ def trace_alternate(
     sub_times = np.linspace(t0, t1, settings.substeps + 1)[1:]
     q = postures.copy()
     ok = np.ones(len(q), dtype=bool)
-    targets = list(path.position(sub_times)) + [problem.targets[k + 1]] * 2
+    targets = [*path.position(sub_times), problem.targets[k + 1]]
     for target in targets:
         err, jac = problem.kmap.error_and_jacobian(q, target)
-        reduced = law.lock(jac, locked)
-        ok &= smallest_singular_values(reduced) >= settings.sigma_min
-        q = q + law.velocity(jac, err, locked=locked, gain=1.0)
+        dq, sigma = law.step(jac, err, locked)
+        ok &= sigma >= settings.sigma_min
+        q = q + dq
         ok &= robot.within_limits(q)
     err, _ = problem.kmap.error_and_jacobian(q, problem.targets[k + 1], jacobian=False)
     ok &= np.linalg.norm(err, axis=1) < 1e-6
@@ -182,12 +187,3 @@ def sweep_tolerant_sets(
             progress("tolerant sets", last - k + 1, problem.steps)
     return [s for s in sets if s is not None], evaluated
 
-
-def timed(fn: Callable[[], object]) -> tuple[object, float]:
-    """Run ``fn`` and return its result with the wall time [s]."""
-    start = time.perf_counter()
-    out = fn()
-    return out, time.perf_counter() - start
-
-
-__all__ += ["trace_alternate", "project"]

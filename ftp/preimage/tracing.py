@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kinematics import SerialChain
+from ..linalg import gram, solve_spd
 from ..task_space import TaskSpace
 from .polyline import Preimage, resample, wrap
 
@@ -50,8 +51,9 @@ class KinematicMap:
 
 
 def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) -> np.ndarray:
-    gram = jac @ np.transpose(jac, (0, 2, 1)) + damping * np.eye(jac.shape[1])
-    return np.einsum("nji,nj->ni", jac, np.linalg.solve(gram, err[..., None])[..., 0])
+    """:math:`J^T (J J^T + \\mu I)^{-1} e` for a batch."""
+    g = gram(jac) + damping * np.eye(jac.shape[1])
+    return np.einsum("nji,nj->ni", jac, solve_spd(g, err))
 
 
 def project(
@@ -190,11 +192,13 @@ def continue_preimage(
     spacing: float,
     rng: np.random.Generator,
     probes: int = 8,
+    probe_iterations: int = 30,
 ) -> Preimage | None:
     """Carry :math:`\\Sigma(p_k)` to :math:`\\Sigma(p_{k+1})` by least-norm motion.
 
-    Every sample is projected onto the new point, each component is resampled
-    from its (moved) first sample, and a few random probes check that no new
+    Each component is resampled at uniform arc length from its first sample
+    (which carries the parameter origin along the path) and every sample is
+    projected onto the new point; a few random probes check that no new
     component appeared.
 
     Returns:
@@ -202,25 +206,21 @@ def continue_preimage(
         sample failed to converge, a component tore, or a probe found a
         component that is not covered); the caller then searches afresh.
     """
-    moved, ok = project(kmap, previous.postures, target, iterations=6)
-    if not ok.all():
-        return None
     loops = []
     for c in range(previous.n_components):
-        part = moved[previous.offsets[c] : previous.offsets[c + 1]]
         closed = bool(previous.closed[c])
-        gaps = np.linalg.norm(wrap(np.diff(part, axis=0, append=part[:1] if closed else None)), axis=1)
-        if gaps.size and gaps.max() > 4.0 * spacing:
-            return None
-        loop = resample(part, closed, spacing)
-        loop, ok = project(kmap, loop, target, iterations=4)
+        part = resample(previous.component(c), closed, spacing)
+        moved, ok = project(kmap, part, target, iterations=6)
         if not ok.all():
             return None
-        loops.append(loop)
+        steps = np.diff(moved, axis=0, append=moved[:1]) if closed else np.diff(moved, axis=0)
+        if np.linalg.norm(wrap(steps), axis=1).max() > 2.0 * spacing:
+            return None
+        loops.append(moved)
     result = Preimage.from_loops(loops, list(previous.closed))
     if probes:
         starts = rng.uniform(-np.pi, np.pi, (probes, kmap.n))
-        on, ok = project(kmap, starts, target, iterations=40)
+        on, ok = project(kmap, starts, target, iterations=probe_iterations)
         if ok.any():
             dist, _ = result.nearest(on[ok])
             if np.any(dist > 2.0 * spacing + 1e-6):

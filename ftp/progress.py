@@ -1,0 +1,30 @@
+"""Progress reporting: a tqdm bar per planner phase, on standard error."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+from tqdm import tqdm
+
+__all__ = ["progress_bar"]
+
+
+def progress_bar(enabled: bool = True) -> tuple[Callable[[str, int, int], None], Callable[[], None]]:
+    """A ``progress(phase, done, total)`` callback and a ``close()`` function."""
+    bars: dict[str, tqdm] = {}
+
+    def progress(phase: str, done: int, total: int) -> None:
+        if not enabled:
+            return
+        bar = bars.get(phase)
+        if bar is None:
+            bar = bars[phase] = tqdm(total=total, desc=f"{phase:>14}", unit="step", leave=True)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    def close() -> None:
+        for bar in bars.values():
+            bar.close()
+
+    return progress, close

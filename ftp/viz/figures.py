@@ -1,0 +1,174 @@
+"""Matplotlib figures of a plan, after the paper's Figures 5-10.
+
+The (t, alpha) plane unrolls the preimages: abscissa the path time, ordinate
+the preimage parameter alpha (arc-length fraction along a component, in
+[0, 2 pi); component c is drawn in the band [2 pi c, 2 pi (c + 1))). Colours as
+in the paper: dark grey outside S, light grey in S but not tolerant, white
+tolerant (or acceptable).
+"""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import ListedColormap  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from ..planner import Plan  # noqa: E402
+
+__all__ = [
+    "figure_tolerant_sets",
+    "figure_acceptable_set",
+    "figure_graph",
+    "figure_joint_trajectories",
+    "plan_figures",
+]
+
+_CMAP = ListedColormap(["#4d4d4d", "#bfbfbf", "#ffffff"])
+_BINS = 360
+
+
+def _status_image(plan: Plan, status_of_step) -> tuple[np.ndarray, int]:  # type: ignore[no-untyped-def]
+    """Image (bins * components, P) of a per-sample status in {0, 1, 2}."""
+    comps = max(s.preimage.n_components for s in plan.sets)
+    image = np.full((_BINS * comps, len(plan.sets)), np.nan)
+    for k, sets in enumerate(plan.sets):
+        pre = sets.preimage
+        status = status_of_step(sets)
+        rows = (pre.alpha / (2 * np.pi) * _BINS).astype(int).clip(0, _BINS - 1)
+        rows = rows + _BINS * pre.component_of
+        order = np.argsort(rows)
+        image[rows[order], k] = status[order]
+        # fill bins that no sample hit (coarse sampling) from their neighbour
+        col = image[:, k]
+        valid = ~np.isnan(col)
+        if valid.any():
+            idx = np.where(valid, np.arange(len(col)), 0)
+            np.maximum.accumulate(idx, out=idx)
+            col[~valid] = col[idx[~valid]]
+    return image, comps
+
+
+def _draw_plane(ax, plan: Plan, image: np.ndarray, comps: int, title: str) -> None:  # type: ignore[no-untyped-def]
+    t0, t1 = plan.times[0], plan.times[-1]
+    ax.imshow(
+        image, origin="lower", aspect="auto", cmap=_CMAP, vmin=0, vmax=2,
+        extent=(t0, t1, 0, 2 * np.pi * comps), interpolation="nearest",
+    )
+    ax.set_title(title, fontsize=10)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"preimage parameter $\alpha$ [rad]")
+    for c in range(1, comps):
+        ax.axhline(2 * np.pi * c, color="k", lw=0.8)
+
+
+def figure_tolerant_sets(plan: Plan) -> Figure:
+    """Figures 5-7: the tolerant set F_j of each joint on the (t, alpha) plane."""
+    n = len(plan.joint_names)
+    fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), sharey=True, squeeze=False)
+    for j, name in enumerate(plan.joint_names):
+        image, comps = _status_image(
+            plan, lambda s, j=j: s.in_s[j].astype(int) + s.tolerant[j].astype(int)
+        )
+        _draw_plane(axes[0, j], plan, image, comps, f"$F_{j + 1}$: tolerant to a failure of {name}")
+    fig.tight_layout()
+    return fig
+
+
+def _trajectory_alpha(plan: Plan) -> np.ndarray:
+    """Alpha (plus component band offset) of each trajectory posture."""
+    assert plan.trajectory is not None
+    out = np.empty(len(plan.times))
+    for k, sets in enumerate(plan.sets):
+        pre = sets.preimage
+        a, b, s, _ = pre.locate(plan.trajectory[k : k + 1])
+        alpha_a, alpha_b = pre.alpha[a[0]], pre.alpha[b[0]]
+        if alpha_b < alpha_a - np.pi:
+            alpha_b += 2 * np.pi
+        value = ((1 - s[0]) * alpha_a + s[0] * alpha_b) % (2 * np.pi)
+        out[k] = value + 2 * np.pi * pre.component_of[a[0]]
+    return out
+
+
+def figure_acceptable_set(plan: Plan) -> Figure:
+    """Figure 8: the acceptable set A and the chosen trajectory (dashed)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    image, comps = _status_image(
+        plan, lambda s: np.where(s.acceptable, 2, np.where(s.in_s.all(axis=0), 1, 0))
+    )
+    title = "acceptable set $A = \\cap_j F_j$"
+    title += "" if plan.fault_tolerant else " (no fault-tolerant trajectory)"
+    _draw_plane(ax, plan, image, comps, title)
+    if plan.trajectory is not None:
+        alpha = _trajectory_alpha(plan)
+        jumps = np.abs(np.diff(alpha)) > np.pi
+        alpha_plot = alpha.copy()
+        alpha_plot[1:][jumps] = np.nan
+        ax.plot(plan.times, alpha_plot, "k--", lw=1.5, label="fault-tolerant trajectory")
+        ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def figure_graph(plan: Plan) -> Figure:
+    """Figure 9: region connectivity graph laid out by step."""
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    pos = {}
+    for k, regions in enumerate(plan.regions):
+        for r in regions:
+            pos[(k, r.index)] = (plan.times[k], r.index)
+    for a, b in plan.graph.edges():
+        xa, ya = pos[a]
+        xb, yb = pos[b]
+        ax.plot([xa, xb], [ya, yb], color="0.6", lw=0.8)
+    if pos:
+        xs, ys = zip(*pos.values())
+        ax.scatter(xs, ys, s=6, color="0.3", zorder=3)
+    if plan.region_path:
+        xs, ys = zip(*(pos[v] for v in plan.region_path))
+        ax.plot(xs, ys, color="C3", lw=2, label="region sequence used")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("region index $i$ of $R_i^{t_k}$")
+    ax.set_title("connectivity graph of the regions of acceptable postures", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def figure_joint_trajectories(plan: Plan) -> Figure:
+    """Figure 10: the fault-tolerant trajectory of each joint [deg]."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    if plan.trajectory is not None:
+        for j, name in enumerate(plan.joint_names):
+            ax.plot(plan.times, np.rad2deg(plan.trajectory[:, j]), label=name)
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no fault-tolerant trajectory", ha="center", transform=ax.transAxes)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"$\theta_j$ [deg]")
+    ax.set_title("fault-tolerant joint trajectories", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def _png(fig: Figure) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def plan_figures(plan: Plan) -> dict[str, bytes]:
+    """All figures of a plan as PNG bytes, by file name."""
+    return {
+        "tolerant_sets.png": _png(figure_tolerant_sets(plan)),
+        "acceptable_set.png": _png(figure_acceptable_set(plan)),
+        "graph.png": _png(figure_graph(plan)),
+        "joints.png": _png(figure_joint_trajectories(plan)),
+    }
