@@ -32,7 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("task", type=Path)
     plan = sub.add_parser("plan", help="plan a fault-tolerant trajectory")
     plan.add_argument("task", type=Path)
-    plan.add_argument("--out", type=Path, default=None, help="result directory (default out/<task>)")
+    plan.add_argument(
+        "--out", type=Path, default=None, help="result directory (default out/<task>)"
+    )
     plan.add_argument("--steps", type=int, default=None, help="path samples P (overrides the task)")
     plan.add_argument("--spacing", type=float, default=None, help="preimage spacing [deg]")
     plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

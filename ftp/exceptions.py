@@ -84,9 +84,7 @@ class UnreachablePath(TaskFileError):
         point: That point, in task coordinates.
     """
 
-    def __init__(
-        self, file: str | Path | None, time: float, point: Iterable[float]
-    ) -> None:
+    def __init__(self, file: str | Path | None, time: float, point: Iterable[float]) -> None:
         self.time = float(time)
         self.point = [float(x) for x in point]
         pretty = ", ".join(f"{x:.4g}" for x in self.point)

@@ -131,9 +131,7 @@ class CirclePath(Path):
         """Task coordinates at time(s) ``t`` [s] -> (..., d) [m]."""
         c3, u, v, d = self._frame()
         phi = 2 * np.pi * self.turns * np.asarray(t, dtype=float) / self.duration
-        pts = c3 + self.radius * (
-            np.cos(phi)[..., None] * u + np.sin(phi)[..., None] * v
-        )
+        pts = c3 + self.radius * (np.cos(phi)[..., None] * u + np.sin(phi)[..., None] * v)
         return pts[..., :d]
 
     def velocity(self, t: np.ndarray | float) -> np.ndarray:
@@ -141,7 +139,5 @@ class CirclePath(Path):
         c3, u, v, d = self._frame()
         w = 2 * np.pi * self.turns / self.duration
         phi = w * np.asarray(t, dtype=float)
-        vel = self.radius * w * (
-            -np.sin(phi)[..., None] * u + np.cos(phi)[..., None] * v
-        )
+        vel = self.radius * w * (-np.sin(phi)[..., None] * u + np.cos(phi)[..., None] * v)
         return vel[..., :d]

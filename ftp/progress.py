@@ -9,7 +9,9 @@ from tqdm import tqdm
 __all__ = ["progress_bar"]
 
 
-def progress_bar(enabled: bool = True) -> tuple[Callable[[str, int, int], None], Callable[[], None]]:
+def progress_bar(
+    enabled: bool = True,
+) -> tuple[Callable[[str, int, int], None], Callable[[], None]]:
     """A ``progress(phase, done, total)`` callback and a ``close()`` function."""
     bars: dict[str, tqdm] = {}
 

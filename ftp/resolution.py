@@ -59,7 +59,9 @@ class DampedLeastSquares:
         lam2 = np.where(sigma2 < eps2, self.damping**2 * (1.0 - sigma2 / eps2), 0.0)
         return lam2, np.sqrt(sigma2)
 
-    def apply_inverse(self, jacobians: np.ndarray, command: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def apply_inverse(
+        self, jacobians: np.ndarray, command: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """:math:`J^* c` for a batch, and :math:`\\sigma_{min}(J)`.
 
         Args:
@@ -91,7 +93,9 @@ class DampedLeastSquares:
         """
         if locked is None:
             return jacobians
-        keep = ~np.broadcast_to(np.asarray(locked, dtype=bool), (len(jacobians), jacobians.shape[2]))
+        keep = ~np.broadcast_to(
+            np.asarray(locked, dtype=bool), (len(jacobians), jacobians.shape[2])
+        )
         return jacobians * keep[:, None, :]
 
     def step(

@@ -49,8 +49,10 @@ def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
 
 
 def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Path]:
-    """Write ``trajectory.csv`` (when found), ``summary.json``, ``plan.npz``
-    and the PNG figures into ``out_dir``, atomically.
+    """Write the plan's result files into ``out_dir``, atomically.
+
+    Files: ``trajectory.csv`` (when one was found), ``summary.json``,
+    ``plan.npz`` and the PNG figures.
 
     Returns:
         The files written.

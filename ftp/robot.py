@@ -162,9 +162,7 @@ class Robot:
         return cls(model, collision, tip, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
-    def from_xacro(
-        cls, path: str | Path, tip: str, **kwargs: object
-    ) -> Robot:
+    def from_xacro(cls, path: str | Path, tip: str, **kwargs: object) -> Robot:
         """Build from a xacro file, expanded with xacrodoc (no ROS needed).
 
         Raises:
@@ -234,8 +232,12 @@ class Robot:
         q = _check_batch("q", q, self.n)[0]
         return bool(
             pin.computeCollisions(
-                self.model, self.data, self.collision_model, self.collision_data,
-                q, True,
+                self.model,
+                self.data,
+                self.collision_model,
+                self.collision_data,
+                q,
+                True,
             )
         )
 
@@ -244,9 +246,7 @@ class Robot:
         q = _check_batch("q", q, self.n)[0]
         if not self.collision_model.collisionPairs:
             return float("inf")
-        pin.computeDistances(
-            self.model, self.data, self.collision_model, self.collision_data, q
-        )
+        pin.computeDistances(self.model, self.data, self.collision_model, self.collision_data, q)
         return float(min(r.min_distance for r in self.collision_data.distanceResults))
 
     # -- batches --------------------------------------------------------------
@@ -270,9 +270,7 @@ class Robot:
     def within_limits(self, q_batch: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """Whether each posture (N, n) respects the joint limits -> (N,)."""
         q_batch = _check_batch("Q", q_batch, self.n)
-        return np.all(
-            (q_batch >= self.lower - tol) & (q_batch <= self.upper + tol), axis=1
-        )
+        return np.all((q_batch >= self.lower - tol) & (q_batch <= self.upper + tol), axis=1)
 
     def collisions(self, q_batch: np.ndarray) -> np.ndarray:
         """Collision status (N,) of a batch, in one Pinocchio call.
@@ -287,9 +285,7 @@ class Robot:
             for gdata in self._pool.getGeometryDatas():
                 self._set_margins(gdata)
         q_cols = np.asfortranarray(q_batch.T)
-        return np.asarray(
-            pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool
-        )
+        return np.asarray(pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool)
 
     # -- internals ------------------------------------------------------------
 
@@ -348,9 +344,7 @@ def load_example_robot(name: str, tip: str, **kwargs: object) -> Robot:
 
     names = sorted(erd.robots_loader.ROBOTS)
     if name not in names:
-        raise RobotError(
-            f"unknown example-robot-data model {name!r} (valid: {', '.join(names)})"
-        )
+        raise RobotError(f"unknown example-robot-data model {name!r} (valid: {', '.join(names)})")
     wrapper = erd.load(name)
     model, collision = wrapper.model, wrapper.collision_model
     if not model.existFrame(tip):

@@ -41,7 +41,8 @@ from scipy.spatial.transform import Rotation
 
 from .exceptions import FtpError, RobotError, TaskFileError
 from .obstacles import OBSTACLE_KINDS, Obstacle
-from .path import CirclePath, Path as CartesianPath, PolylinePath
+from .path import CirclePath, PolylinePath
+from .path import Path as CartesianPath
 from .robot import Robot, load_example_robot
 from .settings import PlannerSettings
 from .task_space import TASK_SPACES
@@ -282,7 +283,7 @@ def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:
     return CirclePath(center, radius, normal, start, duration, turns)
 
 
-_OBSTACLE_KEYS = {
+_OBSTACLE_KEYS: dict[str, dict[str, tuple[int, ...] | None]] = {
     "sphere": {"center": (3,), "radius": None},
     "cylinder": {"center": (3,), "radius": None, "axis": (3,), "length": None},
     "box": {"center": (3,), "size": (3,)},
@@ -352,7 +353,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         rpy = t.array("rpy_deg", (3,), [0.0, 0.0, 0.0])
         rotation = Rotation.from_euler("xyz", rpy, degrees=True).as_matrix()
     elif t.has("rpy_deg"):
-        raise t.error("rpy_deg", "only applies to space = \"pose\"")
+        raise t.error("rpy_deg", 'only applies to space = "pose"')
     dim = 2 if space == "xy" else 3
     path = _parse_path(top.subtable("path"), dim, duration)
     raw_obstacles = top.get("obstacles", [])

@@ -14,9 +14,7 @@ __all__ = ["build_graph", "search", "Blocking", "diagnose"]
 START, GOAL = "start", "goal"
 
 
-def build_graph(
-    regions: list[list[Region]], links: list[dict[tuple[int, int], int]]
-) -> nx.DiGraph:
+def build_graph(regions: list[list[Region]], links: list[dict[tuple[int, int], int]]) -> nx.DiGraph:
     """Directed graph with a node ``(k, i)`` per region and an edge per link.
 
     Edge weights favour large regions: entering region ``v`` costs
@@ -26,8 +24,11 @@ def build_graph(
     for step_regions in regions:
         for r in step_regions:
             graph.add_node(
-                (r.step, r.index), step=r.step, size=r.size,
-                component=r.component, whole_loop=r.whole_loop,
+                (r.step, r.index),
+                step=r.step,
+                size=r.size,
+                component=r.component,
+                whole_loop=r.whole_loop,
             )
     for k, step_links in enumerate(links):
         for (i, j), count in step_links.items():

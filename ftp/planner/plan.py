@@ -86,9 +86,9 @@ class Plan:
         assert traj is not None and self.region_path is not None
         if traj.shape[0] != len(self.times):
             problems.append(f"trajectory has {traj.shape[0]} rows, expected {len(self.times)}")
-        for a, b in zip(self.region_path[:-1], self.region_path[1:]):
-            if not self.graph.has_edge(a, b):
-                problems.append(f"regions {a} and {b} are not linked")
+        for before, after in zip(self.region_path[:-1], self.region_path[1:]):
+            if not self.graph.has_edge(before, after):
+                problems.append(f"regions {before} and {after} are not linked")
         for k, sets in enumerate(self.sets):
             a, b, s, dist = sets.preimage.locate(wrap(traj[k : k + 1]))
             acc = sets.acceptable
@@ -97,7 +97,9 @@ class Plan:
         if problem is not None:
             err, _ = problem.kmap.error_and_jacobian(wrap(traj), problem.targets[0], jacobian=False)
             for k in range(len(traj)):
-                e, _ = problem.kmap.error_and_jacobian(traj[k : k + 1], problem.targets[k], jacobian=False)
+                e, _ = problem.kmap.error_and_jacobian(
+                    traj[k : k + 1], problem.targets[k], jacobian=False
+                )
                 if np.linalg.norm(e) > 1e-6:
                     problems.append(f"step {k}: tip is {np.linalg.norm(e):.2e} m off the path")
         return problems
@@ -148,7 +150,9 @@ def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
     regions = [find_regions(k, s) for k, s in enumerate(sets)]
     labels = [region_labels(s.preimage.size, r) for s, r in zip(sets, regions)]
     links = [
-        link_regions(problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures)
+        link_regions(
+            problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures
+        )
         for k in range(problem.steps - 1)
     ]
     graph = build_graph(regions, links)
@@ -194,7 +198,9 @@ def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
     )
 
 
-def plan(task: Task, settings: PlannerSettings | None = None, progress: Progress | None = None) -> Plan:
+def plan(
+    task: Task, settings: PlannerSettings | None = None, progress: Progress | None = None
+) -> Plan:
     """Plan a fault-tolerant trajectory for a task.
 
     Args:

@@ -62,16 +62,14 @@ def _runs(mask: np.ndarray, closed: bool) -> list[tuple[np.ndarray, bool]]:
     rolled = np.roll(mask, -shift)
     padded = np.concatenate([[False], rolled, [False]]).astype(int)
     edges = np.flatnonzero(np.diff(padded))
-    return [
-        ((np.arange(a, b) + shift) % size, False) for a, b in zip(edges[::2], edges[1::2])
-    ]
+    return [((np.arange(a, b) + shift) % size, False) for a, b in zip(edges[::2], edges[1::2])]
 
 
 def find_regions(step: int, sets: StepSets) -> list[Region]:
     """Group the acceptable samples of one step into regions."""
     pre = sets.preimage
     acceptable = sets.acceptable
-    regions = []
+    regions: list[Region] = []
     for c in range(pre.n_components):
         lo, hi = pre.offsets[c], pre.offsets[c + 1]
         for local, whole in _runs(acceptable[lo:hi], bool(pre.closed[c])):

@@ -60,7 +60,7 @@ class StepSets:
     @property
     def acceptable(self) -> np.ndarray:
         """:math:`A = \\cap_j F_j` membership (N,)."""
-        return self.tolerant.all(axis=0)
+        return np.asarray(self.tolerant.all(axis=0))
 
 
 def compute_preimages(problem: PlanningProblem, progress: Progress | None = None) -> list[Preimage]:
@@ -80,7 +80,12 @@ def compute_preimages(problem: PlanningProblem, progress: Progress | None = None
             pre = continue_preimage(result[-1], problem.kmap, target, spacing, rng)
         if pre is None:
             pre = find_preimage(
-                problem.kmap, target, spacing, rng, settings.seeds, trace_step,
+                problem.kmap,
+                target,
+                spacing,
+                rng,
+                settings.seeds,
+                trace_step,
                 reference=result[-1] if result else None,
             )
         if pre is None:
@@ -186,4 +191,3 @@ def sweep_tolerant_sets(
         if progress:
             progress("tolerant sets", last - k + 1, problem.steps)
     return [s for s in sets if s is not None], evaluated
-

@@ -133,7 +133,7 @@ def _orient_like(loop: np.ndarray, reference: Preimage | None) -> np.ndarray:
     d = np.linalg.norm(wrap(loop[:, None, :] - origins[None]), axis=2)
     i, c = np.unravel_index(np.argmin(d), d.shape)
     loop = np.roll(loop, -i, axis=0)
-    ref = reference.component(c)
+    ref = reference.component(int(c))
     if len(ref) > 1 and len(loop) > 1 and wrap(loop[1] - loop[0]) @ wrap(ref[1] - ref[0]) < 0:
         loop = np.vstack([loop[:1], loop[:0:-1]])
     return loop

@@ -10,16 +10,19 @@ tolerant (or acceptable).
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
+from functools import partial
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from ..planner import Plan  # noqa: E402
+from ..planner import Plan, StepSets  # noqa: E402
 
 __all__ = [
     "figure_tolerant_sets",
@@ -33,7 +36,9 @@ _CMAP = ListedColormap(["#4d4d4d", "#bfbfbf", "#ffffff"])
 _BINS = 360
 
 
-def _status_image(plan: Plan, status_of_step) -> tuple[np.ndarray, int]:  # type: ignore[no-untyped-def]
+def _status_image(
+    plan: Plan, status_of_step: Callable[[StepSets], np.ndarray]
+) -> tuple[np.ndarray, int]:
     """Image (bins * components, P) of a per-sample status in {0, 1, 2}."""
     comps = max(s.preimage.n_components for s in plan.sets)
     image = np.full((_BINS * comps, len(plan.sets)), np.nan)
@@ -54,11 +59,17 @@ def _status_image(plan: Plan, status_of_step) -> tuple[np.ndarray, int]:  # type
     return image, comps
 
 
-def _draw_plane(ax, plan: Plan, image: np.ndarray, comps: int, title: str) -> None:  # type: ignore[no-untyped-def]
+def _draw_plane(ax: Axes, plan: Plan, image: np.ndarray, comps: int, title: str) -> None:
     t0, t1 = plan.times[0], plan.times[-1]
     ax.imshow(
-        image, origin="lower", aspect="auto", cmap=_CMAP, vmin=0, vmax=2,
-        extent=(t0, t1, 0, 2 * np.pi * comps), interpolation="nearest",
+        image,
+        origin="lower",
+        aspect="auto",
+        cmap=_CMAP,
+        vmin=0,
+        vmax=2,
+        extent=(t0, t1, 0, 2 * np.pi * comps),
+        interpolation="nearest",
     )
     ax.set_title(title, fontsize=10)
     ax.set_xlabel("t [s]")
@@ -67,14 +78,17 @@ def _draw_plane(ax, plan: Plan, image: np.ndarray, comps: int, title: str) -> No
         ax.axhline(2 * np.pi * c, color="k", lw=0.8)
 
 
+def _tolerant_status(sets: StepSets, joint: int) -> np.ndarray:
+    """0 outside S, 1 in S but not tolerant, 2 tolerant to a failure of ``joint``."""
+    return np.asarray(sets.in_s[joint].astype(int) + sets.tolerant[joint].astype(int))
+
+
 def figure_tolerant_sets(plan: Plan) -> Figure:
     """Figures 5-7: the tolerant set F_j of each joint on the (t, alpha) plane."""
     n = len(plan.joint_names)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), sharey=True, squeeze=False)
     for j, name in enumerate(plan.joint_names):
-        image, comps = _status_image(
-            plan, lambda s, j=j: s.in_s[j].astype(int) + s.tolerant[j].astype(int)
-        )
+        image, comps = _status_image(plan, partial(_tolerant_status, joint=j))
         _draw_plane(axes[0, j], plan, image, comps, f"$F_{j + 1}$: tolerant to a failure of {name}")
     fig.tight_layout()
     return fig
