@@ -1,0 +1,31 @@
+"""Shared fixtures: small named problems with known results."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+import ftp
+
+ROOT = Path(__file__).resolve().parent.parent
+TASKS = ROOT / "tasks"
+ROBOTS = ROOT / "robots"
+
+
+@pytest.fixture(scope="session")
+def planar_task() -> ftp.Task:
+    """The paper's Section 5 task (reconstructed path), as shipped."""
+    return ftp.load_task(TASKS / "planar3r_paredis.toml")
+
+
+@pytest.fixture(scope="session")
+def planar_plan(planar_task: ftp.Task) -> ftp.Plan:
+    """The demo plan at the default resolution (P = 200, 0.5 deg)."""
+    return ftp.plan(planar_task)
+
+
+@pytest.fixture(scope="session")
+def planar_robot(planar_task: ftp.Task) -> ftp.Robot:
+    """The planar 3R arm with the task's limits and obstacle."""
+    return planar_task.build_robot()
