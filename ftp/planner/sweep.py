@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import UnreachablePath
-from ..preimage import Preimage, continue_preimage, find_preimage
+from ..preimage import Preimage, continue_preimage, find_preimage, wrap
 from ..resolution import smallest_singular_values
 from .problem import PlanningProblem
 
@@ -150,6 +150,25 @@ def trace_alternate(
     return q, ok
 
 
+def _landing_value(
+    preimage: Preimage, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Membership value at the landing postures of alternate trajectories.
+
+    The landing point is located on its polyline segment and the value
+    interpolated there. It counts as landed only when it is within two
+    spacings of the polyline and the located point keeps the locked angle
+    (to a quarter spacing): a lookup that slid to a nearby part of the curve
+    with another locked angle is rejected rather than trusted.
+    """
+    a, b, s, dist = preimage.locate(ends)
+    qa, qb = preimage.postures[a, joint], preimage.postures[b, joint]
+    located = qa + s * wrap(qb - qa)
+    keeps_angle = np.abs(wrap(located - ends[:, joint])) < 0.25 * spacing
+    value = (1.0 - s) * values[a] + s * values[b]
+    return value, (dist < 2.0 * spacing) & keeps_angle
+
+
 def sweep_tolerant_sets(
     problem: PlanningProblem,
     preimages: list[Preimage],
@@ -178,13 +197,14 @@ def sweep_tolerant_sets(
             locked = np.repeat(eye, count, axis=0)
             ends, ok = trace_alternate(problem, starts, locked, k)
             value = np.empty(n * count)
-            dist = np.empty(n * count)
+            landed = np.empty(n * count, dtype=bool)
+            nxt_pre = preimages[k + 1]
             for j in range(n):
                 block = slice(j * count, (j + 1) * count)
-                value[block], dist[block] = preimages[k + 1].interpolate(
-                    nxt.tolerance[j], ends[block]
+                value[block], landed[block] = _landing_value(
+                    nxt_pre, nxt.tolerance[j], ends[block], j, problem.spacing
                 )
-            landed = ok & (dist < 2.0 * problem.spacing)
+            landed &= ok
             tolerance = in_s * np.where(landed, value, 0.0).reshape(n, count)
             evaluated += n * count
         sets[k] = StepSets(pre, in_s, tolerance)

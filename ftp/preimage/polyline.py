@@ -21,6 +21,13 @@ __all__ = ["Preimage", "wrap"]
 TWO_PI = 2.0 * np.pi
 
 
+def _box(angles: np.ndarray) -> np.ndarray:
+    """Angles mapped into the periodic box [0, 2 pi) of the k-d tree."""
+    out = np.mod(angles, TWO_PI)
+    out[out >= TWO_PI] = 0.0  # mod can round up to exactly 2 pi
+    return out
+
+
 def wrap(angles: np.ndarray) -> np.ndarray:
     """Wrap angles [rad] into :math:`[-\\pi, \\pi)`."""
     return (np.asarray(angles) + np.pi) % TWO_PI - np.pi
@@ -93,11 +100,11 @@ class Preimage:
 
     @cached_property
     def _tree(self) -> cKDTree:
-        return cKDTree(np.mod(self.postures, TWO_PI), boxsize=TWO_PI)
+        return cKDTree(_box(self.postures), boxsize=TWO_PI)
 
     def nearest(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest sample on the torus: (distances [rad], indices)."""
-        dist, idx = self._tree.query(np.mod(q_batch, TWO_PI))
+        dist, idx = self._tree.query(_box(np.asarray(q_batch, dtype=float)))
         return dist, idx
 
     def locate(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

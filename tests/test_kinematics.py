@@ -1,0 +1,145 @@
+"""The vectorised chain against Pinocchio, and Jacobians against finite differences."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ftp import Robot
+from ftp.kinematics import SerialChain
+
+ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+
+
+def random_chain_urdf(rng: np.random.Generator, n: int) -> str:
+    """URDF of an n-joint spatial chain with random placements and axes."""
+    links = "".join(f'<link name="l{i}"/>' for i in range(n + 1)) + '<link name="tool"/>'
+    joints = []
+    for i in range(n):
+        xyz = " ".join(f"{v:.6f}" for v in rng.uniform(-0.4, 0.4, 3))
+        rpy = " ".join(f"{v:.6f}" for v in rng.uniform(-np.pi, np.pi, 3))
+        axis = rng.normal(size=3)
+        if i % 3 == 0:
+            axis = np.eye(3)[i % 3]  # exercise the aligned joint types too
+        axis /= np.linalg.norm(axis)
+        ax = " ".join(f"{v:.9f}" for v in axis)
+        joints.append(
+            f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/>'
+            f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{ax}"/>'
+            '<limit lower="-3" upper="3" effort="1" velocity="1"/></joint>'
+        )
+    joints.append(
+        f'<joint name="tool_joint" type="fixed"><parent link="l{n}"/><child link="tool"/>'
+        '<origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 0.1"/></joint>'
+    )
+    return f'<robot name="random">{links}{"".join(joints)}</robot>'
+
+
+def pin_reference(model: pin.Model, frame: str, q_batch: np.ndarray):
+    data = model.createData()
+    fid = model.getFrameId(frame)
+    pos, rot, jac = [], [], []
+    for q in q_batch:
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        pos.append(data.oMf[fid].translation.copy())
+        rot.append(data.oMf[fid].rotation.copy())
+        jac.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+    return np.array(pos), np.array(rot), np.array(jac)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_chain_matches_pinocchio_on_random_spatial_chains(tmp_path, seed):
+    rng = np.random.default_rng(seed)
+    urdf = tmp_path / "random.urdf"
+    urdf.write_text(random_chain_urdf(rng, 5))
+    model = pin.buildModelFromUrdf(str(urdf))
+    chain = SerialChain(model, model.getFrameId("tool"))
+    q_batch = rng.uniform(-np.pi, np.pi, (50, model.nq))
+    state = chain.evaluate(q_batch)
+    pos, rot, jac = pin_reference(model, "tool", q_batch)
+    np.testing.assert_allclose(state.tip_position_world, pos, atol=1e-12)
+    np.testing.assert_allclose(state.tip_rotation_world, rot, atol=1e-12)
+    np.testing.assert_allclose(state.jacobian_world, jac, atol=1e-12)
+
+
+def test_chain_matches_pinocchio_on_planar_arm(planar_robot):
+    rng = np.random.default_rng(3)
+    q_batch = rng.uniform(-np.pi, np.pi, (100, 3))
+    state = planar_robot.chain.evaluate(q_batch)
+    pos, _, jac = pin_reference(planar_robot.model, "tip", q_batch)
+    np.testing.assert_allclose(state.tip_position_world, pos, atol=1e-12)
+    np.testing.assert_allclose(state.jacobian_world, jac, atol=1e-12)
+
+
+def test_planar_tip_closed_form(planar_robot):
+    q = np.deg2rad([45.0, -60.0, -60.0])
+    phi = np.cumsum(q)
+    expected = np.array([np.cos(phi).sum(), np.sin(phi).sum()])
+    np.testing.assert_allclose(planar_robot.tip_position_world(q)[:2], expected, atol=1e-12)
+
+
+def test_task_jacobian_against_finite_differences(planar_robot):
+    rng = np.random.default_rng(4)
+    h = 1e-6
+    for q in rng.uniform(-np.pi, np.pi, (10, 3)):
+        jac = planar_robot.task_jacobian(q)
+        numeric = np.column_stack(
+            [
+                (
+                    planar_robot.tip_position_world(q + h * e)[:2]
+                    - planar_robot.tip_position_world(q - h * e)[:2]
+                )
+                / (2 * h)
+                for e in np.eye(3)
+            ]
+        )
+        np.testing.assert_allclose(jac, numeric, atol=1e-7)
+
+
+def test_batched_pinocchio_and_chain_agree(planar_robot):
+    rng = np.random.default_rng(5)
+    q_batch = rng.uniform(-np.pi, np.pi, (20, 3))
+    np.testing.assert_allclose(
+        planar_robot.tip_positions_world(q_batch)[:, :2],
+        planar_robot.task_values(q_batch),
+        atol=1e-12,
+    )
+    np.testing.assert_allclose(
+        planar_robot.task_jacobians(q_batch),
+        planar_robot.chain.evaluate(q_batch).jacobian_world[:, :2, :],
+        atol=1e-12,
+    )
+
+
+def test_batched_collisions_match_single_calls(planar_robot):
+    rng = np.random.default_rng(6)
+    q_batch = rng.uniform(-np.pi, np.pi, (200, 3))
+    batch = planar_robot.collisions(q_batch)
+    single = np.array([planar_robot.in_collision(q) for q in q_batch])
+    np.testing.assert_array_equal(batch, single)
+    assert batch.any() and not batch.all()
+
+
+def test_collision_against_analytic_distance(planar_robot):
+    # Link 1 along +x passes through the obstacle disc at (0.7, 0), radius 0.2.
+    assert planar_robot.in_collision(np.zeros(3))
+    # theta1 = 20 deg: distance from (0.7, 0) to link 1 is 0.7 sin 20 = 0.239 > 0.21.
+    q = np.deg2rad([20.0, 90.0, 90.0])
+    assert not planar_robot.in_collision(q)
+    assert planar_robot.obstacle_distance(q) == pytest.approx(
+        0.7 * np.sin(np.deg2rad(20)) - 0.21, abs=1e-6
+    )
+    # theta1 = 15 deg: 0.7 sin 15 = 0.181 < 0.21.
+    assert planar_robot.in_collision(np.deg2rad([15.0, 90.0, 90.0]))
+
+
+def test_robot_from_urdf_string_and_limits(planar_task):
+    text = (ROBOTS / "planar3r.urdf").read_text()
+    robot = Robot.from_urdf_string(text, "tip", space="xy")
+    np.testing.assert_allclose(np.rad2deg(robot.upper), [100, 150, 150])
+    assert (robot.n, robot.m, robot.r) == (3, 2, 1)
+    assert robot.within_limits(np.deg2rad([[0, 0, 0], [101, 0, 0]])).tolist() == [True, False]
