@@ -11,9 +11,11 @@ object, never on ``pin.Model``.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -24,7 +26,32 @@ from .kinematics import SerialChain
 from .obstacles import Obstacle
 from .task_space import TASK_SPACES, TaskSpace
 
-__all__ = ["Robot"]
+__all__ = ["Robot", "load_example_robot"]
+
+
+class _NativeStderr:
+    text = ""
+
+
+@contextlib.contextmanager
+def _captured_stderr() -> Iterator[_NativeStderr]:
+    """Capture what C++ code (urdfdom) writes to file descriptor 2.
+
+    The URDF parser prints its own errors straight to the process's standard
+    error; they are captured here and folded into the one-line FtpError.
+    """
+    captured = _NativeStderr()
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield captured
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            captured.text = sink.read().decode(errors="replace")
 
 
 def _check_batch(name: str, q_batch: np.ndarray, n: int) -> np.ndarray:
@@ -149,13 +176,19 @@ class Robot:
         if not path.is_file():
             raise RobotError(f"URDF file not found: {path}")
         dirs = [str(path.parent), *package_dirs]
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-            collision = pin.buildGeomFromUrdf(
-                model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs
-            )
-        except (RuntimeError, ValueError) as exc:
-            raise RobotError(f"cannot parse URDF {path}: {exc}") from None
+        with _captured_stderr() as native:
+            try:
+                model = pin.buildModelFromUrdf(str(path))
+                collision = pin.buildGeomFromUrdf(
+                    model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs
+                )
+            except (RuntimeError, ValueError) as exc:
+                error: Exception | None = exc
+            else:
+                error = None
+        if error is not None:
+            detail = " ".join((str(error) + " " + native.text).split())
+            raise RobotError(f"cannot parse URDF {path}: {detail}") from None
         kwargs.setdefault("name", model.name or path.stem)
         if "urdf_text" not in kwargs:
             kwargs["urdf_text"] = path.read_text()

@@ -39,7 +39,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .exceptions import FtpError, RobotError, TaskFileError
+from .exceptions import FrameNotFound, FtpError, ShapeError, TaskFileError
 from .obstacles import OBSTACLE_KINDS, Obstacle
 from .path import CirclePath, PolylinePath
 from .path import Path as CartesianPath
@@ -136,11 +136,13 @@ class Task:
                 robot = Robot.from_xacro(spec.location, spec.tip, **kwargs)
             else:
                 robot = load_example_robot(spec.location, spec.tip, **kwargs)
-        except FtpError as exc:
-            field_name = "robot.tip" if "frame" in str(exc) else f"robot.{spec.source}"
-            if isinstance(exc, RobotError) and "limits" in str(exc):
-                field_name = "limits"
+        except FrameNotFound as exc:
+            raise TaskFileError(self.file, "robot.tip", str(exc), exc.frames) from None
+        except ShapeError as exc:
+            field_name = exc.name if exc.name.startswith("limits.") else f"robot.{spec.source}"
             raise TaskFileError(self.file, field_name, str(exc)) from None
+        except FtpError as exc:
+            raise TaskFileError(self.file, f"robot.{spec.source}", str(exc)) from None
         if robot.m >= robot.n:
             raise TaskFileError(
                 self.file,

@@ -1,0 +1,71 @@
+"""Benchmark: plan the demo task and compare the cost per alternate-trajectory
+step with one Pinocchio forward-kinematics-plus-Jacobian call, measured side by
+side in the same run (medians over repeats; the machine is shared and noisy).
+
+Run: ``.venv/bin/python bench/plan_planar.py [--repeats 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import ftp
+
+TASK = Path(__file__).resolve().parent.parent / "tasks" / "planar3r_paredis.toml"
+
+
+def pinocchio_fk_jacobian_seconds(robot: ftp.Robot, calls: int = 20000) -> float:
+    """Median time of one computeJointJacobians + updateFramePlacements + getFrameJacobian."""
+    model, data, fid = robot.model, robot.data, robot.tip_frame_id
+    q_batch = np.random.default_rng(0).uniform(-np.pi, np.pi, (calls, robot.n))
+    samples = []
+    for _ in range(5):
+        start = time.perf_counter()
+        for q in q_batch:
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        samples.append((time.perf_counter() - start) / calls)
+    return statistics.median(samples)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    task = ftp.load_task(TASK)
+    robot = task.build_robot()
+    walls, plans = [], []
+    for _ in range(args.repeats):
+        start = time.perf_counter()
+        plans.append(ftp.plan(task))
+        walls.append(time.perf_counter() - start)
+    fk = pinocchio_fk_jacobian_seconds(robot)
+    wall = statistics.median(walls)
+    plan = plans[0]
+    per_step = wall / plan.alternate_steps
+    print(
+        f"task                          {task.name}  (P = {task.steps}, "
+        f"spacing {task.settings.spacing_deg} deg)"
+    )
+    print(f"fault tolerant                {plan.fault_tolerant}")
+    print(
+        f"plan wall time (median of {args.repeats})  {wall:.3f} s   "
+        f"[runs: {', '.join(f'{w:.2f}' for w in walls)}]"
+    )
+    phases = {k: statistics.median(p.timings[k] for p in plans) for k in plan.timings}
+    print("  phases (median)             " + ", ".join(f"{k} {v:.2f} s" for k, v in phases.items()))
+    print(f"alternate-trajectory steps    {plan.alternate_steps}")
+    print(f"time per step                 {per_step * 1e6:.2f} us")
+    print(f"Pinocchio FK + Jacobian call  {fk * 1e6:.2f} us (median)")
+    print(f"ratio step / FK+J call        {per_step / fk:.2f}")
+
+
+if __name__ == "__main__":
+    main()
