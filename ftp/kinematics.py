@@ -113,12 +113,16 @@ class SerialChain:
         self._tip_rot = carry @ np.array(frame.placement.rotation)
         self._tip_trans = carry @ np.array(frame.placement.translation)
 
-    def evaluate(self, q_batch: np.ndarray, jacobian: bool = True) -> ChainState:
+    def evaluate(
+        self, q_batch: np.ndarray, jacobian: bool = True, rotation: bool = True
+    ) -> ChainState:
         """Tip pose and (optionally) the world-aligned Jacobian for a batch.
 
         Args:
             q_batch: Joint angles [rad], shape ``(N, n)``.
             jacobian: Whether to compute the Jacobian (zeros otherwise).
+            rotation: Whether to compute the tip orientation and the angular
+                Jacobian rows (identity and zeros otherwise).
 
         Returns:
             The batched :class:`ChainState`.
@@ -143,8 +147,11 @@ class SerialChain:
             assert x is not None and y is not None
             cols = [c * x + s * y, c * y - s * x, cols[2]]
         tip_pos = pos + _combine(cols, self._tip_trans, batch)
-        full = [_combine(cols, self._tip_rot[:, k], batch) for k in range(3)]
-        tip_rot = np.stack(full, axis=1).transpose(2, 0, 1)
+        if rotation:
+            full = [_combine(cols, self._tip_rot[:, k], batch) for k in range(3)]
+            tip_rot = np.stack(full, axis=1).transpose(2, 0, 1)
+        else:
+            tip_rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
         jac = np.zeros((batch, 6, self.n))
         if jacobian:
             lever = tip_pos[None] - origins  # (n, 3, N)
@@ -152,7 +159,8 @@ class SerialChain:
             jac[:, 0, :] = (z[:, 1] * lever[:, 2] - z[:, 2] * lever[:, 1]).T
             jac[:, 1, :] = (z[:, 2] * lever[:, 0] - z[:, 0] * lever[:, 2]).T
             jac[:, 2, :] = (z[:, 0] * lever[:, 1] - z[:, 1] * lever[:, 0]).T
-            jac[:, 3:, :] = z.transpose(2, 1, 0)
+            if rotation:
+                jac[:, 3:, :] = z.transpose(2, 1, 0)
         return ChainState(tip_rot, tip_pos.T, jac)
 
 
@@ -164,6 +172,11 @@ def _combine(cols: list[np.ndarray | None], coef: np.ndarray, batch: int) -> np.
     """
     constant = np.zeros((3, 1))
     out: np.ndarray | None = None
+    nonzero = np.flatnonzero(np.abs(coef) >= 1e-15)
+    if len(nonzero) == 1 and coef[nonzero[0]] == 1.0:
+        single = cols[nonzero[0]]
+        if single is not None:
+            return single  # unit coefficient: no work (arrays are never mutated)
     for j, (col, c) in enumerate(zip(cols, coef)):
         if abs(c) < 1e-15:
             continue

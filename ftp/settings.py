@@ -31,7 +31,7 @@ class PlannerSettings:
     """
 
     spacing_deg: float = 0.5
-    substeps: int = 4
+    substeps: int = 3
     sigma_min: float = 0.01
     damping: float = 0.01
     seeds: int = 64

@@ -45,7 +45,9 @@ class KinematicMap:
         self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
         """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
-        state = self.chain.evaluate(q_batch, jacobian=jacobian)
+        state = self.chain.evaluate(
+            q_batch, jacobian=jacobian, rotation=self.space.name == "pose"
+        )
         err = self.space.error(state.tip_rotation_world, state.tip_position_world, target)
         return err, self.space.jacobian(state.jacobian_world)
 
@@ -192,7 +194,7 @@ def continue_preimage(
     spacing: float,
     rng: np.random.Generator,
     probes: int = 8,
-    probe_iterations: int = 30,
+    probe_iterations: int = 15,
 ) -> Preimage | None:
     """Carry :math:`\\Sigma(p_k)` to :math:`\\Sigma(p_{k+1})` by least-norm motion.
 
