@@ -134,8 +134,11 @@ def figure_graph(plan: Plan) -> Figure:
     fig, ax = plt.subplots(figsize=(8, 3.5))
     pos = {}
     for k, regions in enumerate(plan.regions):
+        pre = plan.sets[k].preimage
         for r in regions:
-            pos[(k, r.index)] = (plan.times[k], r.index)
+            middle = r.samples[r.size // 2]
+            height = pre.alpha[middle] + 2 * np.pi * pre.component_of[middle]
+            pos[(k, r.index)] = (plan.times[k], height)
     for a, b in plan.graph.edges():
         xa, ya = pos[a]
         xb, yb = pos[b]
@@ -146,9 +149,9 @@ def figure_graph(plan: Plan) -> Figure:
     if plan.region_path:
         xs, ys = zip(*(pos[v] for v in plan.region_path))
         ax.plot(xs, ys, color="C3", lw=2, label="region sequence used")
-        ax.legend(loc="upper right", fontsize=8)
+        ax.legend(loc="lower left", fontsize=8)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("region index $i$ of $R_i^{t_k}$")
+    ax.set_ylabel(r"$\alpha$ at the middle of $R_i^{t_k}$ [rad]")
     ax.set_title("connectivity graph of the regions of acceptable postures", fontsize=10)
     fig.tight_layout()
     return fig
