@@ -95,7 +95,6 @@ class Plan:
             if dist[0] > 1e-6 or not (acc[a[0]] and acc[b[0]]):
                 problems.append(f"step {k}: posture not in A")
         if problem is not None:
-            err, _ = problem.kmap.error_and_jacobian(wrap(traj), problem.targets[0], jacobian=False)
             for k in range(len(traj)):
                 e, _ = problem.kmap.error_and_jacobian(
                     traj[k : k + 1], problem.targets[k], jacobian=False
