@@ -64,7 +64,10 @@ def main() -> None:
     print(f"alternate-trajectory steps    {plan.alternate_steps}")
     print(f"time per step                 {per_step * 1e6:.2f} us")
     print(f"Pinocchio FK + Jacobian call  {fk * 1e6:.2f} us (median)")
-    print(f"ratio step / FK+J call        {per_step / fk:.2f}")
+    sweep = phases["tolerant_sets"] / plan.alternate_steps
+    print(f"ratio step / FK+J call        {per_step / fk:.2f}   (whole plan per step)")
+    print(f"ratio sweep step / FK+J call  {sweep / fk:.2f}   (Part 1 sweep alone, "
+          f"{sweep * 1e6:.2f} us per step)")
 
 
 if __name__ == "__main__":

@@ -75,11 +75,11 @@ def project(
         ``(projected postures (N, n), converged mask (N,))``.
     """
     q = np.array(q_batch, dtype=float)
-    err = np.zeros((len(q), kmap.space.dim))
     for _ in range(iterations):
         err, jac = kmap.error_and_jacobian(q, target)
-        if np.all(np.linalg.norm(err, axis=1) < tol):
-            break
+        residual = np.linalg.norm(err, axis=1)
+        if np.all(residual < tol):
+            return wrap(q), residual < tol
         step = _least_norm_step(jac, err)
         norm = np.linalg.norm(step, axis=1, keepdims=True)
         q = q + step * np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
