@@ -416,9 +416,5 @@ def load_task(path: str | Path) -> Task:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise TaskFileError(str(path), "file", f"not valid TOML: {exc}") from None
     task = parse_task(data, str(path), path.parent)
-    robot = task.build_robot()
-    if task.lower is not None and len(task.lower) != robot.n:
-        raise TaskFileError(
-            task.file, "limits.lower", f"must have {robot.n} entries (one per joint)"
-        )
+    task.build_robot()  # checks the tip frame, the limits' length and the redundancy
     return task
