@@ -144,15 +144,6 @@ class Preimage:
         assert best is not None
         return best
 
-    def interpolate(self, values: np.ndarray, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Linear interpolation of per-sample ``values`` (..., N) at postures.
-
-        Returns:
-            ``(interpolated values (..., K), distance to the polyline (K,))``.
-        """
-        a, b, s, dist = self.locate(q_batch)
-        return (1.0 - s) * values[..., a] + s * values[..., b], dist
-
     def segment_lengths(self) -> np.ndarray:
         """Length [rad] of the segment from each sample to the next (0 at ends)."""
         nxt = self.next_index
