@@ -18,7 +18,7 @@ __all__ = ["Obstacle", "OBSTACLE_KINDS"]
 OBSTACLE_KINDS = ("sphere", "cylinder", "box", "halfspace")
 
 
-def _rotation_z_to(axis: np.ndarray) -> np.ndarray:
+def rotation_z_to(axis: np.ndarray) -> np.ndarray:
     """Rotation matrix that maps the z axis onto the unit vector ``axis``."""
     z = np.array([0.0, 0.0, 1.0])
     v = np.cross(z, axis)
@@ -53,7 +53,7 @@ class Obstacle:
         if self.kind == "cylinder":
             axis = p["axis"] / np.linalg.norm(p["axis"])
             geom = coal.Cylinder(float(p["radius"]), float(p["length"]))
-            return geom, pin.SE3(_rotation_z_to(axis), p["center"])
+            return geom, pin.SE3(rotation_z_to(axis), p["center"])
         if self.kind == "box":
             size = p["size"]
             geom = coal.Box(float(size[0]), float(size[1]), float(size[2]))

@@ -26,7 +26,7 @@ from .kinematics import SerialChain
 from .obstacles import Obstacle
 from .task_space import TASK_SPACES, TaskSpace
 
-__all__ = ["Robot", "load_example_robot"]
+__all__ = ["Robot", "expand_xacro", "load_example_robot"]
 
 
 class _NativeStderr:
@@ -195,21 +195,32 @@ class Robot:
         return cls(model, collision, tip, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
-    def from_xacro(cls, path: str | Path, tip: str, **kwargs: object) -> Robot:
+    def from_xacro(
+        cls,
+        path: str | Path,
+        tip: str,
+        args: dict[str, str] | None = None,
+        **kwargs: object,
+    ) -> Robot:
         """Build from a xacro file, expanded with xacrodoc (no ROS needed).
+
+        Relative ``xacro:include`` file names resolve against the directory of
+        ``path``, as ROS xacro resolves them; ``$(find pkg)`` works for any
+        package whose ``package.xml`` lies above ``path``.
+
+        Args:
+            path: The xacro file.
+            tip: Tip frame name.
+            args: Values of the file's ``<xacro:arg>`` directives.
+            **kwargs: Passed to :class:`Robot`.
 
         Raises:
             RobotError: If the file is missing or xacro expansion fails.
         """
-        from xacrodoc import XacroDoc
-
-        path = Path(path)
+        path = Path(path).resolve()
         if not path.is_file():
             raise RobotError(f"xacro file not found: {path}")
-        try:
-            text = XacroDoc.from_file(str(path)).to_urdf_string()
-        except Exception as exc:  # xacrodoc raises assorted types
-            raise RobotError(f"cannot expand xacro {path}: {exc}") from None
+        text = expand_xacro(path, args)
         kwargs.setdefault("name", path.name.split(".")[0])
         return cls.from_urdf_string(text, tip, **kwargs)  # type: ignore[arg-type]
 
@@ -340,6 +351,35 @@ class Robot:
             f"Robot(name={self.name!r}, n={self.n}, tip={self.tip!r}, "
             f"space={self.space.name!r}, obstacles={len(self.obstacles)})"
         )
+
+
+@contextlib.contextmanager
+def _working_directory(directory: Path) -> Iterator[None]:
+    """Run a block in ``directory`` (xacrodoc resolves includes against it)."""
+    saved = os.getcwd()
+    os.chdir(directory)
+    try:
+        yield
+    finally:
+        os.chdir(saved)
+
+
+def expand_xacro(path: str | Path, args: dict[str, str] | None = None) -> str:
+    """Expand a xacro file to URDF text with xacrodoc.
+
+    Raises:
+        RobotError: If expansion fails (the message carries xacro's reason).
+    """
+    from xacrodoc import XacroDoc
+
+    path = Path(path).resolve()
+    try:
+        with _working_directory(path.parent):
+            doc = XacroDoc.from_file(str(path), subargs=dict(args or {}))
+            return str(doc.to_urdf_string())
+    except Exception as exc:  # xacro and xacrodoc raise assorted types
+        detail = " ".join(str(exc).split())
+        raise RobotError(f"cannot expand xacro {path}: {detail}") from None
 
 
 def _lock_joints_off_chain(
