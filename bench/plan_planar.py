@@ -66,8 +66,10 @@ def main() -> None:
     print(f"Pinocchio FK + Jacobian call  {fk * 1e6:.2f} us (median)")
     sweep = phases["tolerant_sets"] / plan.alternate_steps
     print(f"ratio step / FK+J call        {per_step / fk:.2f}   (whole plan per step)")
-    print(f"ratio sweep step / FK+J call  {sweep / fk:.2f}   (Part 1 sweep alone, "
-          f"{sweep * 1e6:.2f} us per step)")
+    print(
+        f"ratio sweep step / FK+J call  {sweep / fk:.2f}   (Part 1 sweep alone, "
+        f"{sweep * 1e6:.2f} us per step)"
+    )
 
 
 if __name__ == "__main__":

@@ -1,8 +1,12 @@
-"""The ``ftp`` command line: ``ftp info TASK`` and ``ftp plan TASK --out DIR``.
+"""The ``ftp`` command line: ``ftp info``, ``ftp plan`` and ``ftp verify``.
 
-Exit codes: 0 success (a fault-tolerant trajectory was found), 2 bad input
-(one line on standard error, no traceback), 3 no fault-tolerant trajectory
-exists (the reason on standard error).
+``ftp info TASK`` describes a task, ``ftp plan TASK --out DIR`` plans it and
+``ftp verify DIR`` injects every single-joint failure into the plan.
+
+Exit codes: 0 success (a fault-tolerant trajectory was found; every injected
+failure was tolerated), 2 bad input (one line on standard error, no
+traceback), 3 no fault-tolerant trajectory exists (the reason on standard
+error), 4 some injected failure was not tolerated.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from .exceptions import FtpError
 
 __all__ = ["main"]
 
-EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_SOLUTION = 0, 2, 3
+EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_NOT_TOLERATED = 0, 2, 3, 4
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,6 +43,27 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--spacing", type=float, default=None, help="preimage spacing [deg]")
     plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     plan.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    check = sub.add_parser(
+        "verify", help="inject every single-joint failure into a planned trajectory"
+    )
+    check.add_argument("dir", type=Path, help="result directory written by ftp plan")
+    check.add_argument(
+        "--instants",
+        type=int,
+        default=None,
+        help="failure instants, evenly spaced (default: every planner step)",
+    )
+    check.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 150)")
+    check.add_argument("--tolerance", type=float, default=None, help="position tolerance [m]")
+    check.add_argument(
+        "--show",
+        default=None,
+        metavar="JOINT@T",
+        help="failure drawn in failure_joints.png and failure_error.png "
+        "(default: last joint at mid-path)",
+    )
+    check.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    check.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     return parser
 
 
@@ -102,12 +127,95 @@ def _plan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _parse_show(text: str | None, joint_names: list[str], duration: float) -> tuple[int, float]:
+    """``JOINT@T`` (joint name or 1-based number) -> (index, time)."""
+    if text is None:
+        return len(joint_names) - 1, duration / 2
+    joint, sep, time_text = text.partition("@")
+    try:
+        t = float(time_text)
+    except ValueError:
+        t = float("nan")
+    if not sep or not 0 <= t <= duration:
+        raise FtpError(f"--show must be JOINT@T with 0 <= T <= {duration:g} (got {text!r})")
+    if joint in joint_names:
+        return joint_names.index(joint), t
+    if joint.isdigit() and 1 <= int(joint) <= len(joint_names):
+        return int(joint) - 1, t
+    raise FtpError(
+        f"--show: unknown joint {joint!r} "
+        f"(valid: {', '.join(joint_names)} or 1..{len(joint_names)})"
+    )
+
+
+def _verify(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .control import Failure
+    from .io import json_bytes, write_files
+    from .progress import progress_bar
+    from .results import load_saved_plan
+    from .verify import execute_failure, verify
+
+    saved = load_saved_plan(args.dir)
+    task = saved.task
+    if saved.trajectory is None:
+        raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to verify")
+    if args.instants is not None and args.instants < 1:
+        raise FtpError("--instants must be at least 1")
+    for name in ("rate", "tolerance"):
+        if getattr(args, name) is not None and getattr(args, name) <= 0:
+            raise FtpError(f"--{name} must be positive")
+    controller = task.controller.updated(rate_hz=args.rate, position_tolerance=args.tolerance)
+    instants = None
+    if args.instants is not None:
+        instants = np.linspace(0.0, task.duration, args.instants)
+    names = list(task.build_robot().joint_names)
+    show = _parse_show(args.show, names, task.duration)
+    progress, close = progress_bar(not args.quiet)
+    try:
+        result = verify(saved, instants, controller, progress)
+    finally:
+        close()
+    files = {"verify.json": json_bytes(result.summary())}
+    if not args.no_figures:
+        from .viz.verification import verification_figures
+
+        failure = Failure(*show)
+        run = execute_failure(task, saved.times, saved.trajectory, failure, controller)
+        files.update(verification_figures(result, (run, failure)))
+    write_files(args.dir, files)
+    ok = int(result.tolerated.sum())
+    print(
+        f"{task.name}: {ok} of {result.tolerated.size} injected failures tolerated "
+        f"({len(names)} joints x {len(result.failure_times)} instants), "
+        f"max position error {result.max_error:.3e} m at {result.rate_hz:g} Hz, "
+        f"{result.elapsed_s:.2f} s -> {args.dir / 'verify.json'}"
+    )
+    if not result.all_tolerated:
+        if result.nominal_event is not None:
+            e = result.nominal_event
+            print(f"without any failure: t = {e.time:.3f} s: {e.kind}: {e.detail}", file=sys.stderr)
+        for (j, f), e in list(result.events.items())[:10]:
+            print(
+                f"{names[j]} failing at t* = {result.failure_times[f]:.3f} s: "
+                f"t = {e.time:.3f} s: {e.kind}: {e.detail}",
+                file=sys.stderr,
+            )
+        if len(result.events) > 10:
+            print(f"... and {len(result.events) - 10} more (see verify.json)", file=sys.stderr)
+        return EXIT_NOT_TOLERATED
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftp`` command."""
     args = _parser().parse_args(argv)
     try:
         if args.command == "info":
             return _info(args)
+        if args.command == "verify":
+            return _verify(args)
         return _plan(args)
     except FtpError as exc:
         print(f"ftp: error: {exc}", file=sys.stderr)

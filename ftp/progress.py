@@ -8,6 +8,8 @@ from tqdm import tqdm
 
 __all__ = ["progress_bar"]
 
+_UNITS = {"verify": "tick"}
+
 
 def progress_bar(
     enabled: bool = True,
@@ -20,7 +22,8 @@ def progress_bar(
             return
         bar = bars.get(phase)
         if bar is None:
-            bar = bars[phase] = tqdm(total=total, desc=f"{phase:>14}", unit="step", leave=True)
+            unit = _UNITS.get(phase, "step")
+            bar = bars[phase] = tqdm(total=total, desc=f"{phase:>14}", unit=unit, leave=True)
         bar.update(done - bar.n)
         if done >= total:
             bar.close()

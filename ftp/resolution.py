@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .linalg import gram, min_eigenvalue, solve_spd
+from .settings import ControllerSettings, PlannerSettings
 
 __all__ = ["DampedLeastSquares", "smallest_singular_values"]
 
@@ -51,6 +52,23 @@ class DampedLeastSquares:
     threshold: float = 0.05
     gain: float = 50.0
     nullspace_gain: float = 5.0
+
+    @classmethod
+    def from_settings(
+        cls, planner: PlannerSettings, controller: ControllerSettings | None = None
+    ) -> DampedLeastSquares:
+        """The law a task's settings describe.
+
+        The planner's damping and singularity threshold (twice its margin
+        ``sigma_min``), the controller's gains.
+        """
+        controller = controller or ControllerSettings()
+        return cls(
+            damping=planner.damping,
+            threshold=2.0 * planner.sigma_min,
+            gain=controller.gain,
+            nullspace_gain=controller.nullspace_gain,
+        )
 
     def _damping(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Damping :math:`\\lambda^2` (N,) and :math:`\\sigma_{min}` (N,) from Gram matrices."""

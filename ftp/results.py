@@ -1,15 +1,53 @@
-"""Plan results on disk: trajectory CSV, summary JSON, sets NPZ and figures."""
+"""Plan results on disk: trajectory CSV, summary JSON, sets NPZ and figures.
+
+A result directory is self-contained: ``task.json`` is the task as planned
+(steps and settings filled in, robot file paths made absolute) and
+``robot.urdf`` the exact URDF the planner loaded, so that ``ftp verify DIR``
+needs nothing else.
+"""
 
 from __future__ import annotations
 
+import copy
+import json
+from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .exceptions import FtpError
 from .io import csv_bytes, json_bytes, npz_bytes, write_files
 from .planner import Plan
+from .task import Task, parse_task
 
-__all__ = ["plan_arrays", "save_plan", "load_plan_arrays"]
+__all__ = ["SavedPlan", "plan_arrays", "save_plan", "load_plan_arrays", "load_saved_plan"]
+
+
+VERIFY_FILES = (
+    "verify.json",
+    "verify_errors.png",
+    "verify_tolerated.png",
+    "failure_joints.png",
+    "failure_error.png",
+)
+
+
+def task_document(task: Task) -> dict[str, Any]:
+    """The task as a JSON-ready table that :func:`ftp.task.parse_task` reads back.
+
+    Raises:
+        FtpError: If the task was not parsed from a table (built in code).
+    """
+    if task.document is None:
+        raise FtpError(f"task {task.name!r} was built in code; parse it from a table to save it")
+    doc = copy.deepcopy(task.document)
+    doc["name"] = task.name
+    doc["robot"] = {task.robot.source: task.robot.location, "tip": task.robot.tip}
+    doc.setdefault("task", {})["steps"] = task.steps
+    doc["planner"] = asdict(task.settings)
+    doc["controller"] = asdict(task.controller)
+    return doc
 
 
 def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
@@ -52,7 +90,7 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
     """Write the plan's result files into ``out_dir``, atomically.
 
     Files: ``trajectory.csv`` (when one was found), ``summary.json``,
-    ``plan.npz`` and the PNG figures.
+    ``plan.npz``, ``task.json``, ``robot.urdf`` and the PNG figures.
 
     Returns:
         The files written.
@@ -66,11 +104,57 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
         from .viz.figures import plan_figures
 
         files.update(plan_figures(plan))
+    if plan.task is not None and plan.task.document is not None:
+        files["task.json"] = json_bytes(task_document(plan.task))
+        urdf_text = plan.task.build_robot().urdf_text
+        if urdf_text:
+            files["robot.urdf"] = urdf_text.encode()
     files["summary.json"] = json_bytes(plan.summary())
-    return write_files(out_dir, files)
+    written = write_files(out_dir, files)
+    for stale in VERIFY_FILES:  # results of verifying an earlier plan here
+        (Path(out_dir) / stale).unlink(missing_ok=True)
+    return written
 
 
 def load_plan_arrays(out_dir: str | Path) -> dict[str, np.ndarray]:
     """Read back ``plan.npz`` from a result directory."""
     with np.load(Path(out_dir) / "plan.npz", allow_pickle=False) as data:
         return {k: data[k] for k in data.files}
+
+
+@dataclass(frozen=True)
+class SavedPlan:
+    """What a result directory holds for execution and verification.
+
+    Attributes:
+        task: The task as planned.
+        times: Step times (P,) [s].
+        trajectory: The fault-tolerant trajectory (P, n) [rad], or ``None``.
+        fault_tolerant: The planner's verdict.
+    """
+
+    task: Task
+    times: np.ndarray
+    trajectory: np.ndarray | None
+    fault_tolerant: bool
+
+
+def load_saved_plan(out_dir: str | Path) -> SavedPlan:
+    """Read a result directory written by :func:`save_plan`.
+
+    Raises:
+        FtpError: If the directory, ``plan.npz`` or ``task.json`` is missing or
+            unreadable.
+    """
+    out_dir = Path(out_dir)
+    for name in ("plan.npz", "task.json"):
+        if not (out_dir / name).is_file():
+            raise FtpError(f"{out_dir}: no {name} here (valid: a directory written by ftp plan)")
+    try:
+        doc = json.loads((out_dir / "task.json").read_text())
+        arrays = load_plan_arrays(out_dir)
+    except (OSError, ValueError) as exc:
+        raise FtpError(f"{out_dir}: cannot read the plan: {exc}") from None
+    task = parse_task(doc, str(out_dir / "task.json"), out_dir)
+    trajectory = arrays.get("trajectory")
+    return SavedPlan(task, arrays["times"], trajectory, bool(arrays["fault_tolerant"]))

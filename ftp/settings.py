@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
-__all__ = ["PlannerSettings"]
+__all__ = ["ControllerSettings", "PlannerSettings"]
 
 
 @dataclass(frozen=True)
@@ -46,5 +46,33 @@ class PlannerSettings:
         return [f.name for f in fields(cls)]
 
     def updated(self, **changes: Any) -> PlannerSettings:
+        """A copy with some settings changed (``None`` values are ignored)."""
+        return replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Knobs of the eq. (8) executor, read from a task file's ``[controller]`` table.
+
+    Attributes:
+        rate_hz: Control rate [Hz]; joint velocities are held for one period.
+        gain: Task-error gain :math:`\\alpha` [1/s].
+        nullspace_gain: Gain :math:`\\beta` pulling toward the planned
+            trajectory [1/s].
+        position_tolerance: Largest end-effector position error a run may
+            show and still count as having followed the path [m].
+    """
+
+    rate_hz: float = 150.0
+    gain: float = 50.0
+    nullspace_gain: float = 5.0
+    position_tolerance: float = 1e-3
+
+    @classmethod
+    def names(cls) -> list[str]:
+        """Names of all settings."""
+        return [f.name for f in fields(cls)]
+
+    def updated(self, **changes: Any) -> ControllerSettings:
         """A copy with some settings changed (``None`` values are ignored)."""
         return replace(self, **{k: v for k, v in changes.items() if v is not None})

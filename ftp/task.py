@@ -24,6 +24,8 @@ A task file is TOML. The keys below are a user-facing contract::
     upper = [...]
     [planner]           # optional, see PlannerSettings
     spacing_deg = 0.5
+    [controller]        # optional, see ControllerSettings (eq. 8 executor)
+    rate_hz = 150.0
 
 Every problem found while reading raises :class:`~ftp.exceptions.TaskFileError`
 naming the file and the dotted field.
@@ -34,7 +36,7 @@ from __future__ import annotations
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -44,7 +46,7 @@ from .obstacles import OBSTACLE_KINDS, Obstacle
 from .path import CirclePath, PolylinePath
 from .path import Path as CartesianPath
 from .robot import Robot, load_example_robot
-from .settings import PlannerSettings
+from .settings import ControllerSettings, PlannerSettings
 from .task_space import TASK_SPACES
 
 if sys.version_info >= (3, 11):
@@ -55,6 +57,7 @@ else:  # pragma: no cover
 __all__ = ["Task", "RobotSpec", "load_task", "parse_task"]
 
 PATH_KINDS = ("polyline", "circle")
+SettingsT = TypeVar("SettingsT", PlannerSettings, ControllerSettings)
 ROBOT_SOURCES = ("urdf", "xacro", "model")
 
 
@@ -90,6 +93,9 @@ class Task:
         upper: Joint-limit override [rad], or ``None``.
         clearance: Margin between links and obstacles [m].
         settings: Planner settings.
+        controller: Settings of the eq. (8) executor.
+        document: The table the task was parsed from (plain data), used to
+            save a self-contained copy next to the results.
     """
 
     name: str
@@ -104,6 +110,8 @@ class Task:
     upper: np.ndarray | None = None
     clearance: float = 0.0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    document: dict[str, Any] | None = field(default=None, compare=False, repr=False)
 
     @property
     def duration(self) -> float:
@@ -312,18 +320,18 @@ def _parse_obstacle(o: _Reader, index: int) -> Obstacle:
     return Obstacle(kind, params, name)
 
 
-def _parse_settings(s: _Reader) -> PlannerSettings:
-    s.reject_unknown(set(PlannerSettings.names()))
+def _parse_settings(s: _Reader, kind: type[SettingsT]) -> SettingsT:
+    s.reject_unknown(set(kind.names()))
     values: dict[str, Any] = {}
-    for name in PlannerSettings.names():
+    for name in kind.names():
         if not s.has(name):
             continue
-        default = getattr(PlannerSettings(), name)
+        default = getattr(kind(), name)
         if isinstance(default, int):
             values[name] = s.integer(name, minimum=0 if name == "seed" else 1)
         else:
             values[name] = s.number(name, positive=True)
-    return PlannerSettings(**values)
+    return kind(**values)
 
 
 def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None = None) -> Task:
@@ -339,7 +347,9 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
     """
     base = base or Path.cwd()
     top = _Reader(file, data, "")
-    top.reject_unknown({"name", "robot", "task", "path", "obstacles", "limits", "planner"})
+    top.reject_unknown(
+        {"name", "robot", "task", "path", "obstacles", "limits", "planner", "controller"}
+    )
     name = top.string("name", Path(file).stem if file else "task")
     robot = _parse_robot(top.subtable("robot"), base)
     t = top.subtable("task")
@@ -376,7 +386,8 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
             raise lim.error("upper", f"must have as many entries as lower ({len(lower)})")
         if np.any(lower >= upper):
             raise lim.error("upper", "every upper limit must exceed its lower limit")
-    settings = _parse_settings(top.subtable("planner", required=False))
+    settings = _parse_settings(top.subtable("planner", required=False), PlannerSettings)
+    controller = _parse_settings(top.subtable("controller", required=False), ControllerSettings)
     task = Task(
         name=name,
         file=file,
@@ -390,6 +401,8 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         upper=upper,
         clearance=clearance,
         settings=settings,
+        controller=controller,
+        document=data,
     )
     return task
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import networkx as nx
@@ -44,6 +44,8 @@ class Plan:
         alternate_steps: Alternate-trajectory steps evaluated (posture, joint,
             path step).
         settings: Settings used.
+        task: The task planned (plain data), so that the plan can be
+            executed and verified without anything else.
     """
 
     task_name: str
@@ -60,6 +62,7 @@ class Plan:
     timings: dict[str, float] = field(default_factory=dict)
     alternate_steps: int = 0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
+    task: Task | None = None
 
     @property
     def regions_per_step(self) -> list[int]:
@@ -194,6 +197,7 @@ def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
         timings=timings,
         alternate_steps=evaluated,
         settings=problem.settings,
+        task=replace(problem.task, steps=problem.steps, settings=problem.settings),
     )
 
 

@@ -56,7 +56,7 @@ class PlanningProblem:
                 "(valid: tasks with n - m = 1)"
             )
         times = task.times()
-        resolution = DampedLeastSquares(damping=settings.damping, threshold=settings.sigma_min * 2)
+        resolution = DampedLeastSquares.from_settings(settings, task.controller)
         return cls(
             task=task,
             robot=robot,

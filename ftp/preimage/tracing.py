@@ -45,9 +45,7 @@ class KinematicMap:
         self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
     ) -> tuple[np.ndarray, np.ndarray]:
         """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
-        state = self.chain.evaluate(
-            q_batch, jacobian=jacobian, rotation=self.space.name == "pose"
-        )
+        state = self.chain.evaluate(q_batch, jacobian=jacobian, rotation=self.space.name == "pose")
         err = self.space.error(state.tip_rotation_world, state.tip_position_world, target)
         return err, self.space.jacobian(state.jacobian_world)
 

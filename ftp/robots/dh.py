@@ -71,10 +71,14 @@ class DHRow:
                     f"DH row {index}: {'unknown' if unknown else 'missing'} key(s) "
                     f"{', '.join(bad)} (valid: d, a, alpha, theta)"
                 )
-            return cls(*(float(row[k]) for k in ("d", "a", "alpha")), float(row.get("theta", 0)))
+            return cls(
+                float(row["d"]), float(row["a"]), float(row["alpha"]), float(row.get("theta", 0))
+            )
         values = np.asarray(row, dtype=float)
         if values.ndim != 1 or len(values) not in (3, 4):
-            raise ShapeError(f"rows[{index}]", "(d, a, alpha) or (d, a, alpha, theta)", values.shape)
+            raise ShapeError(
+                f"rows[{index}]", "(d, a, alpha) or (d, a, alpha, theta)", values.shape
+            )
         return cls(*(float(v) for v in values))
 
 
@@ -153,7 +157,9 @@ def _capsules(start: np.ndarray, end: np.ndarray, radius: float) -> list[str]:
         return []
     axis = (end - start) / length
     middle = pin.SE3(rotation_z_to(axis), (start + end) / 2)
-    cylinder = f'<geometry><cylinder radius="{_number(radius)}" length="{_number(length)}"/></geometry>'
+    cylinder = (
+        f'<geometry><cylinder radius="{_number(radius)}" length="{_number(length)}"/></geometry>'
+    )
     sphere = f'<geometry><sphere radius="{_number(radius)}"/></geometry>'
     return [
         f"<visual>{_origin(middle)}{cylinder}</visual>",
@@ -223,7 +229,8 @@ def from_dh(
         lines.append(
             f'  <joint name="joint{i + 1}" type="revolute"><parent link="{bodies[i]}"/>'
             f'<child link="{bodies[i + 1]}"/>{_origin(transforms[i])}<axis xyz="0 0 1"/>'
-            f'<limit lower="{_number(low[i])}" upper="{_number(high[i])}" effort="100" velocity="2"/></joint>'
+            f'<limit lower="{_number(low[i])}" upper="{_number(high[i])}" '
+            'effort="100" velocity="2"/></joint>'
         )
     lines.append(
         f'  <joint name="{tip}_joint" type="fixed"><parent link="{bodies[-1]}"/>'

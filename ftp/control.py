@@ -1,0 +1,256 @@
+"""The executor: paper eq. (8) run as a discrete controller, with failures.
+
+.. math::
+
+    \\dot\\theta = J^*(\\dot p + \\alpha (p - x))
+        + \\beta (I - J^* J)(\\theta_{ft} - \\theta)
+
+is evaluated at ``rate_hz``; the joint velocities are held for one period
+(:math:`\\theta_{k+1} = \\theta_k + \\dot\\theta_k / f`), as a velocity-
+controlled arm does. A failure of joint j at :math:`t^*` zeroes its Jacobian
+column and holds :math:`\\theta_j`; a temporary failure ends at :math:`t_2`
+and the null-space term then pulls the arm smoothly back onto
+:math:`\\theta_{ft}`. The law is :class:`~ftp.resolution.DampedLeastSquares`,
+the very object the planner assumed after a failure.
+
+Many runs (one per injected failure) are simulated together as one batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .exceptions import FtpError, ShapeError
+from .path import Path as CartesianPath
+from .preimage import KinematicMap
+from .resolution import DampedLeastSquares, smallest_singular_values
+from .robot import Robot
+
+__all__ = ["Failure", "JointReference", "Execution", "Executor"]
+
+
+@dataclass(frozen=True)
+class Failure:
+    """A joint locks at ``time`` and, if ``recovery_time`` is set, frees again.
+
+    Attributes:
+        joint: Index of the failing joint (model order).
+        time: Failure instant :math:`t^*` [s].
+        recovery_time: Instant :math:`t_2` the joint works again [s], or
+            ``None`` for a permanent failure.
+    """
+
+    joint: int
+    time: float
+    recovery_time: float | None = None
+
+    def locked(self, t: float) -> bool:
+        """Whether the joint is locked at time ``t`` [s]."""
+        return t >= self.time and (self.recovery_time is None or t < self.recovery_time)
+
+
+@dataclass(frozen=True)
+class JointReference:
+    """A joint trajectory :math:`\\theta_{ft}(t)`, linear between its samples.
+
+    Attributes:
+        times: Sample times (K,) [s], increasing.
+        postures: Postures (K, n) [rad]; unwrapped on construction so that
+            interpolation never sweeps the long way around.
+    """
+
+    times: np.ndarray
+    postures: np.ndarray
+
+    def __post_init__(self) -> None:
+        times = np.asarray(self.times, dtype=float)
+        postures = np.asarray(self.postures, dtype=float)
+        if postures.ndim != 2 or postures.shape[0] != times.shape[0]:
+            raise ShapeError("postures", f"({times.shape[0]}, n)", postures.shape)
+        if np.any(np.diff(times) <= 0):
+            raise FtpError("reference times must be strictly increasing")
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "postures", np.unwrap(postures, axis=0))
+
+    def at(self, t: float) -> np.ndarray:
+        """Posture (n,) at time ``t`` [s] (held constant outside the samples)."""
+        return np.array([np.interp(t, self.times, q) for q in self.postures.T])
+
+
+@dataclass
+class Execution:
+    """Record of a batch of runs of the executor.
+
+    Attributes:
+        times: Control instants (T,) [s].
+        postures: Joint angles (B, T, n) [rad].
+        position_error: End-effector position error :math:`|p(t) - x|` (B, T) [m].
+        sigma_min: Smallest singular value of the active (locked) task
+            Jacobian (B, T) [m/rad].
+        within_limits: Joint limits held (B, T).
+        collision: A link touched an obstacle (B, T).
+        locked: Locked-joint masks (B, T, n).
+        rate_hz: Control rate [Hz].
+    """
+
+    times: np.ndarray
+    postures: np.ndarray
+    position_error: np.ndarray
+    sigma_min: np.ndarray
+    within_limits: np.ndarray
+    collision: np.ndarray
+    locked: np.ndarray
+    rate_hz: float
+
+    @property
+    def max_position_error(self) -> np.ndarray:
+        """Largest position error of each run (B,) [m]."""
+        return self.position_error.max(axis=1)
+
+
+class Executor:
+    """Runs eq. (8) along a path, optionally with injected joint failures.
+
+    Args:
+        robot: The arm (limits, obstacles and task space).
+        path: The Cartesian path :math:`p(t)`.
+        resolution: The redundancy-resolution law (shared with the planner).
+        rate_hz: Control rate [Hz].
+        check_collisions: Check every tick with coal (costly, but complete).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        path: CartesianPath,
+        resolution: DampedLeastSquares,
+        rate_hz: float = 150.0,
+        check_collisions: bool = True,
+    ) -> None:
+        if rate_hz <= 0:
+            raise FtpError(f"rate_hz must be positive (got {rate_hz})")
+        self.robot = robot
+        self.path = path
+        self.resolution = resolution
+        self.rate_hz = float(rate_hz)
+        self.check_collisions = check_collisions
+        self.kmap = KinematicMap(robot.chain, robot.space)
+
+    @property
+    def period(self) -> float:
+        """Control period [s]."""
+        return 1.0 / self.rate_hz
+
+    def ticks(self, duration: float) -> np.ndarray:
+        """Control instants from 0 to ``duration`` [s] inclusive."""
+        count = int(np.floor(duration * self.rate_hz + 1e-9))
+        return np.arange(count + 1) * self.period
+
+    def run(
+        self,
+        reference: JointReference,
+        failures: Sequence[Failure | None] = (None,),
+        duration: float | None = None,
+        start: np.ndarray | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> Execution:
+        """Simulate one run per entry of ``failures`` (``None``: no failure).
+
+        Args:
+            reference: :math:`\\theta_{ft}(t)`, the planned trajectory.
+            failures: The failure injected in each run.
+            duration: Simulated time [s]; the path's duration by default.
+            start: Start posture (n,); the reference's first posture by default.
+            progress: Called as ``progress(ticks done, ticks in all)``.
+
+        Returns:
+            The :class:`Execution` record of all runs.
+        """
+        n = self.robot.n
+        duration = self.path.duration if duration is None else float(duration)
+        times = self.ticks(duration)
+        batch = len(failures)
+        first = reference.at(0.0) if start is None else np.asarray(start, dtype=float)
+        if first.shape != (n,):
+            raise ShapeError("start", f"({n},)", first.shape)
+        q = np.tile(first, (batch, 1))
+        joints = np.array([-1 if f is None else f.joint for f in failures])
+        if np.any(joints >= n):
+            raise FtpError(f"failure joint index out of range (valid: 0..{n - 1})")
+        record = _Recorder(batch, len(times), n, self.robot.space.position_dim)
+        for tick, t in enumerate(times):
+            locked = self._locked_mask(failures, joints, float(t), n)
+            target = self.path.position(t)
+            err, jac = self.kmap.error_and_jacobian(q, target)
+            locked_jac = self.resolution.lock(jac, locked)
+            record.store(tick, q, err, smallest_singular_values(locked_jac), locked)
+            record.within_limits[:, tick] = self.robot.within_limits(q)
+            if self.check_collisions:
+                record.collision[:, tick] = self.robot.collisions(q)
+            if progress is not None and (tick % 25 == 0 or tick + 1 == len(times)):
+                progress(tick + 1, len(times))
+            if tick + 1 == len(times):
+                break
+            qdot = self.resolution.velocity(
+                jac,
+                err,
+                task_velocity=self._task_velocity(t),
+                q=q,
+                q_reference=np.broadcast_to(reference.at(float(t)), q.shape),
+                locked=locked,
+            )
+            q = q + self.period * qdot
+        return record.finish(times, self.rate_hz)
+
+    def _task_velocity(self, t: float) -> np.ndarray:
+        """Feed-forward :math:`\\dot p` in task coordinates (zero rotation rate)."""
+        velocity = np.zeros(self.robot.m)
+        linear = np.asarray(self.path.velocity(t))
+        velocity[: len(linear)] = linear
+        return velocity
+
+    @staticmethod
+    def _locked_mask(
+        failures: Sequence[Failure | None], joints: np.ndarray, t: float, n: int
+    ) -> np.ndarray:
+        active = np.array([f is not None and f.locked(t) for f in failures])
+        mask = np.zeros((len(failures), n), dtype=bool)
+        rows = np.nonzero(active)[0]
+        mask[rows, joints[rows]] = True
+        return mask
+
+
+class _Recorder:
+    """Preallocated arrays an :class:`Executor` run writes into."""
+
+    def __init__(self, batch: int, ticks: int, n: int, position_dim: int) -> None:
+        self.position_dim = position_dim
+        self.postures = np.zeros((batch, ticks, n))
+        self.position_error = np.zeros((batch, ticks))
+        self.sigma_min = np.zeros((batch, ticks))
+        self.within_limits = np.ones((batch, ticks), dtype=bool)
+        self.collision = np.zeros((batch, ticks), dtype=bool)
+        self.locked = np.zeros((batch, ticks, n), dtype=bool)
+
+    def store(
+        self, tick: int, q: np.ndarray, err: np.ndarray, sigma: np.ndarray, locked: np.ndarray
+    ) -> None:
+        self.postures[:, tick] = q
+        self.position_error[:, tick] = np.linalg.norm(err[:, : self.position_dim], axis=1)
+        self.sigma_min[:, tick] = sigma
+        self.locked[:, tick] = locked
+
+    def finish(self, times: np.ndarray, rate_hz: float) -> Execution:
+        return Execution(
+            times=times,
+            postures=self.postures,
+            position_error=self.position_error,
+            sigma_min=self.sigma_min,
+            within_limits=self.within_limits,
+            collision=self.collision,
+            locked=self.locked,
+            rate_hz=rate_hz,
+        )

@@ -1,0 +1,314 @@
+"""Failure injection: proof by simulation that a trajectory is fault tolerant.
+
+For every joint j and every failure instant :math:`t^*` (by default each
+planner step), the eq. (8) executor runs the trajectory with joint j locked
+from :math:`t^*` on. A failure is *tolerated* when, over the whole run, the
+end-effector position error stays under the tolerance, no joint limit is
+crossed, no link touches an obstacle and the smallest singular value of the
+active task Jacobian stays above the planner's singularity margin. One run
+without any failure (the nominal run) is checked the same way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from .control import Execution, Executor, Failure, JointReference
+from .exceptions import FtpError, ShapeError
+from .resolution import DampedLeastSquares
+from .settings import ControllerSettings
+from .task import Task
+
+__all__ = [
+    "Event",
+    "Verification",
+    "execute_failure",
+    "pseudo_inverse_trajectory",
+    "verify",
+    "verify_trajectory",
+]
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass(frozen=True)
+class Event:
+    """The first thing that went wrong in a run.
+
+    Attributes:
+        time: When [s].
+        kind: ``"tracking"``, ``"joint_limit"``, ``"collision"`` or ``"singularity"``.
+        detail: A sentence for people.
+    """
+
+    time: float
+    kind: str
+    detail: str
+
+
+@dataclass
+class Verification:
+    """Outcome of injecting every single-joint failure.
+
+    Attributes:
+        task_name: The task.
+        joint_names: Joint names (n,).
+        failure_times: Failure instants (F,) [s].
+        tolerated: Verdict per (joint, instant), (n, F).
+        max_position_error: Largest position error per (joint, instant) (n, F) [m].
+        events: First offending event of each failure not tolerated, by
+            ``(joint, instant index)``.
+        nominal_error: Largest position error of the run without failure [m].
+        nominal_event: First offending event of that run, or ``None``.
+        rate_hz: Control rate [Hz].
+        tolerance: Position tolerance [m].
+        times: Control instants (T,) [s].
+        error_curves: Position error over time (n, F, T) [m] (for figures).
+        nominal: The record of the run without failure.
+        elapsed_s: Wall time [s].
+    """
+
+    task_name: str
+    joint_names: list[str]
+    failure_times: np.ndarray
+    tolerated: np.ndarray
+    max_position_error: np.ndarray
+    events: dict[tuple[int, int], Event]
+    nominal_error: float
+    nominal_event: Event | None
+    rate_hz: float
+    tolerance: float
+    times: np.ndarray
+    error_curves: np.ndarray
+    nominal: Execution
+    elapsed_s: float = 0.0
+    reference: JointReference | None = field(default=None, repr=False)
+
+    @property
+    def all_tolerated(self) -> bool:
+        """Whether the nominal run and every injected failure passed."""
+        return bool(self.nominal_event is None and self.tolerated.all())
+
+    @property
+    def max_error(self) -> float:
+        """Largest position error over all runs [m]."""
+        return float(max(self.nominal_error, self.max_position_error.max(initial=0.0)))
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary (``verify.json``)."""
+        failures = [
+            {
+                "joint": self.joint_names[j],
+                "time": round(float(self.failure_times[f]), 6),
+                "max_position_error": float(self.max_position_error[j, f]),
+                "first_event": None if event is None else event.__dict__,
+            }
+            for j in range(len(self.joint_names))
+            for f in range(len(self.failure_times))
+            for event in [self.events.get((j, f))]
+            if event is not None
+        ]
+        return {
+            "task": self.task_name,
+            "all_tolerated": self.all_tolerated,
+            "rate_hz": self.rate_hz,
+            "position_tolerance_m": self.tolerance,
+            "max_position_error_m": self.max_error,
+            "nominal": {
+                "max_position_error": self.nominal_error,
+                "first_event": None if self.nominal_event is None else self.nominal_event.__dict__,
+            },
+            "failure_times": [round(float(t), 6) for t in self.failure_times],
+            "per_joint": {
+                name: {
+                    "tolerated": int(self.tolerated[j].sum()),
+                    "injected": int(self.tolerated.shape[1]),
+                    "max_position_error": float(self.max_position_error[j].max(initial=0.0)),
+                }
+                for j, name in enumerate(self.joint_names)
+            },
+            "not_tolerated": failures,
+            "elapsed_s": round(self.elapsed_s, 3),
+        }
+
+
+def _first_event(
+    run: Execution, b: int, tolerance: float, sigma_min: float, joint_names: Sequence[str]
+) -> Event | None:
+    """The earliest offending event of run ``b``, or ``None``."""
+    checks = {
+        "tracking": run.position_error[b] > tolerance,
+        "joint_limit": ~run.within_limits[b],
+        "collision": run.collision[b],
+        "singularity": run.sigma_min[b] < sigma_min,
+    }
+    first = {kind: int(np.argmax(bad)) for kind, bad in checks.items() if bad.any()}
+    if not first:
+        return None
+    kind = min(first, key=lambda k: first[k])
+    tick = first[kind]
+    t = float(run.times[tick])
+    if kind == "tracking":
+        detail = f"position error {run.position_error[b, tick]:.3g} m > {tolerance:g} m"
+    elif kind == "joint_limit":
+        q = np.rad2deg(run.postures[b, tick])
+        detail = "outside its limits: " + ", ".join(
+            f"{joint_names[j]} at {q[j]:.1f} deg" for j in range(len(q))
+        )
+    elif kind == "collision":
+        detail = "a link touches an obstacle"
+    else:
+        detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
+    return Event(t, kind, detail)
+
+
+def verify_trajectory(
+    task: Task,
+    times: np.ndarray,
+    trajectory: np.ndarray,
+    failure_times: np.ndarray | None = None,
+    controller: ControllerSettings | None = None,
+    progress: Progress | None = None,
+) -> Verification:
+    """Inject every single-joint failure into the execution of a trajectory.
+
+    Args:
+        task: The task (robot, path, obstacles, settings).
+        times: Times (P,) of the trajectory's samples [s].
+        trajectory: Joint trajectory :math:`\\theta_{ft}` (P, n) [rad].
+        failure_times: Failure instants [s]; ``times`` by default.
+        controller: Executor settings; the task's by default.
+        progress: Called as ``progress("verify", done, total)``.
+
+    Returns:
+        The :class:`Verification`.
+    """
+    import time
+
+    clock = time.perf_counter()
+    controller = controller or task.controller
+    robot = task.build_robot()
+    trajectory = np.asarray(trajectory, dtype=float)
+    if trajectory.shape != (len(times), robot.n):
+        raise ShapeError("trajectory", f"({len(times)}, {robot.n})", trajectory.shape)
+    instants = np.asarray(times if failure_times is None else failure_times, dtype=float)
+    if instants.ndim != 1 or len(instants) == 0:
+        raise ShapeError("failure_times", "(F,) with F >= 1", instants.shape)
+    law = DampedLeastSquares.from_settings(task.settings, controller)
+    executor = Executor(robot, task.path, law, controller.rate_hz)
+    failures: list[Failure | None] = [None]
+    failures += [Failure(j, float(t)) for j in range(robot.n) for t in instants]
+
+    def ticked(done: int, total: int) -> None:
+        if progress is not None:
+            progress("verify", done, total)
+
+    reference = JointReference(times, trajectory)
+    run = executor.run(reference, failures, progress=ticked)
+    sigma_min = task.settings.sigma_min
+    events: dict[tuple[int, int], Event] = {}
+    tolerated = np.ones((robot.n, len(instants)), dtype=bool)
+    for b in range(1, len(failures)):
+        j, f = divmod(b - 1, len(instants))
+        event = _first_event(run, b, controller.position_tolerance, sigma_min, robot.joint_names)
+        if event is not None:
+            events[(j, f)] = event
+            tolerated[j, f] = False
+    nominal = replace(
+        run,
+        postures=run.postures[:1],
+        position_error=run.position_error[:1],
+        sigma_min=run.sigma_min[:1],
+        within_limits=run.within_limits[:1],
+        collision=run.collision[:1],
+        locked=run.locked[:1],
+    )
+    return Verification(
+        task_name=task.name,
+        joint_names=list(robot.joint_names),
+        failure_times=instants,
+        tolerated=tolerated,
+        max_position_error=run.max_position_error[1:].reshape(robot.n, len(instants)),
+        events=events,
+        nominal_error=float(run.max_position_error[0]),
+        nominal_event=_first_event(
+            run, 0, controller.position_tolerance, sigma_min, robot.joint_names
+        ),
+        rate_hz=controller.rate_hz,
+        tolerance=controller.position_tolerance,
+        times=run.times,
+        error_curves=run.position_error[1:].reshape(robot.n, len(instants), -1),
+        nominal=nominal,
+        elapsed_s=time.perf_counter() - clock,
+        reference=reference,
+    )
+
+
+def verify(
+    plan: Any,
+    failure_times: np.ndarray | None = None,
+    controller: ControllerSettings | None = None,
+    progress: Progress | None = None,
+) -> Verification:
+    """Verify a :class:`~ftp.Plan` (or a :class:`~ftp.results.SavedPlan`).
+
+    Raises:
+        FtpError: If the plan has no trajectory (planning found none).
+    """
+    if plan.trajectory is None or plan.task is None:
+        raise FtpError("this plan has no fault-tolerant trajectory to verify")
+    return verify_trajectory(
+        plan.task, plan.times, plan.trajectory, failure_times, controller, progress
+    )
+
+
+def pseudo_inverse_trajectory(
+    task: Task, start: np.ndarray, times: np.ndarray | None = None
+) -> np.ndarray:
+    """The trajectory plain (damped) pseudo-inverse control makes: no planning.
+
+    Runs eq. (8) without its null-space term from ``start`` along the path and
+    samples the postures at ``times`` (the task's steps by default). This is
+    the baseline the planner is there to beat.
+
+    Args:
+        task: The task.
+        start: Start posture (n,) on the preimage of the path's first point.
+        times: Sample times [s].
+
+    Returns:
+        Postures (P, n) [rad].
+    """
+    robot = task.build_robot()
+    controller = task.controller
+    law = replace(DampedLeastSquares.from_settings(task.settings, controller), nullspace_gain=0.0)
+    executor = Executor(robot, task.path, law, controller.rate_hz, check_collisions=False)
+    start = np.asarray(start, dtype=float)
+    run = executor.run(JointReference(np.array([0.0, 1.0]), np.array([start, start])))
+    times = task.times() if times is None else np.asarray(times, dtype=float)
+    return np.array([np.interp(times, run.times, run.postures[0, :, j]) for j in range(robot.n)]).T
+
+
+def execute_failure(
+    task: Task,
+    times: np.ndarray,
+    trajectory: np.ndarray,
+    failure: Failure | None,
+    controller: ControllerSettings | None = None,
+) -> Execution:
+    """One run of the executor with one failure (the paper's Figures 12-13).
+
+    Raises:
+        FtpError: If the failing joint is out of range.
+    """
+    controller = controller or task.controller
+    robot = task.build_robot()
+    if failure is not None and not 0 <= failure.joint < robot.n:
+        raise FtpError(f"failing joint {failure.joint + 1} out of range (valid: 1..{robot.n})")
+    law = DampedLeastSquares.from_settings(task.settings, controller)
+    executor = Executor(robot, task.path, law, controller.rate_hz)
+    return executor.run(JointReference(times, trajectory), [failure])
