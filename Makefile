@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test lint typecheck bench clean
+.PHONY: demo rmms test lint typecheck bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +16,11 @@ $(STAMP): $(BIN)/python pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/ftp plan tasks/planar3r_paredis.toml --out out/planar3r_paredis
+	$(BIN)/ftp verify out/planar3r_paredis
+
+rmms: $(STAMP)
+	$(BIN)/ftp plan tasks/rmms_circle.toml --out out/rmms
+	$(BIN)/ftp verify out/rmms
 
 lint: $(STAMP)
 	$(BIN)/ruff check ftp tests bench
@@ -26,6 +31,7 @@ test: lint
 
 bench: $(STAMP)
 	$(BIN)/python bench/plan_planar.py
+	$(BIN)/python bench/plan_rmms.py --baseline
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache

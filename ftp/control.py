@@ -7,7 +7,8 @@
 
 is evaluated at ``rate_hz``; the joint velocities are held for one period
 (:math:`\\theta_{k+1} = \\theta_k + \\dot\\theta_k / f`), as a velocity-
-controlled arm does. A failure of joint j at :math:`t^*` zeroes its Jacobian
+controlled arm does, and :math:`\\dot p` is the path's chord velocity over
+that period. A failure of joint j at :math:`t^*` zeroes its Jacobian
 column and holds :math:`\\theta_j`; a temporary failure ends at :math:`t_2`
 and the null-space term then pulls the arm smoothly back onto
 :math:`\\theta_{ft}`. The law is :class:`~ftp.resolution.DampedLeastSquares`,
@@ -206,10 +207,16 @@ class Executor:
         return record.finish(times, self.rate_hz)
 
     def _task_velocity(self, t: float) -> np.ndarray:
-        """Feed-forward :math:`\\dot p` in task coordinates (zero rotation rate)."""
+        """Feed-forward :math:`\dot p` over the coming period, in task coordinates.
+
+        The chord velocity :math:`(p(t + T) - p(t)) / T` of the control period
+        T: what the arm must move during the period to land on the next set
+        point, exact at a polyline's corners where :math:`\dot p` jumps.
+        Orientation rates are zero (constant tool orientation).
+        """
         velocity = np.zeros(self.robot.m)
-        linear = np.asarray(self.path.velocity(t))
-        velocity[: len(linear)] = linear
+        chord = np.asarray(self.path.position(t + self.period) - self.path.position(t))
+        velocity[: len(chord)] = chord / self.period
         return velocity
 
     @staticmethod
