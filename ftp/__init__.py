@@ -7,6 +7,8 @@ Trajectory Planning" (1996)::
     task = ftp.load_task("tasks/planar3r_paredis.toml")
     plan = ftp.plan(task)
     plan.fault_tolerant, plan.trajectory
+    result = ftp.verify(plan)   # every single-joint failure, injected
+    result.all_tolerated, result.max_error
 """
 
 from .exceptions import (
@@ -19,8 +21,9 @@ from .exceptions import (
 )
 from .planner import Plan, PlanningProblem, plan, solve
 from .robot import Robot, load_example_robot
-from .settings import PlannerSettings
+from .settings import ControllerSettings, PlannerSettings
 from .task import Task, load_task, parse_task
+from .verify import Verification, verify
 
 __version__ = "0.1.0"
 
@@ -38,8 +41,11 @@ __all__ = [
     "load_task",
     "parse_task",
     "PlannerSettings",
+    "ControllerSettings",
     "PlanningProblem",
     "Plan",
     "plan",
     "solve",
+    "verify",
+    "Verification",
 ]

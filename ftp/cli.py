@@ -12,6 +12,7 @@ error), 4 some injected failure was not tolerated.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -164,8 +165,9 @@ def _verify(args: argparse.Namespace) -> int:
     if args.instants is not None and args.instants < 1:
         raise FtpError("--instants must be at least 1")
     for name in ("rate", "tolerance"):
-        if getattr(args, name) is not None and getattr(args, name) <= 0:
-            raise FtpError(f"--{name} must be positive")
+        value = getattr(args, name)
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise FtpError(f"--{name} must be a positive finite number (got {value})")
     controller = task.controller.updated(rate_hz=args.rate, position_tolerance=args.tolerance)
     instants = None
     if args.instants is not None:

@@ -131,8 +131,8 @@ class Executor:
         rate_hz: float = 150.0,
         check_collisions: bool = True,
     ) -> None:
-        if rate_hz <= 0:
-            raise FtpError(f"rate_hz must be positive (got {rate_hz})")
+        if not (np.isfinite(rate_hz) and rate_hz > 0):
+            raise FtpError(f"rate_hz must be a positive finite number [Hz] (got {rate_hz})")
         self.robot = robot
         self.path = path
         self.resolution = resolution
@@ -146,9 +146,15 @@ class Executor:
         return 1.0 / self.rate_hz
 
     def ticks(self, duration: float) -> np.ndarray:
-        """Control instants from 0 to ``duration`` [s] inclusive."""
+        """Control instants from 0 to ``duration`` [s], both included.
+
+        Every period is ``1 / rate_hz`` but the last, which ends at ``duration``.
+        """
         count = int(np.floor(duration * self.rate_hz + 1e-9))
-        return np.arange(count + 1) * self.period
+        ticks = np.arange(count + 1) * self.period
+        if duration - ticks[-1] > 1e-9 * max(1.0, duration):
+            ticks = np.append(ticks, duration)  # a last, shorter period ends on the path's end
+        return ticks
 
     def run(
         self,
@@ -179,7 +185,7 @@ class Executor:
             raise ShapeError("start", f"({n},)", first.shape)
         q = np.tile(first, (batch, 1))
         joints = np.array([-1 if f is None else f.joint for f in failures])
-        if np.any(joints >= n):
+        if np.any(joints >= n) or any(f is not None and f.joint < 0 for f in failures):
             raise FtpError(f"failure joint index out of range (valid: 0..{n - 1})")
         record = _Recorder(batch, len(times), n, self.robot.space.position_dim)
         for tick, t in enumerate(times):
@@ -195,28 +201,29 @@ class Executor:
                 progress(tick + 1, len(times))
             if tick + 1 == len(times):
                 break
+            period = float(times[tick + 1] - t)
             qdot = self.resolution.velocity(
                 jac,
                 err,
-                task_velocity=self._task_velocity(t),
+                task_velocity=self._task_velocity(float(t), period),
                 q=q,
                 q_reference=np.broadcast_to(reference.at(float(t)), q.shape),
                 locked=locked,
             )
-            q = q + self.period * qdot
+            q = q + period * qdot
         return record.finish(times, self.rate_hz)
 
-    def _task_velocity(self, t: float) -> np.ndarray:
-        """Feed-forward :math:`\dot p` over the coming period, in task coordinates.
+    def _task_velocity(self, t: float, period: float) -> np.ndarray:
+        """Feed-forward :math:`\\dot p` over the coming period, in task coordinates.
 
         The chord velocity :math:`(p(t + T) - p(t)) / T` of the control period
         T: what the arm must move during the period to land on the next set
-        point, exact at a polyline's corners where :math:`\dot p` jumps.
+        point, exact at a polyline's corners where :math:`\\dot p` jumps.
         Orientation rates are zero (constant tool orientation).
         """
         velocity = np.zeros(self.robot.m)
-        chord = np.asarray(self.path.position(t + self.period) - self.path.position(t))
-        velocity[: len(chord)] = chord / self.period
+        chord = np.asarray(self.path.position(t + period) - self.path.position(t))
+        velocity[: len(chord)] = chord / period
         return velocity
 
     @staticmethod

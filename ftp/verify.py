@@ -186,6 +186,10 @@ def verify_trajectory(
 
     Returns:
         The :class:`Verification`.
+
+    Raises:
+        ShapeError: If the trajectory or the failure instants have the wrong shape.
+        FtpError: If the control rate is below one period per trajectory step.
     """
     import time
 
@@ -198,6 +202,12 @@ def verify_trajectory(
     instants = np.asarray(times if failure_times is None else failure_times, dtype=float)
     if instants.ndim != 1 or len(instants) == 0:
         raise ShapeError("failure_times", "(F,) with F >= 1", instants.shape)
+    slowest = (len(times) - 1) / task.duration  # one control period per trajectory step
+    if not controller.rate_hz >= slowest:
+        raise FtpError(
+            f"rate_hz {controller.rate_hz:g} is too low to follow this path: at least "
+            f"{slowest:g} Hz (one control period per trajectory step)"
+        )
     law = DampedLeastSquares.from_settings(task.settings, controller)
     executor = Executor(robot, task.path, law, controller.rate_hz)
     failures: list[Failure | None] = [None]

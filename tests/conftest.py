@@ -29,3 +29,15 @@ def planar_plan(planar_task: ftp.Task) -> ftp.Plan:
 def planar_robot(planar_task: ftp.Task) -> ftp.Robot:
     """The planar 3R arm with the task's limits and obstacle."""
     return planar_task.build_robot()
+
+
+@pytest.fixture(scope="session")
+def rmms_task() -> ftp.Task:
+    """The paper's Section 6 task: the 4-DOF RMMS arm of Table 2 on a circle."""
+    return ftp.load_task(TASKS / "rmms_circle.toml")
+
+
+@pytest.fixture(scope="session")
+def rmms_plan(rmms_task: ftp.Task) -> ftp.Plan:
+    """The RMMS plan at the task's resolution (P = 100); about 7 s, planned once."""
+    return ftp.plan(rmms_task)

@@ -1,0 +1,34 @@
+"""The RMMS task's table: a coal half-space that the links may not enter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import ftp
+
+TASK = Path(__file__).resolve().parent.parent / "tasks" / "rmms_circle.toml"
+
+
+def test_postures_reaching_into_the_table_collide() -> None:
+    robot = ftp.load_task(TASK).build_robot()
+    q = np.random.default_rng(3).uniform(-2.8, 2.8, (4000, robot.n))
+    tip_z = robot.task_values(q)[:, 2]
+    colliding = robot.collisions(q)
+    beyond = tip_z > 0.80  # the tip itself is 17 mm inside the table: the tool must be in it
+    assert beyond.sum() > 20
+    assert colliding[beyond].all()
+    # far from the table nothing touches it (the base drum sits at z < 0)
+    assert not colliding[tip_z < 0.5].any()
+
+
+def test_batch_and_single_collision_checks_agree() -> None:
+    robot = ftp.load_task(TASK).build_robot()
+    q = np.random.default_rng(4).uniform(-2.8, 2.8, (300, robot.n))
+    single = np.array([robot.in_collision(x) for x in q])
+    distance = np.array([robot.obstacle_distance(x) for x in q])
+    assert np.array_equal(robot.collisions(q), single)
+    # coal's security margin is the task's clearance (5 mm)
+    assert np.all(distance[~single] > robot.clearance - 1e-9)
+    assert single.any() and not single.all()

@@ -1,0 +1,394 @@
+"""Failure injection (``ftp.verify`` and ``ftp verify DIR``) on the RMMS and planar plans.
+
+The planned trajectories must tolerate every single-joint failure at every
+planner step; the plain pseudo-inverse trajectory from a natural start posture
+must not (that is what the planner is for); deliberately broken trajectories
+must be caught, and the command line must report all of it with its exit codes.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import shutil
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ftp
+from ftp.cli import main
+from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
+from ftp.verify import Verification, pseudo_inverse_trajectory, verify, verify_trajectory
+
+ROOT = Path(__file__).resolve().parent.parent
+RMMS_TASK = ROOT / "tasks" / "rmms_circle.toml"
+KINDS = {"tracking", "joint_limit", "collision", "singularity"}
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def run(argv: Sequence[str]) -> int:
+    """``ftp.cli.main`` in-process; argparse errors (SystemExit) become the code."""
+    try:
+        return main([str(a) for a in argv])
+    except SystemExit as exc:
+        return int(exc.code) if isinstance(exc.code, int) else 1
+
+
+def run_captured(argv: Sequence[str]) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = run(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+def stderr_lines(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.strip()]
+
+
+def wrap(x: np.ndarray) -> np.ndarray:
+    return np.arctan2(np.sin(x), np.cos(x))
+
+
+# --- fixtures -------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def rmms_verification(rmms_plan: ftp.Plan) -> Verification:
+    return verify(rmms_plan)
+
+
+@pytest.fixture(scope="module")
+def pinv_start(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> np.ndarray:
+    """The sample of Sigma(p(0)) within the limits nearest to the zero posture."""
+    postures = rmms_plan.sets[0].preimage.postures
+    robot = rmms_task.build_robot()
+    inside = postures[robot.within_limits(postures)]
+    return inside[np.argmin(np.linalg.norm(wrap(inside), axis=1))]
+
+
+@pytest.fixture(scope="module")
+def pinv_trajectory(rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_start: np.ndarray) -> np.ndarray:
+    return pseudo_inverse_trajectory(rmms_task, pinv_start, rmms_plan.times)
+
+
+@pytest.fixture(scope="module")
+def pinv_verification(
+    rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
+) -> Verification:
+    return verify_trajectory(rmms_task, rmms_plan.times, pinv_trajectory)
+
+
+@pytest.fixture(scope="module")
+def saved_dir(tmp_path_factory: pytest.TempPathFactory, rmms_plan: ftp.Plan) -> Path:
+    out = tmp_path_factory.mktemp("rmms") / "saved"
+    save_plan(rmms_plan, out, figures=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def verified_dir(
+    tmp_path_factory: pytest.TempPathFactory, saved_dir: Path
+) -> tuple[Path, int, str, str]:
+    out = tmp_path_factory.mktemp("rmms") / "verified"
+    shutil.copytree(saved_dir, out)
+    code, stdout, stderr = run_captured(["verify", out, "-q"])
+    return out, code, stdout, stderr
+
+
+@pytest.fixture(scope="module")
+def pinv_dir(
+    tmp_path_factory: pytest.TempPathFactory, saved_dir: Path, pinv_trajectory: np.ndarray
+) -> Path:
+    out = tmp_path_factory.mktemp("rmms") / "pinv"
+    shutil.copytree(saved_dir, out)
+    arrays = load_plan_arrays(out)
+    assert arrays["trajectory"].shape == pinv_trajectory.shape
+    arrays["trajectory"] = pinv_trajectory
+    np.savez(out / "plan.npz", **arrays)
+    return out
+
+
+# --- the planned trajectories ---------------------------------------------------------------
+def test_rmms_plan_tolerates_every_failure(
+    rmms_task: ftp.Task, rmms_plan: ftp.Plan, rmms_verification: Verification
+) -> None:
+    v = rmms_verification
+    assert rmms_plan.fault_tolerant
+    assert v.joint_names == ["joint1", "joint2", "joint3", "joint4"]
+    np.testing.assert_array_equal(v.failure_times, rmms_plan.times)
+    assert v.tolerated.shape == (4, 100)
+    assert v.tolerated.all()
+    assert v.events == {}
+    assert v.nominal_event is None
+    assert v.all_tolerated
+    assert v.max_error < 1e-4
+    assert v.max_position_error.max() < 1e-4
+    assert v.rate_hz == 150.0 and v.tolerance == rmms_task.controller.position_tolerance
+    np.testing.assert_allclose(v.error_curves.max(axis=2), v.max_position_error)
+
+
+def test_rmms_verification_is_self_consistent(
+    rmms_task: ftp.Task, rmms_plan: ftp.Plan, rmms_verification: Verification
+) -> None:
+    v = rmms_verification
+    robot = rmms_task.build_robot()
+    # the nominal record against Pinocchio's own forward kinematics
+    tips = robot.tip_positions_world(v.nominal.postures[0])
+    targets = np.asarray(rmms_task.path.position(v.times))
+    np.testing.assert_allclose(
+        np.linalg.norm(tips - targets, axis=1), v.nominal.position_error[0], atol=1e-12
+    )
+    assert v.nominal_error == pytest.approx(v.nominal.position_error[0].max())
+    assert v.nominal_error < 1e-4
+    # a failure changes nothing before its instant
+    for f in (10, 50, 90):
+        before = v.times < v.failure_times[f]
+        for j in range(4):
+            np.testing.assert_allclose(
+                v.error_curves[j, f, before], v.nominal.position_error[0, before], atol=1e-15
+            )
+    assert v.reference is not None
+    np.testing.assert_allclose(v.reference.at(0.0), rmms_plan.trajectory[0])
+
+
+def test_summary_is_json_and_consistent(
+    rmms_verification: Verification, pinv_verification: Verification
+) -> None:
+    for v in (rmms_verification, pinv_verification):
+        summary = json.loads(json.dumps(v.summary(), allow_nan=False))
+        per_joint = summary["per_joint"]
+        assert list(per_joint) == v.joint_names
+        assert sum(p["tolerated"] for p in per_joint.values()) == int(v.tolerated.sum())
+        assert all(p["injected"] == len(v.failure_times) for p in per_joint.values())
+        assert len(summary["not_tolerated"]) == int((~v.tolerated).sum()) == len(v.events)
+        assert summary["all_tolerated"] is v.all_tolerated
+        assert summary["max_position_error_m"] == pytest.approx(v.max_error)
+        assert len(summary["failure_times"]) == len(v.failure_times)
+        for entry in summary["not_tolerated"]:
+            assert entry["joint"] in v.joint_names
+            assert entry["first_event"]["kind"] in KINDS
+
+
+def test_planar_plan_tolerates_every_failure(planar_plan: ftp.Plan) -> None:
+    v = verify(planar_plan)
+    assert v.tolerated.shape == (3, 200)
+    assert v.all_tolerated, list(v.events.items())[:3]
+    assert v.max_error < v.tolerance
+
+
+# --- what the planner is there to beat ------------------------------------------------------
+def test_pseudo_inverse_baseline_is_not_fault_tolerant(
+    rmms_task: ftp.Task,
+    pinv_start: np.ndarray,
+    pinv_trajectory: np.ndarray,
+    pinv_verification: Verification,
+) -> None:
+    robot = rmms_task.build_robot()
+    # the start posture is a within-limits preimage of p(0), near zero
+    np.testing.assert_allclose(
+        robot.tip_position_world(pinv_start), rmms_task.path.position(0.0), atol=1e-6
+    )
+    assert robot.within_limits(pinv_start[None])[0]
+    assert np.rad2deg(np.abs(wrap(pinv_start))).max() < 90.0
+    np.testing.assert_allclose(pinv_trajectory[0], pinv_start, atol=1e-12)
+    v = pinv_verification
+    # the baseline does follow the path without failures...
+    assert v.nominal_event is None
+    assert v.nominal_error < 1e-4
+    # ...but many single failures are not tolerated
+    not_tolerated = int((~v.tolerated).sum())
+    assert 20 <= not_tolerated <= 300
+    assert not v.all_tolerated
+    assert v.events and {e.kind for e in v.events.values()} <= KINDS
+    for (j, f), event in v.events.items():
+        assert not v.tolerated[j, f]
+        assert event.time >= v.failure_times[f] - 1e-9
+        assert event.detail
+
+
+def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
+    broken = rmms_plan.trajectory.copy()
+    broken[40:60, 1] = np.deg2rad(200.0)  # joint2 far beyond its 165 deg limit
+    v = verify_trajectory(rmms_task, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5))
+    assert v.nominal_event is not None
+    assert v.nominal_event.kind == "joint_limit"
+    assert "joint2" in v.nominal_event.detail
+    assert rmms_plan.times[39] < v.nominal_event.time < rmms_plan.times[60]
+    assert not v.all_tolerated
+    assert (~v.tolerated).sum() > 0
+
+
+def test_broken_trajectory_off_the_path(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
+    shifted = rmms_plan.trajectory + np.array([0.0, 0.3, 0.0, 0.0])
+    v = verify_trajectory(rmms_task, rmms_plan.times, shifted, failure_times=np.array([1.0, 3.0]))
+    assert v.nominal_event is not None
+    assert v.nominal_event.kind == "tracking" and v.nominal_event.time == 0.0
+    assert v.nominal_error > 0.1
+    assert not v.tolerated.any()
+    assert {e.kind for e in v.events.values()} == {"tracking"}
+
+
+def test_verify_bad_input(rmms_task: ftp.Task, rmms_plan: ftp.Plan, planar_task: ftp.Task) -> None:
+    with pytest.raises(ftp.ShapeError):
+        verify_trajectory(rmms_task, rmms_plan.times, rmms_plan.trajectory[:, :3])
+    with pytest.raises(ftp.ShapeError):
+        verify_trajectory(rmms_task, rmms_plan.times, rmms_plan.trajectory, np.array([]))
+    from dataclasses import replace
+
+    with pytest.raises(ftp.FtpError, match="no fault-tolerant trajectory"):
+        verify(replace(rmms_plan, trajectory=None))
+
+
+def test_low_rate_does_not_pass_vacuously(
+    rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
+) -> None:
+    slow = rmms_task.controller.updated(rate_hz=0.1)
+    try:
+        v = verify_trajectory(rmms_task, rmms_plan.times, pinv_trajectory, controller=slow)
+    except ftp.FtpError:
+        return  # refusing such a rate is a fine answer
+    assert v.times[-1] == pytest.approx(rmms_task.duration)
+    assert not v.all_tolerated  # the same trajectory fails at 150 Hz
+
+
+# --- the command line -----------------------------------------------------------------------
+def test_cli_verify_planned_dir(verified_dir: tuple[Path, int, str, str]) -> None:
+    out, code, stdout, stderr = verified_dir
+    assert code == 0, stderr
+    assert "400 of 400 injected failures tolerated" in stdout
+    assert stderr == ""
+    for name in VERIFY_FILES:
+        assert (out / name).is_file(), name
+    for name in VERIFY_FILES[1:]:
+        assert (out / name).read_bytes()[:8] == PNG, name
+    summary = json.loads((out / "verify.json").read_text())
+    assert summary["all_tolerated"] is True
+    assert summary["not_tolerated"] == []
+    assert summary["max_position_error_m"] < 1e-4
+    assert {name: p["tolerated"] for name, p in summary["per_joint"].items()} == {
+        f"joint{j}": 100 for j in range(1, 5)
+    }
+
+
+def test_cli_verify_show(
+    tmp_path: Path, saved_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "show"
+    shutil.copytree(saved_dir, out)
+    assert run(["verify", out, "--show", "joint4@2.5", "--instants", "3", "-q"]) == 0
+    assert (out / "failure_joints.png").read_bytes()[:8] == PNG
+    assert (out / "failure_error.png").read_bytes()[:8] == PNG
+    assert run(["verify", out, "--show", "2@0", "--instants", "2", "--no-figures", "-q"]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ""
+    assert "12 of 12 injected failures tolerated" in captured.out
+    assert "8 of 8 injected failures tolerated" in captured.out
+
+
+@pytest.mark.parametrize("show", ["nojoint@1", "4@99", "joint4", "joint4@", "5@1", "0@1"])
+def test_cli_verify_bad_show(
+    saved_dir: Path, capsys: pytest.CaptureFixture[str], show: str
+) -> None:
+    assert run(["verify", saved_dir, "--show", show, "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = stderr_lines(err)
+    assert len(lines) == 1, err
+    assert lines[0].startswith("ftp: error:") and "--show" in lines[0]
+    assert not (saved_dir / "verify.json").exists()
+
+
+def test_cli_verify_empty_dir(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert run(["verify", tmp_path, "-q"]) == 2
+    assert run(["verify", tmp_path / "missing", "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = stderr_lines(err)
+    assert len(lines) == 2, err
+    assert all(line.startswith("ftp: error:") for line in lines)
+
+
+@pytest.mark.parametrize(
+    ("option", "value"), [("--rate", "0"), ("--tolerance", "-1"), ("--instants", "0")]
+)
+def test_cli_verify_bad_option(
+    saved_dir: Path, capsys: pytest.CaptureFixture[str], option: str, value: str
+) -> None:
+    assert run(["verify", saved_dir, option, value, "-q"]) == 2
+    lines = stderr_lines(capsys.readouterr().err)
+    assert len(lines) == 1 and lines[0].startswith("ftp: error:") and option in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("option", "value"), [("--rate", "nan"), ("--rate", "inf"), ("--tolerance", "nan")]
+)
+def test_cli_verify_non_finite_option(
+    tmp_path: Path, saved_dir: Path, capsys: pytest.CaptureFixture[str], option: str, value: str
+) -> None:
+    out = tmp_path / "copy"
+    shutil.copytree(saved_dir, out)
+    code = run(["verify", out, option, value, "--instants", "1", "--no-figures", "-q"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "Traceback" not in err
+    lines = stderr_lines(err)
+    assert len(lines) == 1 and lines[0].startswith("ftp: error:")
+
+
+def test_cli_verify_pseudo_inverse_dir(
+    pinv_dir: Path, pinv_verification: Verification, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert run(["verify", pinv_dir, "--no-figures", "-q"]) == 4
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err
+    failed = int((~pinv_verification.tolerated).sum())
+    assert f"{400 - failed} of 400 injected failures tolerated" in captured.out
+    lines = stderr_lines(captured.err)
+    events = [line for line in lines if "failing at t* =" in line]
+    assert 1 <= len(events) <= 10
+    assert all(any(f": {kind}: " in line for kind in KINDS) for line in events)
+    assert all(line.split()[0] in pinv_verification.joint_names for line in events)
+    if failed > 10:
+        assert f"... and {failed - 10} more" in lines[-1]
+    summary = json.loads((pinv_dir / "verify.json").read_text())
+    assert summary["all_tolerated"] is False
+    assert len(summary["not_tolerated"]) == failed
+    assert not (pinv_dir / "verify_errors.png").exists()
+
+
+def test_replanning_removes_stale_verify_files(
+    tmp_path: Path, verified_dir: tuple[Path, int, str, str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "replanned"
+    shutil.copytree(verified_dir[0], out)
+    assert all((out / name).is_file() for name in VERIFY_FILES)
+    # a quick, coarse re-plan (it need not be fault tolerant: exit 0 or 3)
+    code = run(
+        ["plan", RMMS_TASK, "--out", out, "--steps", "10", "--spacing", "2", "--no-figures", "-q"]
+    )
+    assert code in (0, 3), capsys.readouterr().err
+    assert not any((out / name).exists() for name in VERIFY_FILES)
+    with np.load(out / "plan.npz", allow_pickle=False) as npz:
+        assert len(npz["times"]) == 10
+
+
+def test_save_plan_removes_stale_verify_files(tmp_path: Path, rmms_plan: ftp.Plan) -> None:
+    for name in VERIFY_FILES:
+        (tmp_path / name).write_bytes(b"old")
+    save_plan(rmms_plan, tmp_path, figures=False)
+    assert not any((tmp_path / name).exists() for name in VERIFY_FILES)
+    assert (tmp_path / "plan.npz").is_file() and (tmp_path / "task.json").is_file()
+
+
+@pytest.mark.slow
+def test_cli_plan_then_verify_end_to_end(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "rmms"
+    assert run(["plan", RMMS_TASK, "--out", out, "-q"]) == 0
+    assert "fault_tolerant = true" in capsys.readouterr().out
+    assert run(["verify", out, "-q"]) == 0
+    captured = capsys.readouterr()
+    assert "400 of 400 injected failures tolerated" in captured.out
+    assert all((out / name).is_file() for name in VERIFY_FILES)
