@@ -24,7 +24,7 @@ from common import pinocchio_fk_jacobian_seconds, runs_text
 
 import ftp
 from ftp.preimage import wrap
-from ftp.verify import pseudo_inverse_trajectory, verify, verify_trajectory
+from ftp.verification import pseudo_inverse_trajectory, verify, verify_trajectory
 
 TASK = Path(__file__).resolve().parent.parent / "tasks" / "rmms_circle.toml"
 

@@ -23,7 +23,7 @@ from .planner import Plan, PlanningProblem, plan, solve
 from .robot import Robot, load_example_robot
 from .settings import ControllerSettings, PlannerSettings
 from .task import Task, load_task, parse_task
-from .verify import Verification, verify
+from .verification import Verification, verify
 
 __version__ = "0.1.0"
 

@@ -156,7 +156,7 @@ def _verify(args: argparse.Namespace) -> int:
     from .io import json_bytes, write_files
     from .progress import progress_bar
     from .results import load_saved_plan
-    from .verify import execute_failure, verify
+    from .verification import execute_failure, verify
 
     saved = load_saved_plan(args.dir)
     task = saved.task

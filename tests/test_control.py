@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 
 import ftp
-from ftp import verify as verify_module
+from ftp import verification as verify_module
 from ftp.control import Execution, Executor, Failure, JointReference
 from ftp.planner import PlanningProblem
 from ftp.resolution import DampedLeastSquares
 from ftp.settings import ControllerSettings
-from ftp.verify import execute_failure
+from ftp.verification import execute_failure
 
 
 def wrap(x: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ import pytest
 import ftp
 from ftp.cli import main
 from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
-from ftp.verify import Verification, pseudo_inverse_trajectory, verify, verify_trajectory
+from ftp.verification import Verification, pseudo_inverse_trajectory, verify, verify_trajectory
 
 ROOT = Path(__file__).resolve().parent.parent
 RMMS_TASK = ROOT / "tasks" / "rmms_circle.toml"

@@ -15,7 +15,7 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ..control import Execution, Failure, JointReference  # noqa: E402
-from ..verify import Verification  # noqa: E402
+from ..verification import Verification  # noqa: E402
 from .figures import _png  # noqa: E402
 
 __all__ = [
