@@ -154,3 +154,30 @@ def test_plan_summary_fields(planar_plan, field):
     for key in ("fault_tolerant", "steps", "joints", "regions_per_step", "elapsed_s"):
         assert key in summary
     assert summary[field] == 200
+
+
+def test_diagnosis_names_the_joint_that_pinches_a_when_regions_do_not_connect():
+    import networkx as nx
+
+    from ftp.planner.graph import diagnose
+
+    # regions (k, 0) linked for k = 0..3 only; A never empty; joint2 alone
+    # excludes most samples around the break
+    graph = nx.DiGraph()
+    for k in range(6):
+        graph.add_node((k, 0), step=k)
+    for k in range(3):
+        graph.add_edge((k, 0), (k + 1, 0))
+    graph.add_edge((4, 0), (5, 0))
+    times = np.linspace(0.0, 5.0, 6)
+    acceptable = np.array([9, 5, 2, 1, 4, 9])
+    tolerant = np.full((3, 6), 50)
+    exclusive = np.zeros((3, 6), dtype=int)
+    exclusive[1, 2:5] = [7, 12, 6]
+    exclusive[0, 3] = 3
+    blocking = diagnose(graph, acceptable, tolerant, ["j1", "j2", "j3"], times, exclusive)
+    assert blocking.furthest_step == 3
+    assert blocking.blocking_joints == ["j2"]
+    assert "reach step 3" in blocking.message
+    assert "at most 1 sample(s) wide" in blocking.message
+    assert "j2's (25 samples" in blocking.message

@@ -90,12 +90,36 @@ def _ranges(steps: list[int], times: np.ndarray) -> str:
     return ", ".join(out)
 
 
+def _pinch(
+    reach: int,
+    acceptable_counts: np.ndarray,
+    exclusive_counts: np.ndarray,
+    joint_names: list[str],
+    times: np.ndarray,
+) -> tuple[str, list[str]]:
+    """Where region sequences stop: how narrow A is there and whose failure narrows it."""
+    lo, hi = max(reach - 2, 0), min(reach + 3, len(times))
+    window = slice(lo, hi)
+    narrowest = int(acceptable_counts[window].min())
+    excluded = exclusive_counts[:, window].sum(axis=1)
+    worst = int(np.argmax(excluded))
+    text = (
+        f"  Around steps {lo}-{hi - 1} (t = {times[lo]:.2f}-{times[hi - 1]:.2f} s) A is at "
+        f"most {narrowest} sample(s) wide; the failure that removes most postures there is "
+        f"{joint_names[worst]}'s ({int(excluded[worst])} samples there are tolerant to every "
+        "other failure but not to it). A narrow neck can be a sampling artefact: a finer "
+        "preimage spacing (spacing_deg, --spacing) tells a real gap from a sampled one."
+    )
+    return text, [joint_names[worst]]
+
+
 def diagnose(
     graph: nx.DiGraph,
     acceptable_counts: np.ndarray,
     tolerant_counts: np.ndarray,
     joint_names: list[str],
     times: np.ndarray,
+    exclusive_counts: np.ndarray | None = None,
 ) -> Blocking:
     """Explain a failed search: which joints and which steps empty A.
 
@@ -105,6 +129,9 @@ def diagnose(
         tolerant_counts: Tolerant samples per joint and step (n, P).
         joint_names: Joint names in model order.
         times: Step times [s].
+        exclusive_counts: Per joint and step (n, P), the samples tolerant to
+            every failure but that joint's; used to name the joint to blame
+            when A is never empty but its regions do not connect.
     """
     empty = [int(k) for k in np.flatnonzero(acceptable_counts == 0)]
     joints_empty = {
@@ -140,4 +167,7 @@ def diagnose(
             f"from the start, region sequences reach step {reach} "
             f"(t = {times[max(reach, 0)]:.2f} s) and no further."
         )
+        if exclusive_counts is not None and reach >= 0:
+            text, blocking = _pinch(reach, acceptable_counts, exclusive_counts, joint_names, times)
+            lines.append(text)
     return Blocking(empty, joints_empty, blocking, reach, "\n".join(lines))

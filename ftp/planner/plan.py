@@ -137,6 +137,12 @@ class Plan:
         return out
 
 
+def _exclusive_failures(sets: StepSets) -> np.ndarray:
+    """Per joint (n,): samples that only that joint's failure makes unacceptable."""
+    fails = ~sets.tolerant
+    return np.asarray((fails & (fails.sum(axis=0) == 1)).sum(axis=1))
+
+
 def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
     """Run both parts of the algorithm on a built problem."""
     timings: dict[str, float] = {}
@@ -172,6 +178,7 @@ def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
             np.array([s.tolerant.sum(axis=1) for s in sets]).T,
             names,
             problem.times,
+            np.array([_exclusive_failures(s) for s in sets]).T,
         )
     else:
         trajectory = select_trajectory(
