@@ -207,6 +207,23 @@ def test_pseudo_inverse_baseline_is_not_fault_tolerant(
         assert event.detail
 
 
+def test_planner_tolerant_sets_predict_the_simulation_of_an_unplanned_trajectory(
+    rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray, pinv_verification: Verification
+) -> None:
+    # The sweep's F_j (backward, sampled, interpolated) and the executor (forward,
+    # 150 Hz) are independent computations of the same question: is a failure of
+    # joint j at step k survived from this posture? On a trajectory the planner
+    # did not choose, about a quarter of the answers are "no"; they must agree.
+    predicted = np.zeros_like(pinv_verification.tolerated)
+    for k, sets in enumerate(rmms_plan.sets):
+        a, b, _, dist = sets.preimage.locate(wrap(pinv_trajectory[k : k + 1]))
+        assert dist[0] < 1e-3
+        predicted[:, k] = sets.tolerant[:, a[0]] & sets.tolerant[:, b[0]]
+    simulated = pinv_verification.tolerated
+    assert 0.1 < 1 - simulated.mean() < 0.5  # a real mix of verdicts
+    assert (predicted == simulated).mean() >= 0.98
+
+
 def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
     broken = rmms_plan.trajectory.copy()
     broken[40:60, 1] = np.deg2rad(200.0)  # joint2 far beyond its 165 deg limit
