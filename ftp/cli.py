@@ -14,8 +14,10 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from .exceptions import FtpError
 
@@ -44,6 +46,9 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--spacing", type=float, default=None, help="preimage spacing [deg]")
     plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     plan.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    plan.add_argument(
+        "--view", action="store_true", help="stream the sweep to a meshcat viewer (127.0.0.1)"
+    )
     check = sub.add_parser(
         "verify", help="inject every single-joint failure into a planned trajectory"
     )
@@ -65,6 +70,14 @@ def _parser() -> argparse.ArgumentParser:
     )
     check.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     check.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    view = sub.add_parser("view", help="play a plan (and a failure) in a meshcat 3-D viewer")
+    view.add_argument("dir", type=Path, help="result directory written by ftp plan")
+    view.add_argument(
+        "--fail", default=None, metavar="JOINT@T", help="inject a lock of JOINT at time T [s]"
+    )
+    view.add_argument(
+        "--html", type=Path, default=None, help="write a self-contained HTML page and exit"
+    )
     return parser
 
 
@@ -92,9 +105,6 @@ def _info(args: argparse.Namespace) -> int:
 def _plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from .planner import plan as run_plan
-    from .progress import progress_bar
-    from .results import save_plan
     from .task import load_task
 
     task = load_task(args.task)
@@ -108,9 +118,29 @@ def _plan(args: argparse.Namespace) -> int:
             raise FtpError("--spacing must be positive [deg]")
         settings = settings.updated(spacing_deg=args.spacing)
     out = args.out or Path("out") / args.task.stem
+    viewer = None
+    if args.view:
+        from .viz.viewer import Viewer
+
+        viewer = Viewer.from_task(task)
+        print(f"meshcat viewer at {viewer.url()}", flush=True)
+    try:
+        return _plan_and_report(args, task, settings, out, viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
+
+
+def _plan_and_report(
+    args: argparse.Namespace, task: Any, settings: Any, out: Path, viewer: Any
+) -> int:
+    from .planner import plan as run_plan
+    from .progress import progress_bar
+    from .results import save_plan
+
     progress, close = progress_bar(not args.quiet)
     try:
-        result = run_plan(task, settings, progress)
+        result = run_plan(task, settings, progress, viewer)
     finally:
         close()
     save_plan(result, out, figures=not args.no_figures)
@@ -121,6 +151,8 @@ def _plan(args: argparse.Namespace) -> int:
         f"{result.alternate_steps} alternate-trajectory steps, {result.elapsed_s:.2f} s "
         f"-> {out}"
     )
+    if viewer is not None:
+        _wait_for_interrupt(viewer.url())
     if not result.fault_tolerant:
         assert result.blocking is not None
         print(result.blocking.message, file=sys.stderr)
@@ -128,7 +160,9 @@ def _plan(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _parse_show(text: str | None, joint_names: list[str], duration: float) -> tuple[int, float]:
+def _parse_show(
+    text: str | None, joint_names: list[str], duration: float, option: str = "--show"
+) -> tuple[int, float]:
     """``JOINT@T`` (joint name or 1-based number) -> (index, time)."""
     if text is None:
         return len(joint_names) - 1, duration / 2
@@ -138,13 +172,13 @@ def _parse_show(text: str | None, joint_names: list[str], duration: float) -> tu
     except ValueError:
         t = float("nan")
     if not sep or not 0 <= t <= duration:
-        raise FtpError(f"--show must be JOINT@T with 0 <= T <= {duration:g} (got {text!r})")
+        raise FtpError(f"{option} must be JOINT@T with 0 <= T <= {duration:g} (got {text!r})")
     if joint in joint_names:
         return joint_names.index(joint), t
     if joint.isdigit() and 1 <= int(joint) <= len(joint_names):
         return int(joint) - 1, t
     raise FtpError(
-        f"--show: unknown joint {joint!r} "
+        f"{option}: unknown joint {joint!r} "
         f"(valid: {', '.join(joint_names)} or 1..{len(joint_names)})"
     )
 
@@ -210,6 +244,52 @@ def _verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _wait_for_interrupt(url: str) -> None:
+    print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+
+
+def _view(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .control import Failure
+    from .results import load_saved_plan
+    from .verification import execute_failure
+    from .viz.viewer import Viewer
+
+    saved = load_saved_plan(args.dir)
+    if saved.trajectory is None:
+        raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to play")
+    task = saved.task
+    viewer = Viewer.from_task(task)
+    try:
+        if args.fail is None:
+            viewer.play(saved.times, saved.trajectory)
+        else:
+            names = list(viewer.robot.joint_names)
+            failure = Failure(*_parse_show(args.fail, names, task.duration, "--fail"))
+            run = execute_failure(task, saved.times, saved.trajectory, failure)
+            planned = np.array(
+                [
+                    np.interp(run.times, saved.times, q)
+                    for q in np.unwrap(saved.trajectory, axis=0).T
+                ]
+            ).T
+            viewer.play(run.times, run.postures[0], failure.joint, failure.time, ghost=planned)
+        if args.html is not None:
+            viewer.save_html(args.html)
+            print(f"{task.name}: scene and animation -> {args.html}")
+        else:
+            _wait_for_interrupt(viewer.url())
+    finally:
+        viewer.close()
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ftp`` command."""
     args = _parser().parse_args(argv)
@@ -218,6 +298,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _info(args)
         if args.command == "verify":
             return _verify(args)
+        if args.command == "view":
+            return _view(args)
         return _plan(args)
     except FtpError as exc:
         print(f"ftp: error: {exc}", file=sys.stderr)

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["write_files", "csv_bytes", "json_bytes", "npz_bytes"]
+__all__ = ["write_file", "write_files", "csv_bytes", "json_bytes", "npz_bytes"]
 
 
 def write_files(out_dir: str | Path, files: dict[str, bytes]) -> list[Path]:
@@ -40,6 +40,21 @@ def write_files(out_dir: str | Path, files: dict[str, bytes]) -> list[Path]:
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return written
+
+
+def write_file(path: str | Path, content: bytes) -> Path:
+    """Write one file atomically (a temporary file beside it, then ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(content)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
 
 
 def csv_bytes(header: list[str], rows: np.ndarray) -> bytes:

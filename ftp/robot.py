@@ -79,6 +79,8 @@ class Robot:
         name: Display name.
         urdf_text: The URDF the model came from (kept so the robot can be
             rebuilt in another process).
+        visual_model: Visual geometry for viewers; the collision geometry
+            when ``None``.
 
     Raises:
         FrameNotFound: If ``tip`` is not a frame of the model.
@@ -99,6 +101,7 @@ class Robot:
         clearance: float = 0.0,
         name: str = "robot",
         urdf_text: str | None = None,
+        visual_model: pin.GeometryModel | None = None,
     ) -> None:
         if space not in TASK_SPACES:
             raise RobotError(f"unknown task space {space!r} (valid: xy, xyz, pose)")
@@ -124,6 +127,7 @@ class Robot:
         self.obstacles = list(obstacles)
         self.clearance = float(clearance)
         self.collision_model = collision_model.copy()
+        self.visual_model = (collision_model if visual_model is None else visual_model).copy()
         self._robot_geometry_count = len(self.collision_model.geometryObjects)
         self._add_obstacles()
         self.collision_data = self.collision_model.createData()
@@ -182,6 +186,9 @@ class Robot:
                 collision = pin.buildGeomFromUrdf(
                     model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs
                 )
+                visual = pin.buildGeomFromUrdf(
+                    model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs
+                )
             except (RuntimeError, ValueError) as exc:
                 error: Exception | None = exc
             else:
@@ -192,6 +199,7 @@ class Robot:
         kwargs.setdefault("name", model.name or path.stem)
         if "urdf_text" not in kwargs:
             kwargs["urdf_text"] = path.read_text()
+        kwargs.setdefault("visual_model", visual)
         return cls(model, collision, tip, **kwargs)  # type: ignore[arg-type]
 
     @classmethod
@@ -383,8 +391,8 @@ def expand_xacro(path: str | Path, args: dict[str, str] | None = None) -> str:
 
 
 def _lock_joints_off_chain(
-    model: pin.Model, collision: pin.GeometryModel, tip: str
-) -> tuple[pin.Model, pin.GeometryModel]:
+    model: pin.Model, collision: pin.GeometryModel, visual: pin.GeometryModel, tip: str
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Reduce a model to the chain of joints from the root to ``tip``.
 
     Joints off that chain (gripper fingers, other branches) are locked at the
@@ -398,10 +406,10 @@ def _lock_joints_off_chain(
         joint = int(model.parents[joint])
     locked = [j for j in range(1, model.njoints) if j not in chain]
     if not locked:
-        return model, collision
+        return model, collision, visual
     q0 = pin.neutral(model)
-    reduced, (geom,) = pin.buildReducedModel(model, [collision], locked, q0)
-    return reduced, geom
+    reduced, (geom, vis) = pin.buildReducedModel(model, [collision, visual], locked, q0)
+    return reduced, geom, vis
 
 
 def load_example_robot(name: str, tip: str, **kwargs: object) -> Robot:
@@ -422,6 +430,7 @@ def load_example_robot(name: str, tip: str, **kwargs: object) -> Robot:
     model, collision = wrapper.model, wrapper.collision_model
     if not model.existFrame(tip):
         raise FrameNotFound(tip, [f.name for f in model.frames][1:])
-    model, collision = _lock_joints_off_chain(model, collision, tip)
+    model, collision, visual = _lock_joints_off_chain(model, collision, wrapper.visual_model, tip)
     kwargs.setdefault("name", name)
+    kwargs.setdefault("visual_model", visual)
     return Robot(model, collision, tip, **kwargs)  # type: ignore[arg-type]

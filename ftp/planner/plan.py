@@ -16,7 +16,7 @@ from ..task import Task
 from .graph import Blocking, build_graph, diagnose, search
 from .problem import PlanningProblem
 from .regions import Region, find_regions, link_regions, region_labels
-from .sweep import StepSets, compute_preimages, sweep_tolerant_sets
+from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory
 
 __all__ = ["Plan", "plan", "solve"]
@@ -143,15 +143,25 @@ def _exclusive_failures(sets: StepSets) -> np.ndarray:
     return np.asarray((fails & (fails.sum(axis=0) == 1)).sum(axis=1))
 
 
-def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
-    """Run both parts of the algorithm on a built problem."""
+def solve(
+    problem: PlanningProblem,
+    progress: Progress | None = None,
+    on_step: StepCallback | None = None,
+) -> Plan:
+    """Run both parts of the algorithm on a built problem.
+
+    Args:
+        problem: The built problem.
+        progress: Called as ``progress(phase, done, total)``.
+        on_step: Called as ``on_step(k, sets_k)`` as each step is swept.
+    """
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     preimages = compute_preimages(problem, progress)
     timings["preimages"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    sets, evaluated = sweep_tolerant_sets(problem, preimages, progress)
+    sets, evaluated = sweep_tolerant_sets(problem, preimages, progress, on_step)
     timings["tolerant_sets"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -209,7 +219,10 @@ def solve(problem: PlanningProblem, progress: Progress | None = None) -> Plan:
 
 
 def plan(
-    task: Task, settings: PlannerSettings | None = None, progress: Progress | None = None
+    task: Task,
+    settings: PlannerSettings | None = None,
+    progress: Progress | None = None,
+    viewer: Any = None,
 ) -> Plan:
     """Plan a fault-tolerant trajectory for a task.
 
@@ -217,9 +230,16 @@ def plan(
         task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
         settings: Overrides the task's ``[planner]`` settings.
         progress: Called as ``progress(phase, done, total)``.
+        viewer: A :class:`ftp.viz.Viewer` to stream the swept sets and then
+            the chosen trajectory to, or ``None``.
 
     Returns:
         The :class:`Plan`; ``plan.fault_tolerant`` is ``False`` (with
         ``plan.blocking`` saying why) when no fault-tolerant trajectory exists.
     """
-    return solve(PlanningProblem.from_task(task, settings), progress)
+    problem = PlanningProblem.from_task(task, settings)
+    if viewer is None:
+        return solve(problem, progress)
+    result = solve(problem, progress, viewer.show_step)
+    viewer.show_plan(result)
+    return result

@@ -33,6 +33,7 @@ __all__ = [
     "trace_alternate",
 ]
 
+StepCallback = Callable[[int, "StepSets"], None]
 Progress = Callable[[str, int, int], None]
 
 
@@ -173,8 +174,16 @@ def sweep_tolerant_sets(
     problem: PlanningProblem,
     preimages: list[Preimage],
     progress: Progress | None = None,
+    on_step: StepCallback | None = None,
 ) -> tuple[list[StepSets], int]:
-    """Backward sweep of Part 1.
+    r"""Backward sweep of Part 1.
+
+    Args:
+        problem: The planning problem.
+        preimages: :math:`\Sigma(p_k)` for every step.
+        progress: Called as ``progress("tolerant sets", done, total)``.
+        on_step: Called as ``on_step(k, sets_k)`` as soon as step k is swept
+            (a viewer streams the sets from it).
 
     Returns:
         ``(sets per step, number of alternate-trajectory steps evaluated)``.
@@ -207,7 +216,9 @@ def sweep_tolerant_sets(
             landed &= ok
             tolerance = in_s * np.where(landed, value, 0.0).reshape(n, count)
             evaluated += n * count
-        sets[k] = StepSets(pre, in_s, tolerance)
+        swept = sets[k] = StepSets(pre, in_s, tolerance)
+        if on_step is not None:
+            on_step(k, swept)
         if progress:
             progress("tolerant sets", last - k + 1, problem.steps)
     return [s for s in sets if s is not None], evaluated

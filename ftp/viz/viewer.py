@@ -1,0 +1,289 @@
+"""A meshcat 3-D view of a task: the arm, the obstacles, the path, planning and playback.
+
+The viewer starts its own meshcat server, bound to 127.0.0.1 only, or uses a
+``meshcat.Visualizer`` you pass. It needs no browser and no display:
+:meth:`Viewer.save_html` writes a self-contained page (meshcat's JavaScript
+inlined, no CDN) of the scene and its animation. In Jupyter,
+:meth:`Viewer.jupyter_cell` shows the live scene inline.
+
+The robot's visual geometry (from its URDF or xacro) is loaded through
+Pinocchio's ``MeshcatVisualizer``; animations are meshcat keyframes of every
+visual geometry's placement, so they play in the saved page too.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from ..exceptions import FtpError
+from ..io import write_file
+from ..obstacles import Obstacle, rotation_z_to
+from ..path import Path as CartesianPath
+from ..planner.sweep import StepSets
+from ..robot import Robot
+
+__all__ = ["Viewer", "STATUS_COLORS"]
+
+#: Colours of preimage postures by membership: acceptable, tolerant to some
+#: failures only, in S but tolerant to none, outside S.
+STATUS_COLORS = {
+    "acceptable": (0.10, 0.70, 0.20),
+    "some": (1.00, 0.65, 0.00),
+    "none": (0.55, 0.55, 0.55),
+    "outside": (0.85, 0.10, 0.10),
+}
+_Y_TO_Z = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3)).homogeneous
+
+
+def _obstacle_object(obstacle: Obstacle) -> tuple[mg.Geometry, np.ndarray]:
+    """A meshcat geometry and its world transform for an obstacle."""
+    p = {k: np.asarray(v, dtype=float) for k, v in obstacle.params.items()}
+    if obstacle.kind == "sphere":
+        return mg.Sphere(float(p["radius"])), pin.SE3(np.eye(3), p["center"]).homogeneous
+    if obstacle.kind == "box":
+        return mg.Box(p["size"].tolist()), pin.SE3(np.eye(3), p["center"]).homogeneous
+    if obstacle.kind == "cylinder":
+        axis = p["axis"] / np.linalg.norm(p["axis"])
+        pose = pin.SE3(rotation_z_to(axis), p["center"]).homogeneous
+        return mg.Cylinder(float(p["length"]), float(p["radius"])), pose @ _Y_TO_Z
+    normal = p["normal"] / np.linalg.norm(p["normal"])
+    thickness = 0.01  # [m] drawn as a slab on the solid side of the plane
+    pose = pin.SE3(rotation_z_to(normal), p["point"] - normal * thickness / 2)
+    return mg.Box([2.0, 2.0, thickness]), pose.homogeneous
+
+
+class Viewer:
+    """A meshcat scene of one robot and task.
+
+    Args:
+        robot: The arm (its visual geometry and obstacles are drawn).
+        path: The Cartesian path, drawn as a line (optional).
+        visualizer: A meshcat visualizer to draw into; by default a new
+            server is started on 127.0.0.1.
+
+    Example::
+
+        viewer = Viewer.from_task(task)
+        plan = ftp.plan(task, viewer=viewer)     # streams the swept sets
+        viewer.play(plan.times, plan.trajectory)
+        viewer.save_html("scene.html")
+        viewer.close()
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        path: CartesianPath | None = None,
+        visualizer: meshcat.Visualizer | None = None,
+    ) -> None:
+        self.robot = robot
+        self.path = path
+        self._owns_server = visualizer is None
+        if visualizer is None:
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+                visualizer = meshcat.Visualizer()
+        self.vis = visualizer
+        self._data = robot.model.createData()
+        self._robots: dict[str, MeshcatVisualizer] = {}
+        self._load_robot("robot")
+        self.show_scene()
+
+    @classmethod
+    def from_task(cls, task: Any, visualizer: meshcat.Visualizer | None = None) -> Viewer:
+        """A viewer of a task's robot, obstacles and path."""
+        return cls(task.build_robot(), task.path, visualizer)
+
+    # -- scene ----------------------------------------------------------------
+
+    def _load_robot(self, name: str, color: Sequence[float] | None = None) -> MeshcatVisualizer:
+        viz = MeshcatVisualizer(self.robot.model, self.robot.visual_model, self.robot.visual_model)
+        viz.initViewer(viewer=self.vis)
+        viz.loadViewerModel(rootNodeName=name, visual_color=None if color is None else list(color))
+        viz.displayCollisions(False)
+        self._robots[name] = viz
+        return viz
+
+    def url(self) -> str:
+        """Address of the live scene (served on 127.0.0.1)."""
+        return str(self.vis.url())
+
+    def show_scene(self) -> None:
+        """Draw the obstacles and the path, and the arm at its neutral posture."""
+        for index, obstacle in enumerate(self.robot.obstacles):
+            geometry, pose = _obstacle_object(obstacle)
+            node = self.vis["obstacles"][f"{index}_{obstacle.name}"]
+            node.set_object(geometry, mg.MeshLambertMaterial(color=0x8899AA, opacity=0.6))
+            node.set_transform(pose)
+        if self.path is not None:
+            points = self._world_points(self.path.position(np.linspace(0, self.path.duration, 400)))
+            self.vis["path"].set_object(
+                mg.Line(mg.PointsGeometry(points.T), mg.LineBasicMaterial(color=0x1F4FD8))
+            )
+        self.display(pin.neutral(self.robot.model))
+
+    def _world_points(self, points: np.ndarray) -> np.ndarray:
+        points = np.atleast_2d(points)
+        out = np.zeros((len(points), 3))
+        out[:, : min(points.shape[1], 3)] = points[:, :3]
+        return out
+
+    def display(self, q: np.ndarray, name: str = "robot") -> None:
+        """Show the arm at posture ``q`` [rad]."""
+        self._robots[name].display(np.asarray(q, dtype=float))
+
+    # -- planning -------------------------------------------------------------
+
+    def joint_positions_world(self, q_batch: np.ndarray) -> np.ndarray:
+        """World positions (N, n, 3) of every joint's origin for a batch of postures."""
+        q_batch = np.atleast_2d(q_batch)
+        out = np.empty((len(q_batch), self.robot.n, 3))
+        for i, q in enumerate(q_batch):
+            pin.forwardKinematics(self.robot.model, self._data, q)
+            out[i] = [self._data.oMi[j].translation for j in range(1, self.robot.model.njoints)]
+        return out
+
+    @staticmethod
+    def status_colors(sets: StepSets) -> np.ndarray:
+        """RGB (N, 3) of each preimage sample by membership (:data:`STATUS_COLORS`)."""
+        in_s = sets.in_s.all(axis=0)
+        tolerant = sets.tolerant
+        status = np.where(
+            sets.acceptable,
+            0,
+            np.where(~in_s, 3, np.where(tolerant.any(axis=0), 1, 2)),
+        )
+        palette = np.array([STATUS_COLORS[k] for k in ("acceptable", "some", "none", "outside")])
+        return np.asarray(palette[status])
+
+    def show_step(self, k: int, sets: StepSets) -> None:
+        """Draw the preimage samples of step ``k`` coloured by membership.
+
+        Each posture is drawn as the positions of its joints (the elbows and
+        wrists of the self-motion), so the coloured curves show where along
+        the self-motion the arm may be.
+        """
+        joints = self.joint_positions_world(sets.preimage.postures)
+        colors = np.repeat(self.status_colors(sets), joints.shape[1], axis=0)
+        points = joints.reshape(-1, 3)
+        self.vis["planning"]["preimage"].set_object(
+            mg.PointsGeometry(points.T, color=colors.T), mg.PointsMaterial(size=0.012)
+        )
+        self.display(sets.preimage.postures[int(np.argmax(sets.acceptable))])
+
+    def show_plan(self, plan: Any) -> None:
+        """Draw the chosen trajectory's joint paths and animate it (if there is one)."""
+        if plan.trajectory is None:
+            return
+        joints = self.joint_positions_world(plan.trajectory)
+        for j in range(joints.shape[1]):
+            self.vis["planning"]["trajectory"][f"joint{j + 1}"].set_object(
+                mg.Line(mg.PointsGeometry(joints[:, j].T), mg.LineBasicMaterial(color=0x119933))
+            )
+        self.play(plan.times, plan.trajectory)
+
+    # -- playback -------------------------------------------------------------
+
+    def play(
+        self,
+        times: np.ndarray,
+        postures: np.ndarray,
+        locked_joint: int | None = None,
+        failure_time: float | None = None,
+        ghost: np.ndarray | None = None,
+        fps: int = 30,
+    ) -> None:
+        """Animate a joint trajectory (keyframes, kept in the saved HTML).
+
+        Args:
+            times: Sample times (K,) [s].
+            postures: Postures (K, n) [rad].
+            locked_joint: Index of a joint that fails at ``failure_time``; a
+                red marker sits on it from then on.
+            failure_time: When it fails [s].
+            ghost: Postures (K, n) of a translucent second arm (the planned
+                trajectory, to compare with the executed one).
+            fps: Animation frame rate.
+
+        Raises:
+            FtpError: If the shapes disagree.
+        """
+        times = np.asarray(times, dtype=float)
+        postures = np.asarray(postures, dtype=float)
+        if postures.shape != (len(times), self.robot.n):
+            raise FtpError(f"postures must be ({len(times)}, {self.robot.n}), got {postures.shape}")
+        frames = np.arange(0.0, times[-1] + 1e-9, 1.0 / fps)
+        sample = [np.array([np.interp(frames, times, q) for q in postures.T]).T]
+        names = ["robot"]
+        if ghost is not None:
+            if "ghost" not in self._robots:
+                self._load_robot("ghost", color=(0.2, 0.4, 1.0, 0.3))
+            sample.append(np.array([np.interp(frames, times, q) for q in np.asarray(ghost).T]).T)
+            names.append("ghost")
+        marker = self.vis["failure"]
+        if locked_joint is not None:
+            marker.set_object(mg.Sphere(0.04), mg.MeshLambertMaterial(color=0xDD2222))
+        animation = Animation(default_framerate=fps)
+        for i, t in enumerate(frames):
+            with animation.at_frame(self.vis, i) as frame:
+                for name, qs in zip(names, sample):
+                    self._keyframe(frame, name, qs[i])
+                if locked_joint is not None:
+                    failed = failure_time is not None and t >= failure_time
+                    position = self.joint_positions_world(sample[0][i])[0, locked_joint]
+                    frame["failure"].set_transform(pin.SE3(np.eye(3), position).homogeneous)
+                    frame["failure"].set_property("visible", "boolean", bool(failed))
+        self.vis.set_animation(animation, play=True, repetitions=1)
+
+    def _keyframe(self, frame: Any, name: str, q: np.ndarray) -> None:
+        viz = self._robots[name]
+        pin.forwardKinematics(viz.model, viz.data, q)
+        pin.updateGeometryPlacements(viz.model, viz.data, viz.visual_model, viz.visual_data)
+        for gid, geom in enumerate(viz.visual_model.geometryObjects):
+            transform = viz.visual_data.oMg[gid].homogeneous.copy()
+            transform[:3, :3] = transform[:3, :3] @ np.diag(geom.meshScale)
+            frame[viz.getViewerNodeName(geom, pin.GeometryType.VISUAL)].set_transform(transform)
+
+    # -- output ---------------------------------------------------------------
+
+    def static_html(self) -> str:
+        """The scene and its animation as one self-contained HTML page."""
+        return str(self.vis.static_html())
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write :meth:`static_html` to ``path`` atomically; returns the path."""
+        return write_file(path, self.static_html().encode())
+
+    def jupyter_cell(self, height: int = 400) -> Any:
+        """The live scene, for the last line of a Jupyter cell."""
+        return self.vis.jupyter_cell(height=height)
+
+    def render_static(self, height: int = 400) -> Any:
+        """A static snapshot of the scene for a Jupyter cell (works without the server)."""
+        return self.vis.render_static(height=height)
+
+    def close(self) -> None:
+        """Stop the meshcat server this viewer started (``Visualizer.close`` is broken)."""
+        if not self._owns_server:
+            return
+        proc = getattr(self.vis.window, "server_proc", None)
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+        self._owns_server = False
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
