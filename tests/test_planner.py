@@ -181,3 +181,20 @@ def test_diagnosis_names_the_joint_that_pinches_a_when_regions_do_not_connect():
     assert "reach step 3" in blocking.message
     assert "at most 1 sample(s) wide" in blocking.message
     assert "j2's (25 samples" in blocking.message
+
+
+def test_alternate_curves_survive_exactly_from_tolerant_postures(planar_plan):
+    from ftp.viz.figures import alternate_curves
+
+    sets0 = planar_plan.sets[0]
+    agree = total = 0
+    for j in range(3):
+        curves = alternate_curves(planar_plan, j, count=12)
+        candidates = np.flatnonzero(sets0.in_s[j])
+        order = candidates[np.argsort(sets0.preimage.alpha[candidates])]
+        picks = order[np.linspace(0, len(order) - 1, 14).astype(int)[1:-1]]
+        survived = ~np.isnan(curves[:, -1])
+        agree += int(np.sum(survived == sets0.tolerant[j, picks]))
+        total += len(picks)
+    assert total == 36
+    assert agree >= 35  # forward tracing and the backward sweep agree (boundary samples aside)

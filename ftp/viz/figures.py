@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import matplotlib
 
@@ -23,8 +24,10 @@ from matplotlib.colors import ListedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ..planner import Plan, StepSets  # noqa: E402
+from ..preimage import wrap  # noqa: E402
 
 __all__ = [
+    "alternate_curves",
     "figure_tolerant_sets",
     "figure_acceptable_set",
     "figure_graph",
@@ -83,13 +86,76 @@ def _tolerant_status(sets: StepSets, joint: int) -> np.ndarray:
     return np.asarray(sets.in_s[joint].astype(int) + sets.tolerant[joint].astype(int))
 
 
-def figure_tolerant_sets(plan: Plan) -> Figure:
-    """Figures 5-7: the tolerant set F_j of each joint on the (t, alpha) plane."""
+def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> np.ndarray:
+    """Alternate trajectories on the (t, alpha) plane, as drawn in Figures 5-7.
+
+    From ``count`` postures of step ``step`` spread along the preimage (those
+    in S), joint ``joint`` is locked and the reduced arm follows the rest of
+    the path with the planner's own resolution law; each landing posture is
+    located on the next preimage.
+
+    Returns:
+        Alpha (plus component band offset) (count, P); NaN before ``step``
+        and after a curve leaves S or the path.
+    """
+    from ..planner.problem import PlanningProblem
+    from ..planner.sweep import trace_alternate
+
+    if plan.task is None:
+        return np.full((0, len(plan.times)), np.nan)
+    problem = PlanningProblem.from_task(plan.task, plan.settings)
+    sets0 = plan.sets[step]
+    candidates = np.flatnonzero(sets0.in_s[joint])
+    if len(candidates) == 0:
+        return np.full((0, len(plan.times)), np.nan)
+    order = candidates[np.argsort(sets0.preimage.alpha[candidates])]
+    picks = order[np.linspace(0, len(order) - 1, count + 2).astype(int)[1:-1]]
+    q = sets0.preimage.postures[picks]
+    locked = np.zeros_like(q, dtype=bool)
+    locked[:, joint] = True
+    curves = np.full((len(picks), len(plan.times)), np.nan)
+    alive = np.ones(len(picks), dtype=bool)
+    curves[:, step] = _alpha_on(plan, step, q)
+    for k in range(step, len(plan.times) - 1):
+        q, ok = trace_alternate(problem, q, locked, k)
+        alive &= ok & problem.robot.within_limits(q) & ~problem.robot.collisions(q)
+        curves[alive, k + 1] = _alpha_on(plan, k + 1, q[alive])
+    return curves
+
+
+def _alpha_on(plan: Plan, k: int, postures: np.ndarray) -> np.ndarray:
+    """Alpha (plus component band offset) of postures located on step k's preimage."""
+    pre = plan.sets[k].preimage
+    if len(postures) == 0:
+        return np.empty(0)
+    a, b, s, _ = pre.locate(wrap(postures))
+    alpha_a, alpha_b = pre.alpha[a], pre.alpha[b].copy()
+    alpha_b = np.where(alpha_b < alpha_a - np.pi, alpha_b + 2 * np.pi, alpha_b)
+    value = ((1 - s) * alpha_a + s * alpha_b) % (2 * np.pi)
+    return np.asarray(value + 2 * np.pi * pre.component_of[a])
+
+
+def _plot_curve(ax: Axes, times: np.ndarray, alpha: np.ndarray, *args: Any, **kwargs: Any) -> None:
+    """Plot alpha(t), broken where it wraps across a band edge."""
+    alpha = alpha.copy()
+    alpha[1:][np.abs(np.diff(alpha)) > np.pi] = np.nan
+    ax.plot(times, alpha, *args, **kwargs)
+
+
+def figure_tolerant_sets(plan: Plan, curves: int = 4) -> Figure:
+    """Figures 5-7: the tolerant set F_j of each joint on the (t, alpha) plane.
+
+    Like the paper, each panel also shows a few alternate trajectories (dotted):
+    the joint locked at t = 0 at postures spread along the first preimage.
+    """
     n = len(plan.joint_names)
     fig, axes = plt.subplots(1, n, figsize=(4.2 * n, 3.6), sharey=True, squeeze=False)
     for j, name in enumerate(plan.joint_names):
         image, comps = _status_image(plan, partial(_tolerant_status, joint=j))
-        _draw_plane(axes[0, j], plan, image, comps, f"$F_{j + 1}$: tolerant to a failure of {name}")
+        ax = axes[0, j]
+        _draw_plane(ax, plan, image, comps, f"$F_{j + 1}$: tolerant to a failure of {name}")
+        for curve in alternate_curves(plan, j, curves) if curves else []:
+            _plot_curve(ax, plan.times, curve, color="#1f4fd8", ls=":", lw=1.2)
     fig.tight_layout()
     return fig
 
@@ -97,16 +163,9 @@ def figure_tolerant_sets(plan: Plan) -> Figure:
 def _trajectory_alpha(plan: Plan) -> np.ndarray:
     """Alpha (plus component band offset) of each trajectory posture."""
     assert plan.trajectory is not None
-    out = np.empty(len(plan.times))
-    for k, sets in enumerate(plan.sets):
-        pre = sets.preimage
-        a, b, s, _ = pre.locate(plan.trajectory[k : k + 1])
-        alpha_a, alpha_b = pre.alpha[a[0]], pre.alpha[b[0]]
-        if alpha_b < alpha_a - np.pi:
-            alpha_b += 2 * np.pi
-        value = ((1 - s[0]) * alpha_a + s[0] * alpha_b) % (2 * np.pi)
-        out[k] = value + 2 * np.pi * pre.component_of[a[0]]
-    return out
+    return np.concatenate(
+        [_alpha_on(plan, k, plan.trajectory[k : k + 1]) for k in range(len(plan.times))]
+    )
 
 
 def figure_acceptable_set(plan: Plan) -> Figure:
@@ -119,11 +178,14 @@ def figure_acceptable_set(plan: Plan) -> Figure:
     title += "" if plan.fault_tolerant else " (no fault-tolerant trajectory)"
     _draw_plane(ax, plan, image, comps, title)
     if plan.trajectory is not None:
-        alpha = _trajectory_alpha(plan)
-        jumps = np.abs(np.diff(alpha)) > np.pi
-        alpha_plot = alpha.copy()
-        alpha_plot[1:][jumps] = np.nan
-        ax.plot(plan.times, alpha_plot, "k--", lw=1.5, label="fault-tolerant trajectory")
+        _plot_curve(
+            ax,
+            plan.times,
+            _trajectory_alpha(plan),
+            "k--",
+            lw=1.5,
+            label="fault-tolerant trajectory",
+        )
         ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
     return fig

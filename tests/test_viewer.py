@@ -1,0 +1,186 @@
+"""The meshcat viewer: what the server holds, the saved page, and a headless render."""
+
+from __future__ import annotations
+
+import base64
+import re
+import shutil
+import subprocess
+from pathlib import Path
+from typing import Any
+
+import matplotlib.image as mpimg
+import numpy as np
+import pinocchio as pin
+import pytest
+import umsgpack
+
+import ftp
+from ftp.cli import main
+from ftp.planner.sweep import StepSets
+from ftp.viz.viewer import STATUS_COLORS, Viewer
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--window-size=640,480",
+]
+
+
+def scene_commands(html: str) -> list[dict[str, Any]]:
+    """The meshcat commands a saved page replays (base64 msgpack blobs)."""
+    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+@pytest.fixture(scope="module")
+def planar_viewer(planar_task: ftp.Task, planar_plan: ftp.Plan) -> Any:
+    viewer = Viewer.from_task(planar_task)
+    viewer.play(planar_plan.times, planar_plan.trajectory, locked_joint=1, failure_time=4.0)
+    yield viewer
+    viewer.close()
+
+
+def test_server_binds_to_loopback_and_holds_the_scene(planar_viewer: Viewer) -> None:
+    assert planar_viewer.url().startswith("http://127.0.0.1:")
+    commands = scene_commands(planar_viewer.static_html())
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    for geom in planar_viewer.robot.visual_model.geometryObjects:
+        assert f"/meshcat/robot/visuals/{geom.name}" in objects
+    assert "/meshcat/obstacles/0_cylinder_0" in objects
+    assert "/meshcat/path" in objects
+    assert "/meshcat/failure" in objects
+
+
+def test_animation_has_one_keyframe_per_frame_for_every_link(
+    planar_viewer: Viewer, planar_plan: ftp.Plan
+) -> None:
+    commands = scene_commands(planar_viewer.static_html())
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    frames = int(np.floor(planar_plan.times[-1] * 30 + 1e-9)) + 1
+    paths = {a["path"] for a in animation["animations"]}
+    for geom in planar_viewer.robot.visual_model.geometryObjects:
+        assert f"/meshcat/robot/visuals/{geom.name}" in paths
+    for entry in animation["animations"]:
+        for track in entry["clip"]["tracks"]:
+            assert [k["time"] for k in track["keys"]] == list(range(frames))
+
+
+def test_keyframes_place_the_links_where_forward_kinematics_does(
+    planar_viewer: Viewer, planar_plan: ftp.Plan
+) -> None:
+    commands = scene_commands(planar_viewer.static_html())
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    geom = planar_viewer.robot.visual_model.geometryObjects[-1]
+    (entry,) = [
+        a for a in animation["animations"] if a["path"] == f"/meshcat/robot/visuals/{geom.name}"
+    ]
+    (position,) = [t for t in entry["clip"]["tracks"] if t["name"] == ".position"]
+    frame = 45  # t = 1.5 s
+    q = np.array([np.interp(1.5, planar_plan.times, x) for x in planar_plan.trajectory.T])
+    robot = planar_viewer.robot
+    data = robot.model.createData()
+    gdata = robot.visual_model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
+    expected = gdata.oMg[len(robot.visual_model.geometryObjects) - 1].translation
+    got = np.asarray(position["keys"][frame]["value"])
+    assert np.allclose(got, expected, atol=1e-6)
+
+
+def test_status_colours_follow_membership() -> None:
+    sets = StepSets(
+        preimage=None,  # not used for the colours
+        in_s=np.array([[1, 1, 1, 0], [1, 1, 1, 0]], dtype=bool),
+        tolerance=np.array([[1.0, 1.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]]),
+    )
+    colors = Viewer.status_colors(sets)
+    assert np.allclose(colors[0], STATUS_COLORS["acceptable"])
+    assert np.allclose(colors[1], STATUS_COLORS["some"])
+    assert np.allclose(colors[2], STATUS_COLORS["none"])
+    assert np.allclose(colors[3], STATUS_COLORS["outside"])
+
+
+def test_close_stops_the_server(planar_task: ftp.Task) -> None:
+    viewer = Viewer.from_task(planar_task)
+    proc = viewer.vis.window.server_proc
+    assert proc.poll() is None
+    viewer.close()
+    assert proc.poll() is not None
+
+
+def test_plan_streams_every_swept_step_to_the_viewer(planar_task: ftp.Task) -> None:
+    seen: list[int] = []
+
+    class Recorder:
+        def show_step(self, k: int, sets: StepSets) -> None:
+            seen.append(k)
+
+        def show_plan(self, plan: ftp.Plan) -> None:
+            seen.append(-1)
+
+    task = planar_task
+    from dataclasses import replace
+
+    ftp.plan(replace(task, steps=40), task.settings.updated(spacing_deg=1.0), viewer=Recorder())
+    assert seen == [*range(39, -1, -1), -1]
+
+
+def test_cli_view_writes_html(tmp_path: Path, planar_plan: ftp.Plan) -> None:
+    from ftp.results import save_plan
+
+    save_plan(planar_plan, tmp_path / "plan", figures=False)
+    html = tmp_path / "scene.html"
+    assert main(["view", str(tmp_path / "plan"), "--html", str(html), "--fail", "2@4.0"]) == 0
+    commands = scene_commands(html.read_text())
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    assert any(p.startswith("/meshcat/ghost/visuals/") for p in objects)
+    assert main(["view", str(tmp_path / "plan"), "--html", str(html), "--fail", "7@4.0"]) == 2
+    assert main(["view", str(tmp_path / "nothing"), "--html", str(html)]) == 2
+
+
+def _screenshot(page: Path, out: Path, tmp_path: Path) -> np.ndarray:
+    subprocess.run(
+        [
+            str(CHROMIUM),
+            *CHROMIUM_FLAGS,
+            f"--user-data-dir={tmp_path / ('profile-' + out.stem)}",
+            "--virtual-time-budget=3000",
+            f"--screenshot={out}",
+            page.as_uri(),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=120,
+    )
+    return np.asarray(mpimg.imread(out))[..., :3]
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (make test installs it)")
+def test_saved_page_renders_the_arm_in_headless_chromium(
+    tmp_path: Path, planar_task: ftp.Task, planar_plan: ftp.Plan
+) -> None:
+    import meshcat
+
+    with Viewer.from_task(planar_task) as viewer:
+        page = viewer.save_html(tmp_path / "scene.html")
+    empty_vis = meshcat.Visualizer()
+    try:
+        empty = tmp_path / "empty.html"
+        empty.write_text(empty_vis.static_html())
+    finally:
+        empty_vis.window.server_proc.kill()
+    scene = _screenshot(page, tmp_path / "scene.png", tmp_path)
+    blank = _screenshot(empty, tmp_path / "empty.png", tmp_path)
+    assert scene.shape == blank.shape and scene.std() > 0.05  # not a blank page
+    differs = np.abs(scene - blank).sum(axis=2) > 0.1
+    assert differs.sum() > 500  # the arm, the obstacle and the path are drawn
