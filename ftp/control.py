@@ -9,9 +9,11 @@ is evaluated at ``rate_hz``; the joint velocities are held for one period
 (:math:`\\theta_{k+1} = \\theta_k + \\dot\\theta_k / f`), as a velocity-
 controlled arm does, and :math:`\\dot p` is the path's chord velocity over
 that period. A failure of joint j at :math:`t^*` zeroes its Jacobian
-column and holds :math:`\\theta_j`; a temporary failure ends at :math:`t_2`
-and the null-space term then pulls the arm smoothly back onto
-:math:`\\theta_{ft}`. The law is :class:`~ftp.resolution.DampedLeastSquares`,
+column and holds :math:`\\theta_j`; while a joint is locked the null-space
+term pulls toward the rest posture (mid-range) instead of
+:math:`\\theta_{ft}`, exactly as the planner assumed (it matters only when the
+reduced arm is still redundant); a temporary failure ends at :math:`t_2` and
+the null-space term then pulls the arm smoothly back onto :math:`\\theta_{ft}`. The law is :class:`~ftp.resolution.DampedLeastSquares`,
 the very object the planner assumed after a failure.
 
 Many runs (one per injected failure) are simulated together as one batch.
@@ -207,7 +209,9 @@ class Executor:
                 err,
                 task_velocity=self._task_velocity(float(t), period),
                 q=q,
-                q_reference=np.broadcast_to(reference.at(float(t)), q.shape),
+                q_reference=np.where(
+                    locked.any(axis=1)[:, None], self.robot.rest_posture, reference.at(float(t))
+                ),
                 locked=locked,
             )
             q = q + period * qdot

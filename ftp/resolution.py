@@ -121,18 +121,36 @@ class DampedLeastSquares:
         jacobians: np.ndarray,
         task_error: np.ndarray,
         locked: np.ndarray | None = None,
+        q: np.ndarray | None = None,
+        q_rest: np.ndarray | None = None,
+        dt: float = 0.0,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One discrete step :math:`\\Delta\\theta = J^* e` (gain 1, no null space).
+        """One discrete step of the law, as the planner takes it.
 
-        This is :meth:`velocity` integrated over one sub-step ``dt`` with
+        :math:`\\Delta\\theta = J^* e + \\beta\\,dt\\,(I - J^*J)(\\theta_{rest} - \\theta)`
+        is :meth:`velocity` integrated over one sub-step ``dt`` with
         :math:`\\alpha = 1/dt`, the form the planner uses to trace alternate
-        trajectories of a non-redundant reduced arm.
+        trajectories. After a failure the null-space term pulls toward the
+        rest posture :math:`\\theta_{rest}` (mid-range), which the executor
+        uses too; it vanishes when the reduced arm is not redundant.
 
         Returns:
             ``(joint steps (N, n) [rad], sigma_min of the locked Jacobian (N,))``.
         """
         jac = self.lock(jacobians, locked)
-        return self.apply_inverse(jac, task_error)
+        dq, sigma = self.apply_inverse(jac, task_error)
+        if q is not None and q_rest is not None and dt > 0 and self.nullspace_gain > 0:
+            dq = dq + dt * self._nullspace(jac, q, q_rest)
+            if locked is not None:
+                dq = np.where(np.broadcast_to(locked, dq.shape), 0.0, dq)
+        return dq, sigma
+
+    def _nullspace(self, jac: np.ndarray, q: np.ndarray, q_reference: np.ndarray) -> np.ndarray:
+        """:math:`\\beta (I - J^* J)(\\theta_{ref} - \\theta)` for a batch (N, n)."""
+        n = jac.shape[2]
+        projector = np.eye(n) - self.inverse(jac) @ jac
+        diff = np.arctan2(np.sin(q_reference - q), np.cos(q_reference - q))
+        return np.asarray(self.nullspace_gain * np.einsum("nij,nj->ni", projector, diff))
 
     def velocity(
         self,
@@ -162,10 +180,7 @@ class DampedLeastSquares:
             command = command + task_velocity
         qdot, _ = self.apply_inverse(jac, command)
         if q is not None and q_reference is not None and self.nullspace_gain > 0:
-            n = jac.shape[2]
-            projector = np.eye(n) - self.inverse(jac) @ jac
-            diff = np.arctan2(np.sin(q_reference - q), np.cos(q_reference - q))
-            qdot = qdot + self.nullspace_gain * np.einsum("nij,nj->ni", projector, diff)
+            qdot = qdot + self._nullspace(jac, q, np.broadcast_to(q_reference, q.shape))
         if locked is not None:
             qdot = np.where(np.broadcast_to(locked, qdot.shape), 0.0, qdot)
         return qdot

@@ -7,6 +7,13 @@ space; and answers, for one posture or a batch ``Q`` of shape ``(N, n)``: tip
 pose, task Jacobian, joint-limit and collision status against the obstacles.
 Derived state (limits overrides, obstacle pairs, geometry pools) lives on this
 object, never on ``pin.Model``.
+
+Collision pairs are of two kinds. *Self pairs* (link against link of the arm)
+come with the collision model: an example-robot-data arm gets every pair of
+geometries on different joints minus the pairs its SRDF disables (adjacent
+links, pairs that never touch); a URDF or xacro arm has none. *Obstacle pairs*
+(every robot geometry against every obstacle) are added here. The security
+margin ``clearance`` applies to obstacle pairs only; self pairs use margin 0.
 """
 
 from __future__ import annotations
@@ -75,12 +82,20 @@ class Robot:
         lower: Lower joint limits [rad]; the model's when ``None``.
         upper: Upper joint limits [rad]; the model's when ``None``.
         obstacles: Obstacles the links must not touch.
-        clearance: Security margin added to every robot-obstacle pair [m].
+        clearance: Security margin added to every robot-obstacle pair [m]
+            (self pairs use margin 0).
         name: Display name.
         urdf_text: The URDF the model came from (kept so the robot can be
             rebuilt in another process).
         visual_model: Visual geometry for viewers; the collision geometry
             when ``None``.
+        reference_posture: A posture to start from [rad], shape (n,): the
+            loader's reference posture for example-robot-data arms; the
+            model's neutral posture when ``None``.
+
+    The collision pairs already in ``collision_model`` are taken as the arm's
+    self-collision pairs (margin 0); one pair per robot geometry and obstacle
+    is added to them (margin ``clearance``).
 
     Raises:
         FrameNotFound: If ``tip`` is not a frame of the model.
@@ -102,6 +117,7 @@ class Robot:
         name: str = "robot",
         urdf_text: str | None = None,
         visual_model: pin.GeometryModel | None = None,
+        reference_posture: Sequence[float] | None = None,
     ) -> None:
         if space not in TASK_SPACES:
             raise RobotError(f"unknown task space {space!r} (valid: xy, xyz, pose)")
@@ -129,6 +145,11 @@ class Robot:
         self.collision_model = collision_model.copy()
         self.visual_model = (collision_model if visual_model is None else visual_model).copy()
         self._robot_geometry_count = len(self.collision_model.geometryObjects)
+        self._self_pair_count = len(self.collision_model.collisionPairs)
+        q_ref = pin.neutral(model) if reference_posture is None else reference_posture
+        self.reference_posture = np.array(q_ref, dtype=float)
+        if self.reference_posture.shape != (self.n,):
+            raise ShapeError("reference_posture", f"({self.n},)", self.reference_posture.shape)
         self._add_obstacles()
         self.collision_data = self.collision_model.createData()
         self._set_margins(self.collision_data)
@@ -250,6 +271,12 @@ class Robot:
         return self.n - self.m
 
     @property
+    def rest_posture(self) -> np.ndarray:
+        """Mid-range posture [rad], what the law's null-space term pulls toward
+        after a failure (the planned trajectory is no longer followed then)."""
+        return np.asarray((self.lower + self.upper) / 2.0)
+
+    @property
     def frame_names(self) -> list[str]:
         """Names of the model's frames (excluding the universe)."""
         return [f.name for f in self.model.frames][1:]
@@ -279,8 +306,23 @@ class Robot:
         )
         return self.space.jacobian(jac[None])[0]
 
+    @property
+    def self_collision_pairs(self) -> list[tuple[str, str]]:
+        """Names of the geometry pairs checked for self-collision (margin 0)."""
+        return [self._pair_names(i) for i in range(self._self_pair_count)]
+
+    @property
+    def obstacle_collision_pairs(self) -> list[tuple[str, str]]:
+        """Names of the robot-obstacle geometry pairs (margin ``clearance``)."""
+        count = len(self.collision_model.collisionPairs)
+        return [self._pair_names(i) for i in range(self._self_pair_count, count)]
+
     def in_collision(self, q: np.ndarray) -> bool:
-        """Whether posture ``q`` touches an obstacle (coal, with clearance)."""
+        """Whether posture ``q`` touches itself or an obstacle (coal).
+
+        Self pairs count with margin 0, robot-obstacle pairs with the
+        ``clearance``.
+        """
         q = _check_batch("q", q, self.n)[0]
         return bool(
             pin.computeCollisions(
@@ -294,12 +336,24 @@ class Robot:
         )
 
     def obstacle_distance(self, q: np.ndarray) -> float:
-        """Smallest distance between a link and an obstacle [m] (inf if none)."""
+        """Smallest distance between a link and an obstacle [m] (inf if none).
+
+        Only robot-obstacle pairs count (not self pairs); the ``clearance`` is
+        not subtracted. Negative when a link penetrates an obstacle.
+        """
         q = _check_batch("q", q, self.n)[0]
-        if not self.collision_model.collisionPairs:
+        pairs = range(self._self_pair_count, len(self.collision_model.collisionPairs))
+        if not pairs:
             return float("inf")
-        pin.computeDistances(self.model, self.data, self.collision_model, self.collision_data, q)
-        return float(min(r.min_distance for r in self.collision_data.distanceResults))
+        pin.updateGeometryPlacements(
+            self.model, self.data, self.collision_model, self.collision_data, q
+        )
+        return float(
+            min(
+                pin.computeDistance(self.collision_model, self.collision_data, i).min_distance
+                for i in pairs
+            )
+        )
 
     # -- batches --------------------------------------------------------------
 
@@ -327,7 +381,9 @@ class Robot:
     def collisions(self, q_batch: np.ndarray) -> np.ndarray:
         """Collision status (N,) of a batch, in one Pinocchio call.
 
-        Uses ``pin.computeCollisionsInParallel`` with a ``GeometryPool``.
+        A posture collides when any self pair touches (margin 0) or any
+        robot-obstacle pair comes closer than the ``clearance``. Uses
+        ``pin.computeCollisionsInParallel`` with a ``GeometryPool``.
         """
         q_batch = _check_batch("Q", q_batch, self.n)
         if not self.collision_model.collisionPairs or len(q_batch) == 0:
@@ -351,8 +407,14 @@ class Robot:
                 self.collision_model.addCollisionPair(pin.CollisionPair(rid, gid))
 
     def _set_margins(self, gdata: pin.GeometryData) -> None:
-        for request in gdata.collisionRequests:
-            request.security_margin = self.clearance
+        """Margin 0 on self pairs, ``clearance`` on robot-obstacle pairs."""
+        for index, request in enumerate(gdata.collisionRequests):
+            request.security_margin = self.clearance if index >= self._self_pair_count else 0.0
+
+    def _pair_names(self, index: int) -> tuple[str, str]:
+        pair = self.collision_model.collisionPairs[index]
+        objects = self.collision_model.geometryObjects
+        return objects[pair.first].name, objects[pair.second].name
 
     def __repr__(self) -> str:
         return (

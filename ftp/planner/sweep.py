@@ -140,9 +140,11 @@ def trace_alternate(
     q = postures.copy()
     ok = np.ones(len(q), dtype=bool)
     targets = [*path.position(sub_times), problem.targets[k + 1]]
+    dt = float(t1 - t0) / settings.substeps
+    rest = robot.rest_posture
     for target in targets:
         err, jac = problem.kmap.error_and_jacobian(q, target)
-        dq, sigma = law.step(jac, err, locked)
+        dq, sigma = law.step(jac, err, locked, q, rest, dt)
         ok &= sigma >= settings.sigma_min
         q = q + dq
         ok &= robot.within_limits(q)
