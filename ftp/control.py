@@ -13,8 +13,9 @@ column and holds :math:`\\theta_j`; while a joint is locked the null-space
 term pulls toward the rest posture (mid-range) instead of
 :math:`\\theta_{ft}`, exactly as the planner assumed (it matters only when the
 reduced arm is still redundant); a temporary failure ends at :math:`t_2` and
-the null-space term then pulls the arm smoothly back onto :math:`\\theta_{ft}`. The law is :class:`~ftp.resolution.DampedLeastSquares`,
-the very object the planner assumed after a failure.
+the null-space term then pulls the arm smoothly back onto :math:`\\theta_{ft}`.
+The law is :class:`~ftp.resolution.DampedLeastSquares`, the very object the
+planner assumed after a failure.
 
 Many runs (one per injected failure) are simulated together as one batch.
 """
@@ -210,7 +211,9 @@ class Executor:
                 task_velocity=self._task_velocity(float(t), period),
                 q=q,
                 q_reference=np.where(
-                    locked.any(axis=1)[:, None], self.robot.rest_posture, reference.at(float(t))
+                    np.any(locked, axis=1, keepdims=True),
+                    self.robot.rest_posture,
+                    reference.at(float(t)),
                 ),
                 locked=locked,
             )

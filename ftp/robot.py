@@ -19,10 +19,12 @@ margin ``clearance`` applies to obstacle pairs only; self pairs use margin 0.
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +35,7 @@ from .kinematics import SerialChain
 from .obstacles import Obstacle
 from .task_space import TASK_SPACES, TaskSpace
 
-__all__ = ["Robot", "expand_xacro", "load_example_robot"]
+__all__ = ["Robot", "example_robot_names", "expand_xacro", "load_example_robot"]
 
 
 class _NativeStderr:
@@ -272,8 +274,11 @@ class Robot:
 
     @property
     def rest_posture(self) -> np.ndarray:
-        """Mid-range posture [rad], what the law's null-space term pulls toward
-        after a failure (the planned trajectory is no longer followed then)."""
+        """Mid-range posture [rad].
+
+        The law's null-space term pulls toward it after a failure, when the
+        planned trajectory is no longer followed.
+        """
         return np.asarray((self.lower + self.upper) / 2.0)
 
     @property
@@ -453,12 +458,17 @@ def expand_xacro(path: str | Path, args: dict[str, str] | None = None) -> str:
 
 
 def _lock_joints_off_chain(
-    model: pin.Model, collision: pin.GeometryModel, visual: pin.GeometryModel, tip: str
+    model: pin.Model,
+    collision: pin.GeometryModel,
+    visual: pin.GeometryModel,
+    tip: str,
+    q_lock: np.ndarray | None = None,
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Reduce a model to the chain of joints from the root to ``tip``.
 
-    Joints off that chain (gripper fingers, other branches) are locked at the
-    neutral posture with ``pin.buildReducedModel``.
+    Joints off that chain (gripper fingers, other branches) are locked with
+    ``pin.buildReducedModel`` at ``q_lock`` (the neutral posture when
+    ``None``). Frames, and the geometry of the locked links, are kept.
     """
     frame = model.frames[model.getFrameId(tip)]
     chain = set()
@@ -469,30 +479,115 @@ def _lock_joints_off_chain(
     locked = [j for j in range(1, model.njoints) if j not in chain]
     if not locked:
         return model, collision, visual
-    q0 = pin.neutral(model)
+    q0 = pin.neutral(model) if q_lock is None else np.asarray(q_lock, dtype=float)
     reduced, (geom, vis) = pin.buildReducedModel(model, [collision, visual], locked, q0)
     return reduced, geom, vis
+
+
+def _set_self_collision_pairs(
+    model: pin.Model, collision: pin.GeometryModel, srdf_path: str | None
+) -> None:
+    """Replace the pairs of ``collision`` by the arm's self-collision pairs.
+
+    Every pair of geometries on different joints
+    (``GeometryModel.addAllCollisionPairs``), minus the pairs the SRDF's
+    ``disable_collisions`` entries name (adjacent links, pairs that never
+    touch). Without an SRDF the arm gets no self pairs: which links touch by
+    design is unknown then.
+    """
+    collision.removeAllCollisionPairs()
+    if srdf_path is None:
+        return
+    collision.addAllCollisionPairs()
+    pin.removeCollisionPairs(model, collision, srdf_path, False)
+
+
+@dataclass(frozen=True)
+class _ExampleRobot:
+    """What one example-robot-data loader delivers (cached, copied on use)."""
+
+    model: pin.Model
+    collision: pin.GeometryModel
+    visual: pin.GeometryModel
+    srdf_path: str | None
+    reference: np.ndarray
+
+
+@functools.lru_cache(maxsize=8)
+def _load_example(name: str) -> _ExampleRobot:
+    """Run the example-robot-data loader ``name`` once (meshes are parsed here)."""
+    from example_robot_data import robots_loader
+
+    with _captured_stderr() as native:
+        try:
+            inst = robots_loader.loader(name)
+        except Exception as exc:  # the loaders raise assorted types (OSError, ValueError)
+            error: Exception | None = exc
+        else:
+            error = None
+    if error is not None:
+        detail = " ".join((str(error) + " " + native.text).split())
+        raise RobotError(f"cannot load example-robot-data model {name!r}: {detail}") from None
+    srdf_path = None
+    if inst.srdf_filename:  # from the class: some loaders reset inst.srdf_path
+        srdf_path = str(Path(inst.model_path, inst.path, inst.srdf_subpath, inst.srdf_filename))
+        if not Path(srdf_path).is_file():  # pragma: no cover - a broken installation
+            srdf_path = None
+    wrapper = inst.robot
+    return _ExampleRobot(
+        wrapper.model,
+        wrapper.collision_model,
+        wrapper.visual_model,
+        srdf_path,
+        np.array(wrapper.q0, dtype=float),
+    )
+
+
+def example_robot_names() -> list[str]:
+    """Names of the example-robot-data models, sorted."""
+    from example_robot_data import robots_loader
+
+    return sorted(robots_loader.ROBOTS)
 
 
 def load_example_robot(name: str, tip: str, **kwargs: object) -> Robot:
     """Load an arm from example-robot-data by name.
 
-    Joints that are not on the chain from the root to ``tip`` are locked.
+    The arm keeps its own joint limits and collision geometry (meshes through
+    coal). Joints that are not on the chain from the root to ``tip`` are
+    locked at the loader's reference posture. Its self-collision pairs are
+    every pair of geometries on different joints minus the pairs its SRDF
+    disables (none without an SRDF). The loader's reference posture, reduced
+    to the chain, becomes :attr:`Robot.reference_posture`.
+
+    Args:
+        name: Model name, one of :func:`example_robot_names` (e.g. ``"panda"``).
+        tip: Tip frame name (e.g. ``"panda_hand_tcp"``).
+        **kwargs: Passed to :class:`Robot`.
 
     Raises:
-        RobotError: If the name is unknown (the message lists the names).
+        RobotError: If the name is unknown (the message lists the names) or
+            the loader fails.
         FrameNotFound: If ``tip`` is not a frame of the model.
     """
-    import example_robot_data as erd
-
-    names = sorted(erd.robots_loader.ROBOTS)
+    names = example_robot_names()
     if name not in names:
         raise RobotError(f"unknown example-robot-data model {name!r} (valid: {', '.join(names)})")
-    wrapper = erd.load(name)
-    model, collision = wrapper.model, wrapper.collision_model
+    loaded = _load_example(name)
+    model = pin.Model(loaded.model)
     if not model.existFrame(tip):
         raise FrameNotFound(tip, [f.name for f in model.frames][1:])
-    model, collision, visual = _lock_joints_off_chain(model, collision, wrapper.visual_model, tip)
+    model, collision, visual = _lock_joints_off_chain(
+        model, loaded.collision.copy(), loaded.visual.copy(), tip, loaded.reference
+    )
+    _set_self_collision_pairs(model, collision, loaded.srdf_path)
+    reference = np.array(
+        [
+            loaded.reference[loaded.model.joints[loaded.model.getJointId(j)].idx_q]
+            for j in list(model.names)[1:]
+        ]
+    )
     kwargs.setdefault("name", name)
     kwargs.setdefault("visual_model", visual)
+    kwargs.setdefault("reference_posture", reference)
     return Robot(model, collision, tip, **kwargs)  # type: ignore[arg-type]
