@@ -19,6 +19,7 @@ import numpy as np
 from .exceptions import FtpError
 from .io import csv_bytes, json_bytes, npz_bytes, write_files
 from .planner import Plan
+from .preimage import PreimageMesh
 from .task import Task, parse_task
 
 __all__ = ["SavedPlan", "plan_arrays", "save_plan", "load_plan_arrays", "load_saved_plan"]
@@ -70,7 +71,6 @@ def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
         "joint_names": np.array(plan.joint_names),
         "step_offsets": step_offsets,
         "postures": np.vstack([s.preimage.postures for s in sets]),
-        "alpha": np.concatenate([s.preimage.alpha for s in sets]),
         "component": np.concatenate([s.preimage.component_of for s in sets]),
         "in_s": np.hstack([s.in_s for s in sets]),
         "tolerance": np.hstack([s.tolerance for s in sets]),
@@ -79,6 +79,16 @@ def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
         "edges": np.array(edges, dtype=int).reshape(-1, 3),
         "fault_tolerant": np.array(plan.fault_tolerant),
     }
+    meshes = [s.preimage for s in sets if isinstance(s.preimage, PreimageMesh)]
+    if meshes:  # r = 2: triangles, vertex indices within the stacked postures
+        arrays["triangles"] = np.vstack(
+            [m.triangles + off for m, off in zip(meshes, step_offsets[:-1])]
+        )
+        arrays["triangle_offsets"] = np.concatenate(
+            [[0], np.cumsum([len(m.triangles) for m in meshes])]
+        )
+    else:
+        arrays["alpha"] = np.concatenate([s.preimage.alpha for s in sets])  # type: ignore[union-attr]
     if plan.trajectory is not None:
         arrays["trajectory"] = plan.trajectory
     if plan.region_path is not None:

@@ -10,7 +10,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from ..preimage import wrap
+from ..preimage import PreimageMesh, wrap
 from ..settings import PlannerSettings
 from ..task import Task
 from .graph import Blocking, build_graph, diagnose, search
@@ -93,9 +93,14 @@ class Plan:
             if not self.graph.has_edge(before, after):
                 problems.append(f"regions {before} and {after} are not linked")
         for k, sets in enumerate(self.sets):
-            a, b, s, dist = sets.preimage.locate(wrap(traj[k : k + 1]))
             acc = sets.acceptable
-            if dist[0] > 1e-6 or not (acc[a[0]] and acc[b[0]]):
+            if isinstance(sets.preimage, PreimageMesh):
+                dist, idx = sets.preimage.nearest(wrap(traj[k : k + 1]))
+                inside = dist[0] <= 1e-6 and bool(acc[idx[0]])
+            else:
+                a, b, s, dist = sets.preimage.locate(wrap(traj[k : k + 1]))
+                inside = dist[0] <= 1e-6 and bool(acc[a[0]] and acc[b[0]])
+            if not inside:
                 problems.append(f"step {k}: posture not in A")
         if problem is not None:
             for k in range(len(traj)):

@@ -45,15 +45,15 @@ class PlanningProblem:
 
         Raises:
             FtpError: If the robot cannot be loaded, or the redundancy is not 1
-                (the only degree this planner handles so far).
+                or 2 (the degrees this planner handles).
         """
         settings = settings or task.settings
         robot = task.build_robot()
-        if robot.r != 1:
+        if robot.r not in (1, 2):
             raise FtpError(
-                f"{task.file or task.name}: the planner handles redundancy r = 1; "
+                f"{task.file or task.name}: the planner handles redundancy r = 1 or 2; "
                 f"this task has n = {robot.n}, m = {robot.m}, r = {robot.r} "
-                "(valid: tasks with n - m = 1)"
+                "(valid: tasks with n - m = 1 or 2)"
             )
         times = task.times()
         resolution = DampedLeastSquares.from_settings(settings, task.controller)

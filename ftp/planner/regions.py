@@ -12,8 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 
-from ..preimage import Preimage, project
+from ..preimage import AnyPreimage, PreimageMesh, project
 from .problem import PlanningProblem
 from .sweep import StepSets
 
@@ -30,6 +31,9 @@ class Region:
         component: Preimage component it lies on.
         samples: Sample indices, in order along the component.
         whole_loop: Whether it is an entire closed component (no boundary).
+        boundary_distance: For mesh regions (r = 2), each sample's graph
+            distance to the nearest vertex outside A [rad]; ``None`` on a
+            polyline, where it follows from the order of the samples.
     """
 
     step: int
@@ -37,6 +41,7 @@ class Region:
     component: int
     samples: np.ndarray
     whole_loop: bool
+    boundary_distance: np.ndarray | None = None
 
     @property
     def size(self) -> int:
@@ -45,6 +50,8 @@ class Region:
 
     def margins(self, spacing: float, cap: float) -> np.ndarray:
         """Distance of each sample to the region's boundary [rad], capped."""
+        if self.boundary_distance is not None:
+            return np.minimum(self.boundary_distance, cap)
         if self.whole_loop:
             return np.full(self.size, cap)
         u = np.arange(self.size)
@@ -65,10 +72,29 @@ def _runs(mask: np.ndarray, closed: bool) -> list[tuple[np.ndarray, bool]]:
     return [((np.arange(a, b) + shift) % size, False) for a, b in zip(edges[::2], edges[1::2])]
 
 
+def _mesh_regions(step: int, mesh: PreimageMesh, acceptable: np.ndarray) -> list[Region]:
+    """Connected sets of acceptable vertices of a mesh, with boundary distances."""
+    inside = np.flatnonzero(acceptable)
+    if len(inside) == 0:
+        return []
+    sub_graph = mesh.graph[inside][:, inside]
+    count, labels = connected_components(sub_graph, directed=False)
+    distance = mesh.distance_to(~acceptable)
+    regions = []
+    for label in range(count):
+        samples = inside[labels == label]
+        component = int(mesh.component_of[samples[0]])
+        whole = bool(np.all(acceptable[mesh.component_of == component]))
+        regions.append(Region(step, label, component, samples, whole, distance[samples]))
+    return regions
+
+
 def find_regions(step: int, sets: StepSets) -> list[Region]:
     """Group the acceptable samples of one step into regions."""
     pre = sets.preimage
     acceptable = sets.acceptable
+    if isinstance(pre, PreimageMesh):
+        return _mesh_regions(step, pre, acceptable)
     regions: list[Region] = []
     for c in range(pre.n_components):
         lo, hi = pre.offsets[c], pre.offsets[c + 1]
@@ -89,7 +115,7 @@ def link_regions(
     problem: PlanningProblem,
     k: int,
     regions_k: list[Region],
-    preimage_next: Preimage,
+    preimage_next: AnyPreimage,
     labels_next: np.ndarray,
     postures_k: np.ndarray,
 ) -> dict[tuple[int, int], int]:
@@ -103,8 +129,11 @@ def link_regions(
     samples = np.concatenate([r.samples for r in regions_k])
     owner = np.concatenate([np.full(r.size, r.index) for r in regions_k])
     moved, ok = project(problem.kmap, postures_k[samples], problem.targets[k + 1], iterations=6)
-    a, b, s, dist = preimage_next.locate(moved)
-    landing = np.where(s < 0.5, a, b)
+    if isinstance(preimage_next, PreimageMesh):
+        dist, landing = preimage_next.nearest(moved)
+    else:
+        a, b, s, dist = preimage_next.locate(moved)
+        landing = np.where(s < 0.5, a, b)
     target_region = labels_next[landing]
     good = ok & (dist < 2.0 * problem.spacing) & (target_region >= 0)
     links: dict[tuple[int, int], int] = {}

@@ -21,7 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import UnreachablePath
-from ..preimage import Preimage, continue_preimage, find_preimage, wrap
+from ..preimage import (
+    AnyPreimage,
+    Preimage,
+    PreimageMesh,
+    continue_preimage,
+    find_preimage,
+    find_preimage_mesh,
+    wrap,
+)
 from ..resolution import smallest_singular_values
 from .problem import PlanningProblem
 
@@ -49,7 +57,7 @@ class StepSets:
         tolerance: Membership value of :math:`F_j` (n, N) in [0, 1].
     """
 
-    preimage: Preimage
+    preimage: AnyPreimage
     in_s: np.ndarray
     tolerance: np.ndarray
 
@@ -64,20 +72,27 @@ class StepSets:
         return np.asarray(self.tolerant.all(axis=0))
 
 
-def compute_preimages(problem: PlanningProblem, progress: Progress | None = None) -> list[Preimage]:
+def compute_preimages(
+    problem: PlanningProblem, progress: Progress | None = None
+) -> list[AnyPreimage]:
     """:math:`\\Sigma(p_k)` for every path point, by continuation along the path.
+
+    Polylines for r = 1, meshes (:class:`~ftp.preimage.PreimageMesh`) for r = 2.
 
     Raises:
         UnreachablePath: At the first point no posture reaches.
     """
+    if problem.robot.r == 2:
+        return _compute_meshes(problem, progress)
     settings = problem.settings
     rng = np.random.default_rng(settings.seed)
     spacing = problem.spacing
     trace_step = float(np.deg2rad(settings.trace_step_deg))
-    result: list[Preimage] = []
+    result: list[AnyPreimage] = []
     for k, target in enumerate(problem.targets):
         pre = None
         if result:
+            assert isinstance(result[-1], Preimage)
             pre = continue_preimage(result[-1], problem.kmap, target, spacing, rng)
         if pre is None:
             pre = find_preimage(
@@ -87,11 +102,30 @@ def compute_preimages(problem: PlanningProblem, progress: Progress | None = None
                 rng,
                 settings.seeds,
                 trace_step,
-                reference=result[-1] if result else None,
+                reference=result[-1] if result else None,  # type: ignore[arg-type]
             )
         if pre is None:
             raise UnreachablePath(problem.task.file, problem.times[k], target)
         result.append(pre)
+        if progress:
+            progress("preimages", k + 1, problem.steps)
+    return result
+
+
+def _compute_meshes(problem: PlanningProblem, progress: Progress | None) -> list[AnyPreimage]:
+    """Meshes of :math:`\\Sigma(p_k)` for r = 2, each slice continued along the path."""
+    settings = problem.settings
+    rng = np.random.default_rng(settings.seed)
+    trace_step = float(np.deg2rad(settings.trace_step_deg))
+    result: list[AnyPreimage] = []
+    slices = None
+    for k, target in enumerate(problem.targets):
+        mesh, slices = find_preimage_mesh(
+            problem.kmap, target, problem.spacing, rng, settings.seeds, trace_step, slices
+        )
+        if mesh.size == 0:
+            raise UnreachablePath(problem.task.file, problem.times[k], target)
+        result.append(mesh)
         if progress:
             progress("preimages", k + 1, problem.steps)
     return result
@@ -119,7 +153,9 @@ def trace_alternate(
     """Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
 
     Runs the redundancy-resolution law with the locked joints' columns zeroed,
-    in ``substeps`` sub-steps of the path, then two corrector iterations.
+    in ``substeps`` sub-steps of the path (with the law's null-space pull
+    toward the rest posture, which matters when the reduced arm is still
+    redundant), then three Newton corrector steps onto the path point.
 
     Args:
         problem: The planning problem.
@@ -139,12 +175,14 @@ def trace_alternate(
     sub_times = np.linspace(t0, t1, settings.substeps + 1)[1:]
     q = postures.copy()
     ok = np.ones(len(q), dtype=bool)
-    targets = [*path.position(sub_times), problem.targets[k + 1]]
+    correctors = 3
+    targets = [*path.position(sub_times), *([problem.targets[k + 1]] * correctors)]
     dt = float(t1 - t0) / settings.substeps
     rest = robot.rest_posture
-    for target in targets:
+    for i, target in enumerate(targets):
         err, jac = problem.kmap.error_and_jacobian(q, target)
-        dq, sigma = law.step(jac, err, locked, q, rest, dt)
+        corrector = i >= len(targets) - correctors  # pure Newton steps onto the path point
+        dq, sigma = law.step(jac, err, locked, q, rest, 0.0 if corrector else dt)
         ok &= sigma >= settings.sigma_min
         q = q + dq
         ok &= robot.within_limits(q)
@@ -154,7 +192,7 @@ def trace_alternate(
 
 
 def _landing_value(
-    preimage: Preimage, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
+    preimage: AnyPreimage, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Membership value at the landing postures of alternate trajectories.
 
@@ -164,6 +202,8 @@ def _landing_value(
     (to a quarter spacing): a lookup that slid to a nearby part of the curve
     with another locked angle is rejected rather than trusted.
     """
+    if isinstance(preimage, PreimageMesh):
+        return preimage.landing_value(values, ends, spacing)
     a, b, s, dist = preimage.locate(ends)
     qa, qb = preimage.postures[a, joint], preimage.postures[b, joint]
     located = qa + s * wrap(qb - qa)
@@ -174,7 +214,7 @@ def _landing_value(
 
 def sweep_tolerant_sets(
     problem: PlanningProblem,
-    preimages: list[Preimage],
+    preimages: list[AnyPreimage],
     progress: Progress | None = None,
     on_step: StepCallback | None = None,
 ) -> tuple[list[StepSets], int]:

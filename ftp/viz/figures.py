@@ -14,17 +14,14 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from ..planner import Plan, StepSets  # noqa: E402
-from ..preimage import wrap  # noqa: E402
+from ..planner import Plan, StepSets
+from ..preimage import Preimage, PreimageMesh, wrap
 
 __all__ = [
     "alternate_curves",
@@ -32,6 +29,8 @@ __all__ = [
     "figure_acceptable_set",
     "figure_graph",
     "figure_joint_trajectories",
+    "figure_preimage_mesh",
+    "figure_set_sizes",
     "plan_figures",
 ]
 
@@ -47,6 +46,7 @@ def _status_image(
     image = np.full((_BINS * comps, len(plan.sets)), np.nan)
     for k, sets in enumerate(plan.sets):
         pre = sets.preimage
+        assert isinstance(pre, Preimage), "the (t, alpha) plane exists for r = 1 only"
         status = status_of_step(sets)
         rows = (pre.alpha / (2 * np.pi) * _BINS).astype(int).clip(0, _BINS - 1)
         rows = rows + _BINS * pre.component_of
@@ -105,6 +105,8 @@ def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> n
         return np.full((0, len(plan.times)), np.nan)
     problem = PlanningProblem.from_task(plan.task, plan.settings)
     sets0 = plan.sets[step]
+    if not isinstance(sets0.preimage, Preimage):
+        return np.full((0, len(plan.times)), np.nan)
     candidates = np.flatnonzero(sets0.in_s[joint])
     if len(candidates) == 0:
         return np.full((0, len(plan.times)), np.nan)
@@ -126,6 +128,7 @@ def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> n
 def _alpha_on(plan: Plan, k: int, postures: np.ndarray) -> np.ndarray:
     """Alpha (plus component band offset) of postures located on step k's preimage."""
     pre = plan.sets[k].preimage
+    assert isinstance(pre, Preimage), "alpha is defined on polylines (r = 1) only"
     if len(postures) == 0:
         return np.empty(0)
     a, b, s, _ = pre.locate(wrap(postures))
@@ -199,7 +202,10 @@ def figure_graph(plan: Plan) -> Figure:
         pre = plan.sets[k].preimage
         for r in regions:
             middle = r.samples[r.size // 2]
-            height = pre.alpha[middle] + 2 * np.pi * pre.component_of[middle]
+            if isinstance(pre, PreimageMesh):  # no parameter on a mesh: stack by index
+                height = float(r.index)
+            else:
+                height = pre.alpha[middle] + 2 * np.pi * pre.component_of[middle]
             pos[(k, r.index)] = (plan.times[k], height)
     for a, b in plan.graph.edges():
         xa, ya = pos[a]
@@ -243,8 +249,71 @@ def _png(fig: Figure) -> bytes:
     return buf.getvalue()
 
 
+def figure_preimage_mesh(plan: Plan, step: int = 0) -> Figure:
+    """Figure 2: a 3-D projection of the preimage mesh of one step (r = 2).
+
+    The three joints other than the slicing joint are the axes; triangles are
+    coloured by membership (green acceptable, orange tolerant to some
+    failures only, grey in S but tolerant to none, red outside S). Triangles
+    that wrap across the angle seam are left out.
+    """
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    sets = plan.sets[step]
+    mesh = sets.preimage
+    fig = plt.figure(figsize=(6.5, 5.5))
+    ax = fig.add_subplot(projection="3d")
+    if not isinstance(mesh, PreimageMesh):
+        ax.text2D(0.5, 0.5, "r = 1: see the (t, alpha) figures", ha="center")
+        return fig
+    axes = [j for j in range(mesh.postures.shape[1]) if j != mesh.slice_joint][:3]
+    xyz = np.rad2deg(mesh.postures[:, axes])
+    tri = mesh.triangles
+    spread = np.ptp(xyz[tri], axis=1).max(axis=1) if len(tri) else np.zeros(0)
+    tri = tri[spread < 180.0]
+    in_s = sets.in_s.all(axis=0)
+    status = np.where(
+        sets.acceptable, 0, np.where(~in_s, 3, np.where(sets.tolerant.any(axis=0), 1, 2))
+    )
+    palette = np.array(["#2ca02c", "#ff9f0e", "#8c8c8c", "#d62728"])
+    faces = palette[np.max(status[tri], axis=1)] if len(tri) else []
+    ax.add_collection3d(Poly3DCollection(xyz[tri], facecolors=faces, edgecolor="none", alpha=0.9))
+    for axis, label in zip("xyz", axes):
+        getattr(ax, f"set_{axis}lim")(-180, 180)
+        getattr(ax, f"set_{axis}label")(f"{plan.joint_names[label]} [deg]")
+    ax.set_title(
+        f"preimage of p at t = {plan.times[step]:.2f} s: {mesh.size} vertices, "
+        f"{len(mesh.triangles)} triangles, {mesh.n_components} component(s)",
+        fontsize=9,
+    )
+    return fig
+
+
+def figure_set_sizes(plan: Plan) -> Figure:
+    """Share of each step's preimage in F_j and in A (r = 2's stand-in for Figs. 5-8)."""
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    share = np.array([s.tolerant.mean(axis=1) for s in plan.sets]).T
+    for j, name in enumerate(plan.joint_names):
+        ax.plot(plan.times, share[j], lw=1, label=f"$F_{j + 1}$ ({name})")
+    ax.plot(plan.times, [s.acceptable.mean() for s in plan.sets], "k", lw=2, label="A")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("share of the preimage")
+    ax.set_ylim(0, 1)
+    ax.legend(fontsize=8)
+    ax.set_title("tolerant sets and acceptable set along the path", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
 def plan_figures(plan: Plan) -> dict[str, bytes]:
     """All figures of a plan as PNG bytes, by file name."""
+    if plan.sets and isinstance(plan.sets[0].preimage, PreimageMesh):
+        return {
+            "preimage_mesh.png": _png(figure_preimage_mesh(plan)),
+            "set_sizes.png": _png(figure_set_sizes(plan)),
+            "graph.png": _png(figure_graph(plan)),
+            "joints.png": _png(figure_joint_trajectories(plan)),
+        }
     return {
         "tolerant_sets.png": _png(figure_tolerant_sets(plan)),
         "acceptable_set.png": _png(figure_acceptable_set(plan)),

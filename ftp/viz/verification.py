@@ -6,17 +6,14 @@ and 13 (the end-effector position error).
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import ListedColormap  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from ..control import Execution, Failure, JointReference  # noqa: E402
-from ..verification import Verification  # noqa: E402
-from .figures import _png  # noqa: E402
+from ..control import Execution, Failure, JointReference
+from ..verification import Verification
+from .figures import _png
 
 __all__ = [
     "figure_error_over_time",

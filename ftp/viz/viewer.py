@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import weakref
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,13 @@ def _obstacle_object(obstacle: Obstacle) -> tuple[mg.Geometry, np.ndarray]:
     return mg.Box([2.0, 2.0, thickness]), pose.homogeneous
 
 
+def _stop_server(proc: Any) -> None:
+    """Kill a meshcat server process (``Visualizer.close`` is broken in 0.3.2)."""
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
 class Viewer:
     """A meshcat scene of one robot and task.
 
@@ -94,6 +102,9 @@ class Viewer:
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
                 visualizer = meshcat.Visualizer()
         self.vis = visualizer
+        proc = getattr(visualizer.window, "server_proc", None) if self._owns_server else None
+        # the server dies with this object even if close() is never reached
+        self._finalizer = weakref.finalize(self, _stop_server, proc)
         self._data = robot.model.createData()
         self._robots: dict[str, MeshcatVisualizer] = {}
         self._load_robot("robot")
@@ -274,12 +285,8 @@ class Viewer:
 
     def close(self) -> None:
         """Stop the meshcat server this viewer started (``Visualizer.close`` is broken)."""
-        if not self._owns_server:
-            return
-        proc = getattr(self.vis.window, "server_proc", None)
-        if proc is not None and proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=10)
+        if self._owns_server:
+            self._finalizer()
         self._owns_server = False
 
     def __enter__(self) -> Viewer:

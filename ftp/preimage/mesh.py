@@ -1,0 +1,359 @@
+"""Preimages for redundancy two: triangulated 2-manifolds built from slices.
+
+Fixing one joint i at a value c leaves an arm of redundancy one, whose
+preimage of p is a set of closed loops (:class:`~ftp.preimage.Preimage`).
+:math:`\\Sigma(p)` is the union over c of these slices. Slices at S values of c
+around the circle are traced (each continued from its neighbour, or from the
+same slice at the previous path point), and the loops of consecutive slices
+are stitched into triangle strips. The result is a mesh whose vertices are
+postures on :math:`f(\\theta) = p` and whose edges give the topology:
+components are the connected components of the mesh graph, and a region of
+acceptable postures is a connected set of acceptable vertices (the paper's
+Figure 2 shows such a mesh).
+
+Where a slice's loops split or merge (the slicing crosses a critical value),
+the loops that have no partner are left unstitched: the mesh then has a seam
+there, and regions are split rather than wrongly joined.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
+
+from .polyline import TWO_PI, Preimage, _box, wrap
+from .tracing import KinematicMap, continue_preimage, find_preimage
+
+__all__ = ["FixedJointMap", "PreimageMesh", "slice_values", "find_preimage_mesh"]
+
+
+@dataclass(frozen=True)
+class FixedJointMap:
+    """The forward map of an arm with one joint held at a value (n - 1 joints)."""
+
+    kmap: KinematicMap
+    joint: int
+    value: float
+
+    @property
+    def n(self) -> int:
+        """Number of free joints."""
+        return self.kmap.n - 1
+
+    def full(self, q_batch: np.ndarray) -> np.ndarray:
+        """Full postures (N, n) from reduced ones (N, n - 1)."""
+        q_batch = np.atleast_2d(q_batch)
+        return np.insert(q_batch, self.joint, self.value, axis=1)
+
+    def error_and_jacobian(
+        self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Task error (N, m) and the Jacobian of the free joints (N, m, n - 1)."""
+        err, jac = self.kmap.error_and_jacobian(self.full(q_batch), target, jacobian)
+        return err, np.delete(jac, self.joint, axis=2) if jacobian else jac
+
+
+def slice_values(spacing: float) -> np.ndarray:
+    """Slice values around the circle, about ``spacing`` [rad] apart."""
+    count = max(int(np.ceil(TWO_PI / spacing)), 8)
+    return -np.pi + (np.arange(count) + 0.5) * TWO_PI / count
+
+
+@dataclass
+class PreimageMesh:
+    """A triangulated :math:`\\Sigma(p)` for r = 2.
+
+    Attributes:
+        postures: Vertices (N, n) [rad], each on :math:`f(\\theta) = p`.
+        triangles: Vertex indices (T, 3).
+        loop_edges: Edges (E, 2) along the slices' loops, and bridge edges
+            where loops split or merge between slices (see :func:`_stitch`).
+        slice_of: Slice index of each vertex (N,).
+        slice_joint: The joint held fixed in each slice.
+        slices: The slice values (S,) [rad].
+    """
+
+    postures: np.ndarray
+    triangles: np.ndarray
+    loop_edges: np.ndarray
+    slice_of: np.ndarray
+    slice_joint: int
+    slices: np.ndarray
+
+    @property
+    def size(self) -> int:
+        """Number of vertices."""
+        return len(self.postures)
+
+    @cached_property
+    def edges(self) -> np.ndarray:
+        """Unique undirected edges (E, 2) of the mesh graph."""
+        t = self.triangles
+        tri_edges = np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]).reshape(-1, 2)
+        all_edges = np.concatenate([tri_edges, self.loop_edges.reshape(-1, 2)]).astype(int)
+        all_edges = np.sort(all_edges, axis=1)
+        return np.unique(all_edges, axis=0) if len(all_edges) else all_edges.reshape(0, 2)
+
+    @cached_property
+    def graph(self) -> csr_matrix:
+        """Symmetric adjacency (N, N), edge weights the joint-space lengths [rad]."""
+        e = self.edges
+        w = np.linalg.norm(wrap(self.postures[e[:, 0]] - self.postures[e[:, 1]]), axis=1)
+        w = np.maximum(w, 1e-9)
+        rows = np.concatenate([e[:, 0], e[:, 1]])
+        cols = np.concatenate([e[:, 1], e[:, 0]])
+        return coo_matrix((np.concatenate([w, w]), (rows, cols)), (self.size, self.size)).tocsr()
+
+    @cached_property
+    def component_of(self) -> np.ndarray:
+        """Connected component of each vertex (N,)."""
+        if self.size == 0:
+            return np.zeros(0, dtype=int)
+        _, labels = connected_components(self.graph, directed=False)
+        return np.asarray(labels)
+
+    @property
+    def n_components(self) -> int:
+        """Number of connected components."""
+        return int(self.component_of.max()) + 1 if self.size else 0
+
+    @cached_property
+    def _tree(self) -> cKDTree:
+        return cKDTree(_box(self.postures), boxsize=TWO_PI)
+
+    def nearest(self, q_batch: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        """Nearest vertices on the torus: (distances [rad], indices)."""
+        dist, idx = self._tree.query(_box(np.atleast_2d(q_batch)), k=k)
+        return np.asarray(dist), np.asarray(idx)
+
+    def landing_value(
+        self, values: np.ndarray, ends: np.ndarray, spacing: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """A membership value interpolated at postures near the mesh.
+
+        Inverse-distance weights over the three nearest vertices. A posture
+        counts as landed when its nearest vertex is within two spacings.
+
+        Returns:
+            ``(values (K,), landed (K,))``.
+        """
+        k = min(3, self.size)
+        dist, idx = self.nearest(ends, k=k)
+        dist, idx = dist.reshape(len(ends), k), idx.reshape(len(ends), k)
+        weights = 1.0 / np.maximum(dist, 1e-9)
+        value = np.sum(weights * values[idx], axis=1) / np.sum(weights, axis=1)
+        return value, dist[:, 0] < 2.0 * spacing
+
+    def distance_to(self, mask: np.ndarray) -> np.ndarray:
+        """Graph distance [rad] of every vertex to the nearest vertex in ``mask``."""
+        sources = np.flatnonzero(mask)
+        if len(sources) == 0:
+            return np.full(self.size, np.inf)
+        return np.asarray(dijkstra(self.graph, directed=False, indices=sources, min_only=True))
+
+
+def _loop_edges(start: int, count: int, closed: bool) -> np.ndarray:
+    idx = np.arange(count) + start
+    if count < 2:
+        return np.zeros((0, 2), dtype=int)
+    nxt = np.roll(idx, -1) if closed else idx[1:]
+    cur = idx if closed else idx[:-1]
+    return np.column_stack([cur, nxt])
+
+
+def _ladder(a: np.ndarray, b: np.ndarray, qa: np.ndarray, qb: np.ndarray) -> list[list[int]]:
+    """Triangles between two closed loops (vertex ids ``a``, ``b``; postures ``qa``, ``qb``)."""
+    start = int(np.argmin(np.linalg.norm(wrap(qb - qa[0]), axis=1)))
+    forward = np.linalg.norm(wrap(qb[(start + 1) % len(b)] - qa[1 % len(a)]))
+    backward = np.linalg.norm(wrap(qb[(start - 1) % len(b)] - qa[1 % len(a)]))
+    order = np.arange(len(b))
+    order = (start + order) % len(b) if forward <= backward else (start - order) % len(b)
+    b, qb = b[order], qb[order]
+    m, p = len(a), len(b)
+    i = j = 0
+    triangles = []
+    while i < m or j < p:
+        ai, an = i % m, (i + 1) % m
+        bj, bn = j % p, (j + 1) % p
+        advance_a = j >= p or (
+            i < m and np.linalg.norm(wrap(qa[an] - qb[bj])) <= np.linalg.norm(wrap(qb[bn] - qa[ai]))
+        )
+        if advance_a:
+            triangles.append([a[ai], b[bj], a[an]])
+            i += 1
+        else:
+            triangles.append([a[ai], b[bj], b[bn]])
+            j += 1
+    return triangles
+
+
+def _bridges(
+    ids: np.ndarray, other: np.ndarray, postures: np.ndarray, threshold: float
+) -> np.ndarray:
+    """Edges from each vertex of ``ids`` to its nearest vertex of ``other`` within reach."""
+    tree = cKDTree(_box(postures[other]), boxsize=TWO_PI)
+    dist, idx = tree.query(_box(postures[ids]))
+    near = dist < threshold
+    return np.column_stack([ids[near], other[idx[near]]])
+
+
+def _stitch(
+    first: list[tuple[np.ndarray, bool]],
+    second: list[tuple[np.ndarray, bool]],
+    postures: np.ndarray,
+    threshold: float,
+) -> tuple[list[list[int]], list[np.ndarray]]:
+    """Triangles between the loops of two consecutive slices (one-to-one matches).
+
+    Loops left without a partner (a split or merge between the slices) are
+    joined to the other slice by bridge edges instead, wherever they come
+    within ``threshold``: the graph stays connected across the saddle.
+    """
+    if not first or not second:
+        return [], []
+    ids2 = np.concatenate([ids for ids, _ in second])
+    owner2 = np.concatenate([np.full(len(ids), c) for c, (ids, _) in enumerate(second)])
+    tree = cKDTree(_box(postures[ids2]), boxsize=TWO_PI)
+    matches: dict[int, tuple[float, int]] = {}
+    for c, (ids, closed) in enumerate(first):
+        dist, idx = tree.query(_box(postures[ids]))
+        partner = int(np.bincount(owner2[idx]).argmax())
+        median = float(np.median(dist))
+        if closed and second[partner][1] and median < threshold:
+            if partner not in matches or median < matches[partner][0]:
+                matches[partner] = (median, c)
+    triangles: list[list[int]] = []
+    for partner, (_, c) in matches.items():
+        a, b = first[c][0], second[partner][0]
+        if len(a) >= 3 and len(b) >= 3:
+            triangles += _ladder(a, b, postures[a], postures[b])
+    bridges = []
+    ids1 = np.concatenate([ids for ids, _ in first])
+    matched1 = {c for _, c in matches.values()}
+    for c, (ids, _) in enumerate(first):
+        if c not in matched1:
+            bridges.append(_bridges(ids, ids2, postures, threshold))
+    for c, (ids, _) in enumerate(second):
+        if c not in matches:
+            bridges.append(_bridges(ids, ids1, postures, threshold))
+    return triangles, bridges
+
+
+def _slice(
+    fixed: FixedJointMap,
+    target: np.ndarray,
+    spacing: float,
+    rng: np.random.Generator,
+    seeds: int,
+    trace_step: float,
+    priors: list[Preimage | None],
+) -> Preimage | None:
+    """One slice, continued from the first prior that carries over, else searched afresh.
+
+    The priors are the same slice at the previous path point and the
+    neighbouring slice at this point; two random probes per slice (with tens
+    of slices, plenty to notice a new component) guard each continuation.
+    """
+    for prior in priors:
+        if prior is not None and prior.size:
+            pre = continue_preimage(prior, fixed, target, spacing, rng, probes=2)  # type: ignore[arg-type]
+            if pre is not None:
+                return pre
+    reference = next((p for p in priors if p is not None and p.size), None)
+    if reference is None and priors[0] is None and priors[1] is None and len(priors) > 2:
+        seeds = max(seeds // 8, 4)  # empty here and next door before: a quick look only
+    return find_preimage(
+        fixed,  # type: ignore[arg-type]
+        target,
+        spacing,
+        rng,
+        seeds,
+        trace_step,
+        reference=reference,
+    )
+
+
+def find_preimage_mesh(
+    kmap: KinematicMap,
+    target: np.ndarray,
+    spacing: float,
+    rng: np.random.Generator,
+    seeds: int,
+    trace_step: float,
+    previous: list[Preimage | None] | None = None,
+    slice_joint: int = 0,
+) -> tuple[PreimageMesh, list[Preimage | None]]:
+    """:math:`\\Sigma(p)` as a mesh, and its slices (to continue at the next point).
+
+    Args:
+        kmap: The arm's forward map (r = 2).
+        target: The path point p.
+        spacing: Vertex spacing along the loops and between slices [rad].
+        rng: Random generator (seeds of fresh searches).
+        seeds: Random seeds per fresh slice search.
+        trace_step: Tangent-continuation step [rad].
+        previous: The slices at the previous path point, or ``None``.
+        slice_joint: The joint held fixed in each slice.
+
+    Returns:
+        ``(mesh, slices)``; a slice is ``None`` where no posture has that value.
+    """
+    values = slice_values(spacing)
+    slices: list[Preimage | None] = []
+    for s, value in enumerate(values):
+        fixed = FixedJointMap(kmap, slice_joint, float(value))
+        priors: list[Preimage | None] = [
+            previous[s] if previous is not None else None,
+            slices[-1] if slices else None,
+        ]
+        if previous is not None:
+            priors.append(None)  # marks a later path point: empty slices get a quick look
+        slices.append(_slice(fixed, target, spacing, rng, seeds, trace_step, priors))
+    return _assemble(kmap, slices, values, slice_joint, spacing), slices
+
+
+def _assemble(
+    kmap: KinematicMap,
+    slices: list[Preimage | None],
+    values: np.ndarray,
+    slice_joint: int,
+    spacing: float,
+) -> PreimageMesh:
+    """Vertices, loop edges and stitched triangles of all slices."""
+    postures, slice_of, loops_per_slice, edges = [], [], [], []
+    offset = 0
+    for s, pre in enumerate(slices):
+        loops: list[tuple[np.ndarray, bool]] = []
+        if pre is not None and pre.size:
+            full = np.insert(pre.postures, slice_joint, values[s], axis=1)
+            postures.append(full)
+            slice_of.append(np.full(pre.size, s))
+            for c in range(pre.n_components):
+                lo, hi = int(pre.offsets[c]), int(pre.offsets[c + 1])
+                loops.append((np.arange(lo, hi) + offset, bool(pre.closed[c])))
+                edges.append(_loop_edges(lo + offset, hi - lo, bool(pre.closed[c])))
+            offset += pre.size
+        loops_per_slice.append(loops)
+    n = kmap.n
+    all_postures = np.vstack(postures) if postures else np.zeros((0, n))
+    gap = float(values[1] - values[0]) if len(values) > 1 else spacing
+    threshold = 2.5 * max(gap, spacing)
+    triangles: list[list[int]] = []
+    for s in range(len(slices)):
+        nxt = (s + 1) % len(slices)
+        tris, bridges = _stitch(loops_per_slice[s], loops_per_slice[nxt], all_postures, threshold)
+        triangles += tris
+        edges += bridges
+    return PreimageMesh(
+        postures=all_postures,
+        triangles=np.array(triangles, dtype=int).reshape(-1, 3),
+        loop_edges=np.vstack(edges) if edges else np.zeros((0, 2), dtype=int),
+        slice_of=np.concatenate(slice_of) if slice_of else np.zeros(0, dtype=int),
+        slice_joint=slice_joint,
+        slices=values,
+    )

@@ -1,0 +1,62 @@
+<?xml version="1.0"?>
+<!-- Planar 4R arm: four revolute joints about z, links of 0.75 m (reach 3 m,
+     like the paper's 3R), tip frame at the end of link 4. Limits +-100 deg for
+     joint 1, +-150 deg for the others. With an xy task the redundancy is two.
+     Collision geometry: each link is a capsule of radius 0.01 m (a cylinder
+     and two end spheres). -->
+<robot name="planar4r">
+  <link name="base"/>
+  <link name="link1">
+    <inertial><origin xyz="0.375 0 0"/><mass value="1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.047" iyz="0" izz="0.047"/></inertial>
+    <visual><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.75"/></geometry></visual>
+    <collision name="link1_shaft"><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.75"/></geometry></collision>
+    <collision name="link1_cap0"><origin xyz="0 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+    <collision name="link1_cap1"><origin xyz="0.75 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <link name="link2">
+    <inertial><origin xyz="0.375 0 0"/><mass value="1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.047" iyz="0" izz="0.047"/></inertial>
+    <visual><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.75"/></geometry></visual>
+    <collision name="link2_shaft"><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.75"/></geometry></collision>
+    <collision name="link2_cap0"><origin xyz="0 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+    <collision name="link2_cap1"><origin xyz="0.75 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <link name="link3">
+    <inertial><origin xyz="0.375 0 0"/><mass value="1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.047" iyz="0" izz="0.047"/></inertial>
+    <visual><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.75"/></geometry></visual>
+    <collision name="link3_shaft"><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.75"/></geometry></collision>
+    <collision name="link3_cap0"><origin xyz="0 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+    <collision name="link3_cap1"><origin xyz="0.75 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <link name="link4">
+    <inertial><origin xyz="0.375 0 0"/><mass value="1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="0.047" iyz="0" izz="0.047"/></inertial>
+    <visual><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.02" length="0.75"/></geometry></visual>
+    <collision name="link4_shaft"><origin xyz="0.375 0 0" rpy="0 1.5707963267948966 0"/><geometry><cylinder radius="0.01" length="0.75"/></geometry></collision>
+    <collision name="link4_cap0"><origin xyz="0 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+    <collision name="link4_cap1"><origin xyz="0.75 0 0"/><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <link name="tip"/>
+  <joint name="joint1" type="revolute">
+    <parent link="base"/><child link="link1"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-1.7453292519943295" upper="1.7453292519943295" effort="10" velocity="2"/>
+  </joint>
+  <joint name="joint2" type="revolute">
+    <parent link="link1"/><child link="link2"/>
+    <origin xyz="0.75 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+  </joint>
+  <joint name="joint3" type="revolute">
+    <parent link="link2"/><child link="link3"/>
+    <origin xyz="0.75 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+  </joint>
+  <joint name="joint4" type="revolute">
+    <parent link="link3"/><child link="link4"/>
+    <origin xyz="0.75 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+  </joint>
+  <joint name="tip_joint" type="fixed">
+    <parent link="link4"/><child link="tip"/>
+    <origin xyz="0.75 0 0"/>
+  </joint>
+</robot>
