@@ -17,7 +17,7 @@ from .graph import Blocking, build_graph, diagnose, search
 from .problem import PlanningProblem
 from .regions import Region, find_regions, link_regions, region_labels
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
-from .trajectory import select_trajectory
+from .trajectory import select_trajectory, smooth_on_mesh
 
 __all__ = ["Plan", "plan", "solve"]
 
@@ -94,9 +94,9 @@ class Plan:
                 problems.append(f"regions {before} and {after} are not linked")
         for k, sets in enumerate(self.sets):
             acc = sets.acceptable
-            if isinstance(sets.preimage, PreimageMesh):
+            if isinstance(sets.preimage, PreimageMesh):  # smoothed: near an acceptable vertex
                 dist, idx = sets.preimage.nearest(wrap(traj[k : k + 1]))
-                inside = dist[0] <= 1e-6 and bool(acc[idx[0]])
+                inside = dist[0] < np.deg2rad(self.settings.spacing_deg) and bool(acc[idx[0]])
             else:
                 a, b, s, dist = sets.preimage.locate(wrap(traj[k : k + 1]))
                 inside = dist[0] <= 1e-6 and bool(acc[a[0]] and acc[b[0]])
@@ -203,6 +203,8 @@ def solve(
             float(np.deg2rad(problem.settings.margin_deg)),
             problem.settings.smoothness,
         )
+        if isinstance(sets[0].preimage, PreimageMesh):
+            trajectory = smooth_on_mesh(problem, trajectory, sets)
     timings["trajectory"] = time.perf_counter() - clock
     return Plan(
         task_name=problem.task.name,

@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..preimage import wrap
+from ..preimage import PreimageMesh, project, wrap
+from .problem import PlanningProblem
 from .regions import Region
 from .sweep import StepSets
 
-__all__ = ["select_trajectory"]
+__all__ = ["select_trajectory", "smooth_on_mesh"]
 
 MAX_CANDIDATES = 64
 
@@ -75,3 +76,35 @@ def select_trajectory(
     choice.reverse()
     path = np.array([postures[k][c] for k, c in enumerate(choice)])
     return np.unwrap(path, axis=0)
+
+
+def smooth_on_mesh(
+    problem: PlanningProblem,
+    trajectory: np.ndarray,
+    sets: list[StepSets],
+    iterations: int = 30,
+) -> np.ndarray:
+    """Smooth a trajectory picked from mesh vertices (r = 2), staying in A.
+
+    Each iteration moves every inner posture halfway toward the mean of its
+    neighbours in time and projects it back onto :math:`f(\\theta) = p_k`;
+    a move is kept only when the nearest vertex of the new posture is
+    acceptable (and within one spacing), so the trajectory stays in A.
+    The vertices' slicing makes raw picks step in the sliced joint; this
+    removes those steps.
+
+    Returns:
+        The smoothed postures (P, n) [rad], unwrapped.
+    """
+    q = np.array(trajectory, dtype=float)
+    for _ in range(iterations):
+        target = q.copy()
+        target[1:-1] = 0.5 * q[1:-1] + 0.25 * (q[:-2] + q[2:])
+        for k in range(1, len(q) - 1):
+            moved, ok = project(problem.kmap, target[k : k + 1], problem.targets[k])
+            mesh = sets[k].preimage
+            assert isinstance(mesh, PreimageMesh)
+            dist, idx = mesh.nearest(wrap(moved))
+            if ok[0] and dist[0] < problem.spacing and sets[k].acceptable[idx[0]]:
+                q[k] = moved[0]
+    return np.unwrap(q, axis=0)

@@ -1,0 +1,111 @@
+"""Preimage meshes for redundancy two, against the planar 4R arm's closed form."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ftp
+from ftp.preimage import KinematicMap, find_preimage_mesh, wrap
+
+ROOT = Path(__file__).resolve().parent.parent
+LINK = 0.75  # [m] robots/planar4r.urdf
+SPACING = np.deg2rad(4.0)
+
+
+@pytest.fixture(scope="module")
+def kmap() -> KinematicMap:
+    robot = ftp.Robot.from_urdf(ROOT / "robots" / "planar4r.urdf", "tip", space="xy")
+    return KinematicMap(robot.chain, robot.space)
+
+
+def analytic_solutions(target: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """Postures reaching ``target``: random (theta1, theta2), then the 2R closed form."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        t1, t2 = rng.uniform(-np.pi, np.pi, 2)
+        elbow = LINK * np.array([np.cos(t1) + np.cos(t1 + t2), np.sin(t1) + np.sin(t1 + t2)])
+        d = target - elbow
+        c4 = (d @ d - 2 * LINK**2) / (2 * LINK**2)
+        if abs(c4) > 1:
+            continue
+        for sign in (1.0, -1.0):
+            t4 = sign * np.arccos(c4)
+            phi = np.arctan2(d[1], d[0]) - np.arctan2(LINK * np.sin(t4), LINK + LINK * np.cos(t4))
+            out.append([t1, t2, phi - t1 - t2, t4])
+    return wrap(np.array(out[:count]))
+
+
+def surface_distance(mesh: object, points: np.ndarray) -> np.ndarray:
+    """Distance [rad] of points to the mesh's triangles, sampled densely on each."""
+    from scipy.spatial import cKDTree
+
+    q = mesh.postures  # type: ignore[attr-defined]
+    tri = mesh.triangles  # type: ignore[attr-defined]
+    a = q[tri[:, 0]]
+    ab, ac = wrap(q[tri[:, 1]] - a), wrap(q[tri[:, 2]] - a)
+    grid = [(u / 6, v / 6) for u in range(7) for v in range(7 - u)]
+    cloud = np.vstack([a + u * ab + v * ac for u, v in grid])
+    tree = cKDTree(np.mod(cloud + np.pi, 2 * np.pi), boxsize=2 * np.pi)
+    dist, _ = tree.query(np.mod(points + np.pi, 2 * np.pi))
+    return np.asarray(dist)
+
+
+@pytest.mark.parametrize("target", [(1.5, 0.5), (0.6, -0.4), (2.6, 0.3)])
+def test_mesh_matches_the_closed_form(kmap: KinematicMap, target: tuple[float, float]) -> None:
+    p = np.array(target)
+    mesh, _ = find_preimage_mesh(kmap, p, SPACING, np.random.default_rng(0), 32, SPACING)
+    err, _ = kmap.error_and_jacobian(mesh.postures, p, jacobian=False)
+    assert np.abs(err).max() < 1e-6  # every vertex on f(theta) = p
+    solutions = analytic_solutions(p, 300, seed=1)
+    e2, _ = kmap.error_and_jacobian(solutions, p, jacobian=False)
+    assert np.abs(e2).max() < 1e-9  # the closed form is right
+    # every analytic solution is near a vertex ...
+    near_vertex, _ = mesh.nearest(solutions)
+    assert near_vertex.max() < 2.5 * SPACING
+    # ... and most lie on the triangulated surface: the rest fall in the seams
+    # left where a slice's loops split, merge or shrink to a point (bridged or
+    # open, not triangulated); measured 98%, 99% and 89% (near the outer
+    # workspace boundary) for the three targets
+    on_surface = surface_distance(mesh, solutions) < 0.25 * SPACING
+    assert on_surface.mean() > 0.85
+    assert len(mesh.triangles) > 1.5 * mesh.size  # a surface, not a point cloud
+
+
+def test_landing_value_interpolates_and_rejects_far_postures(kmap: KinematicMap) -> None:
+    p = np.array([1.5, 0.5])
+    mesh, _ = find_preimage_mesh(kmap, p, SPACING, np.random.default_rng(0), 32, SPACING)
+    ones = np.ones(mesh.size)
+    value, landed = mesh.landing_value(ones, mesh.postures[:50] + 1e-4, SPACING)
+    assert np.allclose(value, 1.0) and landed.all()
+    far = wrap(mesh.postures[:5] + np.pi / 2)
+    _, landed = mesh.landing_value(ones, far, SPACING)
+    assert not landed.any()
+
+
+def test_region_margins_are_graph_distances_to_outside(kmap: KinematicMap) -> None:
+    from ftp.planner.regions import _mesh_regions
+
+    p = np.array([1.5, 0.5])
+    mesh, _ = find_preimage_mesh(kmap, p, SPACING, np.random.default_rng(0), 32, SPACING)
+    acceptable = mesh.postures[:, 1] > 0.0  # theta2 > 0: one band of the surface
+    regions = _mesh_regions(0, mesh, acceptable)
+    covered = np.concatenate([r.samples for r in regions])
+    assert np.array_equal(np.sort(covered), np.flatnonzero(acceptable))
+    for region in regions:
+        assert np.all(region.boundary_distance > 0)
+        # a vertex's distance to the outside is at least its theta2 distance to 0
+        lower = np.abs(mesh.postures[region.samples, 1])
+        assert np.all(region.boundary_distance >= lower - SPACING)
+
+
+@pytest.mark.slow
+def test_planar4r_task_plans_and_verifies() -> None:
+    task = ftp.load_task(ROOT / "tasks" / "planar4r.toml")
+    plan = ftp.plan(task)
+    assert plan.fault_tolerant and plan.check() == []
+    result = ftp.verify(plan)
+    assert result.all_tolerated
