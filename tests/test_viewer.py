@@ -171,8 +171,12 @@ def test_saved_page_renders_the_arm_in_headless_chromium(
 ) -> None:
     import meshcat
 
-    with Viewer.from_task(planar_task) as viewer:
-        page = viewer.save_html(tmp_path / "scene.html")
+    from ftp.results import save_plan
+
+    # the page the issue names: ftp view DIR --html FILE --fail 2@4.0
+    save_plan(planar_plan, tmp_path / "plan", figures=False)
+    page = tmp_path / "planar3r.html"
+    assert main(["view", str(tmp_path / "plan"), "--html", str(page), "--fail", "2@4.0"]) == 0
     empty_vis = meshcat.Visualizer()
     try:
         empty = tmp_path / "empty.html"
