@@ -10,9 +10,9 @@ is evaluated at ``rate_hz``; the joint velocities are held for one period
 controlled arm does, and :math:`\\dot p` is the path's chord velocity over
 that period. A failure of joint j at :math:`t^*` zeroes its Jacobian
 column and holds :math:`\\theta_j`; while a joint is locked the null-space
-term pulls toward the rest posture (mid-range) instead of
-:math:`\\theta_{ft}`, exactly as the planner assumed (it matters only when the
-reduced arm is still redundant); a temporary failure ends at :math:`t_2` and
+term is off (least-norm motion), exactly as the planner assumed (it matters
+only when the reduced arm is still redundant); a temporary failure ends at
+:math:`t_2` and
 the null-space term then pulls the arm smoothly back onto :math:`\\theta_{ft}`.
 The law is :class:`~ftp.resolution.DampedLeastSquares`, the very object the
 planner assumed after a failure.
@@ -210,10 +210,10 @@ class Executor:
                 err,
                 task_velocity=self._task_velocity(float(t), period),
                 q=q,
+                # while a joint is locked there is no null-space pull (the
+                # planner's assumption): the reference is the posture itself
                 q_reference=np.where(
-                    np.any(locked, axis=1, keepdims=True),
-                    self.robot.rest_posture,
-                    reference.at(float(t)),
+                    np.any(locked, axis=1, keepdims=True), q, reference.at(float(t))
                 ),
                 locked=locked,
             )

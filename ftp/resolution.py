@@ -121,29 +121,19 @@ class DampedLeastSquares:
         jacobians: np.ndarray,
         task_error: np.ndarray,
         locked: np.ndarray | None = None,
-        q: np.ndarray | None = None,
-        q_rest: np.ndarray | None = None,
-        dt: float = 0.0,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One discrete step of the law, as the planner takes it.
+        """One discrete step :math:`\\Delta\\theta = J^* e` (gain 1, no null space).
 
-        :math:`\\Delta\\theta = J^* e + \\beta\\,dt\\,(I - J^*J)(\\theta_{rest} - \\theta)`
-        is :meth:`velocity` integrated over one sub-step ``dt`` with
-        :math:`\\alpha = 1/dt`, the form the planner uses to trace alternate
-        trajectories. After a failure the null-space term pulls toward the
-        rest posture :math:`\\theta_{rest}` (mid-range), which the executor
-        uses too; it vanishes when the reduced arm is not redundant.
+        This is :meth:`velocity` integrated over one sub-step ``dt`` with
+        :math:`\\alpha = 1/dt` and no null-space term, the form the planner
+        uses to trace alternate trajectories (after a failure the executor
+        drops the null-space term too).
 
         Returns:
             ``(joint steps (N, n) [rad], sigma_min of the locked Jacobian (N,))``.
         """
         jac = self.lock(jacobians, locked)
-        dq, sigma = self.apply_inverse(jac, task_error)
-        if q is not None and q_rest is not None and dt > 0 and self.nullspace_gain > 0:
-            dq = dq + dt * self._nullspace(jac, q, q_rest)
-            if locked is not None:
-                dq = np.where(np.broadcast_to(locked, dq.shape), 0.0, dq)
-        return dq, sigma
+        return self.apply_inverse(jac, task_error)
 
     def _nullspace(self, jac: np.ndarray, q: np.ndarray, q_reference: np.ndarray) -> np.ndarray:
         """:math:`\\beta (I - J^* J)(\\theta_{ref} - \\theta)` for a batch (N, n)."""

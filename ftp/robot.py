@@ -27,6 +27,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -273,15 +274,6 @@ class Robot:
         return self.n - self.m
 
     @property
-    def rest_posture(self) -> np.ndarray:
-        """Mid-range posture [rad].
-
-        The law's null-space term pulls toward it after a failure, when the
-        planned trajectory is no longer followed.
-        """
-        return np.asarray((self.lower + self.upper) / 2.0)
-
-    @property
     def frame_names(self) -> list[str]:
         """Names of the model's frames (excluding the universe)."""
         return [f.name for f in self.model.frames][1:]
@@ -403,13 +395,52 @@ class Robot:
     # -- internals ------------------------------------------------------------
 
     def _add_obstacles(self) -> None:
-        robot_ids = range(self._robot_geometry_count)
+        """Add the obstacles and one pair per robot geometry and obstacle.
+
+        Against a half-space a mesh is paired through the point set of its
+        vertices (a ``coal.Convex``): whether, and by how much, a set of
+        points lies beyond a plane depends on its extreme vertex only, so the
+        answer is the mesh's, and coal finds it without walking the mesh's
+        bounding-volume tree (about 25 times faster).
+        """
+        robot_ids = list(range(self._robot_geometry_count))
+        vertex_ids: list[int] | None = None
         for index, obstacle in enumerate(self.obstacles):
             geometry, placement = obstacle.collision_geometry()
             obj = pin.GeometryObject(f"obstacle_{index}", 0, placement, geometry)
             gid = self.collision_model.addGeometryObject(obj)
-            for rid in robot_ids:
+            partners = robot_ids
+            if obstacle.kind == "halfspace":
+                if vertex_ids is None:
+                    vertex_ids = self._add_vertex_sets()
+                partners = vertex_ids
+            for rid in partners:
                 self.collision_model.addCollisionPair(pin.CollisionPair(rid, gid))
+
+    def _add_vertex_sets(self) -> list[int]:
+        """Point-set twins of the robot's meshes (for half-space pairs).
+
+        Returns:
+            Per robot geometry, the index of its twin (itself when not a mesh).
+        """
+        ids = []
+        for rid in range(self._robot_geometry_count):
+            obj = self.collision_model.geometryObjects[rid]
+            geometry = obj.geometry
+            if not isinstance(geometry, coal.BVHModelBase) or geometry.num_vertices == 0:
+                ids.append(rid)
+                continue
+            if geometry.convex is None:
+                geometry.buildConvexRepresentation(False)
+            twin = pin.GeometryObject(
+                name=f"{obj.name}_vertices",
+                parent_frame=int(obj.parentFrame),
+                parent_joint=int(obj.parentJoint),
+                collision_geometry=geometry.convex,
+                placement=obj.placement,
+            )
+            ids.append(self.collision_model.addGeometryObject(twin))
+        return ids
 
     def _set_margins(self, gdata: pin.GeometryData) -> None:
         """Margin 0 on self pairs, ``clearance`` on robot-obstacle pairs."""

@@ -153,9 +153,11 @@ def trace_alternate(
     """Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
 
     Runs the redundancy-resolution law with the locked joints' columns zeroed,
-    in ``substeps`` sub-steps of the path (with the law's null-space pull
-    toward the rest posture, which matters when the reduced arm is still
-    redundant), then three Newton corrector steps onto the path point.
+    in ``substeps`` sub-steps of the path, then three corrector steps onto
+    the path point. After a failure the law has no null-space term (least-norm
+    motion), which keeps it Markovian: where the arm goes next depends only on
+    where it is, as the backward sweep requires. For a reduced arm that is
+    still redundant (r = 2) that is the self-motion it takes.
 
     Args:
         problem: The planning problem.
@@ -177,12 +179,9 @@ def trace_alternate(
     ok = np.ones(len(q), dtype=bool)
     correctors = 3
     targets = [*path.position(sub_times), *([problem.targets[k + 1]] * correctors)]
-    dt = float(t1 - t0) / settings.substeps
-    rest = robot.rest_posture
-    for i, target in enumerate(targets):
+    for target in targets:
         err, jac = problem.kmap.error_and_jacobian(q, target)
-        corrector = i >= len(targets) - correctors  # pure Newton steps onto the path point
-        dq, sigma = law.step(jac, err, locked, q, rest, 0.0 if corrector else dt)
+        dq, sigma = law.step(jac, err, locked)
         ok &= sigma >= settings.sigma_min
         q = q + dq
         ok &= robot.within_limits(q)
