@@ -88,8 +88,9 @@ def smooth_on_mesh(
 
     Each iteration moves every inner posture halfway toward the mean of its
     neighbours in time and projects it back onto :math:`f(\\theta) = p_k`;
-    a move is kept only when the nearest vertex of the new posture is
-    acceptable (and within one spacing), so the trajectory stays in A.
+    a move is kept only when the four nearest vertices of the new posture are
+    acceptable (and the nearest within one spacing), so the trajectory stays
+    in A and off its edge.
     The vertices' slicing makes raw picks step in the sliced joint; this
     removes those steps.
 
@@ -104,7 +105,8 @@ def smooth_on_mesh(
             moved, ok = project(problem.kmap, target[k : k + 1], problem.targets[k])
             mesh = sets[k].preimage
             assert isinstance(mesh, PreimageMesh)
-            dist, idx = mesh.nearest(wrap(moved))
-            if ok[0] and dist[0] < problem.spacing and sets[k].acceptable[idx[0]]:
+            dist, idx = mesh.nearest(wrap(moved), k=4)
+            inside = bool(np.all(sets[k].acceptable[idx[0]]))  # not at A's edge
+            if ok[0] and dist[0, 0] < problem.spacing and inside:
                 q[k] = moved[0]
     return np.unwrap(q, axis=0)
