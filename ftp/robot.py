@@ -405,6 +405,7 @@ class Robot:
         """
         robot_ids = list(range(self._robot_geometry_count))
         vertex_ids: list[int] | None = None
+        self._twin_of: dict[int, int] = {}
         for index, obstacle in enumerate(self.obstacles):
             geometry, placement = obstacle.collision_geometry()
             obj = pin.GeometryObject(f"obstacle_{index}", 0, placement, geometry)
@@ -439,7 +440,9 @@ class Robot:
                 collision_geometry=geometry.convex,
                 placement=obj.placement,
             )
-            ids.append(self.collision_model.addGeometryObject(twin))
+            tid = self.collision_model.addGeometryObject(twin)
+            self._twin_of[tid] = rid
+            ids.append(tid)
         return ids
 
     def _set_margins(self, gdata: pin.GeometryData) -> None:
@@ -448,9 +451,12 @@ class Robot:
             request.security_margin = self.clearance if index >= self._self_pair_count else 0.0
 
     def _pair_names(self, index: int) -> tuple[str, str]:
+        """Geometry names of pair ``index`` (a mesh's vertex twin by the mesh's name)."""
         pair = self.collision_model.collisionPairs[index]
         objects = self.collision_model.geometryObjects
-        return objects[pair.first].name, objects[pair.second].name
+        first = self._twin_of.get(pair.first, pair.first)
+        second = self._twin_of.get(pair.second, pair.second)
+        return objects[first].name, objects[second].name
 
     def __repr__(self) -> str:
         return (
