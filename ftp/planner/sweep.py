@@ -153,8 +153,8 @@ def trace_alternate(
     """Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
 
     Runs the redundancy-resolution law with the locked joints' columns zeroed,
-    in ``substeps`` sub-steps of the path, then three corrector steps onto
-    the path point. After a failure the law has no null-space term (least-norm
+    in ``substeps`` sub-steps of the path, then corrector steps onto the path
+    point (one for r = 1, three for r = 2). After a failure the law has no null-space term (least-norm
     motion), which keeps it Markovian: where the arm goes next depends only on
     where it is, as the backward sweep requires. For a reduced arm that is
     still redundant (r = 2) that is the self-motion it takes.
@@ -177,7 +177,9 @@ def trace_alternate(
     sub_times = np.linspace(t0, t1, settings.substeps + 1)[1:]
     q = postures.copy()
     ok = np.ones(len(q), dtype=bool)
-    correctors = 3
+    # a square reduced arm (r = 1) lands with one Newton step; a redundant one
+    # (r = 2) drifts along its self-motion and needs a few
+    correctors = 1 if robot.r == 1 else 3
     targets = [*path.position(sub_times), *([problem.targets[k + 1]] * correctors)]
     for target in targets:
         err, jac = problem.kmap.error_and_jacobian(q, target)
