@@ -154,10 +154,11 @@ def trace_alternate(
 
     Runs the redundancy-resolution law with the locked joints' columns zeroed,
     in ``substeps`` sub-steps of the path, then corrector steps onto the path
-    point (one for r = 1, three for r = 2). After a failure the law has no null-space term (least-norm
-    motion), which keeps it Markovian: where the arm goes next depends only on
-    where it is, as the backward sweep requires. For a reduced arm that is
-    still redundant (r = 2) that is the self-motion it takes.
+    point (one for r = 1, three for r = 2). After a failure the law has no
+    null-space term (least-norm motion), which keeps it Markovian: where the
+    arm goes next depends only on where it is, as the backward sweep
+    requires. For a reduced arm that is still redundant (r = 2) that is the
+    self-motion it takes.
 
     Args:
         problem: The planning problem.
