@@ -1,4 +1,4 @@
-"""The ``ftp`` command line: ``ftp info``, ``ftp plan`` and ``ftp verify``.
+"""The ``ftp`` command line: ``info``, ``plan``, ``verify``, ``view`` and ``batch``.
 
 ``ftp info TASK`` describes a task, ``ftp plan TASK --out DIR`` plans it and
 ``ftp verify DIR`` injects every single-joint failure into the plan.
@@ -6,7 +6,9 @@
 Exit codes: 0 success (a fault-tolerant trajectory was found; every injected
 failure was tolerated), 2 bad input (one line on standard error, no
 traceback), 3 no fault-tolerant trajectory exists (the reason on standard
-error), 4 some injected failure was not tolerated.
+error), 4 some injected failure was not tolerated. ``ftp batch`` returns 4
+when any planned trajectory fails its verification, else 2 when a task file
+could not be read, else 3 when a task has no fault-tolerant trajectory.
 """
 
 from __future__ import annotations
@@ -71,6 +73,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     check.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     check.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    batch = sub.add_parser("batch", help="plan and verify many tasks; one summary table")
+    batch.add_argument("tasks", nargs="+", help="task files or glob patterns")
+    batch.add_argument("--out", type=Path, required=True, help="result directory")
+    batch.add_argument("--steps", type=int, default=None, help="cap on every task's steps P")
+    batch.add_argument(
+        "--spacing-scale", type=float, default=1.0, help="factor on every task's spacing"
+    )
+    batch.add_argument("--figures", action="store_true", help="also write each plan's figures")
+    batch.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     view = sub.add_parser("view", help="play a plan (and a failure) in a meshcat 3-D viewer")
     view.add_argument("dir", type=Path, help="result directory written by ftp plan")
     view.add_argument(
@@ -245,6 +256,34 @@ def _verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from .batch import expand_task_paths, run_batch, table_markdown
+    from .progress import progress_bar
+
+    if args.steps is not None and args.steps < 3:
+        raise FtpError("--steps must be at least 3")
+    if not (math.isfinite(args.spacing_scale) and args.spacing_scale > 0):
+        raise FtpError(f"--spacing-scale must be a positive number (got {args.spacing_scale})")
+    paths = expand_task_paths(args.tasks)
+    progress, close = progress_bar(not args.quiet)
+    try:
+        rows = run_batch(paths, args.out, args.steps, args.spacing_scale, args.figures, progress)
+    finally:
+        close()
+    print(table_markdown(rows).decode(), end="")
+    print(f"-> {args.out / 'batch.csv'}, {args.out / 'batch.md'}")
+    for row in rows:
+        if row.error:
+            print(f"{row.file}: {row.error}", file=sys.stderr)
+    if any(r.failed_verification for r in rows):
+        return EXIT_NOT_TOLERATED
+    if any(r.error for r in rows):
+        return EXIT_BAD_INPUT
+    if any(r.fault_tolerant is False for r in rows):
+        return EXIT_NO_SOLUTION
+    return EXIT_OK
+
+
 def _wait_for_interrupt(url: str) -> None:
     print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
     try:
@@ -301,6 +340,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _verify(args)
         if args.command == "view":
             return _view(args)
+        if args.command == "batch":
+            return _batch(args)
         return _plan(args)
     except FtpError as exc:
         print(f"ftp: error: {exc}", file=sys.stderr)

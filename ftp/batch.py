@@ -1,0 +1,199 @@
+"""Headless batch runs: plan and verify many tasks, one summary table.
+
+Each task's results go to ``OUT/<task file stem>/`` (the files of ``ftp plan``
+and ``ftp verify``); the table goes to ``OUT/batch.csv`` and ``OUT/batch.md``.
+A task file that cannot be read is a row with its error, not the end of the
+run.
+"""
+
+from __future__ import annotations
+
+import csv
+import glob
+import io
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+from .exceptions import FtpError
+from .io import json_bytes, write_files
+
+__all__ = ["BatchRow", "expand_task_paths", "run_batch", "table_csv", "table_markdown"]
+
+Progress = Callable[[str, int, int], None]
+COLUMNS = (
+    "task",
+    "file",
+    "fault_tolerant",
+    "tolerated",
+    "injected",
+    "tolerated_fraction",
+    "max_position_error_m",
+    "plan_s",
+    "verify_s",
+    "error",
+)
+
+
+@dataclass(frozen=True)
+class BatchRow:
+    """One task's outcome.
+
+    Attributes:
+        task: Task name (the file stem when the file could not be read).
+        file: The task file.
+        fault_tolerant: The planner's verdict (``None`` after an error).
+        tolerated: Injected failures tolerated (0 when not verified).
+        injected: Injected failures.
+        max_position_error: Largest position error over all runs [m], or ``None``.
+        plan_s: Planning wall time [s].
+        verify_s: Verification wall time [s].
+        error: The error that stopped this task, or ``""``.
+    """
+
+    task: str
+    file: str
+    fault_tolerant: bool | None
+    tolerated: int = 0
+    injected: int = 0
+    max_position_error: float | None = None
+    plan_s: float = 0.0
+    verify_s: float = 0.0
+    error: str = ""
+
+    @property
+    def verified(self) -> bool:
+        """Whether a planned trajectory passed its verification."""
+        return bool(self.fault_tolerant and self.injected and self.tolerated == self.injected)
+
+    @property
+    def failed_verification(self) -> bool:
+        """Whether a planned trajectory failed its verification (CI gates on this)."""
+        return bool(self.fault_tolerant and self.tolerated < self.injected)
+
+    def values(self) -> list[object]:
+        """The row's cells, in :data:`COLUMNS` order."""
+        fraction = self.tolerated / self.injected if self.injected else None
+        return [
+            self.task,
+            self.file,
+            self.fault_tolerant,
+            self.tolerated,
+            self.injected,
+            None if fraction is None else round(fraction, 4),
+            self.max_position_error,
+            round(self.plan_s, 2),
+            round(self.verify_s, 2),
+            self.error,
+        ]
+
+
+def expand_task_paths(patterns: Sequence[str]) -> list[Path]:
+    """Task files from paths and glob patterns, in order, without repeats.
+
+    Raises:
+        FtpError: If a pattern matches nothing.
+    """
+    paths: list[Path] = []
+    for pattern in patterns:
+        matches = sorted(glob.glob(pattern)) if glob.has_magic(pattern) else [pattern]
+        if not matches:
+            raise FtpError(f"no task file matches {pattern!r}")
+        paths += [Path(m) for m in matches if Path(m) not in paths]
+    return paths
+
+
+def _run_one(
+    path: Path, out: Path, steps: int | None, spacing_scale: float, figures: bool
+) -> BatchRow:
+    from .planner import plan
+    from .results import save_plan
+    from .task import load_task
+    from .verification import verify
+
+    try:
+        task = load_task(path)
+        if steps is not None:
+            task = replace(task, steps=min(task.steps, steps))
+        settings = task.settings.updated(spacing_deg=task.settings.spacing_deg * spacing_scale)
+        clock = time.perf_counter()
+        result = plan(task, settings)
+        plan_s = time.perf_counter() - clock
+        save_plan(result, out / path.stem, figures=figures)
+        if not result.fault_tolerant:
+            return BatchRow(task.name, str(path), False, plan_s=plan_s)
+        clock = time.perf_counter()
+        check = verify(result)
+        verify_s = time.perf_counter() - clock
+        write_files(out / path.stem, {"verify.json": json_bytes(check.summary())})
+        return BatchRow(
+            task.name,
+            str(path),
+            True,
+            int(check.tolerated.sum()),
+            int(check.tolerated.size),
+            check.max_error,
+            plan_s,
+            verify_s,
+        )
+    except FtpError as exc:
+        return BatchRow(path.stem, str(path), None, error=" ".join(str(exc).split()))
+
+
+def run_batch(
+    paths: Sequence[Path],
+    out: str | Path,
+    steps: int | None = None,
+    spacing_scale: float = 1.0,
+    figures: bool = False,
+    progress: Progress | None = None,
+) -> list[BatchRow]:
+    """Plan and verify every task; write the table; return its rows.
+
+    Args:
+        paths: Task files.
+        out: Result directory.
+        steps: Cap on each task's path steps P (a quick, coarse run).
+        spacing_scale: Factor on each task's preimage spacing.
+        figures: Also write each plan's figures.
+        progress: Called as ``progress("tasks", done, total)``.
+    """
+    if spacing_scale <= 0:
+        raise FtpError(f"spacing_scale must be positive (got {spacing_scale})")
+    out = Path(out)
+    rows = []
+    for i, path in enumerate(paths):
+        rows.append(_run_one(path, out, steps, spacing_scale, figures))
+        if progress is not None:
+            progress("tasks", i + 1, len(paths))
+    write_files(out, {"batch.csv": table_csv(rows), "batch.md": table_markdown(rows)})
+    return rows
+
+
+def _cell(value: object) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f"{value:.3g}"
+    return str(value)
+
+
+def table_csv(rows: Sequence[BatchRow]) -> bytes:
+    """The table as CSV (header :data:`COLUMNS`)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(COLUMNS)
+    for row in rows:
+        writer.writerow(["" if v is None else v for v in row.values()])
+    return buf.getvalue().encode()
+
+
+def table_markdown(rows: Sequence[BatchRow]) -> bytes:
+    """The table as Markdown."""
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + " --- |" * len(COLUMNS)]
+    for row in rows:
+        lines.append("| " + " | ".join(_cell(v) for v in row.values()) + " |")
+    return ("\n".join(lines) + "\n").encode()
