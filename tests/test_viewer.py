@@ -110,10 +110,28 @@ def test_status_colours_follow_membership() -> None:
     assert np.allclose(colors[3], STATUS_COLORS["outside"])
 
 
+def _listening_addresses(port: int) -> set[str]:
+    """Local addresses (hex, as in /proc/net/tcp*) of sockets listening on ``port``."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state == "0A" and int(hex_port, 16) == port:  # 0A: LISTEN
+                found.add(address)
+    return found
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net/tcp")
+def test_web_server_listens_on_loopback_only(planar_viewer: Viewer) -> None:
+    port = int(planar_viewer.url().split(":")[2].split("/")[0])
+    assert _listening_addresses(port) == {"0100007F"}  # 127.0.0.1, and nothing else
+
+
 def test_close_stops_the_server(planar_task: ftp.Task) -> None:
     viewer = Viewer.from_task(planar_task)
-    proc = viewer.vis.window.server_proc
-    assert proc.poll() is None
+    proc = viewer.server_process
+    assert proc is not None and proc.poll() is None
     viewer.close()
     assert proc.poll() is not None
 

@@ -1,7 +1,8 @@
 """A meshcat 3-D view of a task: the arm, the obstacles, the path, planning and playback.
 
-The viewer starts its own meshcat server, bound to 127.0.0.1 only, or uses a
-``meshcat.Visualizer`` you pass. It needs no browser and no display:
+The viewer starts its own meshcat server, bound to 127.0.0.1 only (ZeroMQ and
+web side: see :mod:`ftp.viz.meshcat_server`), or uses a ``meshcat.Visualizer``
+you pass. It needs no browser and no display:
 :meth:`Viewer.save_html` writes a self-contained page (meshcat's JavaScript
 inlined, no CDN) of the scene and its animation. In Jupyter,
 :meth:`Viewer.jupyter_cell` shows the live scene inline.
@@ -33,6 +34,7 @@ from ..obstacles import Obstacle, rotation_z_to
 from ..path import Path as CartesianPath
 from ..planner.sweep import StepSets
 from ..robot import Robot
+from .meshcat_server import start_server
 
 __all__ = ["Viewer", "STATUS_COLORS"]
 
@@ -98,11 +100,13 @@ class Viewer:
         self.robot = robot
         self.path = path
         self._owns_server = visualizer is None
+        proc = None
         if visualizer is None:
+            proc, zmq_url = start_server()  # web side on 127.0.0.1 too, unlike meshcat's own
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
-                visualizer = meshcat.Visualizer()
+                visualizer = meshcat.Visualizer(zmq_url=zmq_url)
         self.vis = visualizer
-        proc = getattr(visualizer.window, "server_proc", None) if self._owns_server else None
+        self.server_process = proc
         # the server dies with this object even if close() is never reached
         self._finalizer = weakref.finalize(self, _stop_server, proc)
         self._data = robot.model.createData()
