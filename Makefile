@@ -33,7 +33,7 @@ test: lint chromium
 # when missing, and the test is skipped (saying why) when it cannot be.
 chromium:
 	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
-	  { SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  { SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo -n ); \
 	    $$SUDO apt-get install -y -q chromium >/dev/null 2>&1 || \
 	    { $$SUDO apt-get update -q >/dev/null 2>&1 && $$SUDO apt-get install -y -q chromium >/dev/null 2>&1; } || \
 	    echo "chromium could not be installed: the headless render test will be skipped"; }

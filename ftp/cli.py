@@ -62,7 +62,12 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="failure instants, evenly spaced (default: every planner step)",
     )
-    check.add_argument("--rate", type=float, default=None, help="control rate [Hz] (default 150)")
+    check.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        help="control rate [Hz] (default: the task's [controller] rate_hz)",
+    )
     check.add_argument("--tolerance", type=float, default=None, help="position tolerance [m]")
     check.add_argument(
         "--show",
@@ -352,6 +357,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:  # output piped into `head` and the like
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:  # a result file that cannot be written, and the like
+        print(f"ftp: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(), file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":  # pragma: no cover

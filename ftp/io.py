@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from .exceptions import FtpError
+
 __all__ = ["write_file", "write_files", "csv_bytes", "json_bytes", "npz_bytes"]
 
 
@@ -43,8 +45,14 @@ def write_files(out_dir: str | Path, files: dict[str, bytes]) -> list[Path]:
 
 
 def write_file(path: str | Path, content: bytes) -> Path:
-    """Write one file atomically (a temporary file beside it, then ``os.replace``)."""
+    """Write one file atomically (a temporary file beside it, then ``os.replace``).
+
+    Raises:
+        FtpError: If ``path`` is a directory.
+    """
     path = Path(path)
+    if path.is_dir():
+        raise FtpError(f"{path} is a directory (valid: a file name)")
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:

@@ -1,15 +1,18 @@
 """Plan results on disk: trajectory CSV, summary JSON, sets NPZ and figures.
 
-A result directory is self-contained: ``task.json`` is the task as planned
+A result directory describes itself: ``task.json`` is the task as planned
 (steps and settings filled in, robot file paths made absolute) and
-``robot.urdf`` the exact URDF the planner loaded, so that ``ftp verify DIR``
-needs nothing else.
+``robot.urdf`` the exact URDF the planner loaded. ``ftp verify DIR`` rebuilds
+the robot from the task's own robot file (so meshes next to it still
+resolve) and refuses to go on if that file no longer expands to
+``robot.urdf``.
 """
 
 from __future__ import annotations
 
 import copy
 import json
+import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -121,8 +124,9 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
             files["robot.urdf"] = urdf_text.encode()
     files["summary.json"] = json_bytes(plan.summary())
     written = write_files(out_dir, files)
-    for stale in VERIFY_FILES:  # results of verifying an earlier plan here
-        (Path(out_dir) / stale).unlink(missing_ok=True)
+    own = ("trajectory.csv", "task.json", "robot.urdf")
+    for stale in (*VERIFY_FILES, *(name for name in own if name not in files)):
+        (Path(out_dir) / stale).unlink(missing_ok=True)  # left by an earlier plan here
     return written
 
 
@@ -163,8 +167,15 @@ def load_saved_plan(out_dir: str | Path) -> SavedPlan:
     try:
         doc = json.loads((out_dir / "task.json").read_text())
         arrays = load_plan_arrays(out_dir)
-    except (OSError, ValueError) as exc:
+        times, fault_tolerant = arrays["times"], bool(arrays["fault_tolerant"])
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise FtpError(f"{out_dir}: cannot read the plan: {exc}") from None
     task = parse_task(doc, str(out_dir / "task.json"), out_dir)
-    trajectory = arrays.get("trajectory")
-    return SavedPlan(task, arrays["times"], trajectory, bool(arrays["fault_tolerant"]))
+    saved_urdf = out_dir / "robot.urdf"
+    if saved_urdf.is_file() and task.robot.source != "model":
+        if task.build_robot().urdf_text != saved_urdf.read_text():
+            raise FtpError(
+                f"{out_dir}: the robot file {task.robot.location} changed since it was planned "
+                "(its URDF differs from robot.urdf here); plan again"
+            )
+    return SavedPlan(task, times, arrays.get("trajectory"), fault_tolerant)

@@ -70,6 +70,7 @@ class Verification:
         error_curves: Position error over time (n, F, T) [m] (for figures).
         nominal: The record of the run without failure.
         elapsed_s: Wall time [s].
+        reference: The trajectory that was executed, as a reference.
     """
 
     task_name: str
@@ -105,7 +106,7 @@ class Verification:
                 "joint": self.joint_names[j],
                 "time": round(float(self.failure_times[f]), 6),
                 "max_position_error": float(self.max_position_error[j, f]),
-                "first_event": None if event is None else event.__dict__,
+                "first_event": event.__dict__,
             }
             for j in range(len(self.joint_names))
             for f in range(len(self.failure_times))

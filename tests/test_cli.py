@@ -269,3 +269,39 @@ def test_plan_no_fault_tolerant_trajectory(
     assert (out / "plan.npz").exists()
     assert not any((out / name).exists() for name in FIGURES)
     assert no_staging_left(out)
+
+
+def test_damaged_or_unwritable_results_give_one_line(tmp_path: Path, capsys, planar_plan) -> None:
+    from ftp.results import save_plan
+
+    out = tmp_path / "plan"
+    save_plan(planar_plan, out, figures=False)
+    assert main(["view", str(out), "--html", str(tmp_path)]) == 2  # a directory, not a file
+    assert "is a directory" in capsys.readouterr().err
+    data = (out / "plan.npz").read_bytes()
+    (out / "plan.npz").write_bytes(data[:300])  # truncated
+    assert main(["verify", str(out), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ftp: error:") and "Traceback" not in err and len(err.splitlines()) == 1
+
+
+def test_verify_refuses_a_robot_file_changed_since_planning(tmp_path: Path, capsys) -> None:
+    import shutil
+    from dataclasses import replace
+
+    import ftp
+    from ftp.results import save_plan
+
+    urdf = tmp_path / "arm.urdf"
+    shutil.copy(URDF, urdf)
+    text = SHIPPED.read_text().replace('"../robots/planar3r.urdf"', f'"{urdf.as_posix()}"')
+    task_file = tmp_path / "task.toml"
+    task_file.write_text(text)
+    task = ftp.load_task(task_file)
+    plan = ftp.plan(replace(task, steps=60), task.settings.updated(spacing_deg=1.0))
+    assert plan.fault_tolerant
+    save_plan(plan, tmp_path / "plan", figures=False)
+    assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
+    urdf.write_text(urdf.read_text().replace('radius="0.01"', 'radius="0.02"'))
+    assert main(["verify", str(tmp_path / "plan"), "-q"]) == 2
+    assert "changed since it was planned" in capsys.readouterr().err

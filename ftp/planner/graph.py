@@ -103,6 +103,13 @@ def _pinch(
     narrowest = int(acceptable_counts[window].min())
     excluded = exclusive_counts[:, window].sum(axis=1)
     worst = int(np.argmax(excluded))
+    if excluded[worst] == 0:
+        text = (
+            f"  Around steps {lo}-{hi - 1} (t = {times[lo]:.2f}-{times[hi - 1]:.2f} s) A is at "
+            f"most {narrowest} sample(s) wide, and no single failure explains the neck (every "
+            "posture excluded there is intolerant to two failures or more)."
+        )
+        return text, []
     text = (
         f"  Around steps {lo}-{hi - 1} (t = {times[lo]:.2f}-{times[hi - 1]:.2f} s) A is at "
         f"most {narrowest} sample(s) wide; the failure that removes most postures there is "

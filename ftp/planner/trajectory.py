@@ -21,7 +21,7 @@ import numpy as np
 from ..preimage import PreimageMesh, project, wrap
 from .problem import PlanningProblem
 from .regions import Region
-from .sweep import StepSets
+from .sweep import StepSets, feasibility
 
 __all__ = ["select_trajectory", "smooth_on_mesh"]
 
@@ -88,9 +88,9 @@ def smooth_on_mesh(
 
     Each iteration moves every inner posture halfway toward the mean of its
     neighbours in time and projects it back onto :math:`f(\\theta) = p_k`;
-    a move is kept only when the four nearest vertices of the new posture are
-    acceptable (and the nearest within one spacing), so the trajectory stays
-    in A and off its edge.
+    a move is kept only when the new posture is in S itself and its four
+    nearest vertices are acceptable (the nearest within one spacing), so the
+    trajectory stays in A and off its edge.
     The vertices' slicing makes raw picks step in the sliced joint; this
     removes those steps.
 
@@ -108,5 +108,6 @@ def smooth_on_mesh(
             dist, idx = mesh.nearest(wrap(moved), k=4)
             inside = bool(np.all(sets[k].acceptable[idx[0]]))  # not at A's edge
             if ok[0] and dist[0, 0] < problem.spacing and inside:
-                q[k] = moved[0]
+                if feasibility(problem, moved, problem.targets[k]).all():  # and in S itself
+                    q[k] = moved[0]
     return np.unwrap(q, axis=0)

@@ -12,8 +12,10 @@ acceptable postures is a connected set of acceptable vertices (the paper's
 Figure 2 shows such a mesh).
 
 Where a slice's loops split or merge (the slicing crosses a critical value),
-the loops that have no partner are left unstitched: the mesh then has a seam
-there, and regions are split rather than wrongly joined.
+the loops that have no partner are not triangulated: they are joined to the
+neighbouring slice by bridge edges wherever they come within reach, so the
+graph (and the regions) stay connected across the saddle while the surface
+has a seam there.
 """
 
 from __future__ import annotations
