@@ -71,6 +71,15 @@ class StepSets:
         """:math:`A = \\cap_j F_j` membership (N,)."""
         return np.asarray(self.tolerant.all(axis=0))
 
+    def status(self) -> np.ndarray:
+        """Membership class of each sample (N,).
+
+        0 acceptable, 1 tolerant to some failures only, 2 in S but tolerant to
+        none, 3 outside S.
+        """
+        some = np.where(self.tolerant.any(axis=0), 1, 2)
+        return np.asarray(np.where(self.acceptable, 0, np.where(~self.in_s.all(axis=0), 3, some)))
+
 
 def compute_preimages(
     problem: PlanningProblem, progress: Progress | None = None

@@ -271,10 +271,7 @@ def figure_preimage_mesh(plan: Plan, step: int = 0) -> Figure:
     tri = mesh.triangles
     spread = np.ptp(xyz[tri], axis=1).max(axis=1) if len(tri) else np.zeros(0)
     tri = tri[spread < 180.0]
-    in_s = sets.in_s.all(axis=0)
-    status = np.where(
-        sets.acceptable, 0, np.where(~in_s, 3, np.where(sets.tolerant.any(axis=0), 1, 2))
-    )
+    status = sets.status()
     palette = np.array(["#2ca02c", "#ff9f0e", "#8c8c8c", "#d62728"])
     faces = palette[np.max(status[tri], axis=1)] if len(tri) else []
     ax.add_collection3d(Poly3DCollection(xyz[tri], facecolors=faces, edgecolor="none", alpha=0.9))

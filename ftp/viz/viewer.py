@@ -171,13 +171,7 @@ class Viewer:
     @staticmethod
     def status_colors(sets: StepSets) -> np.ndarray:
         """RGB (N, 3) of each preimage sample by membership (:data:`STATUS_COLORS`)."""
-        in_s = sets.in_s.all(axis=0)
-        tolerant = sets.tolerant
-        status = np.where(
-            sets.acceptable,
-            0,
-            np.where(~in_s, 3, np.where(tolerant.any(axis=0), 1, 2)),
-        )
+        status = sets.status()
         palette = np.array([STATUS_COLORS[k] for k in ("acceptable", "some", "none", "outside")])
         return np.asarray(palette[status])
 
