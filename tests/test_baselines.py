@@ -1,0 +1,105 @@
+"""The baselines of the paper's Section 7, on cases with known answers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ftp
+from ftp.baselines import bounding_box, kfm, kfm_ascent, kfm_gradient, preimage_box, pseudo_inverse
+from ftp.planner import PlanningProblem
+from ftp.planner.sweep import compute_preimages
+from ftp.preimage import KinematicMap, wrap
+from ftp.verification import verify_trajectory
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def rmms() -> tuple[ftp.Task, KinematicMap]:
+    task = ftp.load_task(ROOT / "tasks" / "rmms_circle.toml")
+    robot = task.build_robot()
+    return task, KinematicMap(robot.chain, robot.space)
+
+
+def brute_kfm(jacobian: np.ndarray) -> float:
+    """min over removed columns of the smallest singular value, by SVD."""
+    return min(
+        np.linalg.svd(np.delete(jacobian, f, axis=1), compute_uv=False).min()
+        for f in range(jacobian.shape[1])
+    )
+
+
+def test_kfm_is_its_definition(rmms: tuple[ftp.Task, KinematicMap]) -> None:
+    task, kmap = rmms
+    robot = task.build_robot()
+    q = np.random.default_rng(0).uniform(-2.5, 2.5, (40, robot.n))
+    values = kfm(kmap, q, np.zeros(3))
+    expected = [brute_kfm(robot.task_jacobian(x)) for x in q]
+    assert np.allclose(values, expected, atol=1e-10)
+
+
+def test_kfm_gradient_matches_finite_differences_of_the_definition(
+    rmms: tuple[ftp.Task, KinematicMap],
+) -> None:
+    task, kmap = rmms
+    robot = task.build_robot()
+    rng = np.random.default_rng(1)
+    for q in rng.uniform(-2.5, 2.5, (10, robot.n)):
+        h = 1e-6
+        numeric = [
+            (brute_kfm(robot.task_jacobian(q + h * e)) - brute_kfm(robot.task_jacobian(q - h * e)))
+            / (2 * h)
+            for e in np.eye(robot.n)
+        ]
+        assert np.allclose(kfm_gradient(kmap, q, np.zeros(3)), numeric, atol=1e-5)
+
+
+def test_preimage_box_contains_every_preimage_posture(
+    rmms: tuple[ftp.Task, KinematicMap],
+) -> None:
+    from dataclasses import replace
+
+    task = replace(rmms[0], steps=20)
+    problem = PlanningProblem.from_task(task, task.settings.updated(spacing_deg=1.0))
+    lower, upper, first = preimage_box(problem)
+    for pre in compute_preimages(problem):  # the same seeds: the same preimages
+        q = wrap(pre.postures)
+        inside = q[problem.robot.within_limits(q)]
+        # the intersection box is inside each preimage's box
+        assert np.all(inside.min(axis=0) <= lower + 1e-12)
+        assert np.all(inside.max(axis=0) >= upper - 1e-12)
+    assert np.all(first.min(axis=0) <= lower + 1e-12)
+
+
+@pytest.mark.parametrize("method", ["pseudo_inverse", "kfm", "bounding_box"])
+def test_baselines_follow_the_path_and_are_judged_alike(
+    rmms: tuple[ftp.Task, KinematicMap], method: str
+) -> None:
+    task, kmap = rmms
+    start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
+    start, _ = ftp.preimage.project(kmap, start[None], task.path.position(0.0))
+    if method == "pseudo_inverse":
+        traj = pseudo_inverse(task, start[0])
+    elif method == "kfm":
+        traj = kfm_ascent(task, start[0])
+    else:
+        traj, _ = bounding_box(task)
+    assert traj.shape == (task.steps, 4)
+    for k in range(0, task.steps, 10):
+        err, _ = kmap.error_and_jacobian(traj[k : k + 1], task.path.position(task.times()[k]))
+        assert np.linalg.norm(err) < 1e-3  # on the path
+    result = verify_trajectory(task, task.times(), traj)
+    assert result.nominal_event is None  # the RMMS circle is followed without failure
+    assert not result.all_tolerated  # but none of the baselines survives every failure
+
+
+def test_kfm_ascent_raises_kfm_over_least_norm(rmms: tuple[ftp.Task, KinematicMap]) -> None:
+    task, kmap = rmms
+    start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
+    start, _ = ftp.preimage.project(kmap, start[None], task.path.position(0.0))
+    plain = kfm(kmap, pseudo_inverse(task, start[0]), np.zeros(3))
+    ascent = kfm(kmap, kfm_ascent(task, start[0]), np.zeros(3))
+    assert ascent[1:].mean() > plain[1:].mean()  # it climbs the measure it is built on
