@@ -78,6 +78,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     check.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     check.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    versus = sub.add_parser(
+        "compare", help="the planner against the paper's baselines, by failure injection"
+    )
+    versus.add_argument("task", type=Path)
+    versus.add_argument("--out", type=Path, required=True, help="result directory")
+    versus.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     batch = sub.add_parser("batch", help="plan and verify many tasks; one summary table")
     batch.add_argument("tasks", nargs="+", help="task files or glob patterns")
     batch.add_argument("--out", type=Path, required=True, help="result directory")
@@ -261,6 +267,36 @@ def _verify(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from .compare import compare, comparison_csv, comparison_markdown
+    from .io import write_files
+    from .progress import progress_bar
+    from .task import load_task
+    from .viz.figures import _png
+    from .viz.verification import figure_comparison
+
+    task = load_task(args.task)
+    names = list(task.build_robot().joint_names)
+    progress, close = progress_bar(not args.quiet)
+    try:
+        results = compare(task, progress)
+    finally:
+        close()
+    table = comparison_markdown(results, names)
+    files = {
+        "compare.md": f"# {task.name}\n\n{table}".encode(),
+        "compare.csv": comparison_csv(results, names).encode(),
+        "compare.png": _png(figure_comparison(results, names)),
+    }
+    write_files(args.out, files)
+    print(table, end="")
+    print(f"-> {args.out / 'compare.md'}, compare.csv, compare.png")
+    planner = results[0]
+    if planner.verification is None:
+        return EXIT_NO_SOLUTION
+    return EXIT_OK if planner.verification.all_tolerated else EXIT_NOT_TOLERATED
+
+
 def _batch(args: argparse.Namespace) -> int:
     from .batch import expand_task_paths, run_batch, table_markdown
     from .progress import progress_bar
@@ -347,6 +383,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _view(args)
         if args.command == "batch":
             return _batch(args)
+        if args.command == "compare":
+            return _compare(args)
         return _plan(args)
     except FtpError as exc:
         print(f"ftp: error: {exc}", file=sys.stderr)

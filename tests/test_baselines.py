@@ -103,3 +103,18 @@ def test_kfm_ascent_raises_kfm_over_least_norm(rmms: tuple[ftp.Task, KinematicMa
     plain = kfm(kmap, pseudo_inverse(task, start[0]), np.zeros(3))
     ascent = kfm(kmap, kfm_ascent(task, start[0]), np.zeros(3))
     assert ascent[1:].mean() > plain[1:].mean()  # it climbs the measure it is built on
+
+
+def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -> None:
+    from ftp.cli import main
+
+    out = tmp_path / "cmp"
+    assert main(["compare", str(ROOT / "tasks" / "rmms_circle.toml"), "--out", str(out), "-q"]) == 0
+    table = (out / "compare.md").read_text()
+    assert "| global planner (ftp) | 100.0 |" in table
+    rows = (out / "compare.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[0].startswith("method,tolerated [%]")
+    shares = [float(r.split(",")[1]) for r in rows[1:]]
+    assert shares[0] == 100.0 and min(shares[1:]) < 100.0
+    assert (out / "compare.png").stat().st_size > 10_000
+    assert main(["compare", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2

@@ -6,6 +6,8 @@ and 13 (the end-effector position error).
 
 from __future__ import annotations
 
+from typing import Any
+
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
@@ -21,6 +23,7 @@ __all__ = [
     "figure_failure_joints",
     "figure_failure_error",
     "verification_figures",
+    "figure_comparison",
 ]
 
 _FLOOR = 1e-9  # [m] floor of the logarithmic error axes
@@ -124,3 +127,20 @@ def verification_figures(
         files["failure_joints.png"] = _png(figure_failure_joints(run, result.reference, failure))
         files["failure_error.png"] = _png(figure_failure_error(run, failure))
     return files
+
+
+def figure_comparison(results: list[Any], joint_names: list[str]) -> Figure:
+    """Bar chart of the share of failures each method tolerates, overall and per joint."""
+    fig, ax = plt.subplots(figsize=(8, 3.8), constrained_layout=True)
+    groups = ["all", *joint_names]
+    width = 0.8 / max(len(results), 1)
+    for i, r in enumerate(results):
+        shares = [r.tolerated_fraction, *(r.per_joint() or [0.0] * len(joint_names))]
+        x = np.arange(len(groups)) + (i - (len(results) - 1) / 2) * width
+        ax.bar(x, np.array(shares) * 100, width, label=r.method)
+    ax.set_xticks(np.arange(len(groups)), groups)
+    ax.set_ylabel("failures tolerated [%]")
+    ax.set_ylim(0, 105)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title("the same failure injection for every method", fontsize=10)
+    return fig

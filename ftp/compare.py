@@ -1,0 +1,139 @@
+"""``ftp compare``: every method on one task, judged by the same failure injection.
+
+Methods: the global planner of this project and the baselines of
+:mod:`ftp.baselines`. The pseudo-inverse and kfm baselines start from the
+preimage posture of the first path point that is within the limits and
+nearest the zero posture (a typical start without planning); the
+bounding-box method picks its own start inside the box.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .baselines import bounding_box, kfm_ascent, pseudo_inverse
+from .planner import Plan, plan
+from .preimage import wrap
+from .task import Task
+from .verification import Verification, verify_trajectory
+
+__all__ = ["MethodResult", "compare", "comparison_csv", "comparison_markdown", "typical_start"]
+
+Progress = Callable[[str, int, int], None]
+
+
+@dataclass
+class MethodResult:
+    """One method's trajectory and its verification.
+
+    Attributes:
+        method: Method name.
+        trajectory: Joint trajectory (P, n) [rad], or ``None`` (no plan).
+        verification: Its failure-injection result, or ``None``.
+        elapsed_s: Time to make the trajectory [s].
+    """
+
+    method: str
+    trajectory: np.ndarray | None
+    verification: Verification | None
+    elapsed_s: float
+
+    @property
+    def tolerated_fraction(self) -> float:
+        """Share of (joint, instant) failures tolerated (0 without a trajectory)."""
+        v = self.verification
+        return float(v.tolerated.mean()) if v is not None else 0.0
+
+    def per_joint(self) -> list[float]:
+        """Share tolerated per joint."""
+        v = self.verification
+        return [] if v is None else [float(x) for x in v.tolerated.mean(axis=1)]
+
+
+def typical_start(result: Plan, task: Task) -> np.ndarray:
+    """The first preimage's posture within the limits nearest the zero posture."""
+    robot = task.build_robot()
+    postures = result.sets[0].preimage.postures
+    distance = np.linalg.norm(wrap(postures), axis=1)
+    distance[~robot.within_limits(postures)] = np.inf
+    return np.asarray(postures[int(np.argmin(distance))])
+
+
+def compare(task: Task, progress: Progress | None = None) -> list[MethodResult]:
+    """Run and verify every method on ``task``."""
+    results = []
+    clock = time.perf_counter()
+    planned = plan(task)
+    elapsed = time.perf_counter() - clock
+    start = typical_start(planned, task)
+    makers: list[tuple[str, Callable[[], np.ndarray]]] = [
+        ("pseudo-inverse", lambda: pseudo_inverse(task, start)),
+        ("kfm ascent", lambda: kfm_ascent(task, start)),
+        ("bounding boxes", lambda: bounding_box(task)[0]),
+    ]
+    check = None
+    if planned.trajectory is not None:
+        check = verify_trajectory(task, planned.times, planned.trajectory)
+    results.append(MethodResult("global planner (ftp)", planned.trajectory, check, elapsed))
+    for i, (name, make) in enumerate(makers):
+        if progress is not None:
+            progress("methods", i + 1, len(makers) + 1)
+        clock = time.perf_counter()
+        trajectory = make()
+        elapsed = time.perf_counter() - clock
+        verdict = verify_trajectory(task, task.times(), trajectory)
+        results.append(MethodResult(name, trajectory, verdict, elapsed))
+    if progress is not None:
+        progress("methods", len(makers) + 1, len(makers) + 1)
+    return results
+
+
+def _rows(results: list[MethodResult], joint_names: list[str]) -> list[list[str]]:
+    rows = []
+    for r in results:
+        v = r.verification
+        rows.append(
+            [
+                r.method,
+                f"{100 * r.tolerated_fraction:.1f}",
+                *(f"{100 * x:.0f}" for x in (r.per_joint() or [0.0] * len(joint_names))),
+                "-" if v is None else f"{v.max_error:.2e}",
+                "-" if v is None else ("yes" if v.nominal_event is None else v.nominal_event.kind),
+                f"{r.elapsed_s:.2f}",
+            ]
+        )
+    return rows
+
+
+def _header(joint_names: list[str]) -> list[str]:
+    return [
+        "method",
+        "tolerated [%]",
+        *(f"{name} [%]" for name in joint_names),
+        "max position error [m]",
+        "limits and obstacles hold without failure",
+        "time to make [s]",
+    ]
+
+
+def comparison_markdown(results: list[MethodResult], joint_names: list[str]) -> str:
+    """The comparison table as Markdown."""
+    header = _header(joint_names)
+    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in _rows(results, joint_names)]
+    return "\n".join(lines) + "\n"
+
+
+def comparison_csv(results: list[MethodResult], joint_names: list[str]) -> str:
+    """The comparison table as CSV."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(_header(joint_names))
+    writer.writerows(_rows(results, joint_names))
+    return buf.getvalue()
