@@ -173,7 +173,8 @@ class Executor:
             reference: :math:`\\theta_{ft}(t)`, the planned trajectory.
             failures: The failure injected in each run.
             duration: Simulated time [s]; the path's duration by default.
-            start: Start posture (n,); the reference's first posture by default.
+            start: Start posture (n,), or one per run (B, n); the reference's
+                first posture by default.
             progress: Called as ``progress(ticks done, ticks in all)``.
 
         Returns:
@@ -184,9 +185,9 @@ class Executor:
         times = self.ticks(duration)
         batch = len(failures)
         first = reference.at(0.0) if start is None else np.asarray(start, dtype=float)
-        if first.shape != (n,):
-            raise ShapeError("start", f"({n},)", first.shape)
-        q = np.tile(first, (batch, 1))
+        if first.shape not in ((n,), (batch, n)):
+            raise ShapeError("start", f"({n},) or ({batch}, {n})", first.shape)
+        q = np.array(np.broadcast_to(first, (batch, n)))
         joints = np.array([-1 if f is None else f.joint for f in failures])
         if np.any(joints >= n) or any(f is not None and f.joint < 0 for f in failures):
             raise FtpError(f"failure joint index out of range (valid: 0..{n - 1})")

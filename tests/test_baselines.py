@@ -118,3 +118,20 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
     assert shares[0] == 100.0 and min(shares[1:]) < 100.0
     assert (out / "compare.png").stat().st_size > 10_000
     assert main(["compare", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
+
+
+def test_figure14_search_on_the_rmms_table(rmms: tuple[ftp.Task, KinematicMap]) -> None:
+    from ftp.baselines import figure14_search
+
+    task, kmap = rmms
+    p2 = np.array([0.895, 0.331, 0.783])
+    results = figure14_search(task, p2, samples=60)
+    assert len(results) > 20  # postures of p1 inside the p1/p2 boxes exist
+    for r in results:
+        err, _ = kmap.error_and_jacobian(r.posture[None], task.path.position(0.0))
+        assert np.linalg.norm(err) < 1e-6  # each start is on the preimage of p1
+        assert r.reached == (r.event is None)
+    # in our reading of Table 2, every such start still reaches p2 with joint 1
+    # locked (locked angles -87 to -36 deg): the paper's Figure 14 case does not
+    # arise on this circle; docs/comparison.md reports it
+    assert all(r.reached for r in results)

@@ -11,12 +11,14 @@ judges them all the same way.
   bounding boxes of the preimages of the path points (ref. [7]).
 """
 
-from .bounding_box import bounding_box, preimage_box
+from .bounding_box import BoxCounterexample, bounding_box, figure14_search, preimage_box
 from .kfm import kfm, kfm_ascent, kfm_gradient
 from .pseudo_inverse import pseudo_inverse
 
 __all__ = [
+    "BoxCounterexample",
     "bounding_box",
+    "figure14_search",
     "kfm",
     "kfm_ascent",
     "kfm_gradient",

@@ -49,7 +49,7 @@ def kfm_ascent(task: Task, start: np.ndarray, gain: float = 20.0) -> np.ndarray:
     """
     robot = task.build_robot()
     kmap = KinematicMap(robot.chain, robot.space)
-    target = np.zeros(robot.m)  # the gradient does not depend on the target
+    target = np.asarray(task.path.position(0.0))  # the Jacobian does not depend on it
 
     def drive(q: np.ndarray) -> np.ndarray:
         return kfm_gradient(kmap, q, target)
