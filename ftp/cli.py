@@ -335,9 +335,8 @@ def _wait_for_interrupt(url: str) -> None:
 
 
 def _view(args: argparse.Namespace) -> int:
-    import numpy as np
 
-    from .control import Failure
+    from .control import Failure, JointReference
     from .results import load_saved_plan
     from .verification import execute_failure
     from .viz.viewer import Viewer
@@ -354,12 +353,7 @@ def _view(args: argparse.Namespace) -> int:
             names = list(viewer.robot.joint_names)
             failure = Failure(*_parse_show(args.fail, names, task.duration, "--fail"))
             run = execute_failure(task, saved.times, saved.trajectory, failure)
-            planned = np.array(
-                [
-                    np.interp(run.times, saved.times, q)
-                    for q in np.unwrap(saved.trajectory, axis=0).T
-                ]
-            ).T
+            planned = JointReference(saved.times, saved.trajectory).at(run.times)
             viewer.play(run.times, run.postures[0], failure.joint, failure.time, ghost=planned)
         if args.html is not None:
             viewer.save_html(args.html)

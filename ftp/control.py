@@ -79,9 +79,13 @@ class JointReference:
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "postures", np.unwrap(postures, axis=0))
 
-    def at(self, t: float) -> np.ndarray:
-        """Posture (n,) at time ``t`` [s] (held constant outside the samples)."""
-        return np.array([np.interp(t, self.times, q) for q in self.postures.T])
+    def at(self, t: float | np.ndarray) -> np.ndarray:
+        """Posture (n,) at time ``t`` [s], or postures (K, n) at times (K,).
+
+        Held constant outside the samples.
+        """
+        values = np.array([np.interp(t, self.times, q) for q in self.postures.T])
+        return values if np.ndim(t) == 0 else values.T
 
 
 @dataclass

@@ -301,7 +301,7 @@ def pseudo_inverse_trajectory(
     start = np.asarray(start, dtype=float)
     run = executor.run(JointReference(np.array([0.0, 1.0]), np.array([start, start])))
     times = task.times() if times is None else np.asarray(times, dtype=float)
-    return np.array([np.interp(times, run.times, run.postures[0, :, j]) for j in range(robot.n)]).T
+    return JointReference(run.times, run.postures[0]).at(times)
 
 
 def execute_failure(

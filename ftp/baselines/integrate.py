@@ -6,9 +6,9 @@ from collections.abc import Callable
 
 import numpy as np
 
+from ..control import JointReference
 from ..preimage import KinematicMap
 from ..resolution import DampedLeastSquares
-from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
 
 __all__ = ["follow_path"]
@@ -32,8 +32,8 @@ def follow_path(
     """
     robot = task.build_robot()
     kmap = KinematicMap(robot.chain, robot.space)
-    law = DampedLeastSquares.from_settings(task.settings or PlannerSettings(), task.controller)
-    controller = task.controller or ControllerSettings()
+    law = DampedLeastSquares.from_settings(task.settings, task.controller)
+    controller = task.controller
     period = 1.0 / controller.rate_hz
     ticks = np.arange(0.0, task.duration + 1e-12, period)
     q = np.asarray(start, dtype=float)[None, :].copy()
@@ -51,4 +51,4 @@ def follow_path(
             qdot = qdot + gain * (projector @ drive(q[0]))[None, :]
         q = q + period * qdot
     times = task.times()
-    return np.array([np.interp(times, ticks, record[:, j]) for j in range(robot.n)]).T
+    return JointReference(ticks, record).at(times)

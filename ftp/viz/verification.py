@@ -86,7 +86,7 @@ def figure_failure_joints(run: Execution, reference: JointReference, failure: Fa
     fig, axes = plt.subplots(
         n, 1, figsize=(7, 1.6 * n + 0.6), sharex=True, squeeze=False, constrained_layout=True
     )
-    planned = np.array([reference.at(float(t)) for t in run.times])
+    planned = reference.at(run.times)
     axes_list = list(axes[:, 0])
     for j, ax in enumerate(axes_list):
         ax.plot(run.times, np.rad2deg(planned[:, j]), "k:", lw=1.2, label="fault-tolerant plan")

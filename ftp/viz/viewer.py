@@ -28,6 +28,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
+from ..control import JointReference
 from ..exceptions import FtpError
 from ..io import write_file
 from ..obstacles import Obstacle, rotation_z_to
@@ -232,12 +233,12 @@ class Viewer:
         if postures.shape != (len(times), self.robot.n):
             raise FtpError(f"postures must be ({len(times)}, {self.robot.n}), got {postures.shape}")
         frames = np.arange(0.0, times[-1] + 1e-9, 1.0 / fps)
-        sample = [np.array([np.interp(frames, times, q) for q in postures.T]).T]
+        sample = [JointReference(times, postures).at(frames)]
         names = ["robot"]
         if ghost is not None:
             if "ghost" not in self._robots:
                 self._load_robot("ghost", color=(0.2, 0.4, 1.0, 0.3))
-            sample.append(np.array([np.interp(frames, times, q) for q in np.asarray(ghost).T]).T)
+            sample.append(JointReference(times, ghost).at(frames))
             names.append("ghost")
         marker = self.vis["failure"]
         if locked_joint is not None:
