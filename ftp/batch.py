@@ -107,7 +107,7 @@ def expand_task_paths(patterns: Sequence[str]) -> list[Path]:
 def _run_one(
     path: Path, out: Path, steps: int | None, spacing_scale: float, figures: bool
 ) -> BatchRow:
-    from .planner import plan
+    from .planner import PlanningProblem, solve
     from .results import save_plan
     from .task import load_task
     from .verification import verify
@@ -118,7 +118,7 @@ def _run_one(
             task = replace(task, steps=min(task.steps, steps))
         settings = task.settings.updated(spacing_deg=task.settings.spacing_deg * spacing_scale)
         clock = time.perf_counter()
-        result = plan(task, settings)
+        result = solve(PlanningProblem.from_task(task, settings))
         plan_s = time.perf_counter() - clock
         save_plan(result, out / path.stem, figures=figures)
         if not result.fault_tolerant:

@@ -20,9 +20,12 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .exceptions import FtpError
+
+if TYPE_CHECKING:
+    from .planner import PlanningProblem
 
 __all__ = ["main"]
 
@@ -128,6 +131,7 @@ def _info(args: argparse.Namespace) -> int:
 def _plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from .planner import PlanningProblem
     from .task import load_task
 
     task = load_task(args.task)
@@ -141,29 +145,31 @@ def _plan(args: argparse.Namespace) -> int:
             raise FtpError("--spacing must be positive [deg]")
         settings = settings.updated(spacing_deg=args.spacing)
     out = args.out or Path("out") / args.task.stem
+    problem = PlanningProblem.from_task(task, settings)  # the one robot build of this command
     viewer = None
     if args.view:
         from .viz.viewer import Viewer
 
-        viewer = Viewer.from_task(task)
+        viewer = Viewer.from_problem(problem)
         print(f"meshcat viewer at {viewer.url()}", flush=True)
     try:
-        return _plan_and_report(args, task, settings, out, viewer)
+        return _plan_and_report(args, problem, out, viewer)
     finally:
         if viewer is not None:
             viewer.close()
 
 
 def _plan_and_report(
-    args: argparse.Namespace, task: Any, settings: Any, out: Path, viewer: Any
+    args: argparse.Namespace, problem: PlanningProblem, out: Path, viewer: Any
 ) -> int:
-    from .planner import plan as run_plan
+    from .planner import solve
     from .progress import progress_bar
     from .results import save_plan
 
+    task = problem.task
     progress, close = progress_bar(not args.quiet)
     try:
-        result = run_plan(task, settings, progress, viewer)
+        result = solve(problem, progress, viewer)
     finally:
         close()
     save_plan(result, out, figures=not args.no_figures)
@@ -215,7 +221,7 @@ def _verify(args: argparse.Namespace) -> int:
     from .results import load_saved_plan
     from .verification import execute_failure, verify
 
-    saved = load_saved_plan(args.dir)
+    saved = load_saved_plan(args.dir)  # the one robot build of this command
     task = saved.task
     if saved.trajectory is None:
         raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to verify")
@@ -229,7 +235,7 @@ def _verify(args: argparse.Namespace) -> int:
     instants = None
     if args.instants is not None:
         instants = np.linspace(0.0, task.duration, args.instants)
-    names = list(task.build_robot().joint_names)
+    names = list(saved.problem.robot.joint_names)
     show = _parse_show(args.show, names, task.duration)
     progress, close = progress_bar(not args.quiet)
     try:
@@ -241,7 +247,7 @@ def _verify(args: argparse.Namespace) -> int:
         from .viz.verification import verification_figures
 
         failure = Failure(*show)
-        run = execute_failure(task, saved.times, saved.trajectory, failure, controller)
+        run = execute_failure(saved.problem, saved.times, saved.trajectory, failure, controller)
         files.update(verification_figures(result, (run, failure)))
     write_files(args.dir, files)
     ok = int(result.tolerated.sum())
@@ -270,16 +276,18 @@ def _verify(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from .compare import compare, comparison_csv, comparison_markdown
     from .io import write_files
+    from .planner import PlanningProblem
     from .progress import progress_bar
     from .task import load_task
     from .viz.figures import _png
     from .viz.verification import figure_comparison
 
     task = load_task(args.task)
-    names = list(task.build_robot().joint_names)
+    problem = PlanningProblem.from_task(task)  # the one robot build of this command
+    names = list(problem.robot.joint_names)
     progress, close = progress_bar(not args.quiet)
     try:
-        results = compare(task, progress)
+        results = compare(problem, progress)
     finally:
         close()
     table = comparison_markdown(results, names)
@@ -345,14 +353,14 @@ def _view(args: argparse.Namespace) -> int:
     if saved.trajectory is None:
         raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to play")
     task = saved.task
-    viewer = Viewer.from_task(task)
+    viewer = Viewer.from_problem(saved.problem)
     try:
         if args.fail is None:
             viewer.play(saved.times, saved.trajectory)
         else:
             names = list(viewer.robot.joint_names)
             failure = Failure(*_parse_show(args.fail, names, task.duration, "--fail"))
-            run = execute_failure(task, saved.times, saved.trajectory, failure)
+            run = execute_failure(saved.problem, saved.times, saved.trajectory, failure)
             planned = JointReference(saved.times, saved.trajectory).at(run.times)
             viewer.play(run.times, run.postures[0], failure.joint, failure.time, ghost=planned)
         if args.html is not None:

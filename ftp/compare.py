@@ -18,9 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .baselines import bounding_box, kfm_ascent, pseudo_inverse
-from .planner import Plan, plan
+from .planner import Plan, PlanningProblem, solve
 from .preimage import wrap
-from .task import Task
 from .verification import Verification, verify_trajectory
 
 __all__ = ["MethodResult", "compare", "comparison_csv", "comparison_markdown", "typical_start"]
@@ -56,30 +55,31 @@ class MethodResult:
         return [] if v is None else [float(x) for x in v.tolerated.mean(axis=1)]
 
 
-def typical_start(result: Plan, task: Task) -> np.ndarray:
+def typical_start(result: Plan) -> np.ndarray:
     """The first preimage's posture within the limits nearest the zero posture."""
-    robot = task.build_robot()
+    robot = result.problem.robot
     postures = result.sets[0].preimage.postures
     distance = np.linalg.norm(wrap(postures), axis=1)
     distance[~robot.within_limits(postures)] = np.inf
     return np.asarray(postures[int(np.argmin(distance))])
 
 
-def compare(task: Task, progress: Progress | None = None) -> list[MethodResult]:
-    """Run and verify every method on ``task``."""
+def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[MethodResult]:
+    """Run and verify every method on one problem."""
+    task = problem.task
     results = []
     clock = time.perf_counter()
-    planned = plan(task)
+    planned = solve(problem)
     elapsed = time.perf_counter() - clock
-    start = typical_start(planned, task)
+    start = typical_start(planned)
     makers: list[tuple[str, Callable[[], np.ndarray]]] = [
-        ("pseudo-inverse", lambda: pseudo_inverse(task, start)),
+        ("pseudo-inverse", lambda: pseudo_inverse(problem, start)),
         ("kfm ascent", lambda: kfm_ascent(task, start)),
         ("bounding boxes", lambda: bounding_box(task)[0]),
     ]
     check = None
     if planned.trajectory is not None:
-        check = verify_trajectory(task, planned.times, planned.trajectory)
+        check = verify_trajectory(problem, planned.times, planned.trajectory)
     results.append(MethodResult("global planner (ftp)", planned.trajectory, check, elapsed))
     for i, (name, make) in enumerate(makers):
         if progress is not None:
@@ -87,7 +87,7 @@ def compare(task: Task, progress: Progress | None = None) -> list[MethodResult]:
         clock = time.perf_counter()
         trajectory = make()
         elapsed = time.perf_counter() - clock
-        verdict = verify_trajectory(task, task.times(), trajectory)
+        verdict = verify_trajectory(problem, problem.times, trajectory)
         results.append(MethodResult(name, trajectory, verdict, elapsed))
     if progress is not None:
         progress("methods", len(makers) + 1, len(makers) + 1)

@@ -21,7 +21,7 @@ import numpy as np
 
 from .exceptions import FtpError
 from .io import csv_bytes, json_bytes, npz_bytes, write_files
-from .planner import Plan
+from .planner import Plan, PlanningProblem
 from .preimage import PreimageMesh
 from .task import Task, parse_task
 
@@ -117,9 +117,9 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
         from .viz.figures import plan_figures
 
         files.update(plan_figures(plan))
-    if plan.task is not None and plan.task.document is not None:
+    if plan.task.document is not None:
         files["task.json"] = json_bytes(task_document(plan.task))
-        urdf_text = plan.task.build_robot().urdf_text
+        urdf_text = plan.problem.robot.urdf_text
         if urdf_text:
             files["robot.urdf"] = urdf_text.encode()
     files["summary.json"] = json_bytes(plan.summary())
@@ -141,16 +141,21 @@ class SavedPlan:
     """What a result directory holds for execution and verification.
 
     Attributes:
-        task: The task as planned.
+        problem: The task as planned and its robot, built once.
         times: Step times (P,) [s].
         trajectory: The fault-tolerant trajectory (P, n) [rad], or ``None``.
         fault_tolerant: The planner's verdict.
     """
 
-    task: Task
+    problem: PlanningProblem
     times: np.ndarray
     trajectory: np.ndarray | None
     fault_tolerant: bool
+
+    @property
+    def task(self) -> Task:
+        """The task as planned."""
+        return self.problem.task
 
 
 def load_saved_plan(out_dir: str | Path) -> SavedPlan:
@@ -171,11 +176,13 @@ def load_saved_plan(out_dir: str | Path) -> SavedPlan:
     except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
         raise FtpError(f"{out_dir}: cannot read the plan: {exc}") from None
     task = parse_task(doc, str(out_dir / "task.json"), out_dir)
+    robot = task.build_robot()
     saved_urdf = out_dir / "robot.urdf"
     if saved_urdf.is_file() and task.robot.source != "model":
-        if task.build_robot().urdf_text != saved_urdf.read_text():
+        if robot.urdf_text != saved_urdf.read_text():
             raise FtpError(
                 f"{out_dir}: the robot file {task.robot.location} changed since it was planned "
                 "(its URDF differs from robot.urdf here); plan again"
             )
-    return SavedPlan(task, times, arrays.get("trajectory"), fault_tolerant)
+    problem = PlanningProblem.from_task(task, robot=robot)
+    return SavedPlan(problem, times, arrays.get("trajectory"), fault_tolerant)

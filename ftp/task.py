@@ -414,8 +414,10 @@ def load_task(path: str | Path) -> Task:
         path: The TOML task file.
 
     Returns:
-        The validated :class:`Task`. The robot is loaded once to check the tip
-        frame, the limits' length and the redundancy.
+        The validated :class:`Task`: plain data, nothing is loaded. The robot
+        file is read when the robot is built (:meth:`Task.build_robot`, or
+        :meth:`ftp.PlanningProblem.from_task`), which checks the tip frame,
+        the limits' length and the redundancy.
 
     Raises:
         TaskFileError: If the file is missing, is not TOML, or any field is
@@ -428,6 +430,4 @@ def load_task(path: str | Path) -> Task:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise TaskFileError(str(path), "file", f"not valid TOML: {exc}") from None
-    task = parse_task(data, str(path), path.parent)
-    task.build_robot()  # checks the tip frame, the limits' length and the redundancy
-    return task
+    return parse_task(data, str(path), path.parent)

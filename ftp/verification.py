@@ -19,9 +19,9 @@ import numpy as np
 
 from .control import Execution, Executor, Failure, JointReference
 from .exceptions import FtpError, ShapeError
+from .planner.problem import PlanningProblem
 from .resolution import DampedLeastSquares
 from .settings import ControllerSettings
-from .task import Task
 
 __all__ = [
     "Event",
@@ -168,7 +168,7 @@ def _first_event(
 
 
 def verify_trajectory(
-    task: Task,
+    problem: PlanningProblem,
     times: np.ndarray,
     trajectory: np.ndarray,
     failure_times: np.ndarray | None = None,
@@ -178,7 +178,7 @@ def verify_trajectory(
     """Inject every single-joint failure into the execution of a trajectory.
 
     Args:
-        task: The task (robot, path, obstacles, settings).
+        problem: The task and its robot (path, obstacles, settings).
         times: Times (P,) of the trajectory's samples [s].
         trajectory: Joint trajectory :math:`\\theta_{ft}` (P, n) [rad].
         failure_times: Failure instants [s]; ``times`` by default.
@@ -195,8 +195,8 @@ def verify_trajectory(
     import time
 
     clock = time.perf_counter()
+    task, robot = problem.task, problem.robot
     controller = controller or task.controller
-    robot = task.build_robot()
     trajectory = np.asarray(trajectory, dtype=float)
     if trajectory.shape != (len(times), robot.n):
         raise ShapeError("trajectory", f"({len(times)}, {robot.n})", trajectory.shape)
@@ -270,15 +270,15 @@ def verify(
     Raises:
         FtpError: If the plan has no trajectory (planning found none).
     """
-    if plan.trajectory is None or plan.task is None:
+    if plan.trajectory is None:
         raise FtpError("this plan has no fault-tolerant trajectory to verify")
     return verify_trajectory(
-        plan.task, plan.times, plan.trajectory, failure_times, controller, progress
+        plan.problem, plan.times, plan.trajectory, failure_times, controller, progress
     )
 
 
 def pseudo_inverse_trajectory(
-    task: Task, start: np.ndarray, times: np.ndarray | None = None
+    problem: PlanningProblem, start: np.ndarray, times: np.ndarray | None = None
 ) -> np.ndarray:
     """The trajectory plain (damped) pseudo-inverse control makes: no planning.
 
@@ -287,14 +287,14 @@ def pseudo_inverse_trajectory(
     the baseline the planner is there to beat.
 
     Args:
-        task: The task.
+        problem: The task and its robot.
         start: Start posture (n,) on the preimage of the path's first point.
         times: Sample times [s].
 
     Returns:
         Postures (P, n) [rad].
     """
-    robot = task.build_robot()
+    task, robot = problem.task, problem.robot
     controller = task.controller
     law = replace(DampedLeastSquares.from_settings(task.settings, controller), nullspace_gain=0.0)
     executor = Executor(robot, task.path, law, controller.rate_hz, check_collisions=False)
@@ -305,7 +305,7 @@ def pseudo_inverse_trajectory(
 
 
 def execute_failure(
-    task: Task,
+    problem: PlanningProblem,
     times: np.ndarray,
     trajectory: np.ndarray,
     failure: Failure | None,
@@ -316,8 +316,8 @@ def execute_failure(
     Raises:
         FtpError: If the failing joint is out of range.
     """
+    task, robot = problem.task, problem.robot
     controller = controller or task.controller
-    robot = task.build_robot()
     if failure is not None and not 0 <= failure.joint < robot.n:
         raise FtpError(f"failing joint {failure.joint + 1} out of range (valid: 1..{robot.n})")
     law = DampedLeastSquares.from_settings(task.settings, controller)

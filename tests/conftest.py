@@ -20,15 +20,21 @@ def planar_task() -> ftp.Task:
 
 
 @pytest.fixture(scope="session")
-def planar_plan(planar_task: ftp.Task) -> ftp.Plan:
-    """The demo plan at the default resolution (P = 200, 0.5 deg)."""
-    return ftp.plan(planar_task)
+def planar_problem(planar_task: ftp.Task) -> ftp.PlanningProblem:
+    """The demo task with its robot built (once for the session)."""
+    return ftp.PlanningProblem.from_task(planar_task)
 
 
 @pytest.fixture(scope="session")
-def planar_robot(planar_task: ftp.Task) -> ftp.Robot:
+def planar_plan(planar_problem: ftp.PlanningProblem) -> ftp.Plan:
+    """The demo plan at the default resolution (P = 200, 0.5 deg)."""
+    return ftp.solve(planar_problem)
+
+
+@pytest.fixture(scope="session")
+def planar_robot(planar_problem: ftp.PlanningProblem) -> ftp.Robot:
     """The planar 3R arm with the task's limits and obstacle."""
-    return planar_task.build_robot()
+    return planar_problem.robot
 
 
 @pytest.fixture(scope="session")

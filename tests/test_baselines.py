@@ -82,7 +82,7 @@ def test_baselines_follow_the_path_and_are_judged_alike(
     start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
     start, _ = ftp.preimage.project(kmap, start[None], task.path.position(0.0))
     if method == "pseudo_inverse":
-        traj = pseudo_inverse(task, start[0])
+        traj = pseudo_inverse(PlanningProblem.from_task(task), start[0])
     elif method == "kfm":
         traj = kfm_ascent(task, start[0])
     else:
@@ -91,7 +91,7 @@ def test_baselines_follow_the_path_and_are_judged_alike(
     for k in range(0, task.steps, 10):
         err, _ = kmap.error_and_jacobian(traj[k : k + 1], task.path.position(task.times()[k]))
         assert np.linalg.norm(err) < 1e-3  # on the path
-    result = verify_trajectory(task, task.times(), traj)
+    result = verify_trajectory(PlanningProblem.from_task(task), task.times(), traj)
     assert result.nominal_event is None  # the RMMS circle is followed without failure
     assert not result.all_tolerated  # but none of the baselines survives every failure
 
@@ -100,7 +100,7 @@ def test_kfm_ascent_raises_kfm_over_least_norm(rmms: tuple[ftp.Task, KinematicMa
     task, kmap = rmms
     start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
     start, _ = ftp.preimage.project(kmap, start[None], task.path.position(0.0))
-    plain = kfm(kmap, pseudo_inverse(task, start[0]), np.zeros(3))
+    plain = kfm(kmap, pseudo_inverse(PlanningProblem.from_task(task), start[0]), np.zeros(3))
     ascent = kfm(kmap, kfm_ascent(task, start[0]), np.zeros(3))
     assert ascent[1:].mean() > plain[1:].mean()  # it climbs the measure it is built on
 

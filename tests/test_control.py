@@ -43,7 +43,7 @@ def rmms_reference(rmms_plan: ftp.Plan) -> JointReference:
 
 @pytest.fixture(scope="module")
 def nominal(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> Execution:
-    return execute_failure(rmms_task, rmms_plan.times, rmms_plan.trajectory, None)
+    return execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None)
 
 
 def independent_error(task: ftp.Task, robot: ftp.Robot, run: Execution, b: int = 0) -> np.ndarray:
@@ -166,7 +166,10 @@ def test_temporary_failure_returns_smoothly(
     rate = rmms_task.controller.rate_hz
     assert beta == 5.0
     run = execute_failure(
-        rmms_task, rmms_plan.times, rmms_plan.trajectory, Failure(joint, t1, recovery_time=t2)
+        rmms_plan.problem,
+        rmms_plan.times,
+        rmms_plan.trajectory,
+        Failure(joint, t1, recovery_time=t2),
     )
     times = run.times
     q, q_nominal = run.postures[0], nominal.postures[0]
@@ -225,7 +228,9 @@ def test_executor_tracks_the_path(
     assert nominal.within_limits.all() and not nominal.collision.any()
 
     faster = rmms_task.controller.updated(rate_hz=300.0)
-    run_300 = execute_failure(rmms_task, rmms_plan.times, rmms_plan.trajectory, None, faster)
+    run_300 = execute_failure(
+        rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, faster
+    )
     error_300 = independent_error(rmms_task, rmms_robot, run_300)
     assert error_300.max() < error_150.max()
     # first order in the period: twice the rate, half the error
@@ -247,7 +252,8 @@ def test_planner_and_executor_share_one_law(
 ) -> None:
     task: ftp.Task = request.getfixturevalue(f"{which}_task")
     law = DampedLeastSquares.from_settings(task.settings, task.controller)
-    assert PlanningProblem.from_task(task).resolution == law
+    problem = PlanningProblem.from_task(task)
+    assert problem.resolution == law
     assert law.threshold == 2.0 * task.settings.sigma_min
     assert law.damping == task.settings.damping
     assert law.gain == task.controller.gain
@@ -274,12 +280,12 @@ def test_planner_and_executor_share_one_law(
     steps = task.times()
     trajectory = np.zeros((len(steps), 3 if which == "planar" else 4))
     with pytest.raises(Stop):
-        verify_module.verify_trajectory(task, steps, trajectory)
+        verify_module.verify_trajectory(problem, steps, trajectory)
     assert seen == [law]
     # an executor setting given to verify reaches the law; the planner's part stays
     other = ControllerSettings(gain=7.0, nullspace_gain=2.0)
     with pytest.raises(Stop):
-        verify_module.verify_trajectory(task, steps, trajectory, controller=other)
+        verify_module.verify_trajectory(problem, steps, trajectory, controller=other)
     assert seen[1] == replace(law, gain=7.0, nullspace_gain=2.0)
 
 
@@ -365,9 +371,9 @@ def test_failure_joint_out_of_range(
     with pytest.raises(ftp.ShapeError):
         executor.run(rmms_reference, [None], duration=0.1, start=np.zeros(3))
     with pytest.raises(ftp.FtpError, match="out of range"):
-        execute_failure(rmms_task, rmms_plan.times, rmms_plan.trajectory, Failure(4, 1.0))
+        execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure(4, 1.0))
     with pytest.raises(ftp.FtpError, match="out of range"):
-        execute_failure(rmms_task, rmms_plan.times, rmms_plan.trajectory, Failure(-1, 1.0))
+        execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure(-1, 1.0))
 
 
 @pytest.mark.parametrize("joint", [-1, -5])
@@ -385,6 +391,6 @@ def test_executor_rejects_negative_failure_joint(
 
 def test_controller_settings_reach_the_executor(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
     slow = ControllerSettings(rate_hz=20.0)
-    run = execute_failure(rmms_task, rmms_plan.times, rmms_plan.trajectory, None, slow)
+    run = execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, slow)
     assert run.rate_hz == 20.0
     assert len(run.times) == int(rmms_task.duration * 20.0) + 1

@@ -116,7 +116,7 @@ def test_unknown_model_in_a_task_file(tmp_path: Path) -> None:
     path = tmp_path / "bad.toml"
     path.write_text((TASKS / "panda_pose.toml").read_text().replace('"panda"', '"no_such_arm"'))
     with pytest.raises(ftp.TaskFileError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()
     assert info.value.field == "robot.model"
     assert "no_such_arm" in str(info.value) and "panda" in str(info.value)
 
@@ -131,7 +131,7 @@ def test_unknown_frame_lists_the_frames(tmp_path: Path) -> None:
         (TASKS / "panda_pose.toml").read_text().replace('"panda_hand_tcp"', '"panda_gripper_tip"')
     )
     with pytest.raises(ftp.TaskFileError) as file_info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()
     assert file_info.value.field == "robot.tip"
     assert file_info.value.choices is not None and "panda_hand_tcp" in file_info.value.choices
 

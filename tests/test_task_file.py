@@ -192,7 +192,7 @@ def test_bad_task_file(
     name = request.node.callspec.id + ".toml"
     path = write_task(tmp_path, name, task_text(**overrides))
     with pytest.raises(ftp.TaskFileError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()  # the robot file is read here
     exc = info.value
     assert isinstance(exc, ftp.FtpError)
     expected = (fields,) if isinstance(fields, str) else fields
@@ -210,7 +210,7 @@ def test_unknown_tip_frame_lists_frames(tmp_path: Path) -> None:
     robot = f'[robot]\nurdf = "{URDF.as_posix()}"\ntip = "flange"\n'
     path = write_task(tmp_path, "unknown_tip.toml", task_text(robot=robot))
     with pytest.raises(ftp.TaskFileError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()  # the robot file is read here
     exc = info.value
     assert exc.field == "robot.tip"
     message = str(exc)
@@ -232,7 +232,7 @@ def test_relative_urdf_path_is_resolved_against_task_file(tmp_path: Path) -> Non
 def test_not_toml(tmp_path: Path) -> None:
     path = write_task(tmp_path, "garbage.toml", "this is = = not [ toml\n")
     with pytest.raises(ftp.TaskFileError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()  # the robot file is read here
     assert info.value.field == "file"
     assert "garbage.toml" in str(info.value)
 
@@ -240,7 +240,7 @@ def test_not_toml(tmp_path: Path) -> None:
 def test_missing_file(tmp_path: Path) -> None:
     path = tmp_path / "nowhere.toml"
     with pytest.raises(ftp.TaskFileError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()  # the robot file is read here
     assert info.value.field == "file"
     assert "nowhere.toml" in str(info.value)
 
@@ -251,7 +251,7 @@ def test_malformed_urdf(tmp_path: Path) -> None:
     robot = '[robot]\nurdf = "broken.urdf"\ntip = "tip"\n'
     path = write_task(tmp_path, "broken_urdf.toml", task_text(robot=robot))
     with pytest.raises(ftp.FtpError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()  # the robot file is read here
     assert "broken_urdf.toml" in str(info.value)
     assert "broken.urdf" in str(info.value)
 
@@ -308,5 +308,5 @@ def test_malformed_urdf_field_is_the_robot_source(tmp_path: Path, urdf_name: str
     robot = f'[robot]\nurdf = "{urdf_name}"\ntip = "tip"\n'
     path = write_task(tmp_path, "malformed.toml", task_text(robot=robot))
     with pytest.raises(ftp.TaskFileError) as info:
-        ftp.load_task(path)
+        ftp.load_task(path).build_robot()  # the robot file is read here
     assert info.value.field == "robot.urdf", str(info.value)

@@ -69,14 +69,14 @@ def pinv_start(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def pinv_trajectory(rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_start: np.ndarray) -> np.ndarray:
-    return pseudo_inverse_trajectory(rmms_task, pinv_start, rmms_plan.times)
+    return pseudo_inverse_trajectory(rmms_plan.problem, pinv_start, rmms_plan.times)
 
 
 @pytest.fixture(scope="module")
 def pinv_verification(
     rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
 ) -> Verification:
-    return verify_trajectory(rmms_task, rmms_plan.times, pinv_trajectory)
+    return verify_trajectory(rmms_plan.problem, rmms_plan.times, pinv_trajectory)
 
 
 @pytest.fixture(scope="module")
@@ -227,7 +227,9 @@ def test_planner_tolerant_sets_predict_the_simulation_of_an_unplanned_trajectory
 def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
     broken = rmms_plan.trajectory.copy()
     broken[40:60, 1] = np.deg2rad(200.0)  # joint2 far beyond its 165 deg limit
-    v = verify_trajectory(rmms_task, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5))
+    v = verify_trajectory(
+        rmms_plan.problem, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5)
+    )
     assert v.nominal_event is not None
     assert v.nominal_event.kind == "joint_limit"
     assert "joint2" in v.nominal_event.detail
@@ -238,7 +240,9 @@ def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: 
 
 def test_broken_trajectory_off_the_path(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
     shifted = rmms_plan.trajectory + np.array([0.0, 0.3, 0.0, 0.0])
-    v = verify_trajectory(rmms_task, rmms_plan.times, shifted, failure_times=np.array([1.0, 3.0]))
+    v = verify_trajectory(
+        rmms_plan.problem, rmms_plan.times, shifted, failure_times=np.array([1.0, 3.0])
+    )
     assert v.nominal_event is not None
     assert v.nominal_event.kind == "tracking" and v.nominal_event.time == 0.0
     assert v.nominal_error > 0.1
@@ -248,9 +252,9 @@ def test_broken_trajectory_off_the_path(rmms_task: ftp.Task, rmms_plan: ftp.Plan
 
 def test_verify_bad_input(rmms_task: ftp.Task, rmms_plan: ftp.Plan, planar_task: ftp.Task) -> None:
     with pytest.raises(ftp.ShapeError):
-        verify_trajectory(rmms_task, rmms_plan.times, rmms_plan.trajectory[:, :3])
+        verify_trajectory(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory[:, :3])
     with pytest.raises(ftp.ShapeError):
-        verify_trajectory(rmms_task, rmms_plan.times, rmms_plan.trajectory, np.array([]))
+        verify_trajectory(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, np.array([]))
     from dataclasses import replace
 
     with pytest.raises(ftp.FtpError, match="no fault-tolerant trajectory"):
@@ -262,7 +266,7 @@ def test_low_rate_does_not_pass_vacuously(
 ) -> None:
     slow = rmms_task.controller.updated(rate_hz=0.1)
     try:
-        v = verify_trajectory(rmms_task, rmms_plan.times, pinv_trajectory, controller=slow)
+        v = verify_trajectory(rmms_plan.problem, rmms_plan.times, pinv_trajectory, controller=slow)
     except ftp.FtpError:
         return  # refusing such a rate is a fine answer
     assert v.times[-1] == pytest.approx(rmms_task.duration)

@@ -43,8 +43,8 @@ def scene_commands(html: str) -> list[dict[str, Any]]:
 
 
 @pytest.fixture(scope="module")
-def planar_viewer(planar_task: ftp.Task, planar_plan: ftp.Plan) -> Any:
-    viewer = Viewer.from_task(planar_task)
+def planar_viewer(planar_plan: ftp.Plan) -> Any:
+    viewer = Viewer.from_problem(planar_plan.problem)
     viewer.play(planar_plan.times, planar_plan.trajectory, locked_joint=1, failure_time=4.0)
     yield viewer
     viewer.close()
@@ -128,8 +128,8 @@ def test_web_server_listens_on_loopback_only(planar_viewer: Viewer) -> None:
     assert _listening_addresses(port) == {"0100007F"}  # 127.0.0.1, and nothing else
 
 
-def test_close_stops_the_server(planar_task: ftp.Task) -> None:
-    viewer = Viewer.from_task(planar_task)
+def test_close_stops_the_server(planar_problem: ftp.PlanningProblem) -> None:
+    viewer = Viewer.from_problem(planar_problem)
     proc = viewer.server_process
     assert proc is not None and proc.poll() is None
     viewer.close()

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..task import Task
+from ..planner.problem import PlanningProblem
 from ..verification import pseudo_inverse_trajectory
 
 __all__ = ["pseudo_inverse"]
 
 
-def pseudo_inverse(task: Task, start: np.ndarray) -> np.ndarray:
+def pseudo_inverse(problem: PlanningProblem, start: np.ndarray) -> np.ndarray:
     """The trajectory least-norm control makes from ``start`` (P, n) [rad].
 
     The executor's own law without its null-space term
     (:func:`ftp.verification.pseudo_inverse_trajectory`), sampled at the
     task's steps.
     """
-    return pseudo_inverse_trajectory(task, start)
+    return pseudo_inverse_trajectory(problem, start)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import networkx as nx
 import numpy as np
@@ -19,7 +19,7 @@ from .regions import Region, find_regions, link_regions, region_labels
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
 
-__all__ = ["Plan", "plan", "solve"]
+__all__ = ["Plan", "PlanObserver", "plan", "solve"]
 
 Progress = Callable[[str, int, int], None]
 
@@ -44,8 +44,9 @@ class Plan:
         alternate_steps: Alternate-trajectory steps evaluated (posture, joint,
             path step).
         settings: Settings used.
-        task: The task planned (plain data), so that the plan can be
-            executed and verified without anything else.
+        problem: The problem solved (the task as planned and its robot),
+            so that the plan can be executed, verified and drawn without
+            loading anything again.
     """
 
     task_name: str
@@ -59,10 +60,15 @@ class Plan:
     graph: nx.DiGraph
     region_path: list[tuple[int, int]] | None
     blocking: Blocking | None
+    problem: PlanningProblem = field(repr=False)
     timings: dict[str, float] = field(default_factory=dict)
     alternate_steps: int = 0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
-    task: Task | None = None
+
+    @property
+    def task(self) -> Task:
+        """The task as planned (steps and settings filled in)."""
+        return self.problem.task
 
     @property
     def regions_per_step(self) -> list[int]:
@@ -148,18 +154,30 @@ def _exclusive_failures(sets: StepSets) -> np.ndarray:
     return np.asarray((fails & (fails.sum(axis=0) == 1)).sum(axis=1))
 
 
+class PlanObserver(Protocol):
+    """What watches a plan being made (:class:`ftp.viz.viewer.Viewer` is one)."""
+
+    def show_step(self, k: int, sets: StepSets) -> None:
+        """Called as each step ``k`` is swept (from the last step back)."""
+
+    def show_plan(self, plan: Plan) -> None:
+        """Called once with the finished plan."""
+
+
 def solve(
     problem: PlanningProblem,
     progress: Progress | None = None,
-    on_step: StepCallback | None = None,
+    viewer: PlanObserver | None = None,
 ) -> Plan:
     """Run both parts of the algorithm on a built problem.
 
     Args:
         problem: The built problem.
         progress: Called as ``progress(phase, done, total)``.
-        on_step: Called as ``on_step(k, sets_k)`` as each step is swept.
+        viewer: Shown each swept step, then the plan (a
+            :class:`ftp.viz.viewer.Viewer`, say), or ``None``.
     """
+    on_step: StepCallback | None = None if viewer is None else viewer.show_step
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     preimages = compute_preimages(problem, progress)
@@ -206,7 +224,7 @@ def solve(
         if isinstance(sets[0].preimage, PreimageMesh):
             trajectory = smooth_on_mesh(problem, trajectory, sets)
     timings["trajectory"] = time.perf_counter() - clock
-    return Plan(
+    result = Plan(
         task_name=problem.task.name,
         joint_names=names,
         times=problem.times,
@@ -218,20 +236,23 @@ def solve(
         graph=graph,
         region_path=sequence,
         blocking=blocking,
+        problem=problem,
         timings=timings,
         alternate_steps=evaluated,
         settings=problem.settings,
-        task=replace(problem.task, steps=problem.steps, settings=problem.settings),
     )
+    if viewer is not None:
+        viewer.show_plan(result)
+    return result
 
 
 def plan(
     task: Task,
     settings: PlannerSettings | None = None,
     progress: Progress | None = None,
-    viewer: Any = None,
+    viewer: PlanObserver | None = None,
 ) -> Plan:
-    """Plan a fault-tolerant trajectory for a task.
+    """Plan a fault-tolerant trajectory for a task (build, then :func:`solve`).
 
     Args:
         task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
@@ -244,9 +265,4 @@ def plan(
         The :class:`Plan`; ``plan.fault_tolerant`` is ``False`` (with
         ``plan.blocking`` saying why) when no fault-tolerant trajectory exists.
     """
-    problem = PlanningProblem.from_task(task, settings)
-    if viewer is None:
-        return solve(problem, progress)
-    result = solve(problem, progress, viewer.show_step)
-    viewer.show_plan(result)
-    return result
+    return solve(PlanningProblem.from_task(task, settings), progress, viewer)

@@ -1,16 +1,22 @@
-"""A planning problem: the robot, the sampled path and the settings, built once."""
+"""A planning problem: the robot, the sampled path and the settings, built once.
+
+One :class:`PlanningProblem` is built per command (the robot file is read
+once) and passed on: the planner solves it, the executor, the verification,
+the baselines, the figures and the viewer take it.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..exceptions import FtpError
+from ..path import Path as CartesianPath
 from ..preimage import KinematicMap
 from ..resolution import DampedLeastSquares
 from ..robot import Robot
-from ..settings import PlannerSettings
+from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
 
 __all__ = ["PlanningProblem"]
@@ -21,7 +27,7 @@ class PlanningProblem:
     """Everything the planner needs, with the path already sampled.
 
     Attributes:
-        task: The task it was built from.
+        task: The task it was built from, with ``settings`` filled in.
         robot: The loaded robot (limits, obstacles, task space applied).
         kmap: Batched forward map used on the hot paths.
         times: Planner instants ``t_k`` (P,) [s].
@@ -40,15 +46,27 @@ class PlanningProblem:
     resolution: DampedLeastSquares
 
     @classmethod
-    def from_task(cls, task: Task, settings: PlannerSettings | None = None) -> PlanningProblem:
+    def from_task(
+        cls,
+        task: Task,
+        settings: PlannerSettings | None = None,
+        robot: Robot | None = None,
+    ) -> PlanningProblem:
         """Load the robot and sample the path.
+
+        Args:
+            task: The task.
+            settings: Overrides the task's ``[planner]`` settings.
+            robot: The task's robot, already built (``task.build_robot()``);
+                built here when ``None``.
 
         Raises:
             FtpError: If the robot cannot be loaded, or the redundancy is not 1
                 or 2 (the degrees this planner handles).
         """
         settings = settings or task.settings
-        robot = task.build_robot()
+        task = replace(task, settings=settings)
+        robot = task.build_robot() if robot is None else robot
         if robot.r not in (1, 2):
             raise FtpError(
                 f"{task.file or task.name}: the planner handles redundancy r = 1 or 2; "
@@ -66,6 +84,16 @@ class PlanningProblem:
             settings=settings,
             resolution=resolution,
         )
+
+    @property
+    def path(self) -> CartesianPath:
+        """The Cartesian path :math:`p(t)`."""
+        return self.task.path
+
+    @property
+    def controller(self) -> ControllerSettings:
+        """Settings of the eq. (8) executor."""
+        return self.task.controller
 
     @property
     def steps(self) -> int:

@@ -98,12 +98,9 @@ def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> n
         Alpha (plus component band offset) (count, P); NaN before ``step``
         and after a curve leaves S or the path.
     """
-    from ..planner.problem import PlanningProblem
     from ..planner.sweep import trace_alternate
 
-    if plan.task is None:
-        return np.full((0, len(plan.times)), np.nan)
-    problem = PlanningProblem.from_task(plan.task, plan.settings)
+    problem = plan.problem
     sets0 = plan.sets[step]
     if not isinstance(sets0.preimage, Preimage):
         return np.full((0, len(plan.times)), np.nan)

@@ -33,6 +33,7 @@ from ..exceptions import FtpError
 from ..io import write_file
 from ..obstacles import Obstacle, rotation_z_to
 from ..path import Path as CartesianPath
+from ..planner.problem import PlanningProblem
 from ..planner.sweep import StepSets
 from ..robot import Robot
 from .meshcat_server import start_server
@@ -116,9 +117,11 @@ class Viewer:
         self.show_scene()
 
     @classmethod
-    def from_task(cls, task: Any, visualizer: meshcat.Visualizer | None = None) -> Viewer:
-        """A viewer of a task's robot, obstacles and path."""
-        return cls(task.build_robot(), task.path, visualizer)
+    def from_problem(
+        cls, problem: PlanningProblem, visualizer: meshcat.Visualizer | None = None
+    ) -> Viewer:
+        """A viewer of a problem's robot, obstacles and path (nothing is loaded again)."""
+        return cls(problem.robot, problem.path, visualizer)
 
     # -- scene ----------------------------------------------------------------
 
