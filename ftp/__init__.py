@@ -11,9 +11,12 @@ Trajectory Planning" (1996)::
     result.all_tolerated, result.max_error
 """
 
+from importlib import metadata as _metadata
+
 from .exceptions import (
     FrameNotFound,
     FtpError,
+    InvalidSetting,
     RobotError,
     ShapeError,
     TaskFileError,
@@ -25,7 +28,7 @@ from .settings import ControllerSettings, PlannerSettings
 from .task import Task, load_task, parse_task
 from .verification import Verification, verify
 
-__version__ = "0.1.0"
+__version__ = _metadata.version("ftp")  # one version number: pyproject.toml's
 
 __all__ = [
     "__version__",
@@ -35,6 +38,7 @@ __all__ = [
     "FrameNotFound",
     "UnreachablePath",
     "ShapeError",
+    "InvalidSetting",
     "Robot",
     "load_example_robot",
     "Task",

@@ -20,6 +20,7 @@ __all__ = [
     "FrameNotFound",
     "UnreachablePath",
     "ShapeError",
+    "InvalidSetting",
 ]
 
 
@@ -110,3 +111,23 @@ class ShapeError(FtpError):
         self.expected = expected
         self.got = tuple(got)
         super().__init__(f"{name} must have shape {expected}, got {self.got}")
+
+
+class InvalidSetting(FtpError):
+    """A planner or controller setting is out of its range (or not finite).
+
+    Raised on construction of :class:`~ftp.PlannerSettings` and
+    :class:`~ftp.ControllerSettings`, so that Python callers get the checks a
+    task file gets.
+
+    Attributes:
+        name: The setting, e.g. ``"spacing_deg"``.
+        value: The value given.
+        reason: What is wrong with it, e.g. ``"must be positive and finite"``.
+    """
+
+    def __init__(self, name: str, value: object, reason: str) -> None:
+        self.name = name
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{name} {reason}, got {value!r}")

@@ -1,11 +1,47 @@
-"""Planner settings: resolution, tolerances and weights, with their defaults."""
+"""Planner and executor settings: resolution, tolerances and gains, with their defaults.
+
+Both settings classes validate themselves on construction
+(:class:`~ftp.exceptions.InvalidSetting`): every real setting must be a
+finite number in its range, every integer setting an integer of at least its
+minimum. A task file's ``[planner]`` and ``[controller]`` tables go through
+the same checks.
+"""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields, replace
 from typing import Any
 
+from .exceptions import InvalidSetting
+
 __all__ = ["ControllerSettings", "PlannerSettings"]
+
+
+def _validate(settings: Any, minimum: dict[str, float]) -> None:
+    """Check every field of a settings dataclass against its lower bound.
+
+    Args:
+        settings: The dataclass instance.
+        minimum: Per integer field, its smallest allowed value; real fields
+            (absent here) must be positive and finite.
+
+    Raises:
+        InvalidSetting: Naming the first field out of range.
+    """
+    for f in fields(settings):
+        value = getattr(settings, f.name)
+        if f.name in minimum:
+            bound = int(minimum[f.name])
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise InvalidSetting(f.name, value, "must be an integer")
+            if value < bound:
+                raise InvalidSetting(f.name, value, f"must be at least {bound}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InvalidSetting(f.name, value, "must be a number")
+        if not (math.isfinite(value) and value > 0):
+            raise InvalidSetting(f.name, value, "must be positive and finite")
 
 
 @dataclass(frozen=True)
@@ -40,6 +76,9 @@ class PlannerSettings:
     smoothness: float = 1.0
     margin_deg: float = 10.0
 
+    def __post_init__(self) -> None:
+        _validate(self, {"substeps": 1, "seeds": 1, "seed": 0})
+
     @classmethod
     def names(cls) -> list[str]:
         """Names of all settings."""
@@ -67,6 +106,9 @@ class ControllerSettings:
     gain: float = 50.0
     nullspace_gain: float = 5.0
     position_tolerance: float = 1e-3
+
+    def __post_init__(self) -> None:
+        _validate(self, {})
 
     @classmethod
     def names(cls) -> list[str]:

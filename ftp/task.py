@@ -41,7 +41,7 @@ from typing import Any, TypeVar
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .exceptions import FrameNotFound, FtpError, ShapeError, TaskFileError
+from .exceptions import FrameNotFound, FtpError, InvalidSetting, ShapeError, TaskFileError
 from .obstacles import OBSTACLE_KINDS, Obstacle
 from .path import CirclePath, PolylinePath
 from .path import Path as CartesianPath
@@ -321,17 +321,13 @@ def _parse_obstacle(o: _Reader, index: int) -> Obstacle:
 
 
 def _parse_settings(s: _Reader, kind: type[SettingsT]) -> SettingsT:
+    """Settings from a table; the settings class validates its own values."""
     s.reject_unknown(set(kind.names()))
-    values: dict[str, Any] = {}
-    for name in kind.names():
-        if not s.has(name):
-            continue
-        default = getattr(kind(), name)
-        if isinstance(default, int):
-            values[name] = s.integer(name, minimum=0 if name == "seed" else 1)
-        else:
-            values[name] = s.number(name, positive=True)
-    return kind(**values)
+    values = {name: s.get(name) for name in kind.names() if s.has(name)}
+    try:
+        return kind(**values)
+    except InvalidSetting as exc:
+        raise s.error(exc.name, f"{exc.reason}, got {exc.value!r}") from None
 
 
 def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None = None) -> Task:

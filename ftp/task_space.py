@@ -6,7 +6,17 @@ A task space maps the tip pose to task coordinates of dimension ``m`` and the
 - ``"xy"``: planar position, :math:`x = (p_x, p_y)`, ``m = 2``;
 - ``"xyz"``: position, :math:`x = p`, ``m = 3``;
 - ``"pose"``: position and a fixed tool orientation :math:`R_d`,
-  ``m = 6``; the orientation error is :math:`\\log(R_d R^T)` (world frame).
+  ``m = 6``; the orientation error is :math:`\\phi = \\log(R_d R^T)` (world frame).
+
+The task Jacobian is the matching rows of the world-aligned tip Jacobian. For
+the positions it is the exact derivative of :math:`-e`. For the pose's
+orientation rows the exact derivative is :math:`J_r^{-1}(\\phi)\\, J_{ang}`
+(:math:`J_r^{-1}` the inverse right Jacobian of SO(3)): the two agree exactly
+where the orientation error vanishes, that is on the preimage, where the
+planner evaluates it, and to first order in :math:`|\\phi|` elsewhere, which is
+enough for the damped Newton and resolution steps that drive :math:`\\phi` to
+zero (``tests/test_kinematics.py`` checks both statements by finite
+differences).
 """
 
 from __future__ import annotations

@@ -143,3 +143,49 @@ def test_robot_from_urdf_string_and_limits(planar_task):
     np.testing.assert_allclose(np.rad2deg(robot.upper), [100, 150, 150])
     assert (robot.n, robot.m, robot.r) == (3, 2, 1)
     assert robot.within_limits(np.deg2rad([[0, 0, 0], [101, 0, 0]])).tolist() == [True, False]
+
+
+def pose_error_jacobian_numeric(kmap, q, target, h=1e-6):
+    """-d e / d theta of the task error, by central differences (N = 1)."""
+    columns = []
+    for e in np.eye(len(q)):
+        plus, _ = kmap.error_and_jacobian((q + h * e)[None], target, jacobian=False)
+        minus, _ = kmap.error_and_jacobian((q - h * e)[None], target, jacobian=False)
+        columns.append(-(plus[0] - minus[0]) / (2 * h))
+    return np.column_stack(columns)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_pose_jacobian_against_finite_differences(tmp_path, seed):
+    """The pose error's Jacobian: exact where the orientation error vanishes.
+
+    For e = (p_d - p, log(R_d R^T)), -de/dtheta = (J_lin, Jr^{-1}(phi) J_ang)
+    with Jr^{-1} the inverse right Jacobian of SO(3) (Pinocchio's Jlog3) and
+    phi = log(R_d R^T). The task Jacobian ftp uses is (J_lin, J_ang): equal to
+    it at phi = 0, which is where the planner evaluates it (on the preimage).
+    """
+    from ftp.preimage import KinematicMap
+    from ftp.task_space import TaskSpace
+
+    rng = np.random.default_rng(10 + seed)
+    urdf = tmp_path / "random.urdf"
+    urdf.write_text(random_chain_urdf(rng, 7))
+    model = pin.buildModelFromUrdf(str(urdf))
+    chain = SerialChain(model, model.getFrameId("tool"))
+    for q in rng.uniform(-np.pi, np.pi, (5, model.nq)):
+        state = chain.evaluate(q[None])
+        rotation = state.tip_rotation_world[0]
+        target = state.tip_position_world[0] + rng.normal(scale=0.05, size=3)
+        # on the preimage's orientation: the Jacobian is exact
+        kmap = KinematicMap(chain, TaskSpace("pose", rotation))
+        _, jac = kmap.error_and_jacobian(q[None], target)
+        np.testing.assert_allclose(jac[0], pose_error_jacobian_numeric(kmap, q, target), atol=1e-7)
+        # away from it: the closed form with Jlog3, and not the task Jacobian
+        offset = pin.exp3(rng.normal(size=3) * 0.4)
+        kmap_off = KinematicMap(chain, TaskSpace("pose", offset @ rotation))
+        _, jac_off = kmap_off.error_and_jacobian(q[None], target)
+        numeric = pose_error_jacobian_numeric(kmap_off, q, target)
+        jr_inv = pin.Jlog3(offset @ rotation @ rotation.T)
+        np.testing.assert_allclose(numeric[:3], jac_off[0, :3], atol=1e-7)
+        np.testing.assert_allclose(numeric[3:], jr_inv @ jac_off[0, 3:], atol=1e-6)
+        assert np.abs(numeric[3:] - jac_off[0, 3:]).max() > 1e-3  # the check can fail
