@@ -19,8 +19,9 @@ from .exceptions import (
     TaskFileError,
     UnreachablePath,
 )
+from .loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
 from .planner import Plan, PlanningProblem, plan, solve
-from .robot import Robot, load_example_robot
+from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
 from .task import Task, load_task, parse_task
 from .verification import Verification, verify
@@ -37,6 +38,9 @@ __all__ = [
     "ShapeError",
     "Robot",
     "load_example_robot",
+    "load_urdf",
+    "load_urdf_string",
+    "load_xacro",
     "Task",
     "load_task",
     "parse_task",

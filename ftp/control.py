@@ -204,7 +204,7 @@ class Executor:
             record.store(tick, q, err, smallest_singular_values(locked_jac), locked)
             record.within_limits[:, tick] = self.robot.within_limits(q)
             if self.check_collisions:
-                record.collision[:, tick] = self.robot.collisions(q)
+                record.collision[:, tick] = self.robot.world.collisions(q)
             if progress is not None and (tick % 25 == 0 or tick + 1 == len(times)):
                 progress(tick + 1, len(times))
             if tick + 1 == len(times):

@@ -27,15 +27,29 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import RobotError
+from .exceptions import RobotError, ShapeError
 
-__all__ = ["SerialChain", "ChainState"]
+__all__ = ["SerialChain", "ChainState", "check_batch"]
 
 _AXES = {
     "JointModelRX": np.array([1.0, 0.0, 0.0]),
     "JointModelRY": np.array([0.0, 1.0, 0.0]),
     "JointModelRZ": np.array([0.0, 0.0, 1.0]),
 }
+
+
+def check_batch(name: str, q_batch: np.ndarray, n: int) -> np.ndarray:
+    """A batch of postures as a float array (N, n); one posture (n,) becomes (1, n).
+
+    Raises:
+        ShapeError: If the batch is not of shape (N, n) (``name`` in the message).
+    """
+    q_batch = np.asarray(q_batch, dtype=float)
+    if q_batch.ndim == 1:
+        q_batch = q_batch[None, :]
+    if q_batch.ndim != 2 or q_batch.shape[1] != n:
+        raise ShapeError(name, f"(N, {n})", q_batch.shape)
+    return q_batch
 
 
 @dataclass(frozen=True)

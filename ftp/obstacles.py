@@ -1,21 +1,40 @@
 """Obstacles of a task: spheres, cylinders, boxes and half-spaces.
 
-Each obstacle is plain data (kind and numbers, in the world frame, metres) and
-becomes a coal collision geometry with a placement when the robot is built.
+One frozen dataclass per kind (:class:`Sphere`, :class:`Cylinder`,
+:class:`Box`, :class:`HalfSpace`), registered by its task-file name in
+:data:`OBSTACLE_KINDS`. Each is plain data (numbers in the world frame,
+metres; picklable, so tasks can be sent to worker processes) and owns
+everything that depends on its kind: its task-file keys and their validation,
+its coal collision geometry and world placement, its meshcat geometry, and
+whether meshes are paired against it through their vertex sets.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol
 
 import coal
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["Obstacle", "OBSTACLE_KINDS"]
+if TYPE_CHECKING:
+    import meshcat.geometry as mg
 
-OBSTACLE_KINDS = ("sphere", "cylinder", "box", "halfspace")
+__all__ = [
+    "Obstacle",
+    "Sphere",
+    "Cylinder",
+    "Box",
+    "HalfSpace",
+    "OBSTACLE_KINDS",
+    "TableReader",
+    "rotation_z_to",
+]
+
+#: meshcat draws cylinders along y; this turns its y axis onto z.
+_Y_TO_Z = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3)).homogeneous
 
 
 def rotation_z_to(axis: np.ndarray) -> np.ndarray:
@@ -29,52 +48,254 @@ def rotation_z_to(axis: np.ndarray) -> np.ndarray:
     return np.eye(3) + k + k @ k / (1.0 + c)
 
 
-@dataclass(frozen=True)
-class Obstacle:
-    """One obstacle, as read from a task file.
+class TableReader(Protocol):
+    """Typed access to one ``[[obstacles]]`` table of a task file.
 
-    Attributes:
-        kind: One of :data:`OBSTACLE_KINDS`.
-        params: Its numbers: ``sphere`` center, radius; ``cylinder`` center,
-            radius, axis, length; ``box`` center, size; ``halfspace`` point,
-            normal (the solid is on the side opposite the normal).
-        name: A name for messages and the viewer.
+    Implemented by the task-file reader of :mod:`ftp.task`; every error it
+    makes names the file and the dotted field (e.g. ``obstacles[0].size``).
     """
 
-    kind: str
-    params: dict[str, Any] = field(default_factory=dict)
-    name: str = "obstacle"
+    def error(self, key: str, reason: str, choices: Any = None) -> Exception:
+        """The error to raise for ``key``."""
+        ...
+
+    def number(self, key: str, default: Any = ..., positive: bool = False) -> float:
+        """A number (positive if asked)."""
+        ...
+
+    def string(self, key: str, default: Any = ..., choices: Any = None) -> str:
+        """A string."""
+        ...
+
+    def array(self, key: str, shape: tuple[int | None, ...], default: Any = ...) -> np.ndarray:
+        """An array of finite numbers of the given shape."""
+        ...
+
+    def reject_unknown(self, allowed: Any) -> None:
+        """Raise on any key not in ``allowed``."""
+        ...
+
+
+def _unit(vector: Any) -> np.ndarray:
+    vector = np.asarray(vector, dtype=float)
+    return vector / np.linalg.norm(vector)
+
+
+@dataclass(frozen=True)
+class Obstacle(ABC):
+    """One obstacle, as read from a task file (base of the kinds).
+
+    Attributes:
+        name: A name for messages and the viewer.
+        kind: The kind's task-file name (class attribute).
+        keys: The kind's task-file keys besides ``kind`` and ``name``, each
+            with its array shape, or ``None`` for a positive number (class
+            attribute, in the order of the fields).
+        nonzero_keys: Its vectors that must not be zero (class attribute).
+        pairs_with_vertices: Whether a mesh is paired against this kind
+            through the point set of its vertices (class attribute; see
+            :class:`~ftp.collision.CollisionWorld`).
+    """
+
+    kind: ClassVar[str]
+    keys: ClassVar[dict[str, tuple[int, ...] | None]]
+    nonzero_keys: ClassVar[tuple[str, ...]] = ()
+    pairs_with_vertices: ClassVar[bool] = False
+    name: str = field(default="obstacle", kw_only=True)
+
+    def __post_init__(self) -> None:
+        """Store vectors as tuples and numbers as floats (hashable plain data)."""
+        for key, shape in self.keys.items():
+            value = getattr(self, key)
+            plain = float(value) if shape is None else tuple(float(x) for x in value)
+            object.__setattr__(self, key, plain)
+
+    @property
+    def params(self) -> dict[str, Any]:
+        """Its numbers by task-file key (vectors as lists), for messages."""
+        values = {key: getattr(self, key) for key in self.keys}
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+
+    @classmethod
+    def from_table(cls, table: TableReader, default_name: str) -> Obstacle:
+        """Read and validate one obstacle of this kind from a task file.
+
+        Args:
+            table: The ``[[obstacles]]`` table (its ``kind`` already read).
+            default_name: The name when the table gives none.
+
+        Raises:
+            TaskFileError: Naming the dotted field (from ``table``).
+        """
+        table.reject_unknown({"kind", "name", *cls.keys})
+        values: dict[str, Any] = {}
+        for key, shape in cls.keys.items():
+            if shape is None:
+                values[key] = table.number(key, positive=True)
+            else:
+                values[key] = table.array(key, shape).tolist()
+        cls._check(table, values)
+        return cls(**values, name=table.string("name", default_name))
+
+    @classmethod
+    def _check(cls, table: TableReader, values: dict[str, Any]) -> None:
+        """Checks beyond shapes and positive numbers: the non-zero vectors."""
+        for key in cls.nonzero_keys:
+            if np.linalg.norm(values[key]) < 1e-12:
+                raise table.error(key, "must be a non-zero vector")
+
+    @abstractmethod
+    def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
+        """The coal geometry and its placement in the world frame."""
+
+    @abstractmethod
+    def meshcat_geometry(self) -> tuple[mg.Geometry, np.ndarray]:
+        """A meshcat geometry and its world transform (4, 4), for the viewer."""
+
+
+@dataclass(frozen=True)
+class Sphere(Obstacle):
+    """A ball.
+
+    Attributes:
+        center: Its center [m], (3,).
+        radius: Its radius [m].
+    """
+
+    kind: ClassVar[str] = "sphere"
+    keys: ClassVar[dict[str, tuple[int, ...] | None]] = {"center": (3,), "radius": None}
+    center: tuple[float, ...]
+    radius: float
 
     def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
         """The coal geometry and its placement in the world frame."""
-        p = {k: np.asarray(v, dtype=float) for k, v in self.params.items()}
-        if self.kind == "sphere":
-            return coal.Sphere(float(p["radius"])), pin.SE3(np.eye(3), p["center"])
-        if self.kind == "cylinder":
-            axis = p["axis"] / np.linalg.norm(p["axis"])
-            geom = coal.Cylinder(float(p["radius"]), float(p["length"]))
-            return geom, pin.SE3(rotation_z_to(axis), p["center"])
-        if self.kind == "box":
-            size = p["size"]
-            geom = coal.Box(float(size[0]), float(size[1]), float(size[2]))
-            return geom, pin.SE3(np.eye(3), p["center"])
-        normal = p["normal"] / np.linalg.norm(p["normal"])
-        offset = float(normal @ p["point"])
+        center = np.asarray(self.center, dtype=float)
+        return coal.Sphere(float(self.radius)), pin.SE3(np.eye(3), center)
+
+    def meshcat_geometry(self) -> tuple[mg.Geometry, np.ndarray]:
+        """A meshcat geometry and its world transform (4, 4), for the viewer."""
+        import meshcat.geometry as mg
+
+        center = np.asarray(self.center, dtype=float)
+        return mg.Sphere(float(self.radius)), pin.SE3(np.eye(3), center).homogeneous
+
+
+@dataclass(frozen=True)
+class Cylinder(Obstacle):
+    """A solid cylinder.
+
+    Attributes:
+        center: The center of its axis segment [m], (3,).
+        radius: Its radius [m].
+        axis: Direction of its axis, (3,), any non-zero length.
+        length: Length of its axis segment [m].
+    """
+
+    kind: ClassVar[str] = "cylinder"
+    keys: ClassVar[dict[str, tuple[int, ...] | None]] = {
+        "center": (3,),
+        "radius": None,
+        "axis": (3,),
+        "length": None,
+    }
+    center: tuple[float, ...]
+    radius: float
+    axis: tuple[float, ...]
+    length: float
+    nonzero_keys: ClassVar[tuple[str, ...]] = ("axis",)
+
+    def _placement(self) -> pin.SE3:
+        return pin.SE3(rotation_z_to(_unit(self.axis)), np.asarray(self.center, dtype=float))
+
+    def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
+        """The coal geometry and its placement in the world frame."""
+        geom = coal.Cylinder(float(self.radius), float(self.length))
+        return geom, self._placement()
+
+    def meshcat_geometry(self) -> tuple[mg.Geometry, np.ndarray]:
+        """A meshcat geometry and its world transform (4, 4), for the viewer."""
+        import meshcat.geometry as mg
+
+        geom = mg.Cylinder(float(self.length), float(self.radius))
+        return geom, self._placement().homogeneous @ _Y_TO_Z
+
+
+@dataclass(frozen=True)
+class Box(Obstacle):
+    """An axis-aligned box.
+
+    Attributes:
+        center: Its center [m], (3,).
+        size: Its edge lengths along x, y, z [m], (3,).
+    """
+
+    kind: ClassVar[str] = "box"
+    keys: ClassVar[dict[str, tuple[int, ...] | None]] = {"center": (3,), "size": (3,)}
+    center: tuple[float, ...]
+    size: tuple[float, ...]
+    nonzero_keys: ClassVar[tuple[str, ...]] = ("size",)
+
+    @classmethod
+    def _check(cls, table: TableReader, values: dict[str, Any]) -> None:
+        """The size must be non-zero, and every edge length positive."""
+        super()._check(table, values)
+        if min(values["size"]) <= 0:
+            raise table.error("size", "must be positive")
+
+    def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
+        """The coal geometry and its placement in the world frame."""
+        size = np.asarray(self.size, dtype=float)
+        geom = coal.Box(float(size[0]), float(size[1]), float(size[2]))
+        return geom, pin.SE3(np.eye(3), np.asarray(self.center, dtype=float))
+
+    def meshcat_geometry(self) -> tuple[mg.Geometry, np.ndarray]:
+        """A meshcat geometry and its world transform (4, 4), for the viewer."""
+        import meshcat.geometry as mg
+
+        pose = pin.SE3(np.eye(3), np.asarray(self.center, dtype=float)).homogeneous
+        return mg.Box(list(self.size)), pose
+
+
+@dataclass(frozen=True)
+class HalfSpace(Obstacle):
+    """Everything on one side of a plane.
+
+    Meshes are paired against it through the point sets of their vertices:
+    whether, and by how much, a set of points lies beyond a plane depends on
+    its extreme vertex only, so the answer is the mesh's, and coal finds it
+    without walking the mesh's bounding-volume tree.
+
+    Attributes:
+        point: A point of the plane [m], (3,).
+        normal: The plane's normal, (3,), any non-zero length; the solid is on
+            the side opposite the normal.
+    """
+
+    kind: ClassVar[str] = "halfspace"
+    keys: ClassVar[dict[str, tuple[int, ...] | None]] = {"point": (3,), "normal": (3,)}
+    pairs_with_vertices: ClassVar[bool] = True
+    point: tuple[float, ...]
+    normal: tuple[float, ...]
+    nonzero_keys: ClassVar[tuple[str, ...]] = ("normal",)
+
+    def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
+        """The coal geometry and its placement in the world frame."""
+        normal = _unit(self.normal)
+        offset = float(normal @ np.asarray(self.point, dtype=float))
         return coal.Halfspace(normal, offset), pin.SE3.Identity()
 
-    def contains(self, points_world: np.ndarray) -> np.ndarray:
-        """Whether world points (N, 3) lie inside the solid (for tests, plots)."""
-        p = {k: np.asarray(v, dtype=float) for k, v in self.params.items()}
-        x = np.atleast_2d(points_world)
-        if self.kind == "sphere":
-            return np.linalg.norm(x - p["center"], axis=1) <= p["radius"]
-        if self.kind == "cylinder":
-            axis = p["axis"] / np.linalg.norm(p["axis"])
-            rel = x - p["center"]
-            along = rel @ axis
-            radial = np.linalg.norm(rel - np.outer(along, axis), axis=1)
-            return (np.abs(along) <= p["length"] / 2) & (radial <= p["radius"])
-        if self.kind == "box":
-            return np.all(np.abs(x - p["center"]) <= p["size"] / 2, axis=1)
-        normal = p["normal"] / np.linalg.norm(p["normal"])
-        return (x - p["point"]) @ normal <= 0.0
+    def meshcat_geometry(self) -> tuple[mg.Geometry, np.ndarray]:
+        """A slab on the solid side of the plane and its world transform (4, 4)."""
+        import meshcat.geometry as mg
+
+        normal = _unit(self.normal)
+        thickness = 0.01  # [m] drawn as a slab on the solid side of the plane
+        point = np.asarray(self.point, dtype=float)
+        pose = pin.SE3(rotation_z_to(normal), point - normal * thickness / 2)
+        return mg.Box([2.0, 2.0, thickness]), pose.homogeneous
+
+
+#: The obstacle classes by their task-file ``kind``.
+OBSTACLE_KINDS: dict[str, type[Obstacle]] = {
+    cls.kind: cls for cls in (Sphere, Cylinder, Box, HalfSpace)
+}

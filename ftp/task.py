@@ -41,11 +41,12 @@ from typing import Any, TypeVar
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .exceptions import FrameNotFound, FtpError, ShapeError, TaskFileError
+from .exceptions import TaskFileError
+from .loaders import load_robot
 from .obstacles import OBSTACLE_KINDS, Obstacle
 from .path import CirclePath, PolylinePath
 from .path import Path as CartesianPath
-from .robot import Robot, load_example_robot
+from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
 from .task_space import TASK_SPACES
 
@@ -128,38 +129,16 @@ class Task:
         Raises:
             TaskFileError: If the robot cannot be loaded (wraps the cause).
         """
-        kwargs: dict[str, Any] = {
-            "space": self.space,
-            "rotation_tool_world": self.rotation_tool_world,
-            "lower": self.lower,
-            "upper": self.upper,
-            "obstacles": self.obstacles,
-            "clearance": self.clearance,
-        }
-        spec = self.robot
-        try:
-            if spec.source == "urdf":
-                robot = Robot.from_urdf(spec.location, spec.tip, **kwargs)
-            elif spec.source == "xacro":
-                robot = Robot.from_xacro(spec.location, spec.tip, **kwargs)
-            else:
-                robot = load_example_robot(spec.location, spec.tip, **kwargs)
-        except FrameNotFound as exc:
-            raise TaskFileError(self.file, "robot.tip", str(exc), exc.frames) from None
-        except ShapeError as exc:
-            field_name = exc.name if exc.name.startswith("limits.") else f"robot.{spec.source}"
-            raise TaskFileError(self.file, field_name, str(exc)) from None
-        except FtpError as exc:
-            raise TaskFileError(self.file, f"robot.{spec.source}", str(exc)) from None
-        if robot.m >= robot.n:
-            raise TaskFileError(
-                self.file,
-                "task.space",
-                f"space {self.space!r} has dimension {robot.m} but the arm has "
-                f"only {robot.n} joints: it needs at least {robot.m + 1} for "
-                "redundancy",
-            )
-        return robot
+        return load_robot(
+            self.robot,
+            self.file,
+            space=self.space,
+            rotation_tool_world=self.rotation_tool_world,
+            lower=self.lower,
+            upper=self.upper,
+            obstacles=self.obstacles,
+            clearance=self.clearance,
+        )
 
 
 # -- parsing helpers ----------------------------------------------------------
@@ -293,31 +272,9 @@ def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:
     return CirclePath(center, radius, normal, start, duration, turns)
 
 
-_OBSTACLE_KEYS: dict[str, dict[str, tuple[int, ...] | None]] = {
-    "sphere": {"center": (3,), "radius": None},
-    "cylinder": {"center": (3,), "radius": None, "axis": (3,), "length": None},
-    "box": {"center": (3,), "size": (3,)},
-    "halfspace": {"point": (3,), "normal": (3,)},
-}
-
-
 def _parse_obstacle(o: _Reader, index: int) -> Obstacle:
-    kind = o.string("kind", choices=OBSTACLE_KINDS)
-    keys = _OBSTACLE_KEYS[kind]
-    o.reject_unknown({"kind", "name", *keys})
-    params: dict[str, Any] = {}
-    for key, shape in keys.items():
-        if shape is None:
-            params[key] = o.number(key, positive=True)
-        else:
-            params[key] = o.array(key, shape).tolist()
-    for key in ("axis", "normal", "size"):
-        if key in params and np.linalg.norm(params[key]) < 1e-12:
-            raise o.error(key, "must be a non-zero vector")
-    if kind == "box" and min(params["size"]) <= 0:
-        raise o.error("size", "must be positive")
-    name = o.string("name", f"{kind}_{index}")
-    return Obstacle(kind, params, name)
+    kind = o.string("kind", choices=list(OBSTACLE_KINDS))
+    return OBSTACLE_KINDS[kind].from_table(o, f"{kind}_{index}")
 
 
 def _parse_settings(s: _Reader, kind: type[SettingsT]) -> SettingsT:

@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from scipy.optimize import least_squares, minimize
 
 import ftp
-from ftp.robot import expand_xacro
+from ftp.loaders import expand_xacro
 from ftp.robots import DH_CONVENTIONS, from_dh
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -141,7 +141,7 @@ def ik_joint1_locked(
 
 @pytest.fixture(scope="module")
 def rmms_robot() -> ftp.Robot:
-    return ftp.Robot.from_xacro(XACRO, "tip", space="xyz")
+    return ftp.load_xacro(XACRO, "tip", space="xyz")
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +203,7 @@ def test_expanded_urdf_loads_in_yourdfpy(rmms_urdf: str) -> None:
 def test_xacro_limit_argument(rmms_robot: ftp.Robot) -> None:
     np.testing.assert_allclose(rmms_robot.lower, -np.full(4, LIMIT), atol=1e-12)
     np.testing.assert_allclose(rmms_robot.upper, np.full(4, LIMIT), atol=1e-12)
-    narrow = ftp.Robot.from_xacro(XACRO, "tip", args={"limit_deg": "90"}, space="xyz")
+    narrow = ftp.load_xacro(XACRO, "tip", args={"limit_deg": "90"}, space="xyz")
     np.testing.assert_allclose(narrow.upper, np.full(4, PI / 2), atol=1e-12)
     np.testing.assert_allclose(narrow.lower, -np.full(4, PI / 2), atol=1e-12)
 
@@ -219,7 +219,7 @@ def segment_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
 
 
 def test_rmms_link_tubes_follow_the_dh_links(rmms_robot: ftp.Robot) -> None:
-    names = [g.name for g in rmms_robot.collision_model.geometryObjects]
+    names = [g.name for g in rmms_robot.world.collision_model.geometryObjects]
     tubes = [n for n in names if "_offset_" in n or "_length_" in n or n.startswith("tool_")]
     assert len(tubes) >= 12
     rng = np.random.default_rng(23)
@@ -286,7 +286,7 @@ def test_p1_p2_are_reached_by_the_xacro_robot(rmms_robot: ftp.Robot) -> None:
         for s in ik_joint1_locked(TABLE2_NEGATED, target, 20, rng):
             q = np.array([JOINT1_LOCKED, *s])
             np.testing.assert_allclose(rmms_robot.tip_position_world(q), target, atol=1e-9)
-            assert not rmms_robot.in_collision(q)
+            assert not rmms_robot.world.in_collision(q)
 
 
 # --- ftp.robots.from_dh ---------------------------------------------------------------------
@@ -309,7 +309,7 @@ def test_from_dh_matches_numpy(convention: str) -> None:
     lower = [-1.0, -2.0, -0.5, -3.0, -1.5]
     upper = [1.0, 2.5, 0.5, 3.0, 0.25]
     text = from_dh(table.tolist(), convention, lower=lower, upper=upper)
-    robot = ftp.Robot.from_urdf_string(text, "tip", space="xyz")
+    robot = ftp.load_urdf_string(text, "tip", space="xyz")
     assert robot.n == 5
     assert robot.joint_names == [f"joint{i}" for i in range(1, 6)]
     np.testing.assert_array_equal(robot.lower, lower)
@@ -322,8 +322,8 @@ def test_conventions_differ() -> None:
     rng = np.random.default_rng(41)
     table = random_table(rng, 5)
     q = rng.uniform(-PI, PI, (10, 5))
-    standard = ftp.Robot.from_urdf_string(from_dh(table.tolist(), "standard"), "tip")
-    modified = ftp.Robot.from_urdf_string(from_dh(table.tolist(), "modified"), "tip")
+    standard = ftp.load_urdf_string(from_dh(table.tolist(), "standard"), "tip")
+    modified = ftp.load_urdf_string(from_dh(table.tolist(), "modified"), "tip")
     gap = np.abs(robot_tip(standard, q) - robot_tip(modified, q)).max()
     assert gap > 0.1
 
@@ -334,12 +334,12 @@ def test_from_dh_rows_as_mappings_and_scalar_limits() -> None:
     rows = [dict(zip(("d", "a", "alpha", "theta"), row)) for row in table]
     rows[0].pop("theta")
     table[0, 3] = 0.0
-    robot = ftp.Robot.from_urdf_string(from_dh(rows, lower=-0.7, upper=1.2), "tip")
+    robot = ftp.load_urdf_string(from_dh(rows, lower=-0.7, upper=1.2), "tip")
     np.testing.assert_array_equal(robot.lower, np.full(3, -0.7))
     np.testing.assert_array_equal(robot.upper, np.full(3, 1.2))
     q = rng.uniform(-PI, PI, (20, 3))
     assert_same_poses(robot_tip(robot, q), dh_tip(table, q))
-    default = ftp.Robot.from_urdf_string(from_dh(table.tolist()), "tip")
+    default = ftp.load_urdf_string(from_dh(table.tolist()), "tip")
     np.testing.assert_allclose(default.lower, np.full(3, -PI))
     np.testing.assert_allclose(default.upper, np.full(3, PI))
 
@@ -350,12 +350,12 @@ def sphere_centres(
     """World centres of the collision spheres (capsule ends) named with a prefix."""
     robot.update(q)
     pin.updateGeometryPlacements(
-        robot.model, robot.data, robot.collision_model, robot.collision_data
+        robot.model, robot.data, robot.world.collision_model, robot.world.collision_data
     )
     return np.array(
         [
-            robot.collision_data.oMg[i].translation
-            for i, g in enumerate(robot.collision_model.geometryObjects)
+            robot.world.collision_data.oMg[i].translation
+            for i, g in enumerate(robot.world.collision_model.geometryObjects)
             if type(g.geometry).__name__ == "Sphere" and g.name.startswith(prefixes)
         ]
     )
@@ -365,8 +365,8 @@ def sphere_centres(
 def test_from_dh_collision_geometry_follows_the_links(convention: str) -> None:
     rng = np.random.default_rng(43)
     table = random_table(rng, 5)
-    robot = ftp.Robot.from_urdf_string(from_dh(table.tolist(), convention, radius=0.02), "tip")
-    geometries = robot.collision_model.geometryObjects
+    robot = ftp.load_urdf_string(from_dh(table.tolist(), convention, radius=0.02), "tip")
+    geometries = robot.world.collision_model.geometryObjects
     assert len(geometries) > 0
     kinds = {type(g.geometry).__name__ for g in geometries}
     assert kinds == {"Cylinder", "Sphere"}
@@ -381,8 +381,8 @@ def test_from_dh_collision_geometry_follows_the_links(convention: str) -> None:
         origins = polyline[2::2]
         assert np.linalg.norm(origins[:, None] - centres[None], axis=2).min(axis=1).max() < 1e-9
 
-    bare = ftp.Robot.from_urdf_string(from_dh(table.tolist(), convention, radius=0.0), "tip")
-    assert len(bare.collision_model.geometryObjects) == 0
+    bare = ftp.load_urdf_string(from_dh(table.tolist(), convention, radius=0.0), "tip")
+    assert len(bare.world.collision_model.geometryObjects) == 0
     assert "<collision>" not in from_dh(table.tolist(), convention, radius=0.0)
 
 
@@ -431,6 +431,6 @@ def test_from_dh_property(
     rows: list[tuple[float, float, float, float]], convention: str, seed: int
 ) -> None:
     table = np.array(rows)
-    robot = ftp.Robot.from_urdf_string(from_dh(rows, convention), "tip")
+    robot = ftp.load_urdf_string(from_dh(rows, convention), "tip")
     q = np.random.default_rng(seed).uniform(-PI, PI, (3, len(rows)))
     assert_same_poses(robot_tip(robot, q), dh_tip(table, q, convention))

@@ -18,8 +18,8 @@ import pinocchio as pin
 import pytest
 
 import ftp
-from ftp.obstacles import Obstacle
-from ftp.robot import example_robot_names, load_example_robot
+from ftp.loaders import example_robot_names, load_example_robot
+from ftp.obstacles import Sphere
 from ftp.robots import from_dh
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -97,7 +97,7 @@ def test_model_loads_with_its_urdf_limits(name: str) -> None:
 
 def test_panda_fingers_are_locked_but_keep_their_geometry(panda: ftp.Robot) -> None:
     assert panda.model.nq == 7
-    names = [g.name for g in panda.collision_model.geometryObjects]
+    names = [g.name for g in panda.world.collision_model.geometryObjects]
     assert "panda_hand_0" in names and "panda_leftfinger_0" in names
     np.testing.assert_allclose(panda.reference_posture, erd.load("panda").q0[:7])
 
@@ -152,7 +152,7 @@ def test_position_task_on_the_panda_is_refused_by_the_planner(tmp_path: Path) ->
 
 # --- self-collision --------------------------------------------------------------------------
 def test_panda_self_pairs_are_the_srdf_filtered_pairs(panda: ftp.Robot) -> None:
-    pairs = panda.self_collision_pairs
+    pairs = panda.world.self_collision_pairs
     # what example-robot-data's loader builds (addAllCollisionPairs, then the SRDF)
     wrapper = erd.load("panda")
     objects = wrapper.collision_model.geometryObjects
@@ -162,7 +162,7 @@ def test_panda_self_pairs_are_the_srdf_filtered_pairs(panda: ftp.Robot) -> None:
     }
     assert len(pairs) == 44 and set(pairs) == expected
     disabled = srdf_disabled(erd.robots_loader.loader("panda").srdf_path)
-    geometry = {g.name: g for g in panda.collision_model.geometryObjects}
+    geometry = {g.name: g for g in panda.world.collision_model.geometryObjects}
     for first, second in pairs:
         a, b = geometry[first], geometry[second]
         assert a.parentJoint != b.parentJoint, (first, second)
@@ -176,64 +176,66 @@ def test_panda_self_pairs_are_the_srdf_filtered_pairs(panda: ftp.Robot) -> None:
 def test_xarm7_self_pairs_follow_its_srdf() -> None:
     robot = load_example_robot("xarm7", "link_eef")
     disabled = srdf_disabled(erd.robots_loader.loader("xarm7").srdf_path)
-    geometry = {g.name: g for g in robot.collision_model.geometryObjects}
-    assert len(robot.self_collision_pairs) == 11
-    for first, second in robot.self_collision_pairs:
+    geometry = {g.name: g for g in robot.world.collision_model.geometryObjects}
+    assert len(robot.world.self_collision_pairs) == 11
+    for first, second in robot.world.self_collision_pairs:
         links = frozenset(robot.model.frames[geometry[g].parentFrame].name for g in (first, second))
         assert links not in disabled
 
 
 def test_reference_posture_is_free_and_folded_posture_hits_itself(panda: ftp.Robot) -> None:
     assert panda.within_limits(PANDA_FOLDED).all()
-    assert not panda.in_collision(panda.reference_posture)
-    assert panda.in_collision(PANDA_FOLDED)
-    batch = panda.collisions(np.stack([panda.reference_posture, PANDA_FOLDED]))
+    assert not panda.world.in_collision(panda.reference_posture)
+    assert panda.world.in_collision(PANDA_FOLDED)
+    batch = panda.world.collisions(np.stack([panda.reference_posture, PANDA_FOLDED]))
     np.testing.assert_array_equal(batch, [False, True])
 
 
 def test_clearance_applies_to_obstacle_pairs_only() -> None:
     # at the reference posture the closest self pair is 0.135 m apart
     lonely = load_example_robot("panda", "panda_hand_tcp", clearance=0.2)
-    assert not lonely.in_collision(lonely.reference_posture)
-    assert not lonely.collisions(lonely.reference_posture[None])[0]
-    assert lonely.obstacle_distance(lonely.reference_posture) == float("inf")
+    assert not lonely.world.in_collision(lonely.reference_posture)
+    assert not lonely.world.collisions(lonely.reference_posture[None])[0]
+    assert lonely.world.obstacle_distance(lonely.reference_posture) == float("inf")
     # a sphere beside the tool: no contact, but within the 0.2 m clearance
     tip = lonely.tip_position_world(lonely.reference_posture)
-    ball = Obstacle("sphere", {"center": (tip + [0.2, 0.0, 0.0]).tolist(), "radius": 0.05})
+    ball = Sphere(center=(tip + [0.2, 0.0, 0.0]).tolist(), radius=0.05)
     robot = load_example_robot("panda", "panda_hand_tcp", obstacles=[ball], clearance=0.2)
-    gap = robot.obstacle_distance(robot.reference_posture)
+    gap = robot.world.obstacle_distance(robot.reference_posture)
     assert 0.0 < gap < 0.2
-    assert robot.in_collision(robot.reference_posture)
-    assert robot.collisions(robot.reference_posture[None])[0]
+    assert robot.world.in_collision(robot.reference_posture)
+    assert robot.world.collisions(robot.reference_posture[None])[0]
     far = load_example_robot("panda", "panda_hand_tcp", obstacles=[ball], clearance=gap / 2)
-    assert not far.in_collision(far.reference_posture)
+    assert not far.world.in_collision(far.reference_posture)
 
 
 def test_obstacle_distance_ignores_self_pairs(panda: ftp.Robot) -> None:
     # the folded posture penetrates itself; the only obstacle is far away
-    ball = Obstacle("sphere", {"center": [3.0, 0.0, 0.5], "radius": 0.1})
+    ball = Sphere(center=[3.0, 0.0, 0.5], radius=0.1)
     robot = load_example_robot("panda", "panda_hand_tcp", obstacles=[ball])
-    assert robot.in_collision(PANDA_FOLDED)
-    assert robot.obstacle_distance(PANDA_FOLDED) > 2.0
-    assert len(robot.obstacle_collision_pairs) == len(robot.collision_model.geometryObjects) - 1
-    assert all(second == "obstacle_0" for _, second in robot.obstacle_collision_pairs)
+    world = robot.world
+    assert world.in_collision(PANDA_FOLDED)
+    assert world.obstacle_distance(PANDA_FOLDED) > 2.0
+    assert len(world.obstacle_collision_pairs) == len(world.collision_model.geometryObjects) - 1
+    assert all(second == "obstacle_0" for _, second in world.obstacle_collision_pairs)
 
 
 def test_batched_collisions_match_single_and_mesh_pairs(panda_task: ftp.Task) -> None:
     """``collisions`` equals ``in_collision``, and the half-space pairs (through the
     meshes' vertex sets) give what the meshes themselves give."""
     robot = panda_task.build_robot()
+    world = robot.world
     rng = np.random.default_rng(5)
     q = np.vstack([rng.uniform(robot.lower, robot.upper, (300, 7)), PANDA_FOLDED])
-    batch = robot.collisions(q)
+    batch = world.collisions(q)
     assert 0.05 < batch.mean() < 0.95
-    np.testing.assert_array_equal(batch, [robot.in_collision(x) for x in q])
+    np.testing.assert_array_equal(batch, [world.in_collision(x) for x in q])
     # reference: every robot mesh against every obstacle plus the self pairs, directly
-    model = robot.collision_model
-    count = robot._robot_geometry_count
+    model = world.collision_model
+    count = world._robot_geometry_count
     direct = model.copy()
     direct.removeAllCollisionPairs()
-    for pair in robot.collision_model.collisionPairs[: len(robot.self_collision_pairs)]:
+    for pair in world.collision_model.collisionPairs[: len(world.self_collision_pairs)]:
         direct.addCollisionPair(pair)
     obstacles = [i for i, g in enumerate(model.geometryObjects) if g.name.startswith("obstacle_")]
     for gid in obstacles:
@@ -241,16 +243,17 @@ def test_batched_collisions_match_single_and_mesh_pairs(panda_task: ftp.Task) ->
             direct.addCollisionPair(pin.CollisionPair(rid, gid))
     data = direct.createData()
     for index, request in enumerate(data.collisionRequests):
-        if index >= len(robot.self_collision_pairs):
-            request.security_margin = robot.clearance
+        if index >= len(world.self_collision_pairs):
+            request.security_margin = world.clearance
     expected = [pin.computeCollisions(robot.model, robot.data, direct, data, x, True) for x in q]
     np.testing.assert_array_equal(batch, expected)
 
 
 def test_urdf_arms_have_no_self_pairs(planar_robot: ftp.Robot, rmms_task: ftp.Task) -> None:
     for robot in (planar_robot, rmms_task.build_robot()):
-        assert robot.self_collision_pairs == []
-        assert len(robot.obstacle_collision_pairs) == len(robot.collision_model.collisionPairs)
+        world = robot.world
+        assert world.self_collision_pairs == []
+        assert len(world.obstacle_collision_pairs) == len(world.collision_model.collisionPairs)
         np.testing.assert_array_equal(robot.reference_posture, np.zeros(robot.n))
 
 
@@ -270,7 +273,7 @@ def test_pose_task_is_reachable_with_its_orientation(name: str) -> None:
         pose = robot.tip_pose_world(q)
         np.testing.assert_allclose(pose.translation, target, atol=1e-9)
         np.testing.assert_allclose(pose.rotation, task.rotation_tool_world, atol=1e-9)
-        assert robot.within_limits(q).all() and not robot.in_collision(q), t
+        assert robot.within_limits(q).all() and not robot.world.in_collision(q), t
 
 
 @pytest.mark.slow
@@ -282,7 +285,7 @@ def test_pose_task_plans_and_verifies(name: str) -> None:
     assert plan.check() == []
     assert plan.trajectory is not None and plan.trajectory.shape == (task.steps, 7)
     robot = task.build_robot()
-    assert not robot.collisions(plan.trajectory).any()
+    assert not robot.world.collisions(plan.trajectory).any()
     result = ftp.verify(plan)
     assert result.all_tolerated, result.events[:3]
     assert result.max_error < task.controller.position_tolerance
@@ -330,7 +333,7 @@ def test_user_urdf_arm_plans_through_a_task_file(tmp_path: Path) -> None:
     task = ftp.load_task(tmp_path / "my_arm.toml")
     robot = task.build_robot()
     assert (robot.n, robot.m, robot.r, robot.name) == (4, 3, 1, "my_arm")
-    assert robot.self_collision_pairs == []
+    assert robot.world.self_collision_pairs == []
     plan = ftp.plan(task)
     if plan.fault_tolerant:
         assert plan.check() == []

@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ftp import Robot
+from ftp import load_urdf_string
 from ftp.kinematics import SerialChain
 
 ROBOTS = Path(__file__).resolve().parent.parent / "robots"
@@ -118,28 +118,28 @@ def test_batched_pinocchio_and_chain_agree(planar_robot):
 def test_batched_collisions_match_single_calls(planar_robot):
     rng = np.random.default_rng(6)
     q_batch = rng.uniform(-np.pi, np.pi, (200, 3))
-    batch = planar_robot.collisions(q_batch)
-    single = np.array([planar_robot.in_collision(q) for q in q_batch])
+    batch = planar_robot.world.collisions(q_batch)
+    single = np.array([planar_robot.world.in_collision(q) for q in q_batch])
     np.testing.assert_array_equal(batch, single)
     assert batch.any() and not batch.all()
 
 
 def test_collision_against_analytic_distance(planar_robot):
     # Link 1 along +x passes through the obstacle disc at (0.7, 0), radius 0.2.
-    assert planar_robot.in_collision(np.zeros(3))
+    assert planar_robot.world.in_collision(np.zeros(3))
     # theta1 = 20 deg: distance from (0.7, 0) to link 1 is 0.7 sin 20 = 0.239 > 0.21.
     q = np.deg2rad([20.0, 90.0, 90.0])
-    assert not planar_robot.in_collision(q)
-    assert planar_robot.obstacle_distance(q) == pytest.approx(
+    assert not planar_robot.world.in_collision(q)
+    assert planar_robot.world.obstacle_distance(q) == pytest.approx(
         0.7 * np.sin(np.deg2rad(20)) - 0.21, abs=1e-6
     )
     # theta1 = 15 deg: 0.7 sin 15 = 0.181 < 0.21.
-    assert planar_robot.in_collision(np.deg2rad([15.0, 90.0, 90.0]))
+    assert planar_robot.world.in_collision(np.deg2rad([15.0, 90.0, 90.0]))
 
 
 def test_robot_from_urdf_string_and_limits(planar_task):
     text = (ROBOTS / "planar3r.urdf").read_text()
-    robot = Robot.from_urdf_string(text, "tip", space="xy")
+    robot = load_urdf_string(text, "tip", space="xy")
     np.testing.assert_allclose(np.rad2deg(robot.upper), [100, 150, 150])
     assert (robot.n, robot.m, robot.r) == (3, 2, 1)
     assert robot.within_limits(np.deg2rad([[0, 0, 0], [101, 0, 0]])).tolist() == [True, False]

@@ -17,7 +17,7 @@ SPACING = np.deg2rad(4.0)
 
 @pytest.fixture(scope="module")
 def kmap() -> KinematicMap:
-    robot = ftp.Robot.from_urdf(ROOT / "robots" / "planar4r.urdf", "tip", space="xy")
+    robot = ftp.load_urdf(ROOT / "robots" / "planar4r.urdf", "tip", space="xy")
     return KinematicMap(robot.chain, robot.space)
 
 

@@ -15,7 +15,7 @@ def test_postures_reaching_into_the_table_collide() -> None:
     robot = ftp.load_task(TASK).build_robot()
     q = np.random.default_rng(3).uniform(-2.8, 2.8, (4000, robot.n))
     tip_z = robot.task_values(q)[:, 2]
-    colliding = robot.collisions(q)
+    colliding = robot.world.collisions(q)
     beyond = tip_z > 0.80  # the tip itself is 17 mm inside the table: the tool must be in it
     assert beyond.sum() > 20
     assert colliding[beyond].all()
@@ -26,9 +26,9 @@ def test_postures_reaching_into_the_table_collide() -> None:
 def test_batch_and_single_collision_checks_agree() -> None:
     robot = ftp.load_task(TASK).build_robot()
     q = np.random.default_rng(4).uniform(-2.8, 2.8, (300, robot.n))
-    single = np.array([robot.in_collision(x) for x in q])
-    distance = np.array([robot.obstacle_distance(x) for x in q])
-    assert np.array_equal(robot.collisions(q), single)
+    single = np.array([robot.world.in_collision(x) for x in q])
+    distance = np.array([robot.world.obstacle_distance(x) for x in q])
+    assert np.array_equal(robot.world.collisions(q), single)
     # coal's security margin is the task's clearance (5 mm)
-    assert np.all(distance[~single] > robot.clearance - 1e-9)
+    assert np.all(distance[~single] > robot.world.clearance - 1e-9)
     assert single.any() and not single.all()

@@ -148,7 +148,7 @@ def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarr
     """
     robot = problem.robot
     n = robot.n
-    ok = robot.within_limits(postures) & ~robot.collisions(postures)
+    ok = robot.within_limits(postures) & ~robot.world.collisions(postures)
     _, jac = problem.kmap.error_and_jacobian(postures, target)
     sig = np.empty((n, len(postures)))
     for j in range(n):

@@ -204,7 +204,7 @@ def from_dh(
         tip: Name of the tip frame.
 
     Returns:
-        The URDF XML.
+        The URDF XML (load it with :func:`ftp.loaders.load_urdf_string`).
 
     Raises:
         RobotError: If the convention or a row key is unknown.

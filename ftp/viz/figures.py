@@ -120,7 +120,7 @@ def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> n
     curves[:, step] = _alpha_on(plan, step, q)
     for k in range(step, len(plan.times) - 1):
         q, ok = trace_alternate(problem, q, locked, k)
-        alive &= ok & problem.robot.within_limits(q) & ~problem.robot.collisions(q)
+        alive &= ok & problem.robot.within_limits(q) & ~problem.robot.world.collisions(q)
         curves[alive, k + 1] = _alpha_on(plan, k + 1, q[alive])
     return curves
 

@@ -31,7 +31,6 @@ from pinocchio.visualize import MeshcatVisualizer
 from ..control import JointReference
 from ..exceptions import FtpError
 from ..io import write_file
-from ..obstacles import Obstacle, rotation_z_to
 from ..path import Path as CartesianPath
 from ..planner.sweep import StepSets
 from ..robot import Robot
@@ -47,24 +46,6 @@ STATUS_COLORS = {
     "none": (0.55, 0.55, 0.55),
     "outside": (0.85, 0.10, 0.10),
 }
-_Y_TO_Z = pin.SE3(pin.utils.rotate("x", np.pi / 2), np.zeros(3)).homogeneous
-
-
-def _obstacle_object(obstacle: Obstacle) -> tuple[mg.Geometry, np.ndarray]:
-    """A meshcat geometry and its world transform for an obstacle."""
-    p = {k: np.asarray(v, dtype=float) for k, v in obstacle.params.items()}
-    if obstacle.kind == "sphere":
-        return mg.Sphere(float(p["radius"])), pin.SE3(np.eye(3), p["center"]).homogeneous
-    if obstacle.kind == "box":
-        return mg.Box(p["size"].tolist()), pin.SE3(np.eye(3), p["center"]).homogeneous
-    if obstacle.kind == "cylinder":
-        axis = p["axis"] / np.linalg.norm(p["axis"])
-        pose = pin.SE3(rotation_z_to(axis), p["center"]).homogeneous
-        return mg.Cylinder(float(p["length"]), float(p["radius"])), pose @ _Y_TO_Z
-    normal = p["normal"] / np.linalg.norm(p["normal"])
-    thickness = 0.01  # [m] drawn as a slab on the solid side of the plane
-    pose = pin.SE3(rotation_z_to(normal), p["point"] - normal * thickness / 2)
-    return mg.Box([2.0, 2.0, thickness]), pose.homogeneous
 
 
 def _stop_server(proc: Any) -> None:
@@ -136,8 +117,8 @@ class Viewer:
 
     def show_scene(self) -> None:
         """Draw the obstacles and the path, and the arm at its neutral posture."""
-        for index, obstacle in enumerate(self.robot.obstacles):
-            geometry, pose = _obstacle_object(obstacle)
+        for index, obstacle in enumerate(self.robot.world.obstacles):
+            geometry, pose = obstacle.meshcat_geometry()
             node = self.vis["obstacles"][f"{index}_{obstacle.name}"]
             node.set_object(geometry, mg.MeshLambertMaterial(color=0x8899AA, opacity=0.6))
             node.set_transform(pose)

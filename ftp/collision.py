@@ -1,0 +1,225 @@
+"""The collision world of an arm: its coal geometry, the obstacles and the pairs checked.
+
+:class:`CollisionWorld` owns a copy of the arm's collision model with the
+obstacles added to it, and answers, for one posture or a batch ``Q`` of shape
+``(N, n)``, whether the arm touches itself or an obstacle, and how far it is
+from the obstacles. It is the only place that builds collision pairs and sets
+their margins; this state lives on this object, never on ``pin.Model``.
+
+Collision pairs are of two kinds. *Self pairs* (link against link of the arm)
+come with the collision model: an example-robot-data arm gets every pair of
+geometries on different joints minus the pairs its SRDF disables (adjacent
+links, pairs that never touch); a URDF or xacro arm has none (see
+:mod:`ftp.loaders`). *Obstacle pairs* (every robot geometry against every
+obstacle) are added here. The security margin ``clearance`` applies to
+obstacle pairs only; self pairs use margin 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .kinematics import check_batch
+from .obstacles import Obstacle
+
+__all__ = ["CollisionWorld"]
+
+
+class CollisionWorld:
+    """An arm's collision geometry, its obstacles and the pairs checked between them.
+
+    Args:
+        model: Pinocchio kinematic model of the arm (revolute joints only).
+        collision_model: Its collision geometry (coal through Pinocchio); it is
+            copied, the copy gets the obstacles.
+        obstacles: Obstacles the links must not touch.
+        clearance: Security margin added to every robot-obstacle pair [m]
+            (self pairs use margin 0).
+
+    The collision pairs already in ``collision_model`` are taken as the arm's
+    self-collision pairs (margin 0); one pair per robot geometry and obstacle
+    is added to them (margin ``clearance``).
+
+    Attributes:
+        model: The kinematic model (shared, not modified).
+        data: Pinocchio data of ``model`` used by the single-posture queries.
+        obstacles: The obstacles.
+        clearance: The margin of the robot-obstacle pairs [m].
+        collision_model: The arm's geometry, then the obstacles, then the
+            vertex-set twins of the arm's meshes (when a half-space is present).
+        collision_data: Its data, with the pairs' margins set.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        collision_model: pin.GeometryModel,
+        obstacles: Sequence[Obstacle] = (),
+        clearance: float = 0.0,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.obstacles = list(obstacles)
+        self.clearance = float(clearance)
+        self.collision_model = collision_model.copy()
+        self._robot_geometry_count = len(self.collision_model.geometryObjects)
+        self._self_pair_count = len(self.collision_model.collisionPairs)
+        self._twin_of: dict[int, int] = {}
+        self._add_obstacles()
+        self.collision_data = self.collision_model.createData()
+        self._set_margins(self.collision_data)
+        self._pool: pin.GeometryPool | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.model.nq)
+
+    # -- pairs ----------------------------------------------------------------
+
+    @property
+    def self_collision_pairs(self) -> list[tuple[str, str]]:
+        """Names of the geometry pairs checked for self-collision (margin 0)."""
+        return [self.pair_names(i) for i in range(self._self_pair_count)]
+
+    @property
+    def obstacle_collision_pairs(self) -> list[tuple[str, str]]:
+        """Names of the robot-obstacle geometry pairs (margin ``clearance``)."""
+        count = len(self.collision_model.collisionPairs)
+        return [self.pair_names(i) for i in range(self._self_pair_count, count)]
+
+    def pair_names(self, index: int) -> tuple[str, str]:
+        """Geometry names of pair ``index`` (a mesh's vertex twin by the mesh's name)."""
+        pair = self.collision_model.collisionPairs[index]
+        objects = self.collision_model.geometryObjects
+        first = self._twin_of.get(pair.first, pair.first)
+        second = self._twin_of.get(pair.second, pair.second)
+        return objects[first].name, objects[second].name
+
+    # -- single posture -------------------------------------------------------
+
+    def in_collision(self, q: np.ndarray) -> bool:
+        """Whether posture ``q`` touches itself or an obstacle (coal).
+
+        Self pairs count with margin 0, robot-obstacle pairs with the
+        ``clearance``.
+        """
+        q = check_batch("q", q, self.n)[0]
+        return bool(
+            pin.computeCollisions(
+                self.model,
+                self.data,
+                self.collision_model,
+                self.collision_data,
+                q,
+                True,
+            )
+        )
+
+    def obstacle_distance(self, q: np.ndarray) -> float:
+        """Smallest distance between a link and an obstacle [m] (inf if none).
+
+        Only robot-obstacle pairs count (not self pairs); the ``clearance`` is
+        not subtracted. Negative when a link penetrates an obstacle.
+        """
+        q = check_batch("q", q, self.n)[0]
+        pairs = range(self._self_pair_count, len(self.collision_model.collisionPairs))
+        if not pairs:
+            return float("inf")
+        pin.updateGeometryPlacements(
+            self.model, self.data, self.collision_model, self.collision_data, q
+        )
+        return float(
+            min(
+                pin.computeDistance(self.collision_model, self.collision_data, i).min_distance
+                for i in pairs
+            )
+        )
+
+    # -- batches --------------------------------------------------------------
+
+    def collisions(self, q_batch: np.ndarray) -> np.ndarray:
+        """Collision status (N,) of a batch, in one Pinocchio call.
+
+        A posture collides when any self pair touches (margin 0) or any
+        robot-obstacle pair comes closer than the ``clearance``. Uses
+        ``pin.computeCollisionsInParallel`` with a ``GeometryPool``.
+        """
+        q_batch = check_batch("Q", q_batch, self.n)
+        if not self.collision_model.collisionPairs or len(q_batch) == 0:
+            return np.zeros(len(q_batch), dtype=bool)
+        if self._pool is None:
+            self._pool = pin.GeometryPool(self.model, self.collision_model, 1)
+            for gdata in self._pool.getGeometryDatas():
+                self._set_margins(gdata)
+        q_cols = np.asfortranarray(q_batch.T)
+        return np.asarray(pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool)
+
+    # -- internals ------------------------------------------------------------
+
+    def _add_obstacles(self) -> None:
+        """Add the obstacles and one pair per robot geometry and obstacle.
+
+        Against an obstacle that :attr:`~ftp.obstacles.Obstacle.pairs_with_vertices`
+        (a half-space) a mesh is paired through the point set of its vertices
+        (a ``coal.Convex``): whether, and by how much, a set of points lies
+        beyond a plane depends on its extreme vertex only, so the answer is
+        the mesh's, and coal finds it without walking the mesh's
+        bounding-volume tree (about 25 times faster).
+        """
+        robot_ids = list(range(self._robot_geometry_count))
+        vertex_ids: list[int] | None = None
+        for index, obstacle in enumerate(self.obstacles):
+            geometry, placement = obstacle.collision_geometry()
+            obj = pin.GeometryObject(f"obstacle_{index}", 0, placement, geometry)
+            gid = self.collision_model.addGeometryObject(obj)
+            partners = robot_ids
+            if obstacle.pairs_with_vertices:
+                if vertex_ids is None:
+                    vertex_ids = self._add_vertex_sets()
+                partners = vertex_ids
+            for rid in partners:
+                self.collision_model.addCollisionPair(pin.CollisionPair(rid, gid))
+
+    def _add_vertex_sets(self) -> list[int]:
+        """Point-set twins of the robot's meshes (for half-space pairs).
+
+        Returns:
+            Per robot geometry, the index of its twin (itself when not a mesh).
+        """
+        ids = []
+        for rid in range(self._robot_geometry_count):
+            obj = self.collision_model.geometryObjects[rid]
+            geometry = obj.geometry
+            if not isinstance(geometry, coal.BVHModelBase) or geometry.num_vertices == 0:
+                ids.append(rid)
+                continue
+            if geometry.convex is None:
+                geometry.buildConvexRepresentation(False)
+            twin = pin.GeometryObject(
+                name=f"{obj.name}_vertices",
+                parent_frame=int(obj.parentFrame),
+                parent_joint=int(obj.parentJoint),
+                collision_geometry=geometry.convex,
+                placement=obj.placement,
+            )
+            tid = self.collision_model.addGeometryObject(twin)
+            self._twin_of[tid] = rid
+            ids.append(tid)
+        return ids
+
+    def _set_margins(self, gdata: pin.GeometryData) -> None:
+        """Margin 0 on self pairs, ``clearance`` on robot-obstacle pairs."""
+        for index, request in enumerate(gdata.collisionRequests):
+            request.security_margin = self.clearance if index >= self._self_pair_count else 0.0
+
+    def __repr__(self) -> str:
+        return (
+            f"CollisionWorld(geometries={self._robot_geometry_count}, "
+            f"self_pairs={self._self_pair_count}, obstacles={len(self.obstacles)}, "
+            f"clearance={self.clearance})"
+        )
