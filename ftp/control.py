@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .exceptions import FtpError, ShapeError
-from .path import Path as CartesianPath
+from .path import CartesianPath
 from .preimage import KinematicMap
 from .resolution import DampedLeastSquares, smallest_singular_values
 from .robot import Robot

@@ -7,30 +7,27 @@ position part, ``xy`` or ``xyz``) [m]. It is sampled at ``P`` instants
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Path", "PolylinePath", "CirclePath"]
+__all__ = ["CartesianPath", "PolylinePath", "CirclePath"]
 
 
-class Path:
+class CartesianPath(ABC):
     """Base class: a curve traversed at constant speed in ``duration`` s."""
 
     duration: float  # [s]
 
+    @abstractmethod
     def position(self, t: np.ndarray | float) -> np.ndarray:
         """Task coordinates at time(s) ``t`` [s] -> (..., d) [m]."""
-        raise NotImplementedError
-
-    def velocity(self, t: np.ndarray | float) -> np.ndarray:
-        """Time derivative of :meth:`position` [m/s] (one-sided at corners)."""
-        raise NotImplementedError
 
     @property
+    @abstractmethod
     def length(self) -> float:
         """Arc length [m]."""
-        raise NotImplementedError
 
     def times(self, steps: int) -> np.ndarray:
         """The ``steps`` planner instants ``t_k`` [s], both ends included."""
@@ -38,7 +35,7 @@ class Path:
 
 
 @dataclass(frozen=True)
-class PolylinePath(Path):
+class PolylinePath(CartesianPath):
     """Polyline through ``points`` at constant speed.
 
     Attributes:
@@ -80,17 +77,9 @@ class PolylinePath(Path):
         frac = np.where(seg_len > 0, (s - cum[idx]) / np.where(seg_len > 0, seg_len, 1), 0)
         return verts[idx] + frac[..., None] * (verts[idx + 1] - verts[idx])
 
-    def velocity(self, t: np.ndarray | float) -> np.ndarray:
-        """Velocity [m/s]: speed ``length / duration`` along the segment."""
-        verts = self._vertices
-        _, idx = self._locate(t)
-        d = verts[idx + 1] - verts[idx]
-        norm = np.linalg.norm(d, axis=-1, keepdims=True)
-        return d / np.where(norm > 0, norm, 1) * (self.length / self.duration)
-
 
 @dataclass(frozen=True)
-class CirclePath(Path):
+class CirclePath(CartesianPath):
     """Circle traversed ``turns`` times, counter-clockwise about ``normal``.
 
     Attributes:
@@ -133,11 +122,3 @@ class CirclePath(Path):
         phi = 2 * np.pi * self.turns * np.asarray(t, dtype=float) / self.duration
         pts = c3 + self.radius * (np.cos(phi)[..., None] * u + np.sin(phi)[..., None] * v)
         return pts[..., :d]
-
-    def velocity(self, t: np.ndarray | float) -> np.ndarray:
-        """Velocity [m/s]."""
-        c3, u, v, d = self._frame()
-        w = 2 * np.pi * self.turns / self.duration
-        phi = w * np.asarray(t, dtype=float)
-        vel = self.radius * w * (-np.sin(phi)[..., None] * u + np.cos(phi)[..., None] * v)
-        return vel[..., :d]

@@ -44,8 +44,7 @@ from scipy.spatial.transform import Rotation
 from .exceptions import InvalidSetting, TaskFileError
 from .loaders import load_robot
 from .obstacles import OBSTACLE_KINDS, Obstacle
-from .path import CirclePath, PolylinePath
-from .path import Path as CartesianPath
+from .path import CartesianPath, CirclePath, PolylinePath
 from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
 from .task_space import TASK_SPACES

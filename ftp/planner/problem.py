@@ -12,7 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..exceptions import FtpError
-from ..path import Path as CartesianPath
+from ..path import CartesianPath
 from ..preimage import KinematicMap
 from ..resolution import DampedLeastSquares
 from ..robot import Robot

@@ -31,7 +31,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from ..control import JointReference
 from ..exceptions import FtpError
 from ..io import write_file
-from ..path import Path as CartesianPath
+from ..path import CartesianPath
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import StepSets
 from ..robot import Robot

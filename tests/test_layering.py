@@ -1,0 +1,101 @@
+"""The package's layering: no module imports one from a layer above its own.
+
+The layers, top to bottom: the command line; many tasks and comparisons;
+the baselines; result files and figures; verification; the executor and the
+planner; preimages; tasks; loaders; the kinematic model; the collision world;
+the basics. Function-level (lazy) imports count too.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "ftp"
+
+LAYERS: list[set[str]] = [
+    {"cli"},
+    {"batch", "compare"},
+    {"baselines"},
+    {"results", "viz"},
+    {"verification"},
+    {"control", "planner"},
+    {"preimage"},
+    {"task"},
+    {"loaders", "robots"},
+    {"robot"},
+    {"collision"},
+    {"kinematics", "obstacles", "resolution"},
+    {"exceptions", "io", "linalg", "path", "progress", "settings", "task_space", "angles"},
+]
+
+
+def layer_of(module: str) -> int:
+    top = module.split(".")[0]
+    for index, layer in enumerate(LAYERS):
+        if top in layer:
+            return index
+    raise AssertionError(f"ftp.{module} is in no layer: add it to LAYERS")
+
+
+def module_of(path: Path) -> str:
+    """``ftp/planner/sweep.py`` -> ``planner.sweep``; a package's ``__init__`` -> its name."""
+    parts = path.relative_to(PACKAGE).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imports_of(source: str, module: str, is_package: bool = False) -> set[str]:
+    """The ftp modules some source imports (relative to the package, e.g. ``planner.sweep``).
+
+    Args:
+        source: Python source text.
+        module: Its module, relative to the package (``planner.sweep``).
+        is_package: Whether it is a package's ``__init__``.
+    """
+    parts = module.split(".") if module else []
+    package = parts if is_package else parts[:-1]
+    found = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - (node.level - 1)]
+                target = ".".join([*base, *([node.module] if node.module else [])])
+                if target:
+                    found.add(target)
+                else:  # ``from . import x`` at the top of the package
+                    found |= {a.name for a in node.names}
+            elif node.module and node.module.startswith("ftp."):
+                found.add(node.module.removeprefix("ftp."))
+        elif isinstance(node, ast.Import):
+            found |= {a.name.removeprefix("ftp.") for a in node.names if a.name.startswith("ftp.")}
+    return found
+
+
+def violations(source: str, module: str, is_package: bool = False) -> list[str]:
+    """Imports of ``module`` from a layer above its own."""
+    own = layer_of(module)
+    return [
+        f"ftp.{module} (layer {own}) imports ftp.{target} (layer {layer_of(target)})"
+        for target in sorted(imports_of(source, module, is_package))
+        if layer_of(target) < own
+    ]
+
+
+FILES = sorted(p for p in PACKAGE.rglob("*.py") if p.parent != PACKAGE or p.name != "__init__.py")
+
+
+@pytest.mark.parametrize("path", FILES, ids=lambda p: str(p.relative_to(PACKAGE)))
+def test_no_module_imports_a_higher_layer(path: Path) -> None:
+    is_package = path.name == "__init__.py"
+    assert violations(path.read_text(), module_of(path), is_package) == []
+
+
+def test_the_checker_can_fail() -> None:
+    """An upward import is caught, whether relative, absolute or lazy."""
+    assert violations("from ..cli import main\n", "planner.sweep")
+    assert violations("import ftp.verification\n", "robot")
+    assert violations("def f():\n    from .batch import run_batch\n", "compare") == []
+    assert violations("def f():\n    from .viz.figures import plan_figures\n", "task")
+    assert violations("from .sweep import StepSets\n", "planner.regions") == []
