@@ -23,8 +23,9 @@ import numpy as np
 from common import pinocchio_fk_jacobian_seconds, runs_text
 
 import ftp
+from ftp.baselines import pseudo_inverse
 from ftp.preimage import wrap
-from ftp.verification import pseudo_inverse_trajectory, verify, verify_trajectory
+from ftp.verification import verify, verify_trajectory
 
 TASK = Path(__file__).resolve().parent.parent / "tasks" / "rmms_circle.toml"
 
@@ -84,8 +85,8 @@ def main() -> None:
     )
     if args.baseline:
         start_q = typical_start(plan, robot)
-        traj = pseudo_inverse_trajectory(task, start_q)
-        base = verify_trajectory(task, plan.times, traj)
+        traj = pseudo_inverse(plan.problem, start_q, plan.times)
+        base = verify_trajectory(plan.problem, plan.times, traj)
         kinds: dict[str, int] = {}
         for event in base.events.values():
             kinds[event.kind] = kinds.get(event.kind, 0) + 1

@@ -66,7 +66,6 @@ def typical_start(result: Plan) -> np.ndarray:
 
 def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[MethodResult]:
     """Run and verify every method on one problem."""
-    task = problem.task
     results = []
     clock = time.perf_counter()
     planned = solve(problem)
@@ -74,8 +73,8 @@ def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[
     start = typical_start(planned)
     makers: list[tuple[str, Callable[[], np.ndarray]]] = [
         ("pseudo-inverse", lambda: pseudo_inverse(problem, start)),
-        ("kfm ascent", lambda: kfm_ascent(task, start)),
-        ("bounding boxes", lambda: bounding_box(task)[0]),
+        ("kfm ascent", lambda: kfm_ascent(problem, start)),
+        ("bounding boxes", lambda: bounding_box(problem).trajectory),
     ]
     check = None
     if planned.trajectory is not None:

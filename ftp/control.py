@@ -3,7 +3,8 @@
 .. math::
 
     \\dot\\theta = J^*(\\dot p + \\alpha (p - x))
-        + \\beta (I - J^* J)(\\theta_{ft} - \\theta)
+        + \\beta (I - J^* J)\\, z(\\theta),
+    \\qquad z(\\theta) = \\theta_{ft} - \\theta \\text{ (by default)}
 
 is evaluated at ``rate_hz``; the joint velocities are held for one period
 (:math:`\\theta_{k+1} = \\theta_k + \\dot\\theta_k / f`), as a velocity-
@@ -17,6 +18,11 @@ the null-space term then pulls the arm smoothly back onto :math:`\\theta_{ft}`.
 The law is :class:`~ftp.resolution.DampedLeastSquares`, the very object the
 planner assumed after a failure.
 
+The null-space direction :math:`z` may be replaced by a *drive* (the
+baselines of :mod:`ftp.baselines` climb a measure or pull toward a box
+centre this way), so that every trajectory of the project is integrated by
+this one loop.
+
 Many runs (one per injected failure) are simulated together as one batch.
 """
 
@@ -24,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
@@ -33,23 +40,67 @@ from .preimage import KinematicMap
 from .resolution import DampedLeastSquares, smallest_singular_values
 from .robot import Robot
 
-__all__ = ["Failure", "JointReference", "Execution", "Executor"]
+__all__ = ["Failure", "JointReference", "Execution", "Executor", "NullSpaceDrive", "resolve_joint"]
+
+NullSpaceDrive = Callable[[np.ndarray], np.ndarray]
+"""Maps postures (B, n) [rad] to null-space velocity directions z (B, n)."""
+
+
+def resolve_joint(joint: int | str, joint_names: Sequence[str]) -> int:
+    """The model-order index (from 0) of a joint given by index or URDF name.
+
+    Args:
+        joint: Index from 0, or a joint name of ``joint_names``.
+        joint_names: The robot's joint names, in model order.
+
+    Raises:
+        FtpError: If the name is unknown or the index out of range; the
+            message lists the valid names and ``0..n-1``.
+    """
+    n = len(joint_names)
+    valid = f"valid: {', '.join(joint_names)} or 0..{n - 1}"
+    if isinstance(joint, str):
+        if joint in joint_names:
+            return list(joint_names).index(joint)
+        raise FtpError(f"unknown failure joint {joint!r} ({valid})")
+    if isinstance(joint, (bool, np.bool_)) or not isinstance(joint, (int, np.integer)):
+        raise FtpError(f"failure joint must be an index or a name, got {joint!r} ({valid})")
+    if not 0 <= int(joint) < n:
+        raise FtpError(f"failure joint {int(joint)} out of range ({valid})")
+    return int(joint)
+
+
+JointId = TypeVar("JointId", int, str)
 
 
 @dataclass(frozen=True)
-class Failure:
+class Failure(Generic[JointId]):
     """A joint locks at ``time`` and, if ``recovery_time`` is set, frees again.
 
+    ``Failure(2, t)`` and ``Failure("joint3", t)`` are the same failure on an
+    arm whose third joint is ``joint3``; the type parameter records which
+    form was given (``Failure[int]`` after :meth:`resolved`).
+
     Attributes:
-        joint: Index of the failing joint (model order).
+        joint: The failing joint: its index from 0 (model order) or its URDF
+            joint name; the :class:`Executor` resolves it with
+            :func:`resolve_joint`.
         time: Failure instant :math:`t^*` [s].
         recovery_time: Instant :math:`t_2` the joint works again [s], or
             ``None`` for a permanent failure.
     """
 
-    joint: int
+    joint: JointId
     time: float
     recovery_time: float | None = None
+
+    def resolved(self, joint_names: Sequence[str]) -> Failure[int]:
+        """This failure with its joint given by index from 0.
+
+        Raises:
+            FtpError: If the joint is unknown (see :func:`resolve_joint`).
+        """
+        return Failure(resolve_joint(self.joint, joint_names), self.time, self.recovery_time)
 
     def locked(self, t: float) -> bool:
         """Whether the joint is locked at time ``t`` [s]."""
@@ -122,6 +173,31 @@ class Execution:
 class Executor:
     """Runs eq. (8) along a path, optionally with injected joint failures.
 
+    Each control tick evaluates
+
+    .. math::
+
+        \\dot\\theta = J^*(\\dot p + \\alpha (p - x))
+            + \\beta (I - J^* J)\\, z(\\theta),
+
+    with :math:`J` the task Jacobian (locked columns zeroed), :math:`J^*`
+    its damped inverse, :math:`\\alpha` the law's ``gain``, :math:`\\beta`
+    its ``nullspace_gain`` and :math:`p - x` the position error. The
+    null-space direction is
+
+    - :math:`z = \\operatorname{wrap}(\\theta_{ft}(t) - \\theta)`, the pull
+      onto the planned trajectory, by default;
+    - :math:`z = d(\\theta)` when :meth:`run` is given a ``drive`` d: a
+      mapping from postures (B, n) [rad] to directions (B, n), e.g. a
+      gradient to climb; a caller wanting its own gain passes a law with
+      ``dataclasses.replace(law, nullspace_gain=gain)``;
+    - :math:`z = 0` (least-norm motion) with neither a reference nor a drive.
+
+    In every case :math:`z = 0` in a run while one of its joints is locked:
+    the reduced arm moves by least norm, as the planner assumed. Then
+    :math:`\\theta_{k+1} = \\theta_k + T_k \\dot\\theta_k` over the period
+    :math:`T_k` (see :meth:`ticks`).
+
     Args:
         robot: The arm (limits, obstacles and task space).
         path: The Cartesian path :math:`p(t)`.
@@ -165,36 +241,51 @@ class Executor:
 
     def run(
         self,
-        reference: JointReference,
+        reference: JointReference | None,
         failures: Sequence[Failure | None] = (None,),
         duration: float | None = None,
         start: np.ndarray | None = None,
         progress: Callable[[int, int], None] | None = None,
+        drive: NullSpaceDrive | None = None,
     ) -> Execution:
         """Simulate one run per entry of ``failures`` (``None``: no failure).
 
         Args:
-            reference: :math:`\\theta_{ft}(t)`, the planned trajectory.
-            failures: The failure injected in each run.
+            reference: :math:`\\theta_{ft}(t)`, the planned trajectory, or
+                ``None``: no pull onto a reference (then ``start`` is required).
+            failures: The failure injected in each run; joints by index from 0
+                or by name.
             duration: Simulated time [s]; the path's duration by default.
             start: Start posture (n,), or one per run (B, n); the reference's
                 first posture by default.
             progress: Called as ``progress(ticks done, ticks in all)``.
+            drive: Null-space direction :math:`z(\\theta)` (B, n) of postures
+                (B, n), used in place of the pull onto ``reference``; scaled
+                by the law's ``nullspace_gain`` and off while a joint is locked.
 
         Returns:
             The :class:`Execution` record of all runs.
+
+        Raises:
+            FtpError: If a failure names an unknown joint, or neither a
+                reference nor a start posture is given.
+            ShapeError: If ``start`` has the wrong shape.
         """
         n = self.robot.n
         duration = self.path.duration if duration is None else float(duration)
         times = self.ticks(duration)
         batch = len(failures)
-        first = reference.at(0.0) if start is None else np.asarray(start, dtype=float)
+        if start is not None:
+            first = np.asarray(start, dtype=float)
+        elif reference is not None:
+            first = reference.at(0.0)
+        else:
+            raise FtpError("Executor.run needs a start posture when there is no reference")
         if first.shape not in ((n,), (batch, n)):
             raise ShapeError("start", f"({n},) or ({batch}, {n})", first.shape)
         q = np.array(np.broadcast_to(first, (batch, n)))
-        joints = np.array([-1 if f is None else f.joint for f in failures])
-        if np.any(joints >= n) or any(f is not None and f.joint < 0 for f in failures):
-            raise FtpError(f"failure joint index out of range (valid: 0..{n - 1})")
+        names = self.robot.joint_names
+        joints = np.array([-1 if f is None else resolve_joint(f.joint, names) for f in failures])
         record = _Recorder(batch, len(times), n, self.robot.space.position_dim)
         for tick, t in enumerate(times):
             locked = self._locked_mask(failures, joints, float(t), n)
@@ -211,19 +302,42 @@ class Executor:
                 break
             period = float(times[tick + 1] - t)
             qdot = self.resolution.velocity(
-                jac,
-                err,
-                task_velocity=self._task_velocity(float(t), period),
-                q=q,
-                # while a joint is locked there is no null-space pull (the
-                # planner's assumption): the reference is the posture itself
-                q_reference=np.where(
-                    np.any(locked, axis=1, keepdims=True), q, reference.at(float(t))
-                ),
-                locked=locked,
+                jac, err, task_velocity=self._task_velocity(float(t), period), locked=locked
             )
+            qdot = qdot + self._nullspace(locked_jac, q, locked, float(t), reference, drive)
             q = q + period * qdot
         return record.finish(times, self.rate_hz)
+
+    def _nullspace(
+        self,
+        locked_jac: np.ndarray,
+        q: np.ndarray,
+        locked: np.ndarray,
+        t: float,
+        reference: JointReference | None,
+        drive: NullSpaceDrive | None,
+    ) -> np.ndarray:
+        """:math:`\\beta (I - J^* J) z` (B, n), zero in runs with a locked joint.
+
+        :math:`z` is ``drive(q)``, else :math:`\\operatorname{wrap}(\\theta_{ft}(t) - q)`;
+        the term is zero without either, or with :math:`\\beta = 0`.
+        """
+        law = self.resolution
+        if law.nullspace_gain <= 0 or (drive is None and reference is None):
+            return np.zeros_like(q)
+        if drive is not None:
+            z = np.asarray(drive(q), dtype=float)
+            if z.shape != q.shape:
+                raise ShapeError("drive(q)", str(q.shape), z.shape)
+        else:
+            assert reference is not None
+            diff = reference.at(t) - q
+            z = np.arctan2(np.sin(diff), np.cos(diff))
+        # while a joint is locked there is no null-space term (the planner's assumption)
+        z = np.where(np.any(locked, axis=1, keepdims=True), 0.0, z)
+        projector = np.eye(q.shape[1]) - law.inverse(locked_jac) @ locked_jac
+        term = law.nullspace_gain * np.einsum("nij,nj->ni", projector, z)
+        return np.asarray(np.where(locked, 0.0, term))
 
     def _task_velocity(self, t: float, period: float) -> np.ndarray:
         """Feed-forward :math:`\\dot p` over the coming period, in task coordinates.

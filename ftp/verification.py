@@ -27,7 +27,6 @@ __all__ = [
     "Event",
     "Verification",
     "execute_failure",
-    "pseudo_inverse_trajectory",
     "verify",
     "verify_trajectory",
 ]
@@ -277,33 +276,6 @@ def verify(
     )
 
 
-def pseudo_inverse_trajectory(
-    problem: PlanningProblem, start: np.ndarray, times: np.ndarray | None = None
-) -> np.ndarray:
-    """The trajectory plain (damped) pseudo-inverse control makes: no planning.
-
-    Runs eq. (8) without its null-space term from ``start`` along the path and
-    samples the postures at ``times`` (the task's steps by default). This is
-    the baseline the planner is there to beat.
-
-    Args:
-        problem: The task and its robot.
-        start: Start posture (n,) on the preimage of the path's first point.
-        times: Sample times [s].
-
-    Returns:
-        Postures (P, n) [rad].
-    """
-    task, robot = problem.task, problem.robot
-    controller = task.controller
-    law = replace(DampedLeastSquares.from_settings(task.settings, controller), nullspace_gain=0.0)
-    executor = Executor(robot, task.path, law, controller.rate_hz, check_collisions=False)
-    start = np.asarray(start, dtype=float)
-    run = executor.run(JointReference(np.array([0.0, 1.0]), np.array([start, start])))
-    times = task.times() if times is None else np.asarray(times, dtype=float)
-    return JointReference(run.times, run.postures[0]).at(times)
-
-
 def execute_failure(
     problem: PlanningProblem,
     times: np.ndarray,
@@ -313,13 +285,20 @@ def execute_failure(
 ) -> Execution:
     """One run of the executor with one failure (the paper's Figures 12-13).
 
+    Args:
+        problem: The task and its robot.
+        times: Times (P,) of the trajectory's samples [s].
+        trajectory: Joint trajectory :math:`\\theta_{ft}` (P, n) [rad].
+        failure: The failure (its joint by index from 0 or by name), or
+            ``None`` for the nominal run.
+        controller: Executor settings; the task's by default.
+
     Raises:
-        FtpError: If the failing joint is out of range.
+        FtpError: If the failing joint is unknown (before any simulation);
+            the message lists the joint names and ``0..n-1``.
     """
     task, robot = problem.task, problem.robot
     controller = controller or task.controller
-    if failure is not None and not 0 <= failure.joint < robot.n:
-        raise FtpError(f"failing joint {failure.joint + 1} out of range (valid: 1..{robot.n})")
     law = DampedLeastSquares.from_settings(task.settings, controller)
     executor = Executor(robot, task.path, law, controller.rate_hz)
     return executor.run(JointReference(times, trajectory), [failure])

@@ -44,6 +44,12 @@ def rmms_task() -> ftp.Task:
 
 
 @pytest.fixture(scope="session")
+def rmms_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
+    """The Section 6 task with its robot built (once for the session)."""
+    return ftp.PlanningProblem.from_task(rmms_task)
+
+
+@pytest.fixture(scope="session")
 def rmms_plan(rmms_task: ftp.Task) -> ftp.Plan:
     """The RMMS plan at the task's resolution (P = 100); about 7 s, planned once."""
     return ftp.plan(rmms_task)

@@ -8,7 +8,16 @@ import numpy as np
 import pytest
 
 import ftp
-from ftp.baselines import bounding_box, kfm, kfm_ascent, kfm_gradient, preimage_box, pseudo_inverse
+from ftp.baselines import (
+    BoxTrajectory,
+    PreimageBox,
+    bounding_box,
+    kfm,
+    kfm_ascent,
+    kfm_gradient,
+    preimage_box,
+    pseudo_inverse,
+)
 from ftp.planner import PlanningProblem
 from ftp.planner.sweep import compute_preimages
 from ftp.preimage import KinematicMap, wrap
@@ -18,10 +27,21 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def rmms() -> tuple[ftp.Task, KinematicMap]:
-    task = ftp.load_task(ROOT / "tasks" / "rmms_circle.toml")
-    robot = task.build_robot()
-    return task, KinematicMap(robot.chain, robot.space)
+def rmms(rmms_problem: PlanningProblem) -> tuple[ftp.Task, KinematicMap]:
+    return rmms_problem.task, rmms_problem.kmap
+
+
+@pytest.fixture(scope="module")
+def rmms_start(rmms_problem: PlanningProblem) -> np.ndarray:
+    """A posture of the preimage of p(0) near (-29.3, 56.8, -8.6, 11.6) deg."""
+    start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
+    start, _ = ftp.preimage.project(rmms_problem.kmap, start[None], rmms_problem.targets[0])
+    return np.asarray(start[0])
+
+
+@pytest.fixture(scope="module")
+def box_trajectory(rmms_problem: PlanningProblem) -> BoxTrajectory:
+    return bounding_box(rmms_problem)
 
 
 def brute_kfm(jacobian: np.ndarray) -> float:
@@ -32,9 +52,11 @@ def brute_kfm(jacobian: np.ndarray) -> float:
     )
 
 
-def test_kfm_is_its_definition(rmms: tuple[ftp.Task, KinematicMap]) -> None:
-    task, kmap = rmms
-    robot = task.build_robot()
+def test_kfm_is_its_definition(
+    rmms: tuple[ftp.Task, KinematicMap], rmms_problem: PlanningProblem
+) -> None:
+    _, kmap = rmms
+    robot = rmms_problem.robot
     q = np.random.default_rng(0).uniform(-2.5, 2.5, (40, robot.n))
     values = kfm(kmap, q, np.zeros(3))
     expected = [brute_kfm(robot.task_jacobian(x)) for x in q]
@@ -42,10 +64,10 @@ def test_kfm_is_its_definition(rmms: tuple[ftp.Task, KinematicMap]) -> None:
 
 
 def test_kfm_gradient_matches_finite_differences_of_the_definition(
-    rmms: tuple[ftp.Task, KinematicMap],
+    rmms: tuple[ftp.Task, KinematicMap], rmms_problem: PlanningProblem
 ) -> None:
-    task, kmap = rmms
-    robot = task.build_robot()
+    _, kmap = rmms
+    robot = rmms_problem.robot
     rng = np.random.default_rng(1)
     for q in rng.uniform(-2.5, 2.5, (10, robot.n)):
         h = 1e-6
@@ -57,6 +79,16 @@ def test_kfm_gradient_matches_finite_differences_of_the_definition(
         assert np.allclose(kfm_gradient(kmap, q, np.zeros(3)), numeric, atol=1e-5)
 
 
+def test_kfm_gradient_of_a_batch_is_the_gradient_of_each_posture(
+    rmms: tuple[ftp.Task, KinematicMap],
+) -> None:
+    _, kmap = rmms
+    q = np.random.default_rng(2).uniform(-2.5, 2.5, (5, 4))
+    batch = kfm_gradient(kmap, q, np.zeros(3))
+    assert batch.shape == (5, 4)
+    np.testing.assert_allclose(batch, [kfm_gradient(kmap, x, np.zeros(3)) for x in q], atol=1e-12)
+
+
 def test_preimage_box_contains_every_preimage_posture(
     rmms: tuple[ftp.Task, KinematicMap],
 ) -> None:
@@ -64,7 +96,9 @@ def test_preimage_box_contains_every_preimage_posture(
 
     task = replace(rmms[0], steps=20)
     problem = PlanningProblem.from_task(task, task.settings.updated(spacing_deg=1.0))
-    lower, upper, first = preimage_box(problem)
+    box = preimage_box(problem)
+    assert isinstance(box, PreimageBox)
+    lower, upper, first = box.lower, box.upper, box.first_postures
     for pre in compute_preimages(problem):  # the same seeds: the same preimages
         q = wrap(pre.postures)
         inside = q[problem.robot.within_limits(q)]
@@ -76,33 +110,53 @@ def test_preimage_box_contains_every_preimage_posture(
 
 @pytest.mark.parametrize("method", ["pseudo_inverse", "kfm", "bounding_box"])
 def test_baselines_follow_the_path_and_are_judged_alike(
-    rmms: tuple[ftp.Task, KinematicMap], method: str
+    rmms_problem: PlanningProblem,
+    rmms_start: np.ndarray,
+    box_trajectory: BoxTrajectory,
+    method: str,
 ) -> None:
-    task, kmap = rmms
-    start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
-    start, _ = ftp.preimage.project(kmap, start[None], task.path.position(0.0))
+    problem = rmms_problem
     if method == "pseudo_inverse":
-        traj = pseudo_inverse(PlanningProblem.from_task(task), start[0])
+        traj, start = pseudo_inverse(problem, rmms_start), rmms_start
     elif method == "kfm":
-        traj = kfm_ascent(task, start[0])
+        traj, start = kfm_ascent(problem, rmms_start), rmms_start
     else:
-        traj, _ = bounding_box(task)
-    assert traj.shape == (task.steps, 4)
-    for k in range(0, task.steps, 10):
-        err, _ = kmap.error_and_jacobian(traj[k : k + 1], task.path.position(task.times()[k]))
-        assert np.linalg.norm(err) < 1e-3  # on the path
-    result = verify_trajectory(PlanningProblem.from_task(task), task.times(), traj)
+        traj, start = box_trajectory
+    assert traj.shape == (problem.steps, 4)
+    np.testing.assert_array_equal(traj[0], start)  # every baseline starts where it says
+    for k in range(problem.steps):
+        err, _ = problem.kmap.error_and_jacobian(traj[k : k + 1], problem.targets[k])
+        assert np.linalg.norm(err) < 1e-3  # on the path, up to the path's end
+    result = verify_trajectory(problem, problem.times, traj)
     assert result.nominal_event is None  # the RMMS circle is followed without failure
     assert not result.all_tolerated  # but none of the baselines survives every failure
 
 
-def test_kfm_ascent_raises_kfm_over_least_norm(rmms: tuple[ftp.Task, KinematicMap]) -> None:
-    task, kmap = rmms
-    start = np.deg2rad([-29.3, 56.8, -8.6, 11.6])
-    start, _ = ftp.preimage.project(kmap, start[None], task.path.position(0.0))
-    plain = kfm(kmap, pseudo_inverse(PlanningProblem.from_task(task), start[0]), np.zeros(3))
-    ascent = kfm(kmap, kfm_ascent(task, start[0]), np.zeros(3))
+def test_bounding_box_start_is_on_the_first_preimage_inside_the_box(
+    rmms_problem: PlanningProblem, box_trajectory: BoxTrajectory
+) -> None:
+    box = preimage_box(rmms_problem)
+    start = box_trajectory.start
+    assert np.any(np.all(box.first_postures == start, axis=1))
+    assert np.all((wrap(start) >= box.lower) & (wrap(start) <= box.upper))
+
+
+def test_kfm_ascent_raises_kfm_over_least_norm(
+    rmms: tuple[ftp.Task, KinematicMap], rmms_problem: PlanningProblem, rmms_start: np.ndarray
+) -> None:
+    _, kmap = rmms
+    plain = kfm(kmap, pseudo_inverse(rmms_problem, rmms_start), np.zeros(3))
+    ascent = kfm(kmap, kfm_ascent(rmms_problem, rmms_start), np.zeros(3))
     assert ascent[1:].mean() > plain[1:].mean()  # it climbs the measure it is built on
+
+
+def test_kfm_ascent_with_zero_gain_is_the_pseudo_inverse(
+    rmms_problem: PlanningProblem, rmms_start: np.ndarray
+) -> None:
+    # one integrator: with beta = 0 the drive has no effect, bit for bit
+    np.testing.assert_array_equal(
+        kfm_ascent(rmms_problem, rmms_start, gain=0.0), pseudo_inverse(rmms_problem, rmms_start)
+    )
 
 
 def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -> None:
@@ -120,12 +174,14 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
     assert main(["compare", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
 
 
-def test_figure14_search_on_the_rmms_table(rmms: tuple[ftp.Task, KinematicMap]) -> None:
+def test_figure14_search_on_the_rmms_table(
+    rmms: tuple[ftp.Task, KinematicMap], rmms_problem: PlanningProblem
+) -> None:
     from ftp.baselines import figure14_search
 
     task, kmap = rmms
     p2 = np.array([0.895, 0.331, 0.783])
-    results = figure14_search(task, p2, samples=60)
+    results = figure14_search(rmms_problem, p2, samples=60)
     assert len(results) > 20  # postures of p1 inside the p1/p2 boxes exist
     for r in results:
         err, _ = kmap.error_and_jacobian(r.posture[None], task.path.position(0.0))
@@ -135,3 +191,7 @@ def test_figure14_search_on_the_rmms_table(rmms: tuple[ftp.Task, KinematicMap]) 
     # locked (locked angles -87 to -36 deg): the paper's Figure 14 case does not
     # arise on this circle; docs/comparison.md reports it
     assert all(r.reached for r in results)
+    by_name = figure14_search(rmms_problem, p2, joint="joint1", samples=5)
+    assert [r.error_at_target for r in by_name] == [
+        r.error_at_target for r in figure14_search(rmms_problem, p2, joint=0, samples=5)
+    ]

@@ -331,6 +331,109 @@ def test_executor_velocity_over_one_step_is_the_planner_step(dt: float) -> None:
     assert damped.any() and (~damped).any()
 
 
+# --- a null-space drive ---------------------------------------------------------------------
+def eq8_step(
+    robot: ftp.Robot,
+    task: ftp.Task,
+    law: DampedLeastSquares,
+    q: np.ndarray,
+    z: np.ndarray,
+    locked: int | None,
+    period: float,
+) -> np.ndarray:
+    """One period of eq. (8) for one posture, written from the formula with Pinocchio.
+
+    theta' = theta + T [J* (p_dot + alpha (p - x)) + beta (I - J* J) z], J* the damped
+    inverse of J with the locked column zeroed, and no null-space term while locked.
+    """
+    jac = robot.task_jacobian(q)
+    if locked is not None:
+        jac[:, locked] = 0.0
+    sigma = np.linalg.svd(jac, compute_uv=False)[-1]
+    eps = law.threshold
+    lam2 = law.damping**2 * (1.0 - (sigma / eps) ** 2) if sigma < eps else 0.0
+    inverse = jac.T @ np.linalg.inv(jac @ jac.T + lam2 * np.eye(len(jac)))
+    p0, p1 = task.path.position(0.0), task.path.position(period)
+    error = p0 - robot.tip_position_world(q)
+    qdot = inverse @ ((p1 - p0) / period + law.gain * error)
+    if locked is None:
+        qdot = qdot + law.nullspace_gain * (np.eye(robot.n) - inverse @ jac) @ z
+    else:
+        qdot[locked] = 0.0
+    return q + period * qdot
+
+
+def test_executor_with_a_drive_is_one_step_of_eq8(
+    rmms_task: ftp.Task,
+    rmms_robot: ftp.Robot,
+    rmms_law: DampedLeastSquares,
+    rmms_problem: PlanningProblem,
+) -> None:
+    rng = np.random.default_rng(21)
+    near = np.deg2rad([-29.3, 56.8, -8.6, 11.6]) + rng.normal(scale=0.2, size=(5, 4))
+    start, _ = ftp.preimage.project(rmms_problem.kmap, near, rmms_problem.targets[0])
+    start = start + rng.normal(scale=1e-3, size=start.shape)  # off the path a little
+
+    def drive(q: np.ndarray) -> np.ndarray:
+        return np.sin(2.0 * q) + np.array([0.3, -0.2, 0.1, 0.5])
+
+    law = replace(rmms_law, nullspace_gain=3.0)
+    executor = Executor(rmms_robot, rmms_task.path, law, 150.0, check_collisions=False)
+    failures: list[Failure | None] = [None, None, Failure(1, 0.0), Failure(3, 0.0), None]
+    period = executor.period
+    run = executor.run(None, failures, duration=period, start=start, drive=drive)
+    assert run.postures.shape == (5, 2, 4)
+    z = drive(start)
+    for b, failure in enumerate(failures):
+        joint = None if failure is None else int(failure.joint)
+        expected = eq8_step(rmms_robot, rmms_task, law, start[b], z[b], joint, period)
+        np.testing.assert_allclose(run.postures[b, 1], expected, rtol=0, atol=1e-12)
+    # the drive moved the free runs, in the null space only (to first order)
+    still = executor.run(None, failures, duration=period, start=start)
+    moved = np.abs(run.postures[:, 1] - still.postures[:, 1]).max(axis=1)
+    assert np.all(moved[[0, 1, 4]] > 1e-4) and np.all(moved[[2, 3]] == 0.0)
+
+
+def test_executor_without_a_reference_needs_a_start(
+    rmms_task: ftp.Task, rmms_robot: ftp.Robot, rmms_law: DampedLeastSquares
+) -> None:
+    executor = Executor(rmms_robot, rmms_task.path, rmms_law, 50.0, check_collisions=False)
+    with pytest.raises(ftp.FtpError, match="start posture"):
+        executor.run(None, [None], duration=0.1)
+
+
+def test_drive_of_the_wrong_shape_is_refused(
+    rmms_task: ftp.Task, rmms_robot: ftp.Robot, rmms_law: DampedLeastSquares
+) -> None:
+    executor = Executor(rmms_robot, rmms_task.path, rmms_law, 50.0, check_collisions=False)
+    with pytest.raises(ftp.ShapeError, match="drive"):
+        executor.run(None, start=np.zeros(4), duration=0.1, drive=lambda q: q[:, :3])
+
+
+def test_failure_by_name_is_the_failure_by_index(
+    rmms_task: ftp.Task,
+    rmms_robot: ftp.Robot,
+    rmms_law: DampedLeastSquares,
+    rmms_reference: JointReference,
+    rmms_plan: ftp.Plan,
+) -> None:
+    assert rmms_robot.joint_names == ["joint1", "joint2", "joint3", "joint4"]
+    executor = Executor(rmms_robot, rmms_task.path, rmms_law, 150.0, check_collisions=False)
+    by_index = executor.run(rmms_reference, [Failure(2, 1.0), Failure(0, 0.5, 2.0)], duration=3.0)
+    by_name = executor.run(
+        rmms_reference, [Failure("joint3", 1.0), Failure("joint1", 0.5, 2.0)], duration=3.0
+    )
+    np.testing.assert_array_equal(by_name.postures, by_index.postures)
+    np.testing.assert_array_equal(by_name.locked, by_index.locked)
+    assert by_name.locked[0, -1, 2] and by_name.locked[1].any(axis=0)[0]
+    assert Failure("joint4", 1.0).resolved(rmms_robot.joint_names) == Failure(3, 1.0)
+    one = execute_failure(
+        rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure("joint2", 2.0)
+    )
+    two = execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure(1, 2.0))
+    np.testing.assert_array_equal(one.postures, two.postures)
+
+
 # --- bad input ------------------------------------------------------------------------------
 @pytest.mark.parametrize("rate", [0.0, -150.0])
 def test_executor_rejects_non_positive_rate(
@@ -366,14 +469,21 @@ def test_failure_joint_out_of_range(
     rmms_plan: ftp.Plan,
 ) -> None:
     executor = Executor(rmms_robot, rmms_task.path, rmms_law, 50.0, check_collisions=False)
-    with pytest.raises(ftp.FtpError, match="out of range"):
+    valid = r"valid: joint1, joint2, joint3, joint4 or 0\.\.3\)"
+    with pytest.raises(ftp.FtpError, match="out of range.*" + valid):
         executor.run(rmms_reference, [None, Failure(4, 1.0)], duration=0.1)
+    with pytest.raises(ftp.FtpError, match="unknown failure joint 'elbow'.*" + valid):
+        executor.run(rmms_reference, [None, Failure("elbow", 1.0)], duration=0.1)
     with pytest.raises(ftp.ShapeError):
         executor.run(rmms_reference, [None], duration=0.1, start=np.zeros(3))
-    with pytest.raises(ftp.FtpError, match="out of range"):
-        execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure(4, 1.0))
-    with pytest.raises(ftp.FtpError, match="out of range"):
-        execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure(-1, 1.0))
+    # the same rule and the same message in execute_failure (indices from 0, or names)
+    args = (rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory)
+    with pytest.raises(ftp.FtpError, match="failure joint 4 out of range.*" + valid):
+        execute_failure(*args, Failure(4, 1.0))
+    with pytest.raises(ftp.FtpError, match="failure joint -1 out of range.*" + valid):
+        execute_failure(*args, Failure(-1, 1.0))
+    with pytest.raises(ftp.FtpError, match="unknown failure joint 'Joint1'.*" + valid):
+        execute_failure(*args, Failure("Joint1", 1.0))
 
 
 @pytest.mark.parametrize("joint", [-1, -5])

@@ -19,9 +19,10 @@ import numpy as np
 import pytest
 
 import ftp
+from ftp.baselines import pseudo_inverse
 from ftp.cli import main
 from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
-from ftp.verification import Verification, pseudo_inverse_trajectory, verify, verify_trajectory
+from ftp.verification import Verification, verify, verify_trajectory
 
 ROOT = Path(__file__).resolve().parent.parent
 RMMS_TASK = ROOT / "tasks" / "rmms_circle.toml"
@@ -69,7 +70,7 @@ def pinv_start(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def pinv_trajectory(rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_start: np.ndarray) -> np.ndarray:
-    return pseudo_inverse_trajectory(rmms_plan.problem, pinv_start, rmms_plan.times)
+    return pseudo_inverse(rmms_plan.problem, pinv_start, rmms_plan.times)
 
 
 @pytest.fixture(scope="module")

@@ -9,23 +9,64 @@ this cannot guarantee path following after a failure.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
+from ..control import Executor, Failure, JointReference, resolve_joint
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import compute_preimages
 from ..preimage import wrap
-from ..task import Task
-from ..verification import Event
-from .integrate import follow_path
+from ..verification import Event, _first_event
 
-__all__ = ["BoxCounterexample", "preimage_box", "bounding_box", "figure14_search"]
+__all__ = [
+    "BoxCounterexample",
+    "BoxTrajectory",
+    "PreimageBox",
+    "preimage_box",
+    "bounding_box",
+    "figure14_search",
+]
 
 
-def preimage_box(
-    problem: PlanningProblem, critical: list[int] | None = None
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+class PreimageBox(NamedTuple):
+    """The intersection of the preimages' joint-wise bounding boxes.
+
+    .. math::
+
+        [l, u] = \\bigcap_k [\\min \\Sigma_k, \\max \\Sigma_k]
+
+    over the critical steps k, with :math:`\\Sigma_k` the postures of the
+    preimage of :math:`p_k` within the joint limits (wrapped to
+    :math:`(-\\pi, \\pi]`).
+
+    Attributes:
+        lower: :math:`l` (n,) [rad]; above ``upper`` in some joint when the
+            boxes do not intersect.
+        upper: :math:`u` (n,) [rad].
+        first_postures: The first critical step's preimage postures within
+            the limits (K, n) [rad].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    first_postures: np.ndarray
+
+
+class BoxTrajectory(NamedTuple):
+    """The bounding-box method's trajectory.
+
+    Attributes:
+        trajectory: Postures (P, n) [rad] at the task's steps.
+        start: Its start posture (n,) [rad].
+    """
+
+    trajectory: np.ndarray
+    start: np.ndarray
+
+
+def preimage_box(problem: PlanningProblem, critical: list[int] | None = None) -> PreimageBox:
     """The intersection of the preimages' bounding boxes, and the first preimage.
 
     Args:
@@ -34,11 +75,12 @@ def preimage_box(
             steps by default).
 
     Returns:
-        ``(lower (n,), upper (n,), first preimage postures within limits (K, n))``
-        [rad]; lower > upper in some joint when the boxes do not intersect.
+        The :class:`PreimageBox`; an empty box (lower = +inf, upper = -inf)
+        when some critical preimage has no posture within the limits.
     """
-    lower = np.full(problem.robot.n, -np.inf)
-    upper = np.full(problem.robot.n, np.inf)
+    n = problem.robot.n
+    lower = np.full(n, -np.inf)
+    upper = np.full(n, np.inf)
     first = None
     preimages = compute_preimages(problem)
     for k in range(len(preimages)) if critical is None else critical:
@@ -47,23 +89,33 @@ def preimage_box(
         if k == (0 if critical is None else critical[0]):
             first = inside
         if len(inside) == 0:
-            return np.full(problem.robot.n, np.inf), np.full(problem.robot.n, -np.inf), inside
+            return PreimageBox(np.full(n, np.inf), np.full(n, -np.inf), inside)
         lower = np.maximum(lower, inside.min(axis=0))
         upper = np.minimum(upper, inside.max(axis=0))
     assert first is not None
-    return lower, upper, first
+    return PreimageBox(lower, upper, first)
 
 
-def bounding_box(task: Task, gain: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+def bounding_box(problem: PlanningProblem, gain: float = 5.0) -> BoxTrajectory:
     """The trajectory of the bounding-box method, and its start posture.
 
     The start is the first preimage's posture inside the box nearest its
-    centre (or nearest the box when none is inside).
+    centre c (or nearest the box when none is inside). The executor then runs
+    eq. (8) with the null-space drive toward c, scaled by the box's
+    half-widths h:
+
+    .. math::
+
+        z_i(\\theta) = (c_i - \\operatorname{wrap}(\\theta_i)) / h_i^2,
+        \\qquad \\beta = \\text{gain}.
+
+    Args:
+        problem: The task and its robot.
+        gain: Null-space gain :math:`\\beta` [1/s rad^2].
 
     Returns:
-        ``(postures (P, n) [rad], start (n,) [rad])``.
+        The :class:`BoxTrajectory`.
     """
-    problem = PlanningProblem.from_task(task)
     lower, upper, first = preimage_box(problem)
     centre = (lower + upper) / 2
     half = np.maximum((upper - lower) / 2, 1e-3)
@@ -74,7 +126,13 @@ def bounding_box(task: Task, gain: float = 5.0) -> tuple[np.ndarray, np.ndarray]
     def drive(q: np.ndarray) -> np.ndarray:
         return np.asarray((centre - wrap(q)) / half**2)
 
-    return follow_path(task, start, drive, gain), start
+    law = replace(problem.resolution, nullspace_gain=gain)
+    executor = Executor(
+        problem.robot, problem.path, law, problem.controller.rate_hz, check_collisions=False
+    )
+    run = executor.run(None, start=start, drive=drive)
+    trajectory = JointReference(run.times, run.postures[0]).at(problem.times)
+    return BoxTrajectory(trajectory, start)
 
 
 @dataclass(frozen=True)
@@ -97,9 +155,9 @@ class BoxCounterexample:
 
 
 def figure14_search(
-    task: Task,
+    problem: PlanningProblem,
     target: np.ndarray,
-    joint: int = 0,
+    joint: int | str = 0,
     samples: int = 200,
     all_points: bool = False,
 ) -> list[BoxCounterexample]:
@@ -107,15 +165,16 @@ def figure14_search(
 
     The paper's Figure 14: the posture at the path's first point lies inside
     the intersection of the preimages' bounding boxes, the joint locks there,
-    and the reduced arm follows the path (eq. 8) until the path reaches
-    ``target``. A start counts as a counterexample when it does not get there
-    within the position tolerance, or hits a limit, a collision or the
-    singularity margin on the way.
+    and the reduced arm follows the path (eq. 8, least norm while locked)
+    until the path reaches ``target``. A start counts as a counterexample
+    when it does not get there within the position tolerance, or hits a
+    limit, a collision or the singularity margin on the way.
 
     Args:
-        task: The task; its path's first point is p1.
+        problem: The task and its robot; the path's first point is p1.
         target: p2, a later point of the path.
-        joint: The joint that locks (0: joint 1, as in the paper).
+        joint: The joint that locks, by index from 0 or name (0: joint 1, as
+            in the paper).
         samples: Start postures to try at most.
         all_points: Boxes of every path step's preimage; by default only p1
             and p2 are the critical task points, as in the paper.
@@ -124,27 +183,22 @@ def figure14_search(
         One entry per start posture tried (up to ``samples``, spread along
         the part of the first preimage inside the box).
     """
-    from ..control import Executor, Failure, JointReference
-    from ..resolution import DampedLeastSquares
-    from ..verification import _first_event
-
-    problem = PlanningProblem.from_task(task)
-    times = np.linspace(0.0, task.duration, 2001)
-    t_target = float(times[np.argmin(np.linalg.norm(task.path.position(times) - target, axis=1))])
+    robot, path, controller = problem.robot, problem.path, problem.controller
+    index = resolve_joint(joint, robot.joint_names)
+    times = np.linspace(0.0, path.duration, 2001)
+    t_target = float(times[np.argmin(np.linalg.norm(path.position(times) - target, axis=1))])
     k_target = int(np.argmin(np.abs(problem.times - t_target)))
     lower, upper, first = preimage_box(problem, None if all_points else [0, k_target])
     inside = first[np.all((first >= lower) & (first <= upper), axis=1)]
     if len(inside) == 0:
         return []
     picks = inside[np.unique(np.linspace(0, len(inside) - 1, samples).astype(int))]
-    law = DampedLeastSquares.from_settings(task.settings, task.controller)
-    executor = Executor(problem.robot, task.path, law, task.controller.rate_hz)
-    still = JointReference(np.array([0.0, 1.0]), np.array([picks[0], picks[0]]))
-    run = executor.run(still, [Failure(joint, 0.0)] * len(picks), t_target, start=picks)
-    tol = task.controller.position_tolerance
+    executor = Executor(robot, path, problem.resolution, controller.rate_hz)
+    run = executor.run(None, [Failure(index, 0.0)] * len(picks), t_target, start=picks)
+    tol = controller.position_tolerance
     out = []
     for b, q in enumerate(picks):
-        event = _first_event(run, b, tol, task.settings.sigma_min, problem.robot.joint_names)
+        event = _first_event(run, b, tol, problem.settings.sigma_min, robot.joint_names)
         error = float(run.position_error[b, -1])
-        out.append(BoxCounterexample(q, float(q[joint]), event is None, error, event))
+        out.append(BoxCounterexample(q, float(q[index]), event is None, error, event))
     return out
