@@ -6,6 +6,7 @@ and 13 (the end-effector position error).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -80,7 +81,9 @@ def figure_tolerated(result: Verification) -> Figure:
     return fig
 
 
-def figure_failure_joints(run: Execution, reference: JointReference, failure: Failure) -> Figure:
+def figure_failure_joints(
+    run: Execution, reference: JointReference, failure: Failure, joint_names: Sequence[str]
+) -> Figure:
     """Figure 12: joint angles before and after a failure, and the planned ones."""
     n = run.postures.shape[2]
     fig, axes = plt.subplots(
@@ -92,18 +95,20 @@ def figure_failure_joints(run: Execution, reference: JointReference, failure: Fa
         ax.plot(run.times, np.rad2deg(planned[:, j]), "k:", lw=1.2, label="fault-tolerant plan")
         ax.plot(run.times, np.rad2deg(np.unwrap(run.postures[0, :, j])), lw=1.4, label="executed")
         ax.axvline(failure.time, color="r", lw=0.8)
-        ax.set_ylabel(f"theta{j + 1} [deg]")
+        ax.set_ylabel(f"{joint_names[j]} [deg]")
     axes_list[0].legend(fontsize=8)
     axes_list[-1].set_xlabel("t [s]")
-    fig.suptitle(f"joint {failure.joint + 1} fails at t = {failure.time:g} s ({run.rate_hz:g} Hz)")
+    name = joint_names[failure.resolved(joint_names).joint]
+    fig.suptitle(f"{name} fails at t = {failure.time:g} s ({run.rate_hz:g} Hz)")
     return fig
 
 
-def figure_failure_error(run: Execution, failure: Failure) -> Figure:
+def figure_failure_error(run: Execution, failure: Failure, joint_names: Sequence[str]) -> Figure:
     """Figure 13: end-effector position error before and after the failure."""
     fig, ax = plt.subplots(figsize=(7, 3), constrained_layout=True)
     ax.plot(run.times, run.position_error[0] * 1e3)
-    ax.axvline(failure.time, color="r", lw=0.8, label=f"joint {failure.joint + 1} fails")
+    name = joint_names[failure.resolved(joint_names).joint]
+    ax.axvline(failure.time, color="r", lw=0.8, label=f"{name} fails")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("position error [mm]")
     ax.set_title(
@@ -124,8 +129,11 @@ def verification_figures(
     }
     if showcase is not None and result.reference is not None:
         run, failure = showcase
-        files["failure_joints.png"] = _png(figure_failure_joints(run, result.reference, failure))
-        files["failure_error.png"] = _png(figure_failure_error(run, failure))
+        names = result.joint_names
+        files["failure_joints.png"] = _png(
+            figure_failure_joints(run, result.reference, failure, names)
+        )
+        files["failure_error.png"] = _png(figure_failure_error(run, failure, names))
     return files
 
 
