@@ -12,16 +12,15 @@ import csv
 import glob
 import io
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .exceptions import FtpError
 from .io import json_bytes, write_files
+from .progress import Progress
 
 __all__ = ["BatchRow", "expand_task_paths", "run_batch", "table_csv", "table_markdown"]
-
-Progress = Callable[[str, int, int], None]
 COLUMNS = (
     "task",
     "file",

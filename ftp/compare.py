@@ -20,11 +20,10 @@ import numpy as np
 from .baselines import bounding_box, kfm_ascent, pseudo_inverse
 from .planner import Plan, PlanningProblem, solve
 from .preimage import wrap
+from .progress import Progress
 from .verification import Verification, verify_trajectory
 
 __all__ = ["MethodResult", "compare", "comparison_csv", "comparison_markdown", "typical_start"]
-
-Progress = Callable[[str, int, int], None]
 
 
 @dataclass

@@ -6,14 +6,15 @@ from collections.abc import Callable
 
 from tqdm import tqdm
 
-__all__ = ["progress_bar"]
+__all__ = ["Progress", "progress_bar"]
+
+#: A progress callback: ``progress(phase, done, total)``.
+Progress = Callable[[str, int, int], None]
 
 _UNITS = {"verify": "tick"}
 
 
-def progress_bar(
-    enabled: bool = True,
-) -> tuple[Callable[[str, int, int], None], Callable[[], None]]:
+def progress_bar(enabled: bool = True) -> tuple[Progress, Callable[[], None]]:
     """A ``progress(phase, done, total)`` callback and a ``close()`` function."""
     bars: dict[str, tqdm] = {}
 

@@ -11,7 +11,7 @@ without any failure (the nominal run) is checked the same way.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -20,6 +20,7 @@ import numpy as np
 from .control import Execution, Executor, Failure, JointReference
 from .exceptions import FtpError, ShapeError
 from .planner.problem import PlanningProblem
+from .progress import Progress
 from .resolution import DampedLeastSquares
 from .settings import ControllerSettings
 
@@ -30,8 +31,6 @@ __all__ = [
     "verify",
     "verify_trajectory",
 ]
-
-Progress = Callable[[str, int, int], None]
 
 
 @dataclass(frozen=True)
