@@ -22,7 +22,7 @@ import numpy as np
 from .exceptions import FtpError
 from .io import csv_bytes, json_bytes, npz_bytes, write_files
 from .planner import Plan
-from .preimage import PreimageMesh
+from .preimage.base import stack_plan_arrays
 from .task import Task, parse_task
 
 __all__ = ["SavedPlan", "plan_arrays", "save_plan", "load_plan_arrays", "load_saved_plan"]
@@ -82,16 +82,9 @@ def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
         "edges": np.array(edges, dtype=int).reshape(-1, 3),
         "fault_tolerant": np.array(plan.fault_tolerant),
     }
-    meshes = [s.preimage for s in sets if isinstance(s.preimage, PreimageMesh)]
-    if meshes:  # r = 2: triangles, vertex indices within the stacked postures
-        arrays["triangles"] = np.vstack(
-            [m.triangles + off for m, off in zip(meshes, step_offsets[:-1])]
-        )
-        arrays["triangle_offsets"] = np.concatenate(
-            [[0], np.cumsum([len(m.triangles) for m in meshes])]
-        )
-    else:
-        arrays["alpha"] = np.concatenate([s.preimage.alpha for s in sets])  # type: ignore[union-attr]
+    # the preimages' own: alpha (r = 1), or triangles indexing the stacked
+    # postures and their triangle_offsets (r = 2)
+    arrays.update(stack_plan_arrays([s.preimage for s in sets], step_offsets))
     if plan.trajectory is not None:
         arrays["trajectory"] = plan.trajectory
     if plan.region_path is not None:

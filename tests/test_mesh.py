@@ -6,9 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import ftp
-from ftp.preimage import KinematicMap, find_preimage_mesh, wrap
+from ftp.preimage import KinematicMap, PreimageMesh, find_preimage_mesh, wrap
 
 ROOT = Path(__file__).resolve().parent.parent
 LINK = 0.75  # [m] robots/planar4r.urdf
@@ -79,20 +81,18 @@ def test_landing_value_interpolates_and_rejects_far_postures(kmap: KinematicMap)
     p = np.array([1.5, 0.5])
     mesh, _ = find_preimage_mesh(kmap, p, SPACING, np.random.default_rng(0), 32, SPACING)
     ones = np.ones(mesh.size)
-    value, landed = mesh.landing_value(ones, mesh.postures[:50] + 1e-4, SPACING)
+    value, landed = mesh.landing_value(ones, mesh.postures[:50] + 1e-4, 0, SPACING)
     assert np.allclose(value, 1.0) and landed.all()
     far = wrap(mesh.postures[:5] + np.pi / 2)
-    _, landed = mesh.landing_value(ones, far, SPACING)
+    _, landed = mesh.landing_value(ones, far, 0, SPACING)
     assert not landed.any()
 
 
 def test_region_margins_are_graph_distances_to_outside(kmap: KinematicMap) -> None:
-    from ftp.planner.regions import _mesh_regions
-
     p = np.array([1.5, 0.5])
     mesh, _ = find_preimage_mesh(kmap, p, SPACING, np.random.default_rng(0), 32, SPACING)
     acceptable = mesh.postures[:, 1] > 0.0  # theta2 > 0: one band of the surface
-    regions = _mesh_regions(0, mesh, acceptable)
+    regions = mesh.regions(acceptable)
     covered = np.concatenate([r.samples for r in regions])
     assert np.array_equal(np.sort(covered), np.flatnonzero(acceptable))
     for region in regions:
@@ -109,3 +109,55 @@ def test_planar4r_task_plans_and_verifies() -> None:
     assert plan.fault_tolerant and plan.check() == []
     result = ftp.verify(plan)
     assert result.all_tolerated
+
+
+def _grid_mesh(m: int = 6, h: float = 0.1) -> PreimageMesh:
+    """A flat m x m grid of spacing h in the (theta2, theta3) plane, split into triangles."""
+    u, v = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")
+    postures = np.column_stack([np.full(m * m, 0.3), h * u.ravel(), h * v.ravel(), np.zeros(m * m)])
+    ids = np.arange(m * m).reshape(m, m)
+    a, b = ids[:-1, :-1].ravel(), ids[1:, :-1].ravel()
+    c, d = ids[:-1, 1:].ravel(), ids[1:, 1:].ravel()
+    triangles = np.concatenate([np.column_stack([a, b, d]), np.column_stack([a, d, c])])
+    return PreimageMesh(postures, triangles, np.zeros((0, 2), dtype=int), slice_joint=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.floats(0.05, 0.95), st.floats(1e-4, 0.02))
+def test_mesh_location_names_the_edge_and_fraction(pick: int, frac: float, offset: float) -> None:
+    """A posture at fraction s along a grid edge (a, b), pushed off the plane of
+    the grid (along theta4), is located on that edge at s, at its offset."""
+    mesh = _grid_mesh()
+    a, b = mesh.edges[pick % len(mesh.edges)]
+    point = mesh.postures[a] + frac * (mesh.postures[b] - mesh.postures[a])
+    point[3] += offset
+    loc = mesh.locate(point[None])
+    assert loc.distance[0] == pytest.approx(offset, abs=1e-12)
+    assert {int(loc.a[0]), int(loc.b[0])} == {int(a), int(b)}
+    expected = frac if loc.a[0] == a else 1.0 - frac
+    assert loc.s[0] == pytest.approx(expected, abs=1e-9)
+    # the located point is no farther than the nearest vertex
+    assert loc.distance[0] <= mesh.nearest(point[None]).distance[0] + 1e-15
+
+
+def test_mesh_location_of_an_isolated_vertex_is_the_vertex() -> None:
+    mesh = PreimageMesh(
+        np.array([[0.0, 0.0, 0.0, 0.0], [1.0, 1.0, 1.0, 1.0]]),
+        np.zeros((0, 3), dtype=int),
+        np.zeros((0, 2), dtype=int),
+        slice_joint=0,
+    )
+    loc = mesh.locate(np.array([[0.1, 0.0, 0.0, 0.0]]))
+    assert (loc.a[0], loc.b[0], loc.s[0]) == (0, 0, 0.0)
+    assert loc.distance[0] == pytest.approx(0.1)
+
+
+def test_mesh_in_set_uses_the_nearest_vertex_within_a_spacing() -> None:
+    mesh = _grid_mesh()
+    member = np.zeros(mesh.size, dtype=bool)
+    member[7] = True
+    near = mesh.postures[7] + np.array([0.0, 0.02, 0.0, 0.0])
+    assert mesh.in_set(near[None], member, spacing=0.05)[0]
+    assert not mesh.in_set(near[None], member, spacing=0.01)[0]  # too far
+    member[7] = False
+    assert not mesh.in_set(near[None], member, spacing=0.05)[0]

@@ -9,9 +9,9 @@ import pytest
 
 import ftp
 from ftp.planner import PlanningProblem
-from ftp.planner.regions import _runs
 from ftp.planner.sweep import trace_alternate
 from ftp.preimage import wrap
+from ftp.preimage.polyline import _runs
 from ftp.resolution import DampedLeastSquares
 
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ftp.preimage import KinematicMap, continue_preimage, find_preimage, project, wrap
-from ftp.preimage.polyline import Preimage, resample
+from ftp.preimage.polyline import PreimagePolyline, resample
 
 SPACING = np.deg2rad(0.5)
 
@@ -50,7 +50,7 @@ def kmap(planar_robot):
     return KinematicMap(planar_robot.chain, planar_robot.space)
 
 
-def _check_against_closed_form(pre: Preimage, p: np.ndarray) -> None:
+def _check_against_closed_form(pre: PreimagePolyline, p: np.ndarray) -> None:
     exact = analytic_preimage(p)
     # every analytic point is within 1e-3 rad of the polyline ...
     _, _, _, dist = pre.locate(exact[::20])
@@ -111,7 +111,7 @@ def test_samples_lie_on_the_preimage(planar_task, kmap):
 def test_locate_finds_points_on_segments(frac, index):
     loop = np.column_stack([np.linspace(0, 2 * np.pi, 400, endpoint=False), np.zeros(400)])
     loop = np.column_stack([loop, np.sin(loop[:, 0])])
-    pre = Preimage.from_loops([wrap(loop)])
+    pre = PreimagePolyline.from_loops([wrap(loop)])
     i = index % pre.size
     j = pre.next_index[i]
     point = pre.postures[i] + frac * wrap(pre.postures[j] - pre.postures[i])
@@ -119,6 +119,48 @@ def test_locate_finds_points_on_segments(frac, index):
     assert dist[0] < 1e-9
     located = pre.postures[a[0]] + s[0] * wrap(pre.postures[b[0]] - pre.postures[a[0]])
     assert np.linalg.norm(wrap(located - point)) < 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.02, 0.98), st.integers(0, 10_000), st.floats(1e-4, 0.3))
+def test_location_names_the_segment_and_fraction(frac, index, offset):
+    """A posture at fraction s along segment (i, i + 1), pushed off the curve
+    perpendicular to it, is located on that segment at s, at its offset."""
+    n = 400
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    loop = np.column_stack([np.cos(t), np.sin(t), np.zeros(n)])  # unit circle, z = 0
+    pre = PreimagePolyline.from_loops([loop])
+    i = index % n
+    j = (i + 1) % n
+    point = pre.postures[i] + frac * (pre.postures[j] - pre.postures[i])
+    point = point + np.array([0.0, 0.0, offset])  # normal to the circle's plane
+    loc = pre.locate(point[None])
+    assert loc.distance[0] == pytest.approx(offset, abs=1e-12)
+    if loc.a[0] == i:
+        assert loc.b[0] == j and loc.s[0] == pytest.approx(frac, abs=1e-9)
+    else:  # the nearer sample is j: the same point as the segment (j, i) at 1 - s
+        assert (loc.a[0], loc.b[0]) == (j, i) and loc.s[0] == pytest.approx(1 - frac, abs=1e-9)
+    # reading a value that is linear along the curve returns the fraction
+    values = np.zeros(n)
+    values[j] = 1.0
+    landing = pre.landing_value(values, point[None], joint=2, spacing=1.0)
+    assert landing.value[0] == pytest.approx(frac, abs=1e-9) and landing.landed[0]
+    # snap picks the nearer end
+    assert pre.snap(point[None]).sample[0] == (i if frac < 0.5 else j)
+
+
+def test_in_set_needs_both_segment_ends():
+    t = np.linspace(0, 2 * np.pi, 100, endpoint=False)
+    pre = PreimagePolyline.from_loops([np.column_stack([np.cos(t), np.sin(t), np.zeros(100)])])
+    middle = 0.5 * (pre.postures[10] + pre.postures[11])
+    middle *= 1.0 / np.linalg.norm(middle[:2])  # on the circle, off the chord by ~5e-4
+    chord = 0.5 * (pre.postures[10] + pre.postures[11])  # on the polyline
+    member = np.zeros(100, dtype=bool)
+    member[[10, 11]] = True
+    assert pre.in_set(chord[None], member, spacing=1.0)[0]
+    assert not pre.in_set(middle[None], member, spacing=1.0)[0]  # 1e-6 tolerance
+    member[11] = False
+    assert not pre.in_set(chord[None], member, spacing=1.0)[0]
 
 
 def test_resample_keeps_first_vertex_and_spacing():

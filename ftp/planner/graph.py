@@ -126,7 +126,7 @@ def diagnose(
     tolerant_counts: np.ndarray,
     joint_names: list[str],
     times: np.ndarray,
-    exclusive_counts: np.ndarray | None = None,
+    exclusive_counts: np.ndarray,
 ) -> Blocking:
     """Explain a failed search: which joints and which steps empty A.
 
@@ -174,7 +174,7 @@ def diagnose(
             f"from the start, region sequences reach step {reach} "
             f"(t = {times[max(reach, 0)]:.2f} s) and no further."
         )
-        if exclusive_counts is not None and reach >= 0:
+        if reach >= 0:
             text, blocking = _pinch(reach, acceptable_counts, exclusive_counts, joint_names, times)
             lines.append(text)
     return Blocking(empty, joints_empty, blocking, reach, "\n".join(lines))

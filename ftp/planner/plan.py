@@ -10,7 +10,7 @@ from typing import Any
 import networkx as nx
 import numpy as np
 
-from ..preimage import PreimageMesh, wrap
+from ..preimage import wrap
 from ..settings import PlannerSettings
 from ..task import Task
 from .graph import Blocking, build_graph, diagnose, search
@@ -92,15 +92,9 @@ class Plan:
         for before, after in zip(self.region_path[:-1], self.region_path[1:]):
             if not self.graph.has_edge(before, after):
                 problems.append(f"regions {before} and {after} are not linked")
+        spacing = float(np.deg2rad(self.settings.spacing_deg))
         for k, sets in enumerate(self.sets):
-            acc = sets.acceptable
-            if isinstance(sets.preimage, PreimageMesh):  # smoothed: near an acceptable vertex
-                dist, idx = sets.preimage.nearest(wrap(traj[k : k + 1]))
-                inside = dist[0] < np.deg2rad(self.settings.spacing_deg) and bool(acc[idx[0]])
-            else:
-                a, b, s, dist = sets.preimage.locate(wrap(traj[k : k + 1]))
-                inside = dist[0] <= 1e-6 and bool(acc[a[0]] and acc[b[0]])
-            if not inside:
+            if not sets.preimage.in_set(wrap(traj[k : k + 1]), sets.acceptable, spacing)[0]:
                 problems.append(f"step {k}: posture not in A")
         if problem is not None:
             for k in range(len(traj)):
@@ -203,7 +197,7 @@ def solve(
             float(np.deg2rad(problem.settings.margin_deg)),
             problem.settings.smoothness,
         )
-        if isinstance(sets[0].preimage, PreimageMesh):
+        if sets[0].preimage.needs_smoothing:
             trajectory = smooth_on_mesh(problem, trajectory, sets)
     timings["trajectory"] = time.perf_counter() - clock
     return Plan(

@@ -12,9 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.sparse.csgraph import connected_components
 
-from ..preimage import AnyPreimage, PreimageMesh, project
+from ..preimage import Preimage, project
 from .problem import PlanningProblem
 from .sweep import StepSets
 
@@ -58,49 +57,15 @@ class Region:
         return np.minimum(np.minimum(u + 1, self.size - u) * spacing, cap)
 
 
-def _runs(mask: np.ndarray, closed: bool) -> list[tuple[np.ndarray, bool]]:
-    """Maximal runs of True in a (circular when ``closed``) boolean array."""
-    size = len(mask)
-    if mask.all():
-        return [(np.arange(size), closed)]
-    if not mask.any():
-        return []
-    shift = int(np.flatnonzero(~mask)[0]) if closed else 0
-    rolled = np.roll(mask, -shift)
-    padded = np.concatenate([[False], rolled, [False]]).astype(int)
-    edges = np.flatnonzero(np.diff(padded))
-    return [((np.arange(a, b) + shift) % size, False) for a, b in zip(edges[::2], edges[1::2])]
-
-
-def _mesh_regions(step: int, mesh: PreimageMesh, acceptable: np.ndarray) -> list[Region]:
-    """Connected sets of acceptable vertices of a mesh, with boundary distances."""
-    inside = np.flatnonzero(acceptable)
-    if len(inside) == 0:
-        return []
-    sub_graph = mesh.graph[inside][:, inside]
-    count, labels = connected_components(sub_graph, directed=False)
-    distance = mesh.distance_to(~acceptable)
-    regions = []
-    for label in range(count):
-        samples = inside[labels == label]
-        component = int(mesh.component_of[samples[0]])
-        whole = bool(np.all(acceptable[mesh.component_of == component]))
-        regions.append(Region(step, label, component, samples, whole, distance[samples]))
-    return regions
-
-
 def find_regions(step: int, sets: StepSets) -> list[Region]:
-    """Group the acceptable samples of one step into regions."""
-    pre = sets.preimage
-    acceptable = sets.acceptable
-    if isinstance(pre, PreimageMesh):
-        return _mesh_regions(step, pre, acceptable)
-    regions: list[Region] = []
-    for c in range(pre.n_components):
-        lo, hi = pre.offsets[c], pre.offsets[c + 1]
-        for local, whole in _runs(acceptable[lo:hi], bool(pre.closed[c])):
-            regions.append(Region(step, len(regions), c, local + lo, whole))
-    return regions
+    """Group the acceptable samples of one step into regions, numbered in order.
+
+    The connected sets are the preimage's own
+    (:meth:`~ftp.preimage.Preimage.regions`): runs along a polyline, connected
+    vertex sets on a mesh.
+    """
+    parts = sets.preimage.regions(sets.acceptable)
+    return [Region(step, i, *part) for i, part in enumerate(parts)]
 
 
 def region_labels(size: int, regions: list[Region]) -> np.ndarray:
@@ -115,7 +80,7 @@ def link_regions(
     problem: PlanningProblem,
     k: int,
     regions_k: list[Region],
-    preimage_next: AnyPreimage,
+    preimage_next: Preimage,
     labels_next: np.ndarray,
     postures_k: np.ndarray,
 ) -> dict[tuple[int, int], int]:
@@ -129,11 +94,7 @@ def link_regions(
     samples = np.concatenate([r.samples for r in regions_k])
     owner = np.concatenate([np.full(r.size, r.index) for r in regions_k])
     moved, ok = project(problem.kmap, postures_k[samples], problem.targets[k + 1], iterations=6)
-    if isinstance(preimage_next, PreimageMesh):
-        dist, landing = preimage_next.nearest(moved)
-    else:
-        a, b, s, dist = preimage_next.locate(moved)
-        landing = np.where(s < 0.5, a, b)
+    dist, landing = preimage_next.snap(moved)
     target_region = labels_next[landing]
     good = ok & (dist < 2.0 * problem.spacing) & (target_region >= 0)
     links: dict[tuple[int, int], int] = {}

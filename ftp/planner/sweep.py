@@ -9,32 +9,35 @@ singularities and lands on :math:`\\Sigma(p_{k+1})` in :math:`F_j^{t_{k+1}}`
 (paper eq. 5). Membership is kept as a value in [0, 1] per sample and read at
 the landing posture by linear interpolation along the polyline segment it lies
 on, so the landing point is never snapped to a sample (which would let the
-locked angle drift) and verdicts converge as the sampling is refined. A sample
-is tolerant when its value is at least 1/2.
+locked angle drift) and verdicts converge as the sampling is refined; on a
+mesh (r = 2), by inverse-distance weights over the nearest vertices
+(:meth:`~ftp.preimage.Preimage.landing_value`). A sample is tolerant when its
+value is at least 1/2.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from ..exceptions import UnreachablePath
 from ..preimage import (
-    AnyPreimage,
     Preimage,
-    PreimageMesh,
+    PreimagePolyline,
     continue_preimage,
     find_preimage,
     find_preimage_mesh,
-    wrap,
 )
 from ..resolution import smallest_singular_values
 from .problem import PlanningProblem
 
 __all__ = [
     "StepSets",
+    "SweepResult",
+    "AlternateEnds",
     "compute_preimages",
     "sweep_tolerant_sets",
     "feasibility",
@@ -57,7 +60,7 @@ class StepSets:
         tolerance: Membership value of :math:`F_j` (n, N) in [0, 1].
     """
 
-    preimage: AnyPreimage
+    preimage: Preimage
     in_s: np.ndarray
     tolerance: np.ndarray
 
@@ -81,9 +84,35 @@ class StepSets:
         return np.asarray(np.where(self.acceptable, 0, np.where(~self.in_s.all(axis=0), 3, some)))
 
 
+class SweepResult(NamedTuple):
+    """Result of :func:`sweep_tolerant_sets`.
+
+    Attributes:
+        sets: The sets of every step, in path order.
+        alternate_steps: Alternate-trajectory steps evaluated (posture, joint,
+            path step).
+    """
+
+    sets: list[StepSets]
+    alternate_steps: int
+
+
+class AlternateEnds(NamedTuple):
+    """Result of :func:`trace_alternate`.
+
+    Attributes:
+        postures: End postures (K, n) [rad] at :math:`t_{k+1}` (not wrapped).
+        ok: Whether limits and the singularity margin held at every sub-step
+            and the end posture reached the path point to 1e-6 (K,).
+    """
+
+    postures: np.ndarray
+    ok: np.ndarray
+
+
 def compute_preimages(
     problem: PlanningProblem, progress: Progress | None = None
-) -> list[AnyPreimage]:
+) -> list[Preimage]:
     """:math:`\\Sigma(p_k)` for every path point, by continuation along the path.
 
     Polylines for r = 1, meshes (:class:`~ftp.preimage.PreimageMesh`) for r = 2.
@@ -97,36 +126,31 @@ def compute_preimages(
     rng = np.random.default_rng(settings.seed)
     spacing = problem.spacing
     trace_step = float(np.deg2rad(settings.trace_step_deg))
-    result: list[AnyPreimage] = []
+    result: list[Preimage] = []
+    previous: PreimagePolyline | None = None
     for k, target in enumerate(problem.targets):
         pre = None
-        if result:
-            assert isinstance(result[-1], Preimage)
-            pre = continue_preimage(result[-1], problem.kmap, target, spacing, rng)
+        if previous is not None:
+            pre = continue_preimage(previous, problem.kmap, target, spacing, rng)
         if pre is None:
             pre = find_preimage(
-                problem.kmap,
-                target,
-                spacing,
-                rng,
-                settings.seeds,
-                trace_step,
-                reference=result[-1] if result else None,  # type: ignore[arg-type]
+                problem.kmap, target, spacing, rng, settings.seeds, trace_step, reference=previous
             )
         if pre is None:
             raise UnreachablePath(problem.task.file, problem.times[k], target)
         result.append(pre)
+        previous = pre
         if progress:
             progress("preimages", k + 1, problem.steps)
     return result
 
 
-def _compute_meshes(problem: PlanningProblem, progress: Progress | None) -> list[AnyPreimage]:
+def _compute_meshes(problem: PlanningProblem, progress: Progress | None) -> list[Preimage]:
     """Meshes of :math:`\\Sigma(p_k)` for r = 2, each slice continued along the path."""
     settings = problem.settings
     rng = np.random.default_rng(settings.seed)
     trace_step = float(np.deg2rad(settings.trace_step_deg))
-    result: list[AnyPreimage] = []
+    result: list[Preimage] = []
     slices = None
     for k, target in enumerate(problem.targets):
         mesh, slices = find_preimage_mesh(
@@ -158,7 +182,7 @@ def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarr
 
 def trace_alternate(
     problem: PlanningProblem, postures: np.ndarray, locked: np.ndarray, k: int
-) -> tuple[np.ndarray, np.ndarray]:
+) -> AlternateEnds:
     """Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
 
     Runs the redundancy-resolution law with the locked joints' columns zeroed,
@@ -176,8 +200,9 @@ def trace_alternate(
         k: Path step.
 
     Returns:
-        ``(end postures (K, n), ok (K,))``: ok when limits and the singularity
-        margin held at every sub-step and the end posture reached the path.
+        The :class:`AlternateEnds` ``(postures (K, n), ok (K,))``: ok when
+        limits and the singularity margin held at every sub-step and the end
+        posture reached the path.
     """
     settings = problem.settings
     robot = problem.robot
@@ -199,36 +224,15 @@ def trace_alternate(
         ok &= robot.within_limits(q)
     err, _ = problem.kmap.error_and_jacobian(q, problem.targets[k + 1], jacobian=False)
     ok &= np.linalg.norm(err, axis=1) < 1e-6
-    return q, ok
-
-
-def _landing_value(
-    preimage: AnyPreimage, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Membership value at the landing postures of alternate trajectories.
-
-    The landing point is located on its polyline segment and the value
-    interpolated there. It counts as landed only when it is within two
-    spacings of the polyline and the located point keeps the locked angle
-    (to a quarter spacing): a lookup that slid to a nearby part of the curve
-    with another locked angle is rejected rather than trusted.
-    """
-    if isinstance(preimage, PreimageMesh):
-        return preimage.landing_value(values, ends, spacing)
-    a, b, s, dist = preimage.locate(ends)
-    qa, qb = preimage.postures[a, joint], preimage.postures[b, joint]
-    located = qa + s * wrap(qb - qa)
-    keeps_angle = np.abs(wrap(located - ends[:, joint])) < 0.25 * spacing
-    value = (1.0 - s) * values[a] + s * values[b]
-    return value, (dist < 2.0 * spacing) & keeps_angle
+    return AlternateEnds(q, ok)
 
 
 def sweep_tolerant_sets(
     problem: PlanningProblem,
-    preimages: list[AnyPreimage],
+    preimages: list[Preimage],
     progress: Progress | None = None,
     on_step: StepCallback | None = None,
-) -> tuple[list[StepSets], int]:
+) -> SweepResult:
     r"""Backward sweep of Part 1.
 
     Args:
@@ -239,7 +243,8 @@ def sweep_tolerant_sets(
             (a viewer streams the sets from it).
 
     Returns:
-        ``(sets per step, number of alternate-trajectory steps evaluated)``.
+        The :class:`SweepResult` ``(sets per step, alternate-trajectory steps
+        evaluated)``.
     """
     n = problem.robot.n
     last = problem.steps - 1
@@ -263,8 +268,8 @@ def sweep_tolerant_sets(
             nxt_pre = preimages[k + 1]
             for j in range(n):
                 block = slice(j * count, (j + 1) * count)
-                value[block], landed[block] = _landing_value(
-                    nxt_pre, nxt.tolerance[j], ends[block], j, problem.spacing
+                value[block], landed[block] = nxt_pre.landing_value(
+                    nxt.tolerance[j], ends[block], j, problem.spacing
                 )
             landed &= ok
             tolerance = in_s * np.where(landed, value, 0.0).reshape(n, count)
@@ -274,4 +279,4 @@ def sweep_tolerant_sets(
             on_step(k, swept)
         if progress:
             progress("tolerant sets", last - k + 1, problem.steps)
-    return [s for s in sets if s is not None], evaluated
+    return SweepResult([s for s in sets if s is not None], evaluated)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..preimage import PreimageMesh, project, wrap
+from ..preimage import project, wrap
 from .problem import PlanningProblem
 from .regions import Region
 from .sweep import StepSets, feasibility
@@ -103,9 +103,7 @@ def smooth_on_mesh(
         target[1:-1] = 0.5 * q[1:-1] + 0.25 * (q[:-2] + q[2:])
         for k in range(1, len(q) - 1):
             moved, ok = project(problem.kmap, target[k : k + 1], problem.targets[k])
-            mesh = sets[k].preimage
-            assert isinstance(mesh, PreimageMesh)
-            dist, idx = mesh.nearest(wrap(moved), k=4)
+            dist, idx = sets[k].preimage.nearest(wrap(moved), k=4)
             inside = bool(np.all(sets[k].acceptable[idx[0]]))  # not at A's edge
             if ok[0] and dist[0, 0] < problem.spacing and inside:
                 if feasibility(problem, moved, problem.targets[k]).all():  # and in S itself

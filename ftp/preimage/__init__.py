@@ -1,17 +1,41 @@
-"""Preimages of path points: self-motion manifolds with their topology."""
+"""Preimages of path points: self-motion manifolds with their topology.
 
-from .mesh import PreimageMesh, find_preimage_mesh
-from .polyline import Preimage, wrap
-from .tracing import KinematicMap, continue_preimage, find_preimage, project
+Every preimage implements :class:`Preimage` (module :mod:`ftp.preimage.base`):
+polylines (:class:`PreimagePolyline`) for r = 1, triangle meshes
+(:class:`PreimageMesh`) for r = 2.
+"""
 
-AnyPreimage = Preimage | PreimageMesh
+from .base import Landing, Location, Nearest, Preimage, RegionSamples
+from .mesh import PreimageMesh, SlicedMesh, find_preimage_mesh
+from .polyline import PreimagePolyline, wrap
+from .tracing import (
+    ErrorJacobian,
+    ForwardMap,
+    KinematicMap,
+    Projection,
+    continue_preimage,
+    find_preimage,
+    project,
+)
+
+#: Former name of the union of the preimage kinds; now the base class.
+AnyPreimage = Preimage
 
 __all__ = [
     "Preimage",
+    "PreimagePolyline",
     "PreimageMesh",
     "AnyPreimage",
+    "Location",
+    "Nearest",
+    "Landing",
+    "RegionSamples",
+    "SlicedMesh",
     "find_preimage_mesh",
+    "ErrorJacobian",
+    "ForwardMap",
     "KinematicMap",
+    "Projection",
     "wrap",
     "project",
     "find_preimage",

@@ -1,7 +1,7 @@
 """Preimages for redundancy two: triangulated 2-manifolds built from slices.
 
 Fixing one joint i at a value c leaves an arm of redundancy one, whose
-preimage of p is a set of closed loops (:class:`~ftp.preimage.Preimage`).
+preimage of p is a set of closed loops (:class:`~ftp.preimage.PreimagePolyline`).
 :math:`\\Sigma(p)` is the union over c of these slices. Slices at S values of c
 around the circle are traced (each continued from its neighbour, or from the
 same slice at the previous path point), and the loops of consecutive slices
@@ -22,23 +22,25 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
-from .polyline import TWO_PI, Preimage, _box, wrap
-from .tracing import KinematicMap, continue_preimage, find_preimage
+from .base import TWO_PI, Landing, Location, Nearest, Preimage, RegionSamples, _box
+from .polyline import PreimagePolyline, segment_point, wrap
+from .tracing import ErrorJacobian, ForwardMap, continue_preimage, find_preimage
 
-__all__ = ["FixedJointMap", "PreimageMesh", "slice_values", "find_preimage_mesh"]
+__all__ = ["FixedJointMap", "PreimageMesh", "SlicedMesh", "slice_values", "find_preimage_mesh"]
 
 
 @dataclass(frozen=True)
 class FixedJointMap:
     """The forward map of an arm with one joint held at a value (n - 1 joints)."""
 
-    kmap: KinematicMap
+    kmap: ForwardMap
     joint: int
     value: float
 
@@ -54,10 +56,10 @@ class FixedJointMap:
 
     def error_and_jacobian(
         self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> ErrorJacobian:
         """Task error (N, m) and the Jacobian of the free joints (N, m, n - 1)."""
         err, jac = self.kmap.error_and_jacobian(self.full(q_batch), target, jacobian)
-        return err, np.delete(jac, self.joint, axis=2) if jacobian else jac
+        return ErrorJacobian(err, np.delete(jac, self.joint, axis=2) if jacobian else jac)
 
 
 def slice_values(spacing: float) -> np.ndarray:
@@ -67,7 +69,7 @@ def slice_values(spacing: float) -> np.ndarray:
 
 
 @dataclass
-class PreimageMesh:
+class PreimageMesh(Preimage):
     """A triangulated :math:`\\Sigma(p)` for r = 2.
 
     Attributes:
@@ -75,22 +77,25 @@ class PreimageMesh:
         triangles: Vertex indices (T, 3).
         loop_edges: Edges (E, 2) along the slices' loops, and bridge edges
             where loops split or merge between slices (see :func:`_stitch`).
-        slice_of: Slice index of each vertex (N,).
         slice_joint: The joint held fixed in each slice.
-        slices: The slice values (S,) [rad].
     """
 
     postures: np.ndarray
     triangles: np.ndarray
     loop_edges: np.ndarray
-    slice_of: np.ndarray
     slice_joint: int
-    slices: np.ndarray
+
+    plan_array_counts: ClassVar[dict[str, str]] = {"triangles": "triangle_offsets"}
 
     @property
-    def size(self) -> int:
-        """Number of vertices."""
-        return len(self.postures)
+    def parameter(self) -> None:
+        """``None``: a surface has no single preimage parameter."""
+        return None
+
+    @property
+    def needs_smoothing(self) -> bool:
+        """``True``: picks from the vertices step in the sliced joint."""
+        return True
 
     @cached_property
     def edges(self) -> np.ndarray:
@@ -124,32 +129,94 @@ class PreimageMesh:
         """Number of connected components."""
         return int(self.component_of.max()) + 1 if self.size else 0
 
-    @cached_property
-    def _tree(self) -> cKDTree:
-        return cKDTree(_box(self.postures), boxsize=TWO_PI)
+    def locate(self, q_batch: np.ndarray) -> Location:
+        """Closest point on the mesh edges at the nearest vertex.
 
-    def nearest(self, q_batch: np.ndarray, k: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest vertices on the torus: (distances [rad], indices)."""
-        dist, idx = self._tree.query(_box(np.atleast_2d(q_batch)), k=k)
-        return np.asarray(dist), np.asarray(idx)
+        Of the edges (triangle sides, loop and bridge edges) incident to the
+        vertex ``a`` nearest to each posture, the one with the closest point
+        is taken (the first in the graph's order on a tie); a vertex without
+        edges gives ``b = a``, ``s = 0``. Triangle interiors are not searched:
+        on a mesh of spacing h a point inside a triangle is at most about
+        h / 2 from its edges.
 
-    def landing_value(
-        self, values: np.ndarray, ends: np.ndarray, spacing: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """A membership value interpolated at postures near the mesh.
-
-        Inverse-distance weights over the three nearest vertices. A posture
-        counts as landed when its nearest vertex is within two spacings.
+        Args:
+            q_batch: Postures (K, n) [rad].
 
         Returns:
-            ``(values (K,), landed (K,))``.
+            The :class:`~ftp.preimage.Location`, each field (K,).
+        """
+        q_batch = np.atleast_2d(np.asarray(q_batch, dtype=float))
+        a = np.atleast_1d(self.nearest(q_batch).sample)
+        graph = self.graph
+        counts = np.diff(graph.indptr)[a]
+        rows = np.repeat(np.arange(len(a)), counts)
+        first = np.repeat(graph.indptr[a] - np.cumsum(counts) + counts, counts)
+        b_all = graph.indices[first + np.arange(len(rows))]
+        s_all, d_all = segment_point(q_batch[rows], self.postures[a[rows]], self.postures[b_all])
+        b = a.copy()
+        s = np.zeros(len(a))
+        dist = np.linalg.norm(wrap(q_batch - self.postures[a]), axis=1)
+        if len(rows):
+            order = np.lexsort((d_all, rows))  # by posture, then distance (stable)
+            head = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+            b[rows[head]], s[rows[head]], dist[rows[head]] = b_all[head], s_all[head], d_all[head]
+        return Location(a, b, s, dist)
+
+    def landing_value(
+        self, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
+    ) -> Landing:
+        """A membership value interpolated at postures near the mesh.
+
+        Inverse-distance weights :math:`w_i = 1 / d_i` over the three nearest
+        vertices, :math:`\\sum_i w_i v_i / \\sum_i w_i`. A posture counts as
+        landed when its nearest vertex is within two spacings. The locked
+        ``joint`` is not checked: the reduced arm is still redundant and
+        moves on its own self-motion.
         """
         k = min(3, self.size)
         dist, idx = self.nearest(ends, k=k)
         dist, idx = dist.reshape(len(ends), k), idx.reshape(len(ends), k)
         weights = 1.0 / np.maximum(dist, 1e-9)
         value = np.sum(weights * values[idx], axis=1) / np.sum(weights, axis=1)
-        return value, dist[:, 0] < 2.0 * spacing
+        return Landing(value, dist[:, 0] < 2.0 * spacing)
+
+    def snap(self, q_batch: np.ndarray) -> Nearest:
+        """The nearest vertex and its distance."""
+        return self.nearest(q_batch)
+
+    def regions(self, acceptable: np.ndarray) -> list[RegionSamples]:
+        """Connected sets of acceptable vertices, with boundary distances.
+
+        Connectivity is that of the mesh graph restricted to the acceptable
+        vertices; each vertex's boundary distance is its graph distance to
+        the nearest vertex outside A (:meth:`distance_to`).
+        """
+        inside = np.flatnonzero(acceptable)
+        if len(inside) == 0:
+            return []
+        sub_graph = self.graph[inside][:, inside]
+        count, labels = connected_components(sub_graph, directed=False)
+        distance = self.distance_to(~acceptable)
+        out = []
+        for label in range(count):
+            samples = inside[labels == label]
+            component = int(self.component_of[samples[0]])
+            whole = bool(np.all(acceptable[self.component_of == component]))
+            out.append(RegionSamples(component, samples, whole, distance[samples]))
+        return out
+
+    def in_set(self, q_batch: np.ndarray, member: np.ndarray, spacing: float) -> np.ndarray:
+        """Nearest vertex a member and within one spacing.
+
+        A smoothed trajectory (:func:`ftp.planner.trajectory.smooth_on_mesh`)
+        lies on the surface between vertices, not on them.
+        """
+        dist, idx = self.nearest(q_batch)
+        return np.asarray((dist < spacing) & member[idx])
+
+    def plan_arrays(self, offset: int) -> dict[str, np.ndarray]:
+        """``triangles`` (T, 3), vertex indices shifted by ``offset``."""
+        return {"triangles": self.triangles + offset}
 
     def distance_to(self, mask: np.ndarray) -> np.ndarray:
         """Graph distance [rad] of every vertex to the nearest vertex in ``mask``."""
@@ -253,8 +320,8 @@ def _slice(
     rng: np.random.Generator,
     seeds: int,
     trace_step: float,
-    priors: list[Preimage | None],
-) -> Preimage | None:
+    priors: list[PreimagePolyline | None],
+) -> PreimagePolyline | None:
     """One slice, continued from the first prior that carries over, else searched afresh.
 
     The priors are the same slice at the previous path point and the
@@ -263,33 +330,40 @@ def _slice(
     """
     for prior in priors:
         if prior is not None and prior.size:
-            pre = continue_preimage(prior, fixed, target, spacing, rng, probes=2)  # type: ignore[arg-type]
+            pre = continue_preimage(prior, fixed, target, spacing, rng, probes=2)
             if pre is not None:
                 return pre
     reference = next((p for p in priors if p is not None and p.size), None)
     if reference is None and priors[0] is None and priors[1] is None and len(priors) > 2:
         seeds = max(seeds // 8, 4)  # empty here and next door before: a quick look only
-    return find_preimage(
-        fixed,  # type: ignore[arg-type]
-        target,
-        spacing,
-        rng,
-        seeds,
-        trace_step,
-        reference=reference,
-    )
+    return find_preimage(fixed, target, spacing, rng, seeds, trace_step, reference=reference)
+
+
+class SlicedMesh(NamedTuple):
+    """Result of :func:`find_preimage_mesh`.
+
+    Attributes:
+        mesh: The triangulated :math:`\\Sigma(p)`.
+        slices: The slice at each value of :func:`slice_values` (the preimage
+            of the arm with the slice joint held there), ``None`` where no
+            posture has that value; passed back as ``previous`` at the next
+            path point.
+    """
+
+    mesh: PreimageMesh
+    slices: list[PreimagePolyline | None]
 
 
 def find_preimage_mesh(
-    kmap: KinematicMap,
+    kmap: ForwardMap,
     target: np.ndarray,
     spacing: float,
     rng: np.random.Generator,
     seeds: int,
     trace_step: float,
-    previous: list[Preimage | None] | None = None,
+    previous: list[PreimagePolyline | None] | None = None,
     slice_joint: int = 0,
-) -> tuple[PreimageMesh, list[Preimage | None]]:
+) -> SlicedMesh:
     """:math:`\\Sigma(p)` as a mesh, and its slices (to continue at the next point).
 
     Args:
@@ -303,38 +377,37 @@ def find_preimage_mesh(
         slice_joint: The joint held fixed in each slice.
 
     Returns:
-        ``(mesh, slices)``; a slice is ``None`` where no posture has that value.
+        The :class:`SlicedMesh` ``(mesh, slices)``.
     """
     values = slice_values(spacing)
-    slices: list[Preimage | None] = []
+    slices: list[PreimagePolyline | None] = []
     for s, value in enumerate(values):
         fixed = FixedJointMap(kmap, slice_joint, float(value))
-        priors: list[Preimage | None] = [
+        priors: list[PreimagePolyline | None] = [
             previous[s] if previous is not None else None,
             slices[-1] if slices else None,
         ]
         if previous is not None:
             priors.append(None)  # marks a later path point: empty slices get a quick look
         slices.append(_slice(fixed, target, spacing, rng, seeds, trace_step, priors))
-    return _assemble(kmap, slices, values, slice_joint, spacing), slices
+    return SlicedMesh(_assemble(kmap, slices, values, slice_joint, spacing), slices)
 
 
 def _assemble(
-    kmap: KinematicMap,
-    slices: list[Preimage | None],
+    kmap: ForwardMap,
+    slices: list[PreimagePolyline | None],
     values: np.ndarray,
     slice_joint: int,
     spacing: float,
 ) -> PreimageMesh:
     """Vertices, loop edges and stitched triangles of all slices."""
-    postures, slice_of, loops_per_slice, edges = [], [], [], []
+    postures, loops_per_slice, edges = [], [], []
     offset = 0
     for s, pre in enumerate(slices):
         loops: list[tuple[np.ndarray, bool]] = []
         if pre is not None and pre.size:
             full = np.insert(pre.postures, slice_joint, values[s], axis=1)
             postures.append(full)
-            slice_of.append(np.full(pre.size, s))
             for c in range(pre.n_components):
                 lo, hi = int(pre.offsets[c]), int(pre.offsets[c + 1])
                 loops.append((np.arange(lo, hi) + offset, bool(pre.closed[c])))
@@ -355,7 +428,5 @@ def _assemble(
         postures=all_postures,
         triangles=np.array(triangles, dtype=int).reshape(-1, 3),
         loop_edges=np.vstack(edges) if edges else np.zeros((0, 2), dtype=int),
-        slice_of=np.concatenate(slice_of) if slice_of else np.zeros(0, dtype=int),
         slice_joint=slice_joint,
-        slices=values,
     )

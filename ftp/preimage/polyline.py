@@ -12,20 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import ClassVar
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-__all__ = ["Preimage", "wrap"]
+from .base import TWO_PI, Landing, Location, Nearest, Preimage, RegionSamples
 
-TWO_PI = 2.0 * np.pi
-
-
-def _box(angles: np.ndarray) -> np.ndarray:
-    """Angles mapped into the periodic box [0, 2 pi) of the k-d tree."""
-    out = np.mod(angles, TWO_PI)
-    out[out >= TWO_PI] = 0.0  # mod can round up to exactly 2 pi
-    return out
+__all__ = ["PreimagePolyline", "segment_point", "wrap"]
 
 
 def wrap(angles: np.ndarray) -> np.ndarray:
@@ -33,9 +26,53 @@ def wrap(angles: np.ndarray) -> np.ndarray:
     return (np.asarray(angles) + np.pi) % TWO_PI - np.pi
 
 
+def segment_point(
+    q_batch: np.ndarray, start: np.ndarray, end: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Closest point of the segments ``start -> end`` to each posture, on the torus.
+
+    With :math:`d = q - a` and :math:`v = b - a` (both wrapped), the fraction is
+    :math:`s = \\mathrm{clip}(d \\cdot v / v \\cdot v, 0, 1)` (0 for a
+    degenerate segment, :math:`v = 0`) and the distance
+    :math:`\\lVert d - s v \\rVert`.
+
+    Args:
+        q_batch: Postures (K, n) [rad].
+        start: Segment starts (K, n) [rad].
+        end: Segment ends (K, n) [rad].
+
+    Returns:
+        ``(s (K,) in [0, 1], distance (K,) [rad])``.
+    """
+    d = wrap(q_batch - start)
+    v = wrap(end - start)
+    vv = np.einsum("ki,ki->k", v, v)
+    s = np.clip(np.einsum("ki,ki->k", d, v) / np.where(vv > 0, vv, 1.0), 0.0, 1.0)
+    return s, np.linalg.norm(d - s[:, None] * v, axis=1)
+
+
+def _runs(mask: np.ndarray, closed: bool) -> list[tuple[np.ndarray, bool]]:
+    """Maximal runs of True in a (circular when ``closed``) boolean array.
+
+    Returns:
+        ``(positions, whole)`` per run; ``whole`` when the run is the entire
+        closed array (no boundary).
+    """
+    size = len(mask)
+    if mask.all():
+        return [(np.arange(size), closed)]
+    if not mask.any():
+        return []
+    shift = int(np.flatnonzero(~mask)[0]) if closed else 0
+    rolled = np.roll(mask, -shift)
+    padded = np.concatenate([[False], rolled, [False]]).astype(int)
+    edges = np.flatnonzero(np.diff(padded))
+    return [((np.arange(a, b) + shift) % size, False) for a, b in zip(edges[::2], edges[1::2])]
+
+
 @dataclass
-class Preimage:
-    """Closed polylines approximating :math:`\\Sigma(p)`.
+class PreimagePolyline(Preimage):
+    """Closed (or open) polylines approximating :math:`\\Sigma(p)` for r = 1.
 
     Attributes:
         postures: Samples (N, n) [rad], components stored one after another.
@@ -50,8 +87,14 @@ class Preimage:
     alpha: np.ndarray
     closed: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
+    #: Tolerance [rad] of :meth:`in_set`: a posture of a trajectory picked
+    #: from the samples lies on the polyline itself.
+    ON_CURVE_TOL: ClassVar[float] = 1e-6
+
     @classmethod
-    def from_loops(cls, loops: list[np.ndarray], closed: list[bool] | None = None) -> Preimage:
+    def from_loops(
+        cls, loops: list[np.ndarray], closed: list[bool] | None = None
+    ) -> PreimagePolyline:
         """Build from a list of component polylines, each (M_c, n)."""
         closed = [True] * len(loops) if closed is None else closed
         offsets = np.concatenate([[0], np.cumsum([len(lp) for lp in loops])]).astype(int)
@@ -64,14 +107,19 @@ class Preimage:
         )
 
     @property
-    def size(self) -> int:
-        """Number of samples."""
-        return len(self.postures)
-
-    @property
     def n_components(self) -> int:
         """Number of disjoint components."""
         return len(self.offsets) - 1
+
+    @property
+    def parameter(self) -> np.ndarray:
+        """The preimage parameter alpha (N,) [rad]."""
+        return self.alpha
+
+    @property
+    def needs_smoothing(self) -> bool:
+        """``False``: a trajectory picked from the samples follows the curve."""
+        return False
 
     def component(self, c: int) -> np.ndarray:
         """Samples of component ``c``."""
@@ -98,51 +146,92 @@ class Preimage:
         idx[starts] = np.where(self.closed, self.offsets[1:] - 1, -1)
         return idx
 
-    @cached_property
-    def _tree(self) -> cKDTree:
-        return cKDTree(_box(self.postures), boxsize=TWO_PI)
-
-    def nearest(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Nearest sample on the torus: (distances [rad], indices)."""
-        dist, idx = self._tree.query(_box(np.asarray(q_batch, dtype=float)))
-        return dist, idx
-
-    def locate(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def locate(self, q_batch: np.ndarray) -> Location:
         """Closest point of the polyline to each posture.
 
         The closest point lies on one of the two segments around the nearest
-        sample; it is returned as the segment's end samples ``a``, ``b`` and
-        the fraction ``s`` in [0, 1] from ``a`` to ``b``.
+        sample ``i``: ``(i, next)`` or ``(i, prev)`` (the former on a tie); it
+        is returned as the segment's end samples ``a = i``, ``b`` and the
+        fraction ``s`` in [0, 1] from ``a`` to ``b``. At an open end with no
+        segment, ``b = a`` and ``s = 0``.
 
         Args:
             q_batch: Postures (K, n) [rad].
 
         Returns:
-            ``(a, b, s, distance)``, each (K,); distance in [rad].
+            The :class:`~ftp.preimage.Location`, each field (K,).
         """
-        _, i = self.nearest(q_batch)
-        best = None
+        i = self.nearest(q_batch).sample
+        best: Location | None = None
         for other in (self.next_index[i], self.prev_index[i]):
             valid = other >= 0
             j = np.where(valid, other, i)
-            d = wrap(q_batch - self.postures[i])
-            v = wrap(self.postures[j] - self.postures[i])
-            vv = np.einsum("ki,ki->k", v, v)
-            s = np.clip(np.einsum("ki,ki->k", d, v) / np.where(vv > 0, vv, 1.0), 0.0, 1.0)
+            s, dist = segment_point(q_batch, self.postures[i], self.postures[j])
             s = np.where(valid, s, 0.0)
-            dist = np.linalg.norm(d - s[:, None] * v, axis=1)
             if best is None:
-                best = (i.copy(), j, s, dist)
+                best = Location(i.copy(), j, s, dist)
             else:
-                take = dist < best[3]
-                best = (
-                    best[0],
-                    np.where(take, j, best[1]),
-                    np.where(take, s, best[2]),
-                    np.where(take, dist, best[3]),
+                take = dist < best.distance
+                best = Location(
+                    best.a,
+                    np.where(take, j, best.b),
+                    np.where(take, s, best.s),
+                    np.where(take, dist, best.distance),
                 )
         assert best is not None
         return best
+
+    def landing_value(
+        self, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
+    ) -> Landing:
+        """Membership value at the landing postures of alternate trajectories.
+
+        The landing point is located on its polyline segment ``(a, b)`` at
+        fraction ``s`` and the value interpolated linearly there,
+        :math:`(1 - s)\\,v_a + s\\,v_b`. It counts as landed only when it is
+        within two spacings of the polyline and the located point keeps the
+        locked angle (to a quarter spacing): a lookup that slid to a nearby
+        part of the curve with another locked angle is rejected rather than
+        trusted.
+        """
+        a, b, s, dist = self.locate(ends)
+        qa, qb = self.postures[a, joint], self.postures[b, joint]
+        located = qa + s * wrap(qb - qa)
+        keeps_angle = np.abs(wrap(located - ends[:, joint])) < 0.25 * spacing
+        value = (1.0 - s) * values[a] + s * values[b]
+        return Landing(value, (dist < 2.0 * spacing) & keeps_angle)
+
+    def snap(self, q_batch: np.ndarray) -> Nearest:
+        """The nearer end of the segment each posture is located on.
+
+        The distance is to the segment (:meth:`locate`), not to that sample.
+        """
+        a, b, s, dist = self.locate(q_batch)
+        return Nearest(dist, np.where(s < 0.5, a, b))
+
+    def regions(self, acceptable: np.ndarray) -> list[RegionSamples]:
+        """Maximal runs of acceptable samples along each component (paper eq. 6).
+
+        A whole loop when every sample of a closed component is acceptable.
+        """
+        out: list[RegionSamples] = []
+        for c in range(self.n_components):
+            lo, hi = self.offsets[c], self.offsets[c + 1]
+            for local, whole in _runs(acceptable[lo:hi], bool(self.closed[c])):
+                out.append(RegionSamples(c, local + lo, whole, None))
+        return out
+
+    def in_set(self, q_batch: np.ndarray, member: np.ndarray, spacing: float) -> np.ndarray:
+        """On a segment whose two ends are members, within :attr:`ON_CURVE_TOL`.
+
+        ``spacing`` is not used: the postures are expected on the curve.
+        """
+        a, b, _, dist = self.locate(q_batch)
+        return np.asarray((dist <= self.ON_CURVE_TOL) & member[a] & member[b])
+
+    def plan_arrays(self, offset: int) -> dict[str, np.ndarray]:
+        """``alpha``: the parameter of each sample (N,) [rad]."""
+        return {"alpha": self.alpha}
 
     def segment_lengths(self) -> np.ndarray:
         """Length [rad] of the segment from each sample to the next (0 at ends)."""

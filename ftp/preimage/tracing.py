@@ -16,22 +16,76 @@ or when a random seed lands on no known component.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
 from ..kinematics import SerialChain
 from ..linalg import gram, solve_spd
 from ..task_space import TaskSpace
-from .polyline import Preimage, resample, wrap
+from .polyline import PreimagePolyline, resample, wrap
 
-__all__ = ["KinematicMap", "project", "find_preimage", "continue_preimage"]
+__all__ = [
+    "ErrorJacobian",
+    "ForwardMap",
+    "KinematicMap",
+    "Projection",
+    "project",
+    "find_preimage",
+    "continue_preimage",
+]
 
 RESIDUAL_TOL = 1e-9  # [m] a posture is on the preimage when |p - f| is below
 
 
+class ErrorJacobian(NamedTuple):
+    """Task error and task Jacobian of a batch of postures.
+
+    Attributes:
+        error: :math:`p - f(\\theta)` (N, m), in task units ([m], and [rad]
+            for an orientation part).
+        jacobian: :math:`\\partial f / \\partial \\theta` (N, m, n); not
+            meaningful when it was not requested.
+    """
+
+    error: np.ndarray
+    jacobian: np.ndarray
+
+
+class ForwardMap(Protocol):
+    """A batched forward map :math:`f: T^n \\to` task space (what tracing needs).
+
+    :class:`KinematicMap` is the arm's own; the mesh builder's
+    :class:`~ftp.preimage.mesh.FixedJointMap` holds one joint fixed.
+    """
+
+    @property
+    def n(self) -> int:
+        """Number of (free) joints."""
+        ...
+
+    def error_and_jacobian(
+        self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
+    ) -> ErrorJacobian:
+        """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
+        ...
+
+
+class Projection(NamedTuple):
+    """Result of :func:`project`.
+
+    Attributes:
+        postures: Projected postures (N, n) [rad], wrapped.
+        converged: Whether each reached :math:`\\lVert p - f \\rVert <` tol (N,).
+    """
+
+    postures: np.ndarray
+    converged: np.ndarray
+
+
 @dataclass(frozen=True)
 class KinematicMap:
-    """The forward map :math:`f` of an arm in its task space, batched."""
+    """The forward map :math:`f` of an arm in its task space, batched (a :class:`ForwardMap`)."""
 
     chain: SerialChain
     space: TaskSpace
@@ -43,11 +97,11 @@ class KinematicMap:
 
     def error_and_jacobian(
         self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
-    ) -> tuple[np.ndarray, np.ndarray]:
+    ) -> ErrorJacobian:
         """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
         state = self.chain.evaluate(q_batch, jacobian=jacobian, rotation=self.space.name == "pose")
         err = self.space.error(state.tip_rotation_world, state.tip_position_world, target)
-        return err, self.space.jacobian(state.jacobian_world)
+        return ErrorJacobian(err, self.space.jacobian(state.jacobian_world))
 
 
 def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) -> np.ndarray:
@@ -57,32 +111,32 @@ def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) ->
 
 
 def project(
-    kmap: KinematicMap,
+    kmap: ForwardMap,
     q_batch: np.ndarray,
     target: np.ndarray,
     iterations: int = 6,
     max_step: float = 0.3,
     tol: float = RESIDUAL_TOL,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> Projection:
     """Least-norm Newton projection of postures onto :math:`f(\\theta) = p`.
 
     Each iteration is :math:`\\theta \\leftarrow \\theta + J^+ (p - f(\\theta))`,
     the step clipped to ``max_step`` [rad].
 
     Returns:
-        ``(projected postures (N, n), converged mask (N,))``.
+        The :class:`Projection` ``(postures (N, n), converged (N,))``.
     """
     q = np.array(q_batch, dtype=float)
     for _ in range(iterations):
         err, jac = kmap.error_and_jacobian(q, target)
         residual = np.linalg.norm(err, axis=1)
         if np.all(residual < tol):
-            return wrap(q), residual < tol
+            return Projection(wrap(q), residual < tol)
         step = _least_norm_step(jac, err)
         norm = np.linalg.norm(step, axis=1, keepdims=True)
         q = q + step * np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
     err, _ = kmap.error_and_jacobian(q, target, jacobian=False)
-    return wrap(q), np.linalg.norm(err, axis=1) < tol
+    return Projection(wrap(q), np.linalg.norm(err, axis=1) < tol)
 
 
 def _null_vector(jac: np.ndarray) -> np.ndarray:
@@ -92,7 +146,7 @@ def _null_vector(jac: np.ndarray) -> np.ndarray:
 
 
 def trace_component(
-    kmap: KinematicMap, q0: np.ndarray, target: np.ndarray, step: float, max_steps: int = 20000
+    kmap: ForwardMap, q0: np.ndarray, target: np.ndarray, step: float, max_steps: int = 20000
 ) -> tuple[np.ndarray, bool]:
     """Trace the component through ``q0`` by tangent continuation.
 
@@ -125,7 +179,7 @@ def trace_component(
     return np.array(points), False
 
 
-def _orient_like(loop: np.ndarray, reference: Preimage | None) -> np.ndarray:
+def _orient_like(loop: np.ndarray, reference: PreimagePolyline | None) -> np.ndarray:
     """Roll (and maybe reverse) a closed loop to start near a reference origin."""
     if reference is None or reference.size == 0:
         return loop
@@ -140,14 +194,14 @@ def _orient_like(loop: np.ndarray, reference: Preimage | None) -> np.ndarray:
 
 
 def find_preimage(
-    kmap: KinematicMap,
+    kmap: ForwardMap,
     target: np.ndarray,
     spacing: float,
     rng: np.random.Generator,
     seeds: int = 64,
     trace_step: float = 0.035,
-    reference: Preimage | None = None,
-) -> Preimage | None:
+    reference: PreimagePolyline | None = None,
+) -> PreimagePolyline | None:
     """Fresh search for every component of :math:`\\Sigma(p)`.
 
     Args:
@@ -179,21 +233,21 @@ def find_preimage(
         loop, _ = project(kmap, loop, target, iterations=4)
         loops.append(_orient_like(loop, reference) if is_closed else loop)
         closed.append(is_closed)
-        dist, _ = Preimage.from_loops([verts], [is_closed]).nearest(on)
+        dist = PreimagePolyline.from_loops([verts], [is_closed]).nearest(on).distance
         uncovered &= dist > 1.5 * trace_step
         uncovered[first] = False
-    return Preimage.from_loops(loops, closed)
+    return PreimagePolyline.from_loops(loops, closed)
 
 
 def continue_preimage(
-    previous: Preimage,
-    kmap: KinematicMap,
+    previous: PreimagePolyline,
+    kmap: ForwardMap,
     target: np.ndarray,
     spacing: float,
     rng: np.random.Generator,
     probes: int = 8,
     probe_iterations: int = 15,
-) -> Preimage | None:
+) -> PreimagePolyline | None:
     """Carry :math:`\\Sigma(p_k)` to :math:`\\Sigma(p_{k+1})` by least-norm motion.
 
     Each component is resampled at uniform arc length from its first sample
@@ -217,12 +271,12 @@ def continue_preimage(
         if np.linalg.norm(wrap(steps), axis=1).max() > 2.0 * spacing:
             return None
         loops.append(moved)
-    result = Preimage.from_loops(loops, list(previous.closed))
+    result = PreimagePolyline.from_loops(loops, list(previous.closed))
     if probes:
         starts = rng.uniform(-np.pi, np.pi, (probes, kmap.n))
         on, ok = project(kmap, starts, target, iterations=probe_iterations)
         if ok.any():
-            dist, _ = result.nearest(on[ok])
+            dist = result.nearest(on[ok]).distance
             if np.any(dist > 2.0 * spacing + 1e-6):
                 return None
     return result

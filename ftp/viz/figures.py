@@ -12,7 +12,7 @@ from __future__ import annotations
 import io
 from collections.abc import Callable
 from functools import partial
-from typing import Any
+from typing import Any, cast
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -21,7 +21,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
 from ..planner import Plan, StepSets
-from ..preimage import Preimage, PreimageMesh, wrap
+from ..preimage import PreimageMesh, wrap
 
 __all__ = [
     "alternate_curves",
@@ -46,9 +46,10 @@ def _status_image(
     image = np.full((_BINS * comps, len(plan.sets)), np.nan)
     for k, sets in enumerate(plan.sets):
         pre = sets.preimage
-        assert isinstance(pre, Preimage), "the (t, alpha) plane exists for r = 1 only"
+        alpha = pre.parameter
+        assert alpha is not None, "the (t, alpha) plane exists for r = 1 only"
         status = status_of_step(sets)
-        rows = (pre.alpha / (2 * np.pi) * _BINS).astype(int).clip(0, _BINS - 1)
+        rows = (alpha / (2 * np.pi) * _BINS).astype(int).clip(0, _BINS - 1)
         rows = rows + _BINS * pre.component_of
         order = np.argsort(rows)
         image[rows[order], k] = status[order]
@@ -105,12 +106,13 @@ def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> n
         return np.full((0, len(plan.times)), np.nan)
     problem = PlanningProblem.from_task(plan.task, plan.settings)
     sets0 = plan.sets[step]
-    if not isinstance(sets0.preimage, Preimage):
+    alpha0 = sets0.preimage.parameter
+    if alpha0 is None:  # no (t, alpha) plane (r = 2)
         return np.full((0, len(plan.times)), np.nan)
     candidates = np.flatnonzero(sets0.in_s[joint])
     if len(candidates) == 0:
         return np.full((0, len(plan.times)), np.nan)
-    order = candidates[np.argsort(sets0.preimage.alpha[candidates])]
+    order = candidates[np.argsort(alpha0[candidates])]
     picks = order[np.linspace(0, len(order) - 1, count + 2).astype(int)[1:-1]]
     q = sets0.preimage.postures[picks]
     locked = np.zeros_like(q, dtype=bool)
@@ -128,11 +130,12 @@ def alternate_curves(plan: Plan, joint: int, count: int = 4, step: int = 0) -> n
 def _alpha_on(plan: Plan, k: int, postures: np.ndarray) -> np.ndarray:
     """Alpha (plus component band offset) of postures located on step k's preimage."""
     pre = plan.sets[k].preimage
-    assert isinstance(pre, Preimage), "alpha is defined on polylines (r = 1) only"
+    alpha = pre.parameter
+    assert alpha is not None, "alpha is defined on polylines (r = 1) only"
     if len(postures) == 0:
         return np.empty(0)
     a, b, s, _ = pre.locate(wrap(postures))
-    alpha_a, alpha_b = pre.alpha[a], pre.alpha[b].copy()
+    alpha_a, alpha_b = alpha[a], alpha[b].copy()
     alpha_b = np.where(alpha_b < alpha_a - np.pi, alpha_b + 2 * np.pi, alpha_b)
     value = ((1 - s) * alpha_a + s * alpha_b) % (2 * np.pi)
     return np.asarray(value + 2 * np.pi * pre.component_of[a])
@@ -200,12 +203,13 @@ def figure_graph(plan: Plan) -> Figure:
     pos = {}
     for k, regions in enumerate(plan.regions):
         pre = plan.sets[k].preimage
+        alpha = pre.parameter
         for r in regions:
             middle = r.samples[r.size // 2]
-            if isinstance(pre, PreimageMesh):  # no parameter on a mesh: stack by index
+            if alpha is None:  # no parameter on a mesh: stack by index
                 height = float(r.index)
             else:
-                height = pre.alpha[middle] + 2 * np.pi * pre.component_of[middle]
+                height = alpha[middle] + 2 * np.pi * pre.component_of[middle]
             pos[(k, r.index)] = (plan.times[k], height)
     for a, b in plan.graph.edges():
         xa, ya = pos[a]
@@ -260,12 +264,12 @@ def figure_preimage_mesh(plan: Plan, step: int = 0) -> Figure:
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     sets = plan.sets[step]
-    mesh = sets.preimage
     fig = plt.figure(figsize=(6.5, 5.5))
     ax = fig.add_subplot(projection="3d")
-    if not isinstance(mesh, PreimageMesh):
+    if sets.preimage.parameter is not None:  # a curve (r = 1), not a surface
         ax.text2D(0.5, 0.5, "r = 1: see the (t, alpha) figures", ha="center")
         return fig
+    mesh = cast(PreimageMesh, sets.preimage)  # the only kind without a parameter
     axes = [j for j in range(mesh.postures.shape[1]) if j != mesh.slice_joint][:3]
     xyz = np.rad2deg(mesh.postures[:, axes])
     tri = mesh.triangles
@@ -304,7 +308,7 @@ def figure_set_sizes(plan: Plan) -> Figure:
 
 def plan_figures(plan: Plan) -> dict[str, bytes]:
     """All figures of a plan as PNG bytes, by file name."""
-    if plan.sets and isinstance(plan.sets[0].preimage, PreimageMesh):
+    if plan.sets and plan.sets[0].preimage.parameter is None:  # r = 2: no (t, alpha) plane
         return {
             "preimage_mesh.png": _png(figure_preimage_mesh(plan)),
             "set_sizes.png": _png(figure_set_sizes(plan)),
