@@ -123,19 +123,22 @@ def _grid_mesh(m: int = 6, h: float = 0.1) -> PreimageMesh:
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.integers(0, 10_000), st.floats(0.05, 0.95), st.floats(1e-4, 0.02))
-def test_mesh_location_names_the_edge_and_fraction(pick: int, frac: float, offset: float) -> None:
-    """A posture at fraction s along a grid edge (a, b), pushed off the plane of
-    the grid (along theta4), is located on that edge at s, at its offset."""
+@given(st.integers(0, 10_000), st.booleans(), st.floats(0.05, 0.45), st.floats(1e-4, 0.02))
+def test_mesh_location_names_the_edge_and_fraction(
+    pick: int, flip: bool, frac: float, offset: float
+) -> None:
+    """A posture at fraction s < 1/2 along a grid edge (a, b), pushed off the
+    plane of the grid (along theta4), is located on that edge at s, at its
+    offset. (Beyond half an edge, another vertex can be nearer than a and b:
+    the search covers the edges at the nearest vertex only.)"""
     mesh = _grid_mesh()
-    a, b = mesh.edges[pick % len(mesh.edges)]
+    a, b = mesh.edges[pick % len(mesh.edges)][:: -1 if flip else 1]
     point = mesh.postures[a] + frac * (mesh.postures[b] - mesh.postures[a])
     point[3] += offset
     loc = mesh.locate(point[None])
+    assert (int(loc.a[0]), int(loc.b[0])) == (int(a), int(b))
+    assert loc.s[0] == pytest.approx(frac, abs=1e-9)
     assert loc.distance[0] == pytest.approx(offset, abs=1e-12)
-    assert {int(loc.a[0]), int(loc.b[0])} == {int(a), int(b)}
-    expected = frac if loc.a[0] == a else 1.0 - frac
-    assert loc.s[0] == pytest.approx(expected, abs=1e-9)
     # the located point is no farther than the nearest vertex
     assert loc.distance[0] <= mesh.nearest(point[None]).distance[0] + 1e-15
 

@@ -143,7 +143,7 @@ def test_location_names_the_segment_and_fraction(frac, index, offset):
     # reading a value that is linear along the curve returns the fraction
     values = np.zeros(n)
     values[j] = 1.0
-    landing = pre.landing_value(values, point[None], joint=2, spacing=1.0)
+    landing = pre.landing_value(values, point[None], joint=0, spacing=1.0)  # keeps theta1
     assert landing.value[0] == pytest.approx(frac, abs=1e-9) and landing.landed[0]
     # snap picks the nearer end
     assert pre.snap(point[None]).sample[0] == (i if frac < 0.5 else j)

@@ -135,9 +135,12 @@ class PreimageMesh(Preimage):
         Of the edges (triangle sides, loop and bridge edges) incident to the
         vertex ``a`` nearest to each posture, the one with the closest point
         is taken (the first in the graph's order on a tie); a vertex without
-        edges gives ``b = a``, ``s = 0``. Triangle interiors are not searched:
-        on a mesh of spacing h a point inside a triangle is at most about
-        h / 2 from its edges.
+        edges gives ``b = a``, ``s = 0``. Like the polyline's, the search is
+        local: it finds the closest point of the mesh's edges when that point
+        is on an edge at the nearest vertex (a posture near an edge, less
+        than half the edge from its nearer end); triangle interiors are not
+        searched. The planner does not use it on meshes (it reads values by
+        :meth:`landing_value` and lands samples by :meth:`snap`).
 
         Args:
             q_batch: Postures (K, n) [rad].
