@@ -23,8 +23,8 @@ import numpy as np
 from common import pinocchio_fk_jacobian_seconds, runs_text
 
 import ftp
+from ftp.angles import wrap
 from ftp.baselines import pseudo_inverse
-from ftp.preimage import wrap
 from ftp.verification import verify, verify_trajectory
 
 TASK = Path(__file__).resolve().parent.parent / "tasks" / "rmms_circle.toml"

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .angles import wrap
 from .baselines import bounding_box, kfm_ascent, pseudo_inverse
 from .planner import Plan, PlanningProblem, solve
-from .preimage import wrap
 from .progress import Progress
 from .verification import Verification, verify_trajectory
 

@@ -1,16 +1,53 @@
-"""Shared fixtures: small named problems with known results."""
+"""Shared fixtures (small named problems with known results) and test helpers.
+
+Test modules import the helpers by name (``from conftest import ROOT, run``):
+the checkout's folders, the command line run in-process, and an independent
+angle wrap for oracles.
+"""
 
 from __future__ import annotations
 
+import contextlib
+import io
+from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import ftp
+from ftp.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ROOT / "tasks"
 ROBOTS = ROOT / "robots"
+SHIPPED = TASKS / "planar3r_paredis.toml"
+
+
+def run(argv: Sequence[str]) -> int:
+    """``ftp.cli.main`` in-process; argparse errors (SystemExit) become the code."""
+    try:
+        return main([str(a) for a in argv])
+    except SystemExit as exc:
+        return int(exc.code) if isinstance(exc.code, int) else 1
+
+
+def run_captured(argv: Sequence[str]) -> tuple[int, str, str]:
+    """:func:`run` with standard output and error captured: ``(code, out, err)``."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = run(argv)
+    return code, out.getvalue(), err.getvalue()
+
+
+def stderr_lines(text: str) -> list[str]:
+    """The non-blank lines of a stream's text."""
+    return [line for line in text.splitlines() if line.strip()]
+
+
+def wrap(x: np.ndarray) -> np.ndarray:
+    """Angles wrapped to (-pi, pi] by atan2: independent of ``ftp.angles.wrap``."""
+    return np.arctan2(np.sin(x), np.cos(x))
 
 
 @pytest.fixture(scope="session")

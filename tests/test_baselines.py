@@ -6,8 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 import ftp
+from ftp.angles import wrap
 from ftp.baselines import (
     BoxTrajectory,
     PreimageBox,
@@ -20,10 +22,8 @@ from ftp.baselines import (
 )
 from ftp.planner import PlanningProblem
 from ftp.planner.sweep import compute_preimages
-from ftp.preimage import KinematicMap, wrap
+from ftp.preimage import KinematicMap
 from ftp.verification import verify_trajectory
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")

@@ -6,11 +6,11 @@ import csv
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from ftp.batch import COLUMNS, expand_task_paths
 from ftp.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted((ROOT / "tasks").glob("*.toml"))
 
 

@@ -10,11 +10,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT, SHIPPED, run, stderr_lines
 
 from ftp.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = ROOT / "tasks" / "planar3r_paredis.toml"
 URDF = ROOT / "robots" / "planar3r.urdf"
 FTP_SCRIPT = Path(sys.executable).parent / "ftp"
 JOINTS = ("joint1", "joint2", "joint3")
@@ -68,23 +67,11 @@ spacing_deg = 1.0
 )
 
 
-def run(argv: Sequence[str]) -> int:
-    """``ftp.cli.main`` in-process; argparse errors (SystemExit) become the code."""
-    try:
-        return main(list(argv))
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else 1
-
-
 def run_process(args: Sequence[str], cwd: Path) -> subprocess.CompletedProcess[str]:
     command = [str(FTP_SCRIPT)] if FTP_SCRIPT.is_file() else [sys.executable, "-m", "ftp.cli"]
     return subprocess.run(
         [*command, *args], cwd=cwd, capture_output=True, text=True, timeout=120, check=False
     )
-
-
-def stderr_lines(text: str) -> list[str]:
-    return [line for line in text.splitlines() if line.strip()]
 
 
 def no_staging_left(out: Path) -> bool:

@@ -11,6 +11,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import wrap
 
 import ftp
 from ftp import verification as verify_module
@@ -19,10 +20,6 @@ from ftp.planner import PlanningProblem
 from ftp.resolution import DampedLeastSquares
 from ftp.settings import ControllerSettings
 from ftp.verification import execute_failure
-
-
-def wrap(x: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(x), np.cos(x))
 
 
 @pytest.fixture(scope="module")

@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ROOT
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import least_squares, minimize
@@ -27,7 +27,6 @@ import ftp
 from ftp.loaders import expand_xacro
 from ftp.robots import DH_CONVENTIONS, from_dh
 
-ROOT = Path(__file__).resolve().parent.parent
 XACRO = ROOT / "robots" / "rmms" / "rmms_table2.urdf.xacro"
 PI = np.pi
 # (d, a, alpha) as printed in Table 2

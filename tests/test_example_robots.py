@@ -16,14 +16,12 @@ import example_robot_data as erd
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import TASKS
 
 import ftp
 from ftp.loaders import example_robot_names, load_example_robot
 from ftp.obstacles import Sphere
 from ftp.robots import from_dh
-
-ROOT = Path(__file__).resolve().parent.parent
-TASKS = ROOT / "tasks"
 
 # model name -> (tip frame, joint names, shipped pose task)
 ARMS = {

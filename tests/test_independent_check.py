@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import wrap
 
 # --- the arm, written out independently of the package -------------------------------------
 LINK = 1.0
@@ -31,11 +32,6 @@ SIGMA_MIN = 1e-3  # |l1 l2 sin(elbow)| below this counts as singular
 SUBSAMPLES = 4  # intermediate samples between consecutive planner steps
 START_TOL = 1e-6  # [rad] 2R solution at t_k vs the trajectory posture
 IK_TOL = 1e-8  # [m] forward kinematics of the 2R solution vs the target
-
-
-def wrap(x: np.ndarray) -> np.ndarray:
-    """Wrap angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(x, dtype=float), 2.0 * np.pi)
 
 
 def link_points(theta: np.ndarray) -> np.ndarray:

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ROBOTS
 
 from ftp import load_urdf_string
 from ftp.kinematics import SerialChain
-
-ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 
 
 def random_chain_urdf(rng: np.random.Generator, n: int) -> str:

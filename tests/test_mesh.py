@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
+from conftest import ROOT
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ftp
-from ftp.preimage import KinematicMap, PreimageMesh, find_preimage_mesh, wrap
+from ftp.angles import wrap
+from ftp.preimage import KinematicMap, PreimageMesh, find_preimage_mesh
 
-ROOT = Path(__file__).resolve().parent.parent
 LINK = 0.75  # [m] robots/planar4r.urdf
 SPACING = np.deg2rad(4.0)
 

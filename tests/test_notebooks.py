@@ -8,13 +8,11 @@ resolutions.
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import nbformat
 import pytest
+from conftest import ROOT
 from nbclient import NotebookClient
 
-ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOK_DIR = ROOT / "notebooks"
 NOTEBOOKS = ("01_planar3r.ipynb", "02_rmms.ipynb", "03_your_arm.ipynb")
 KERNEL = "python3"

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import ftp
+from ftp.angles import wrap
 from ftp.planner import PlanningProblem
 from ftp.planner.sweep import trace_alternate
-from ftp.preimage import wrap
 from ftp.preimage.polyline import _runs
 from ftp.resolution import DampedLeastSquares
 

@@ -7,7 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ftp.preimage import KinematicMap, continue_preimage, find_preimage, project, wrap
+from ftp.angles import wrap
+from ftp.preimage import KinematicMap, continue_preimage, find_preimage, project
 from ftp.preimage.polyline import PreimagePolyline, resample
 
 SPACING = np.deg2rad(0.5)

@@ -7,13 +7,11 @@ from dataclasses import fields
 from pathlib import Path
 
 import pytest
+from conftest import ROOT, SHIPPED
 from hypothesis import given
 from hypothesis import strategies as st
 
 import ftp
-
-ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = ROOT / "tasks" / "planar3r_paredis.toml"
 
 SETTINGS = [ftp.PlannerSettings, ftp.ControllerSettings]
 INTEGER_MINIMUM = {"substeps": 1, "seeds": 1, "seed": 0}

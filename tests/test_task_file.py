@@ -8,11 +8,10 @@ from typing import Any
 
 import numpy as np
 import pytest
+from conftest import ROOT, SHIPPED
 
 import ftp
 
-ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = ROOT / "tasks" / "planar3r_paredis.toml"
 URDF = ROOT / "robots" / "planar3r.urdf"
 
 ROBOT_SOURCES = ["urdf", "xacro", "model"]

@@ -8,49 +8,22 @@ must be caught, and the command line must report all of it with its exit codes.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import shutil
-from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT, run, run_captured, stderr_lines, wrap
 
 import ftp
 from ftp.baselines import pseudo_inverse
-from ftp.cli import main
 from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
 from ftp.verification import Verification, verify, verify_trajectory
 
-ROOT = Path(__file__).resolve().parent.parent
 RMMS_TASK = ROOT / "tasks" / "rmms_circle.toml"
 KINDS = {"tracking", "joint_limit", "collision", "singularity"}
 PNG = b"\x89PNG\r\n\x1a\n"
-
-
-def run(argv: Sequence[str]) -> int:
-    """``ftp.cli.main`` in-process; argparse errors (SystemExit) become the code."""
-    try:
-        return main([str(a) for a in argv])
-    except SystemExit as exc:
-        return int(exc.code) if isinstance(exc.code, int) else 1
-
-
-def run_captured(argv: Sequence[str]) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = run(argv)
-    return code, out.getvalue(), err.getvalue()
-
-
-def stderr_lines(text: str) -> list[str]:
-    return [line for line in text.splitlines() if line.strip()]
-
-
-def wrap(x: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(x), np.cos(x))
 
 
 # --- fixtures -------------------------------------------------------------------------------

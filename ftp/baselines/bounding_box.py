@@ -14,10 +14,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..angles import wrap
 from ..control import Executor, Failure, JointReference, resolve_joint
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import compute_preimages
-from ..preimage import wrap
 from ..verification import Event, _first_event
 
 __all__ = [

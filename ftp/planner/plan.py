@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import networkx as nx
 import numpy as np
 
-from ..preimage import wrap
+from ..angles import wrap
+from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
 from .graph import Blocking, build_graph, diagnose, search
@@ -20,8 +20,6 @@ from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_set
 from .trajectory import select_trajectory, smooth_on_mesh
 
 __all__ = ["Plan", "PlanObserver", "plan", "solve"]
-
-Progress = Callable[[str, int, int], None]
 
 
 @dataclass

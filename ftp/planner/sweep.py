@@ -31,6 +31,7 @@ from ..preimage import (
     find_preimage,
     find_preimage_mesh,
 )
+from ..progress import Progress
 from ..resolution import smallest_singular_values
 from .problem import PlanningProblem
 
@@ -45,8 +46,6 @@ __all__ = [
 ]
 
 StepCallback = Callable[[int, "StepSets"], None]
-Progress = Callable[[str, int, int], None]
-
 
 @dataclass
 class StepSets:

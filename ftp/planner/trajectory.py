@@ -18,7 +18,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..preimage import project, wrap
+from ..angles import wrap
+from ..preimage import project
 from .problem import PlanningProblem
 from .regions import Region
 from .sweep import StepSets, feasibility

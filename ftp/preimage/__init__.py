@@ -7,7 +7,7 @@ polylines (:class:`PreimagePolyline`) for r = 1, triangle meshes
 
 from .base import Landing, Location, Nearest, Preimage, RegionSamples
 from .mesh import PreimageMesh, SlicedMesh, find_preimage_mesh
-from .polyline import PreimagePolyline, wrap
+from .polyline import PreimagePolyline
 from .tracing import (
     ErrorJacobian,
     ForwardMap,
@@ -36,7 +36,6 @@ __all__ = [
     "ForwardMap",
     "KinematicMap",
     "Projection",
-    "wrap",
     "project",
     "find_preimage",
     "continue_preimage",

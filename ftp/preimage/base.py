@@ -24,6 +24,8 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..angles import TWO_PI
+
 __all__ = [
     "Preimage",
     "Location",
@@ -33,7 +35,6 @@ __all__ = [
     "stack_plan_arrays",
 ]
 
-TWO_PI = 2.0 * np.pi
 
 
 def _box(angles: np.ndarray) -> np.ndarray:

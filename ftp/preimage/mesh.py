@@ -29,8 +29,9 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
-from .base import TWO_PI, Landing, Location, Nearest, Preimage, RegionSamples, _box
-from .polyline import PreimagePolyline, segment_point, wrap
+from ..angles import TWO_PI, wrap
+from .base import Landing, Location, Nearest, Preimage, RegionSamples, _box
+from .polyline import PreimagePolyline, segment_point
 from .tracing import ErrorJacobian, ForwardMap, continue_preimage, find_preimage
 
 __all__ = ["FixedJointMap", "PreimageMesh", "SlicedMesh", "slice_values", "find_preimage_mesh"]

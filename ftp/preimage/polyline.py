@@ -16,14 +16,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from .base import TWO_PI, Landing, Location, Nearest, Preimage, RegionSamples
+from ..angles import TWO_PI, wrap
+from .base import Landing, Location, Nearest, Preimage, RegionSamples
 
-__all__ = ["PreimagePolyline", "segment_point", "wrap"]
-
-
-def wrap(angles: np.ndarray) -> np.ndarray:
-    """Wrap angles [rad] into :math:`[-\\pi, \\pi)`."""
-    return (np.asarray(angles) + np.pi) % TWO_PI - np.pi
+__all__ = ["PreimagePolyline", "segment_point"]
 
 
 def segment_point(

@@ -20,10 +20,11 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from ..angles import wrap
 from ..kinematics import SerialChain
 from ..linalg import gram, solve_spd
 from ..task_space import TaskSpace
-from .polyline import PreimagePolyline, resample, wrap
+from .polyline import PreimagePolyline, resample
 
 __all__ = [
     "ErrorJacobian",

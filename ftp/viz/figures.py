@@ -20,8 +20,9 @@ from matplotlib.axes import Axes
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
+from ..angles import wrap
 from ..planner import Plan, StepSets
-from ..preimage import PreimageMesh, wrap
+from ..preimage import PreimageMesh
 
 __all__ = [
     "alternate_curves",

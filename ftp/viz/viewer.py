@@ -28,7 +28,7 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
-from ..control import JointReference
+from ..control import JointReference, resolve_joint
 from ..exceptions import FtpError
 from ..io import write_file
 from ..path import CartesianPath
@@ -181,7 +181,7 @@ class Viewer:
             return
         joints = self.joint_positions_world(plan.trajectory)
         for j in range(joints.shape[1]):
-            self.vis["planning"]["trajectory"][f"joint{j + 1}"].set_object(
+            self.vis["planning"]["trajectory"][self.robot.joint_names[j]].set_object(
                 mg.Line(mg.PointsGeometry(joints[:, j].T), mg.LineBasicMaterial(color=0x119933))
             )
         self.play(plan.times, plan.trajectory)
@@ -192,7 +192,7 @@ class Viewer:
         self,
         times: np.ndarray,
         postures: np.ndarray,
-        locked_joint: int | None = None,
+        locked_joint: int | str | None = None,
         failure_time: float | None = None,
         ghost: np.ndarray | None = None,
         fps: int = 30,
@@ -202,16 +202,18 @@ class Viewer:
         Args:
             times: Sample times (K,) [s].
             postures: Postures (K, n) [rad].
-            locked_joint: Index of a joint that fails at ``failure_time``; a
-                red marker sits on it from then on.
+            locked_joint: A joint that fails at ``failure_time``, by index
+                from 0 or URDF name; a red marker sits on it from then on.
             failure_time: When it fails [s].
             ghost: Postures (K, n) of a translucent second arm (the planned
                 trajectory, to compare with the executed one).
             fps: Animation frame rate.
 
         Raises:
-            FtpError: If the shapes disagree.
+            FtpError: If the shapes disagree or the joint is unknown.
         """
+        if locked_joint is not None:
+            locked_joint = resolve_joint(locked_joint, self.robot.joint_names)
         times = np.asarray(times, dtype=float)
         postures = np.asarray(postures, dtype=float)
         if postures.shape != (len(times), self.robot.n):
