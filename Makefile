@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo rmms test lint typecheck bench clean chromium notebooks
+.PHONY: demo rmms test golden lint typecheck bench clean chromium notebooks
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -28,6 +28,11 @@ lint: $(STAMP)
 
 test: lint chromium
 	$(BIN)/python -m pytest -q
+
+# Every shipped task at its own settings, planned, certified and compared with
+# its expected verdict, and the slow end-to-end cases (CI runs this too).
+golden: $(STAMP)
+	$(BIN)/python -m pytest -q -m "golden or slow"
 
 # Debian's chromium renders the viewer's saved page in a test; installed only
 # when missing, and the test is skipped (saying why) when it cannot be.

@@ -28,7 +28,7 @@ def main() -> None:
     walls, plans = [], []
     for _ in range(args.repeats):
         start = time.perf_counter()
-        plans.append(ftp.plan(task))
+        plans.append(ftp.plan(task, certified=False))
         walls.append(time.perf_counter() - start)
     fk = pinocchio_fk_jacobian_seconds(robot)
     wall = statistics.median(walls)

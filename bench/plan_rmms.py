@@ -49,7 +49,7 @@ def main() -> None:
     plan_walls, verify_walls, plans, checks = [], [], [], []
     for _ in range(args.repeats):
         start = time.perf_counter()
-        plans.append(ftp.plan(task))
+        plans.append(ftp.plan(task, certified=False))
         plan_walls.append(time.perf_counter() - start)
         start = time.perf_counter()
         checks.append(verify(plans[-1]))

@@ -13,6 +13,7 @@ Trajectory Planning" (1996)::
 
 from importlib import metadata as _metadata
 
+from .certification import certify, plan
 from .exceptions import (
     FrameNotFound,
     FtpError,
@@ -23,7 +24,7 @@ from .exceptions import (
     UnreachablePath,
 )
 from .loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
-from .planner import Plan, PlanningProblem, plan, solve
+from .planner import Plan, PlanningProblem, solve
 from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
 from .task import Task, load_task, parse_task
@@ -53,6 +54,7 @@ __all__ = [
     "PlanningProblem",
     "Plan",
     "plan",
+    "certify",
     "solve",
     "verify",
     "Verification",

@@ -25,6 +25,7 @@ COLUMNS = (
     "task",
     "file",
     "fault_tolerant",
+    "certified",
     "tolerated",
     "injected",
     "tolerated_fraction",
@@ -43,10 +44,12 @@ class BatchRow:
         task: Task name (the file stem when the file could not be read).
         file: The task file.
         fault_tolerant: The planner's verdict (``None`` after an error).
+        certified: Whether the trajectory passed the plan's certification
+            (failure injection between the steps too, with repair rounds).
         tolerated: Injected failures tolerated (0 when not verified).
         injected: Injected failures.
         max_position_error: Largest position error over all runs [m], or ``None``.
-        plan_s: Planning wall time [s].
+        plan_s: Planning and certification wall time [s].
         verify_s: Verification wall time [s].
         error: The error that stopped this task, or ``""``.
     """
@@ -54,6 +57,7 @@ class BatchRow:
     task: str
     file: str
     fault_tolerant: bool | None
+    certified: bool = False
     tolerated: int = 0
     injected: int = 0
     max_position_error: float | None = None
@@ -68,8 +72,8 @@ class BatchRow:
 
     @property
     def failed_verification(self) -> bool:
-        """Whether a planned trajectory failed its verification (CI gates on this)."""
-        return bool(self.fault_tolerant and self.tolerated < self.injected)
+        """Whether a planned trajectory failed certification or verification (CI gates on this)."""
+        return bool(self.fault_tolerant and (not self.certified or self.tolerated < self.injected))
 
     def values(self) -> list[object]:
         """The row's cells, in :data:`COLUMNS` order."""
@@ -78,6 +82,7 @@ class BatchRow:
             self.task,
             self.file,
             self.fault_tolerant,
+            self.certified if self.fault_tolerant else None,
             self.tolerated,
             self.injected,
             None if fraction is None else round(fraction, 4),
@@ -106,7 +111,8 @@ def expand_task_paths(patterns: Sequence[str]) -> list[Path]:
 def _run_one(
     path: Path, out: Path, steps: int | None, spacing_scale: float, figures: bool
 ) -> BatchRow:
-    from .planner import PlanningProblem, solve
+    from .certification import certify
+    from .planner import PlanningProblem
     from .results import save_plan
     from .task import load_task
     from .verification import verify
@@ -117,7 +123,7 @@ def _run_one(
             task = replace(task, steps=min(task.steps, steps))
         settings = task.settings.updated(spacing_deg=task.settings.spacing_deg * spacing_scale)
         clock = time.perf_counter()
-        result = solve(PlanningProblem.from_task(task, settings))
+        result = certify(PlanningProblem.from_task(task, settings))
         plan_s = time.perf_counter() - clock
         save_plan(result, out / path.stem, figures=figures)
         if not result.fault_tolerant:
@@ -130,6 +136,7 @@ def _run_one(
             task.name,
             str(path),
             True,
+            result.certified,
             int(check.tolerated.sum()),
             int(check.tolerated.size),
             check.max_error,

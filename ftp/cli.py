@@ -1,12 +1,15 @@
 """The ``ftp`` command line: ``info``, ``plan``, ``verify``, ``view`` and ``batch``.
 
 ``ftp info TASK`` describes a task, ``ftp plan TASK --out DIR`` plans it and
-``ftp verify DIR`` injects every single-joint failure into the plan.
+certifies the trajectory by failure injection (``--no-certify`` skips that),
+and ``ftp verify DIR`` injects every single-joint failure into the trajectory
+file of a result directory.
 
-Exit codes: 0 success (a fault-tolerant trajectory was found; every injected
+Exit codes: 0 success (a certified fault-tolerant trajectory; every injected
 failure was tolerated), 2 bad input (one line on standard error, no
 traceback), 3 no fault-tolerant trajectory exists (the reason on standard
-error), 4 some injected failure was not tolerated. ``ftp batch`` returns 4
+error), 4 some injected failure was not tolerated (for ``ftp plan``: a
+trajectory was found but could not be certified). ``ftp batch`` returns 4
 when any planned trajectory fails its verification, else 2 when a task file
 could not be read, else 3 when a task has no fault-tolerant trajectory.
 """
@@ -51,6 +54,11 @@ def _parser() -> argparse.ArgumentParser:
     plan.add_argument("--steps", type=int, default=None, help="path samples P (overrides the task)")
     plan.add_argument("--spacing", type=float, default=None, help="preimage spacing [deg]")
     plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    plan.add_argument(
+        "--no-certify",
+        action="store_true",
+        help="skip failure injection and repair (the plan is then reported not certified)",
+    )
     plan.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     plan.add_argument(
         "--view", action="store_true", help="stream the sweep to a meshcat viewer (127.0.0.1)"
@@ -162,23 +170,39 @@ def _plan(args: argparse.Namespace) -> int:
 def _plan_and_report(
     args: argparse.Namespace, problem: PlanningProblem, out: Path, viewer: Any
 ) -> int:
+    from .certification import certify
     from .planner import solve
     from .progress import progress_bar
     from .results import save_plan
 
     task = problem.task
     progress, close = progress_bar(not args.quiet)
+    clock = time.perf_counter()
     try:
-        result = solve(problem, progress, viewer)
+        if args.no_certify:
+            result = solve(problem, progress, viewer)
+        else:
+            result = certify(problem, progress, viewer)
     finally:
         close()
+    elapsed = time.perf_counter() - clock
     save_plan(result, out, figures=not args.no_figures)
     regions = result.regions_per_step
+    certificate = result.certificate
+    if certificate is None:
+        verdict = "not certified (--no-certify)"
+    else:
+        chosen = certificate.rounds[certificate.chosen_round]
+        verdict = (
+            f"certified = {str(certificate.certified).lower()} "
+            f"({chosen.tolerated} of {chosen.injected} failures tolerated, "
+            f"{len(certificate.rounds)} round{'s' if len(certificate.rounds) > 1 else ''})"
+        )
     print(
-        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}, "
-        f"P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
-        f"{result.alternate_steps} alternate-trajectory steps, {result.elapsed_s:.2f} s "
-        f"-> {out}"
+        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}"
+        + (f", {verdict}" if result.fault_tolerant else "")
+        + f", P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
+        f"{result.alternate_steps} alternate-trajectory steps, {elapsed:.2f} s -> {out}"
     )
     if viewer is not None:
         _wait_for_interrupt(viewer.url())
@@ -186,6 +210,16 @@ def _plan_and_report(
         assert result.blocking is not None
         print(result.blocking.message, file=sys.stderr)
         return EXIT_NO_SOLUTION
+    if certificate is not None and not certificate.certified:
+        chosen = certificate.rounds[certificate.chosen_round]
+        print(
+            f"the trajectory could not be certified in {len(certificate.rounds)} rounds; "
+            f"the one kept (round {certificate.chosen_round + 1}) fails:",
+            file=sys.stderr,
+        )
+        for line in chosen.first_events:
+            print(line, file=sys.stderr)
+        return EXIT_NOT_TOLERATED
     return EXIT_OK
 
 

@@ -1,7 +1,7 @@
 """The package's layering: no module imports one from a layer above its own.
 
 The layers, top to bottom: the command line; many tasks and comparisons;
-the baselines; result files and figures; verification; the executor and the
+the baselines; result files, figures and certification; verification; the executor and the
 planner; preimages; tasks; loaders; the kinematic model; the collision world;
 the basics. Function-level (lazy) imports count too.
 """
@@ -19,7 +19,7 @@ LAYERS: list[set[str]] = [
     {"cli"},
     {"batch", "compare"},
     {"baselines"},
-    {"results", "viz"},
+    {"results", "viz", "certification"},
     {"verification"},
     {"control", "planner"},
     {"preimage"},

@@ -1,4 +1,8 @@
-"""The planner's front door and its result: :func:`plan` returns a :class:`Plan`."""
+"""The planner's result, :class:`Plan`, and :func:`solve`, which makes it from a problem.
+
+The front door that also certifies the result is :func:`ftp.plan`
+(:mod:`ftp.certification`).
+"""
 
 from __future__ import annotations
 
@@ -13,13 +17,14 @@ from ..angles import wrap
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
+from .certificate import Certificate
 from .graph import Blocking, build_graph, diagnose, search
 from .problem import PlanningProblem
 from .regions import Region, find_regions, link_regions, region_labels
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
 
-__all__ = ["Plan", "PlanObserver", "plan", "solve"]
+__all__ = ["Plan", "PlanObserver", "solve"]
 
 
 @dataclass
@@ -45,6 +50,9 @@ class Plan:
         problem: The problem solved (the task as planned and its robot),
             so that the plan can be executed, verified and drawn without
             loading anything again.
+        certificate: What failure injection found
+            (:func:`ftp.certification.certify`), or ``None`` when the plan
+            was not certified.
     """
 
     task_name: str
@@ -62,6 +70,12 @@ class Plan:
     timings: dict[str, float] = field(default_factory=dict)
     alternate_steps: int = 0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
+    certificate: Certificate | None = None
+
+    @property
+    def certified(self) -> bool:
+        """Whether the trajectory passed failure injection (never without a certificate)."""
+        return self.certificate is not None and self.certificate.certified
 
     @property
     def task(self) -> Task:
@@ -129,6 +143,8 @@ class Plan:
             "elapsed_s": round(self.elapsed_s, 4),
             "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
             "settings": dict(self.settings.__dict__),
+            "certified": self.certified,
+            "certification": None if self.certificate is None else self.certificate.summary(),
         }
         if self.blocking is not None:
             out["blocking"] = {
@@ -236,25 +252,3 @@ def solve(
     if viewer is not None:
         viewer.show_plan(result)
     return result
-
-
-def plan(
-    task: Task,
-    settings: PlannerSettings | None = None,
-    progress: Progress | None = None,
-    viewer: PlanObserver | None = None,
-) -> Plan:
-    """Plan a fault-tolerant trajectory for a task (build, then :func:`solve`).
-
-    Args:
-        task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
-        settings: Overrides the task's ``[planner]`` settings.
-        progress: Called as ``progress(phase, done, total)``.
-        viewer: A :class:`ftp.viz.Viewer` to stream the swept sets and then
-            the chosen trajectory to, or ``None``.
-
-    Returns:
-        The :class:`Plan`; ``plan.fault_tolerant`` is ``False`` (with
-        ``plan.blocking`` saying why) when no fault-tolerant trajectory exists.
-    """
-    return solve(PlanningProblem.from_task(task, settings), progress, viewer)

@@ -19,7 +19,39 @@ from ..robot import Robot
 from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
 
-__all__ = ["PlanningProblem"]
+__all__ = ["Margins", "PlanningProblem"]
+
+
+@dataclass(frozen=True)
+class Margins:
+    """How much stricter than the verification the planner's set S is.
+
+    The failure injection judges a trajectory by the task's own floors; a
+    plan made with stricter ones keeps a safety distance from them between
+    the planner's samples (certification re-plans with margins when a failure
+    was not tolerated). The resolution law is not changed by margins: the
+    planner and the executor still run one and the same law.
+
+    Attributes:
+        sigma_factor: S requires :math:`\\sigma_{min}` of every reduced arm
+            at least ``sigma_factor`` times the ``sigma_min`` setting (>= 1).
+        limit_rad: S requires every joint this far inside its limits [rad]
+            (>= 0).
+    """
+
+    sigma_factor: float = 1.0
+    limit_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.sigma_factor) and self.sigma_factor >= 1.0):
+            raise FtpError(f"margins.sigma_factor must be at least 1, got {self.sigma_factor}")
+        if not (np.isfinite(self.limit_rad) and self.limit_rad >= 0.0):
+            raise FtpError(f"margins.limit_rad must be non-negative, got {self.limit_rad}")
+
+    @property
+    def any(self) -> bool:
+        """Whether any margin is set."""
+        return self.sigma_factor > 1.0 or self.limit_rad > 0.0
 
 
 @dataclass
@@ -35,6 +67,8 @@ class PlanningProblem:
         settings: Planner settings.
         resolution: The redundancy-resolution law assumed after a failure
             (the executor runs the same object).
+        margins: How much stricter than the verification S is (none by
+            default).
     """
 
     task: Task
@@ -44,6 +78,7 @@ class PlanningProblem:
     targets: np.ndarray
     settings: PlannerSettings
     resolution: DampedLeastSquares
+    margins: Margins = Margins()
 
     @classmethod
     def from_task(
@@ -84,6 +119,27 @@ class PlanningProblem:
             settings=settings,
             resolution=resolution,
         )
+
+    def refined(
+        self, settings: PlannerSettings | None = None, margins: Margins | None = None
+    ) -> PlanningProblem:
+        """The same task and robot with other settings and margins (nothing is loaded).
+
+        Args:
+            settings: Planner settings (the current ones when ``None``).
+            margins: Margins of S (the current ones when ``None``).
+        """
+        problem = PlanningProblem.from_task(self.task, settings or self.settings, self.robot)
+        return replace(problem, margins=self.margins if margins is None else margins)
+
+    @property
+    def sigma_floor(self) -> float:
+        """The floor on :math:`\\sigma_{min}` of a reduced arm in S [m/rad]."""
+        return self.settings.sigma_min * self.margins.sigma_factor
+
+    def in_limits(self, q_batch: np.ndarray) -> np.ndarray:
+        """Whether each posture (N, n) lies within the limits less the margin -> (N,)."""
+        return self.robot.within_limits(q_batch, tol=-self.margins.limit_rad)
 
     @property
     def path(self) -> CartesianPath:

@@ -166,17 +166,18 @@ def _compute_meshes(problem: PlanningProblem, progress: Progress | None) -> list
 def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray) -> np.ndarray:
     """Membership in S for a failure of each joint, (n, N).
 
-    S: joint limits, no collision (coal), and
-    :math:`\\sigma_{min}(J_{\\bar j}) \\ge` ``sigma_min`` for the reduced arm.
+    S: joint limits (less the problem's limit margin), no collision (coal),
+    and :math:`\\sigma_{min}(J_{\\bar j}) \\ge` ``sigma_min`` (times the
+    problem's margin factor) for the reduced arm.
     """
     robot = problem.robot
     n = robot.n
-    ok = robot.within_limits(postures) & ~robot.world.collisions(postures)
+    ok = problem.in_limits(postures) & ~robot.world.collisions(postures)
     _, jac = problem.kmap.error_and_jacobian(postures, target)
     sig = np.empty((n, len(postures)))
     for j in range(n):
         sig[j] = smallest_singular_values(np.delete(jac, j, axis=2))
-    return ok[None, :] & (sig >= problem.settings.sigma_min)
+    return ok[None, :] & (sig >= problem.sigma_floor)
 
 
 def trace_alternate(
@@ -218,9 +219,9 @@ def trace_alternate(
     for target in targets:
         err, jac = problem.kmap.error_and_jacobian(q, target)
         dq, sigma = law.step(jac, err, locked)
-        ok &= sigma >= settings.sigma_min
+        ok &= sigma >= problem.sigma_floor
         q = q + dq
-        ok &= robot.within_limits(q)
+        ok &= problem.in_limits(q)
     err, _ = problem.kmap.error_and_jacobian(q, problem.targets[k + 1], jacobian=False)
     ok &= np.linalg.norm(err, axis=1) < 1e-6
     return AlternateEnds(q, ok)

@@ -1,0 +1,221 @@
+"""Certified plans: a trajectory is called fault tolerant only after failure injection.
+
+The planner decides membership in the tolerant sets at its samples: the path
+steps, the preimage samples, ``substeps`` points of each alternate
+trajectory. The executor runs between them, at the control rate, and there a
+reduced arm's :math:`\\sigma_{min}` can dip under its floor, a joint can
+cross its limit or a link touch an obstacle. So :func:`certify` plans, then
+injects every single-joint failure at every planner step and at
+``instants_per_step - 1`` instants between each pair of steps (the eq. (8)
+executor checks limits, collisions, :math:`\\sigma_{min}` and tracking at every
+control tick, so every alternate trajectory is checked between the path
+steps too), and when some failure is not tolerated it repairs and plans
+again, a bounded number of rounds:
+
+- a singularity event raises the planner's :math:`\\sigma_{min}` floor
+  (:class:`~ftp.planner.Margins`: S then keeps a distance from the floor the
+  verification applies);
+- a joint-limit event moves S's limits inward by 2° more;
+- a tracking or collision event refines the alternate trajectories
+  (``substeps`` doubled) and the preimages (spacing times 0.7).
+
+The resolution law is never changed, so planner and executor keep one law.
+The verdicts: *certified* (the trajectory passed), *not certified* (a
+trajectory was found and no round passed: the best one is kept), or *none
+exists* (the planner found no trajectory).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from .planner import (
+    Certificate,
+    CertificationRound,
+    Plan,
+    PlanningProblem,
+    PlanObserver,
+    solve,
+)
+from .progress import Progress
+from .settings import PlannerSettings
+from .task import Task
+from .verification import Verification, verify_trajectory
+
+__all__ = ["certify", "certification_instants", "plan"]
+
+#: Rounds of plan-and-inject before a trajectory is reported not certified.
+MAX_ROUNDS = 3
+#: Failure instants per planner step interval: the step and two between.
+INSTANTS_PER_STEP = 3
+
+
+def certification_instants(times: np.ndarray, per_step: int = INSTANTS_PER_STEP) -> np.ndarray:
+    """Failure instants: every planner step and ``per_step - 1`` evenly between each pair [s].
+
+    Args:
+        times: Planner step times (P,) [s], increasing.
+        per_step: Instants per interval (>= 1).
+
+    Returns:
+        Instants ``((P - 1) per_step + 1,)`` [s], the steps among them.
+    """
+    times = np.asarray(times, dtype=float)
+    fractions = np.arange(per_step) / per_step
+    inner = (times[:-1, None] + fractions[None, :] * np.diff(times)[:, None]).ravel()
+    return np.append(inner, times[-1])
+
+
+def _events(result: Verification, limit: int = 5) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """Kinds of the offending events, and the first few as sentences."""
+    kinds = {e.kind for e in result.events.values()}
+    lines = []
+    if result.nominal_event is not None:
+        kinds.add(result.nominal_event.kind)
+        e = result.nominal_event
+        lines.append(f"without any failure: t = {e.time:.3f} s: {e.kind}: {e.detail}")
+    for (j, f), e in list(result.events.items())[:limit]:
+        lines.append(
+            f"{result.joint_names[j]} failing at t* = {result.failure_times[f]:.3f} s: "
+            f"t = {e.time:.3f} s: {e.kind}: {e.detail}"
+        )
+    return tuple(sorted(kinds)), tuple(lines[:limit])
+
+
+def _repaired(problem: PlanningProblem, kinds: tuple[str, ...]) -> PlanningProblem:
+    """The next round's problem: stricter margins or a finer resolution, by what failed."""
+    margins, settings = problem.margins, problem.settings
+    if "singularity" in kinds:
+        margins = replace(margins, sigma_factor=margins.sigma_factor * 1.5)
+    if "joint_limit" in kinds:
+        margins = replace(margins, limit_rad=margins.limit_rad + float(np.deg2rad(2.0)))
+    if "tracking" in kinds or "collision" in kinds or not kinds:
+        settings = settings.updated(
+            substeps=settings.substeps * 2, spacing_deg=settings.spacing_deg * 0.7
+        )
+    return problem.refined(settings, margins)
+
+
+def certify(
+    problem: PlanningProblem,
+    progress: Progress | None = None,
+    viewer: PlanObserver | None = None,
+    max_rounds: int = MAX_ROUNDS,
+    instants_per_step: int = INSTANTS_PER_STEP,
+) -> Plan:
+    """Plan, inject every single-joint failure, and repair until the trajectory passes.
+
+    Every round's trajectory is judged by the same failure injection, with
+    the task's own floors and tolerances (``problem``'s, never the round's
+    margins).
+
+    Args:
+        problem: The built problem.
+        progress: Called as ``progress(phase, done, total)``.
+        viewer: Shown the first round's sweep, then the plan kept.
+        max_rounds: Rounds at most (>= 1).
+        instants_per_step: Failure instants per planner step interval.
+
+    Returns:
+        The plan with its :class:`~ftp.planner.Certificate`: the first
+        passing round's, else the round that tolerated the most failures,
+        else (no trajectory in the first round) the planner's verdict.
+    """
+    instants = certification_instants(problem.times, instants_per_step)
+    rounds: list[CertificationRound] = []
+    plans: list[Plan] = []
+    current = problem
+    for index in range(max_rounds):
+        clock = time.perf_counter()
+        result = solve(current, progress, viewer if index == 0 else None)
+        spacing, substeps = current.settings.spacing_deg, current.settings.substeps
+        if result.trajectory is None:
+            elapsed = time.perf_counter() - clock
+            rounds.append(
+                CertificationRound(current.margins, spacing, substeps, False, elapsed_s=elapsed)
+            )
+            if index == 0:
+                certificate = _certificate(rounds, instants, instants_per_step, 0, False)
+                return replace(result, certificate=certificate)
+            break
+        trajectory = result.trajectory
+        check = verify_trajectory(problem, result.times, trajectory, instants, None, progress)
+        kinds, lines = _events(check)
+        rounds.append(
+            CertificationRound(
+                current.margins,
+                spacing,
+                substeps,
+                fault_tolerant=True,
+                injected=int(check.tolerated.size),
+                tolerated=int(check.tolerated.sum()),
+                nominal_ok=check.nominal_event is None,
+                kinds=kinds,
+                first_events=lines,
+                elapsed_s=time.perf_counter() - clock,
+            )
+        )
+        plans.append(result)
+        if rounds[-1].passed:
+            break
+        current = _repaired(current, kinds)
+    passed = [i for i, r in enumerate(rounds) if r.passed]
+    tried = [i for i, r in enumerate(rounds) if r.fault_tolerant]
+    best = max(tried, key=lambda i: (rounds[i].nominal_ok, rounds[i].tolerated))
+    chosen = passed[0] if passed else best
+    certificate = _certificate(rounds, instants, instants_per_step, chosen, bool(passed))
+    final = replace(plans[tried.index(chosen)], certificate=certificate)
+    if viewer is not None and chosen != 0:
+        viewer.show_plan(final)
+    return final
+
+
+def _certificate(
+    rounds: list[CertificationRound],
+    instants: np.ndarray,
+    per_step: int,
+    chosen: int,
+    certified: bool,
+) -> Certificate:
+    return Certificate(
+        certified=certified,
+        rounds=tuple(rounds),
+        instants=len(instants),
+        instants_per_step=per_step,
+        chosen_round=chosen,
+    )
+
+
+def plan(
+    task: Task,
+    settings: PlannerSettings | None = None,
+    progress: Progress | None = None,
+    viewer: PlanObserver | None = None,
+    certified: bool = True,
+) -> Plan:
+    """Plan a fault-tolerant trajectory for a task, and certify it.
+
+    Builds the problem (the robot is loaded once), then :func:`certify`
+    (or only :func:`~ftp.solve` with ``certified=False``, for speed studies:
+    the plan then says ``certified = False``).
+
+    Args:
+        task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
+        settings: Overrides the task's ``[planner]`` settings.
+        progress: Called as ``progress(phase, done, total)``.
+        viewer: A :class:`ftp.viz.viewer.Viewer` to stream the sweep and then
+            the chosen trajectory to, or ``None``.
+        certified: Run failure injection and repair rounds (default).
+
+    Returns:
+        The :class:`~ftp.Plan`: ``plan.fault_tolerant`` says whether a
+        trajectory was found (``plan.blocking`` says why not), and
+        ``plan.certified`` whether it passed failure injection.
+    """
+    problem = PlanningProblem.from_task(task, settings)
+    if not certified:
+        return solve(problem, progress, viewer)
+    return certify(problem, progress, viewer)
