@@ -146,8 +146,9 @@ def test_location_names_the_segment_and_fraction(frac, index, offset):
     values[j] = 1.0
     landing = pre.landing_value(values, point[None], joint=0, spacing=1.0)  # keeps theta1
     assert landing.value[0] == pytest.approx(frac, abs=1e-9) and landing.landed[0]
-    # snap picks the nearer end
-    assert pre.snap(point[None]).sample[0] == (i if frac < 0.5 else j)
+    # snap picks the nearer end (either at an exact tie)
+    nearer = {i} if frac < 0.5 - 1e-9 else {j} if frac > 0.5 + 1e-9 else {i, j}
+    assert pre.snap(point[None]).sample[0] in nearer
 
 
 def test_in_set_needs_both_segment_ends():
