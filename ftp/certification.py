@@ -16,8 +16,9 @@ again, a bounded number of rounds:
   (:class:`~ftp.planner.Margins`: S then keeps a distance from the floor the
   verification applies);
 - a joint-limit event moves S's limits inward by 2° more;
-- a tracking or collision event refines the alternate trajectories
-  (``substeps`` doubled) and the preimages (spacing times 0.7).
+- a tracking or collision event, or any event after a first repair,
+  refines the alternate trajectories (``substeps`` doubled) and the
+  preimages (spacing times 0.7).
 
 The resolution law is never changed, so planner and executor keep one law.
 The verdicts: *certified* (the trajectory passed), *not certified* (a
@@ -85,14 +86,24 @@ def _events(result: Verification, limit: int = 5) -> tuple[tuple[str, ...], tupl
     return tuple(sorted(kinds)), tuple(lines[:limit])
 
 
-def _repaired(problem: PlanningProblem, kinds: tuple[str, ...]) -> PlanningProblem:
-    """The next round's problem: stricter margins or a finer resolution, by what failed."""
+def _repaired(
+    problem: PlanningProblem, kinds: tuple[str, ...], repeated: bool
+) -> PlanningProblem:
+    """The next round's problem: stricter margins or a finer resolution, by what failed.
+
+    Args:
+        problem: The problem of the round that failed.
+        kinds: Kinds of its offending events.
+        repeated: Whether a repair was tried already: margins alone did not
+            do, so the resolution is refined as well (the planner's samples
+            then follow the executor's motion more closely).
+    """
     margins, settings = problem.margins, problem.settings
     if "singularity" in kinds:
         margins = replace(margins, sigma_factor=margins.sigma_factor * 1.5)
     if "joint_limit" in kinds:
         margins = replace(margins, limit_rad=margins.limit_rad + float(np.deg2rad(2.0)))
-    if "tracking" in kinds or "collision" in kinds or not kinds:
+    if repeated or "tracking" in kinds or "collision" in kinds or not kinds:
         settings = settings.updated(
             substeps=settings.substeps * 2, spacing_deg=settings.spacing_deg * 0.7
         )
@@ -161,7 +172,7 @@ def certify(
         plans.append(result)
         if rounds[-1].passed:
             break
-        current = _repaired(current, kinds)
+        current = _repaired(current, kinds, repeated=index > 0)
     passed = [i for i, r in enumerate(rounds) if r.passed]
     tried = [i for i, r in enumerate(rounds) if r.fault_tolerant]
     best = max(tried, key=lambda i: (rounds[i].nominal_ok, rounds[i].tolerated))
