@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from .exceptions import FtpError
-from .io import json_bytes, write_files
+from .io import write_files
 from .progress import Progress
 
 __all__ = ["BatchRow", "expand_task_paths", "run_batch", "table_csv", "table_markdown"]
@@ -106,8 +106,9 @@ def expand_task_paths(patterns: Sequence[str]) -> list[Path]:
 def _run_one(
     path: Path, out: Path, steps: int | None, spacing_scale: float, figures: bool
 ) -> BatchRow:
+    from .io import dir_lock
     from .planner import PlanningProblem, solve
-    from .results import save_plan
+    from .results import save_plan, save_verification
     from .task import load_task
     from .verification import verify
 
@@ -119,13 +120,14 @@ def _run_one(
         clock = time.perf_counter()
         result = solve(PlanningProblem.from_task(task, settings))
         plan_s = time.perf_counter() - clock
-        save_plan(result, out / path.stem, figures=figures)
-        if not result.fault_tolerant:
-            return BatchRow(task.name, str(path), False, plan_s=plan_s)
-        clock = time.perf_counter()
-        check = verify(result)
-        verify_s = time.perf_counter() - clock
-        write_files(out / path.stem, {"verify.json": json_bytes(check.summary())})
+        with dir_lock(out / path.stem):  # the plan and its verification as one writer
+            save_plan(result, out / path.stem, figures=figures)
+            if not result.fault_tolerant:
+                return BatchRow(task.name, str(path), False, plan_s=plan_s)
+            clock = time.perf_counter()
+            check = verify(result)
+            verify_s = time.perf_counter() - clock
+            save_verification(out / path.stem, check.summary())
         return BatchRow(
             task.name,
             str(path),

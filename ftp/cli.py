@@ -162,17 +162,19 @@ def _plan(args: argparse.Namespace) -> int:
 def _plan_and_report(
     args: argparse.Namespace, problem: PlanningProblem, out: Path, viewer: Any
 ) -> int:
+    from .io import dir_lock
     from .planner import solve
     from .progress import progress_bar
     from .results import save_plan
 
     task = problem.task
-    progress, close = progress_bar(not args.quiet)
-    try:
-        result = solve(problem, progress, viewer)
-    finally:
-        close()
-    save_plan(result, out, figures=not args.no_figures)
+    with dir_lock(out):  # a second ftp writing `out` meanwhile is refused
+        progress, close = progress_bar(not args.quiet)
+        try:
+            result = solve(problem, progress, viewer)
+        finally:
+            close()
+        save_plan(result, out, figures=not args.no_figures)
     regions = result.regions_per_step
     print(
         f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}, "
@@ -213,15 +215,21 @@ def _parse_show(
 
 
 def _verify(args: argparse.Namespace) -> int:
+    from .io import dir_lock
+
+    with dir_lock(args.dir, create=False):  # from reading the plan to writing verify.json
+        return _verify_locked(args)
+
+
+def _verify_locked(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .control import Failure
-    from .io import json_bytes, write_files
     from .progress import progress_bar
-    from .results import load_saved_plan
+    from .results import load_saved_plan, save_verification
     from .verification import execute_failure, verify
 
-    saved = load_saved_plan(args.dir)  # the one robot build of this command
+    saved = load_saved_plan(args.dir)  # the one robot build of this command; trajectory.csv
     task = saved.task
     if saved.trajectory is None:
         raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to verify")
@@ -242,14 +250,14 @@ def _verify(args: argparse.Namespace) -> int:
         result = verify(saved, instants, controller, progress)
     finally:
         close()
-    files = {"verify.json": json_bytes(result.summary())}
+    figures: dict[str, bytes] = {}
     if not args.no_figures:
         from .viz.verification import verification_figures
 
         failure = Failure(*show)
         run = execute_failure(saved.problem, saved.times, saved.trajectory, failure, controller)
-        files.update(verification_figures(result, (run, failure)))
-    write_files(args.dir, files)
+        figures = verification_figures(result, (run, failure))
+    save_verification(args.dir, result.summary(), figures, saved.manifest_sha256)
     ok = int(result.tolerated.sum())
     print(
         f"{task.name}: {ok} of {result.tolerated.size} injected failures tolerated "

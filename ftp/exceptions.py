@@ -21,6 +21,8 @@ __all__ = [
     "UnreachablePath",
     "ShapeError",
     "InvalidSetting",
+    "ResultFileError",
+    "ResultBusy",
 ]
 
 
@@ -131,3 +133,34 @@ class InvalidSetting(FtpError):
         self.value = value
         self.reason = reason
         super().__init__(f"{name} {reason}, got {value!r}")
+
+
+class ResultFileError(FtpError):
+    """A file of a result directory is missing, malformed or changed since planning.
+
+    Attributes:
+        file: Path of the offending file.
+        reason: What is wrong with it (the row and column, where there is one).
+        choices: The valid values, when they form a closed set.
+    """
+
+    def __init__(self, file: str | Path, reason: str, choices: Iterable[str] | None = None) -> None:
+        self.file = str(file)
+        self.reason = reason
+        self.choices = list(choices) if choices is not None else None
+        super().__init__(f"{self.file}: {reason}{_choices_text(self.choices)}")
+
+
+class ResultBusy(FtpError):
+    """Another process holds the lock of a result directory.
+
+    Attributes:
+        directory: The result directory.
+        pid: The process holding the lock, or ``None`` when it is not known.
+    """
+
+    def __init__(self, directory: str | Path, pid: int | None) -> None:
+        self.directory = str(directory)
+        self.pid = pid
+        who = f" (pid {pid})" if pid is not None else ""
+        super().__init__(f"{self.directory} is being written by another ftp process{who}")

@@ -1,30 +1,84 @@
-"""Writing results: every file appears whole or not at all.
+"""Writing results: every file appears whole or not at all, one writer at a time.
 
-All files of one result are first written into a staging directory beside the
+All files of one result are first written into a staging directory inside the
 destination, then moved into place with ``os.replace`` (atomic on POSIX), so a
 crash or an error never leaves a half-written file under the result directory.
+Files the new set replaces are removed first, in the caller's order, and the
+new files are moved in in the caller's order: a caller that removes its index
+file (``manifest.json``, ``verify.json``) first and moves it in last never
+shows a reader an index beside files it does not describe.
+
+:func:`dir_lock` is the advisory lock (``fcntl.flock`` on ``DIR/.ftp-lock``)
+that keeps a second ``ftp`` process from writing the same directory; the
+kernel releases it when its holder dies.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
+import errno
+import fcntl
+import hashlib
 import io
 import json
 import os
 import shutil
 import tempfile
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .exceptions import FtpError
+from .exceptions import FtpError, ResultBusy
 
-__all__ = ["write_file", "write_files", "csv_bytes", "json_bytes", "npz_bytes"]
+__all__ = [
+    "LOCK_NAME",
+    "dir_lock",
+    "sha256_hex",
+    "write_file",
+    "write_files",
+    "csv_bytes",
+    "json_bytes",
+    "npz_bytes",
+]
+
+LOCK_NAME = ".ftp-lock"
+
+# directories this process holds the lock of: resolved path -> [descriptor, depth]
+_held: dict[Path, list[int]] = {}
 
 
-def write_files(out_dir: str | Path, files: dict[str, bytes]) -> list[Path]:
+def sha256_hex(content: bytes) -> str:
+    """The SHA-256 digest of ``content``, as 64 hex digits."""
+    return hashlib.sha256(content).hexdigest()
+
+
+def _fsync_dir(path: Path) -> None:
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    except OSError:  # some file systems cannot sync a directory
+        pass
+    finally:
+        os.close(fd)
+
+
+def write_files(
+    out_dir: str | Path, files: dict[str, bytes], remove: Sequence[str] = ()
+) -> list[Path]:
     """Write ``{name: content}`` into ``out_dir`` atomically, file by file.
+
+    Every file is staged (and synced) first; only then are the names in
+    ``remove`` deleted, in that order, and the staged files moved in, in the
+    order of ``files``. An error while staging leaves ``out_dir`` untouched.
+
+    Args:
+        out_dir: The destination directory (created if missing).
+        files: File name -> content, in the order they are to appear.
+        remove: Names deleted before the first file is moved in (missing ones
+            are skipped).
 
     Returns:
         The paths written.
@@ -35,13 +89,103 @@ def write_files(out_dir: str | Path, files: dict[str, bytes]) -> list[Path]:
     written = []
     try:
         for name, content in files.items():
-            (staging / name).write_bytes(content)
+            with open(staging / name, "wb") as fh:
+                fh.write(content)
+                fh.flush()
+                os.fsync(fh.fileno())
+        for name in remove:
+            (out / name).unlink(missing_ok=True)
         for name in files:
             os.replace(staging / name, out / name)
             written.append(out / name)
+        _fsync_dir(out)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return written
+
+
+def _holder(fd: int) -> int | None:
+    """The pid written in a lock file, if any."""
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None
+
+
+@contextlib.contextmanager
+def dir_lock(out_dir: str | Path, create: bool = True) -> Iterator[Path]:
+    """Hold the advisory lock of a result directory for the ``with`` block.
+
+    The lock is ``fcntl.flock`` on ``out_dir/.ftp-lock``, which holds the pid
+    of its holder; the kernel releases it when the holder dies, however it
+    dies. The lock is reentrant within a process. On release the lock file is
+    removed, and so is ``out_dir`` when this call created it and it is empty.
+    A reader (``create=False``) of a directory it may not write goes on
+    without the lock: the manifest's digests still catch a concurrent write.
+
+    Args:
+        out_dir: The result directory.
+        create: Create ``out_dir`` when it is missing (writers); else a missing
+            directory is an error.
+
+    Yields:
+        ``out_dir`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        ResultBusy: If another process holds the lock (its pid in the message).
+        FtpError: If ``out_dir`` is missing and ``create`` is false.
+    """
+    out = Path(out_dir)
+    key = out.resolve()
+    if key in _held:
+        _held[key][1] += 1
+        try:
+            yield out
+        finally:
+            _held[key][1] -= 1
+        return
+    created = False
+    if not out.is_dir():
+        if not create or out.exists():
+            raise FtpError(f"{out}: no such directory (valid: a directory written by ftp plan)")
+        out.mkdir(parents=True)
+        created = True
+    path = out / LOCK_NAME
+    while True:
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            if create or exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS):
+                raise
+            yield out  # a read-only directory: nobody writes it through ftp either
+            return
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            pid = _holder(fd)
+            os.close(fd)
+            raise ResultBusy(out, pid) from None
+        try:  # the file we locked may have been removed by a holder releasing it
+            current = os.stat(path).st_ino == os.fstat(fd).st_ino
+        except FileNotFoundError:
+            current = False
+        if current:
+            break
+        os.close(fd)
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    _held[key] = [fd, 1]
+    try:
+        yield out
+    finally:
+        del _held[key]
+        with contextlib.suppress(OSError):
+            path.unlink()  # still locked: a waiting opener re-checks the inode
+        os.close(fd)
+        if created:
+            with contextlib.suppress(OSError):
+                out.rmdir()  # only if nothing was written
 
 
 def write_file(path: str | Path, content: bytes) -> Path:

@@ -1,4 +1,4 @@
-"""Plan results on disk: trajectory CSV, summary JSON, sets NPZ and figures.
+"""Plan results on disk: trajectory CSV, summary JSON, sets NPZ, figures and manifest.
 
 A result directory describes itself: ``task.json`` is the task as planned
 (steps and settings filled in, robot file paths made absolute) and
@@ -6,26 +6,65 @@ A result directory describes itself: ``task.json`` is the task as planned
 the robot from the task's own robot file (so meshes next to it still
 resolve) and refuses to go on if that file no longer expands to
 ``robot.urdf``.
+
+The directory is written as a set. ``manifest.json`` lists every file of the
+plan with its SHA-256 digest and size::
+
+    {"format": "ftp-result/1",
+     "files": {"plan.npz": {"sha256": "<64 hex>", "bytes": 12345}, ...}}
+
+:func:`save_plan` removes ``verify.json`` and then ``manifest.json`` before it
+moves any new file in, and moves the new manifest in last; a reader that
+finds a manifest therefore finds the files it describes (or a digest that
+does not match). :func:`load_saved_plan` checks ``plan.npz``, ``task.json``,
+``robot.urdf`` and ``trajectory.csv`` against it, and reads the trajectory
+from ``trajectory.csv`` (the file a controller runs), validated against the
+robot's joint names and the plan's step times. :func:`save_verification`
+writes ``verify.json`` (last) with the digests of the manifest and of the
+trajectory verified, so :func:`load_verification` can tell a verification of
+another plan. Writers hold :func:`ftp.io.dir_lock`.
 """
 
 from __future__ import annotations
 
 import copy
+import csv
+import io
 import json
+import math
 import zipfile
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
-from .exceptions import FtpError
-from .io import csv_bytes, json_bytes, npz_bytes, write_files
+from .exceptions import FtpError, ResultFileError
+from .io import csv_bytes, dir_lock, json_bytes, npz_bytes, sha256_hex, write_files
 from .planner import Plan, PlanningProblem
 from .preimage.base import stack_plan_arrays
 from .task import Task, parse_task
 
-__all__ = ["SavedPlan", "plan_arrays", "save_plan", "load_plan_arrays", "load_saved_plan"]
+__all__ = [
+    "MANIFEST",
+    "MANIFEST_FORMAT",
+    "VERIFY_FILES",
+    "SavedPlan",
+    "plan_arrays",
+    "save_plan",
+    "load_plan_arrays",
+    "load_saved_plan",
+    "manifest_bytes",
+    "save_verification",
+    "load_verification",
+]
+
+MANIFEST = "manifest.json"
+MANIFEST_FORMAT = "ftp-result/1"
+TIME_TOLERANCE_S = 1e-9  # trajectory.csv times against the plan's step times
+MANIFEST_MAX_BYTES = 1 << 20
+PLAN_FILES = ("trajectory.csv", "plan.npz", "task.json", "robot.urdf", "summary.json")
 
 
 VERIFY_FILES = (
@@ -92,14 +131,29 @@ def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
     return arrays
 
 
+def manifest_bytes(files: Mapping[str, bytes]) -> bytes:
+    """``manifest.json`` for a set of result files: each one's SHA-256 and size."""
+    listed = {
+        name: {"sha256": sha256_hex(content), "bytes": len(content)}
+        for name, content in sorted(files.items())
+    }
+    return json_bytes({"format": MANIFEST_FORMAT, "files": listed})
+
+
 def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Path]:
-    """Write the plan's result files into ``out_dir``, atomically.
+    """Write the plan's result files into ``out_dir`` as one set.
 
     Files: ``trajectory.csv`` (when one was found), ``summary.json``,
-    ``plan.npz``, ``task.json``, ``robot.urdf`` and the PNG figures.
+    ``plan.npz``, ``task.json``, ``robot.urdf``, the PNG figures and, last,
+    ``manifest.json`` with the digest of each. The verification files of an
+    earlier plan and its files this plan does not write are removed before
+    the first new file is moved in.
 
     Returns:
         The files written.
+
+    Raises:
+        ResultBusy: If another process is writing ``out_dir``.
     """
     files: dict[str, bytes] = {}
     if plan.trajectory is not None:
@@ -116,15 +170,29 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
         if urdf_text:
             files["robot.urdf"] = urdf_text.encode()
     files["summary.json"] = json_bytes(plan.summary())
-    written = write_files(out_dir, files)
-    own = ("trajectory.csv", "task.json", "robot.urdf")
-    for stale in (*VERIFY_FILES, *(name for name in own if name not in files)):
-        (Path(out_dir) / stale).unlink(missing_ok=True)  # left by an earlier plan here
-    return written
+    files[MANIFEST] = manifest_bytes(files)
+    with dir_lock(out_dir) as out:
+        earlier = _listed_files(out)
+        stale = [
+            name
+            for name in (*VERIFY_FILES[1:], *PLAN_FILES, *earlier)
+            if name not in files and name != MANIFEST
+        ]
+        # the certificate first, then the index: no reader sees either beside new files
+        return write_files(out, files, remove=["verify.json", MANIFEST, *stale])
+
+
+def _listed_files(out: Path) -> list[str]:
+    """The plain file names an earlier manifest here lists (best effort)."""
+    try:
+        listed = json.loads((out / MANIFEST).read_bytes()[:MANIFEST_MAX_BYTES])["files"]
+        return [n for n in listed if isinstance(n, str) and n == Path(n).name]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
 
 
 def load_plan_arrays(out_dir: str | Path) -> dict[str, np.ndarray]:
-    """Read back ``plan.npz`` from a result directory."""
+    """Read back ``plan.npz`` from a result directory (unchecked; see :func:`load_saved_plan`)."""
     with np.load(Path(out_dir) / "plan.npz", allow_pickle=False) as data:
         return {k: data[k] for k in data.files}
 
@@ -135,15 +203,22 @@ class SavedPlan:
 
     Attributes:
         problem: The task as planned and its robot, built once.
-        times: Step times (P,) [s].
-        trajectory: The fault-tolerant trajectory (P, n) [rad], or ``None``.
+        times: Step times (P,) [s], as ``trajectory.csv`` gives them (the
+            plan's own when there is no trajectory).
+        trajectory: The fault-tolerant trajectory (P, n) [rad] read from
+            ``trajectory.csv``, or ``None``.
         fault_tolerant: The planner's verdict.
+        manifest_sha256: SHA-256 of the ``manifest.json`` the files were
+            checked against.
+        trajectory_sha256: SHA-256 of ``trajectory.csv``, or ``None``.
     """
 
     problem: PlanningProblem
     times: np.ndarray
     trajectory: np.ndarray | None
     fault_tolerant: bool
+    manifest_sha256: str = ""
+    trajectory_sha256: str | None = None
 
     @property
     def task(self) -> Task:
@@ -151,31 +226,313 @@ class SavedPlan:
         return self.problem.task
 
 
+def _read_bounded(path: Path, limit: int, what: str) -> bytes:
+    """The bytes of ``path``, refused unread when there are more than ``limit``."""
+    try:
+        size = path.stat().st_size
+        if size > limit:
+            raise ResultFileError(path, f"{size} bytes, more than the {limit} {what} allows")
+        with open(path, "rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise ResultFileError(path, f"cannot read it: {exc.strerror or exc}") from None
+    if len(data) > limit:
+        raise ResultFileError(path, f"more than the {limit} bytes {what} allows")
+    return data
+
+
+def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:
+    """The files ``manifest.json`` lists and the manifest's own digest."""
+    path = out / MANIFEST
+    if not path.is_file():
+        if not (out / "plan.npz").is_file():
+            raise FtpError(f"{out}: no plan.npz here (valid: a directory written by ftp plan)")
+        raise ResultFileError(
+            path,
+            "missing: the directory was written by an older ftp or its writing was "
+            "interrupted; plan again",
+        )
+    data = _read_bounded(path, MANIFEST_MAX_BYTES, "a manifest")
+    try:
+        doc = json.loads(data)
+    except ValueError as exc:
+        raise ResultFileError(path, f"not JSON: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("format") != MANIFEST_FORMAT:
+        found = doc.get("format") if isinstance(doc, dict) else None
+        raise ResultFileError(path, f"format is {found!r}", [MANIFEST_FORMAT])
+    listed = doc.get("files")
+    ok = isinstance(listed, dict) and all(
+        isinstance(entry, dict)
+        and isinstance(entry.get("sha256"), str)
+        and isinstance(entry.get("bytes"), int)
+        and entry["bytes"] >= 0
+        for entry in listed.values()
+    )
+    if not ok:
+        raise ResultFileError(path, "files must map each name to {sha256, bytes}")
+    return cast(dict[str, dict[str, Any]], listed), sha256_hex(data)
+
+
+def _check_digest(path: Path, data: bytes, entry: Mapping[str, Any]) -> str:
+    digest = sha256_hex(data)
+    if digest != entry["sha256"]:
+        raise ResultFileError(
+            path,
+            f"changed since it was planned (SHA-256 {digest[:12]}..., manifest.json lists "
+            f"{str(entry['sha256'])[:12]}...); plan again",
+        )
+    return digest
+
+
+def _read_listed(out: Path, name: str, listed: Mapping[str, Mapping[str, Any]]) -> bytes | None:
+    """A file the manifest lists, checked against its digest; ``None`` if not listed."""
+    path = out / name
+    if name not in listed:
+        if path.exists():
+            raise ResultFileError(path, f"not listed in {MANIFEST}: not written with this plan")
+        return None
+    if not path.is_file():
+        raise ResultFileError(path, f"missing (listed in {MANIFEST})")
+    entry = listed[name]
+    size = path.stat().st_size
+    if size != entry["bytes"]:
+        raise ResultFileError(
+            path,
+            f"changed since it was planned ({size} bytes, {MANIFEST} lists {entry['bytes']}); "
+            "plan again",
+        )
+    data = _read_bounded(path, int(entry["bytes"]), f"size {MANIFEST} lists")
+    _check_digest(path, data, entry)
+    return data
+
+
+def _parse_trajectory(
+    path: Path, data: bytes, joint_names: Sequence[str], times: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Times (P,) and joint values (P, n) of ``trajectory.csv``, validated.
+
+    The header must be ``t,<joint names>`` in the robot's order, every row
+    ``1 + n`` finite numbers, and the times the plan's step times.
+    """
+    expected = ["t", *joint_names]
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ResultFileError(path, f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    try:
+        rows = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise ResultFileError(path, f"not CSV: {exc}") from None
+    if not rows:
+        raise ResultFileError(path, "empty (valid header: " + ",".join(expected) + ")")
+    if rows[0] != expected:
+        raise ResultFileError(
+            path,
+            f"header {','.join(rows[0])!r} does not match the robot's joints",
+            [",".join(expected)],
+        )
+    body = rows[1:]
+    if len(body) != len(times):
+        raise ResultFileError(path, f"{len(body)} rows, the plan has {len(times)} steps")
+    values = np.empty((len(body), len(expected)))
+    for r, row in enumerate(body):
+        line = r + 2
+        if len(row) != len(expected):
+            raise ResultFileError(
+                path, f"line {line}: {len(row)} columns, expected {len(expected)}"
+            )
+        for c, cell in enumerate(row):
+            try:
+                x = float(cell)
+            except ValueError:
+                raise ResultFileError(
+                    path, f"line {line}, column {expected[c]}: {cell!r} is not a number"
+                ) from None
+            if not math.isfinite(x):
+                raise ResultFileError(
+                    path, f"line {line}, column {expected[c]}: {cell!r} is not finite"
+                )
+            values[r, c] = x
+    t = values[:, 0]
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        raise ResultFileError(
+            path, f"line {int(back[0]) + 3}, column t: times must increase strictly"
+        )
+    off = np.flatnonzero(np.abs(t - times) > TIME_TOLERANCE_S)
+    if off.size:
+        k = int(off[0])
+        raise ResultFileError(
+            path,
+            f"line {k + 2}, column t: {float(t[k])!r} s is not the plan's step time "
+            f"{float(times[k])!r} s",
+        )
+    return t, values[:, 1:]
+
+
+def _trajectory_limit(joint_names: Sequence[str], steps: int) -> int:
+    """The largest ``trajectory.csv`` a plan of ``steps`` rows can have [bytes]."""
+    header = len(",".join(["t", *joint_names])) + 2
+    return header + steps * (len(joint_names) + 1) * 32 + 4096
+
+
 def load_saved_plan(out_dir: str | Path) -> SavedPlan:
-    """Read a result directory written by :func:`save_plan`.
+    """Read a result directory written by :func:`save_plan`, checked as a set.
+
+    Every file ``manifest.json`` lists among ``plan.npz``, ``task.json``,
+    ``robot.urdf`` and ``trajectory.csv`` must match its digest; the
+    trajectory is the one in ``trajectory.csv``. A ``verify.json`` of another
+    plan is removed.
 
     Raises:
-        FtpError: If the directory, ``plan.npz`` or ``task.json`` is missing or
-            unreadable.
+        FtpError: If the directory, ``manifest.json``, ``plan.npz`` or
+            ``task.json`` is missing or unreadable, a file changed since
+            planning, or ``trajectory.csv`` is malformed (a
+            :class:`~ftp.exceptions.ResultFileError` naming the file, line
+            and column).
+        ResultBusy: If another process is writing the directory.
     """
-    out_dir = Path(out_dir)
-    for name in ("plan.npz", "task.json"):
-        if not (out_dir / name).is_file():
-            raise FtpError(f"{out_dir}: no {name} here (valid: a directory written by ftp plan)")
-    try:
-        doc = json.loads((out_dir / "task.json").read_text())
-        arrays = load_plan_arrays(out_dir)
-        times, fault_tolerant = arrays["times"], bool(arrays["fault_tolerant"])
-    except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
-        raise FtpError(f"{out_dir}: cannot read the plan: {exc}") from None
-    task = parse_task(doc, str(out_dir / "task.json"), out_dir)
-    robot = task.build_robot()
-    saved_urdf = out_dir / "robot.urdf"
-    if saved_urdf.is_file() and task.robot.source != "model":
-        if robot.urdf_text != saved_urdf.read_text():
-            raise FtpError(
-                f"{out_dir}: the robot file {task.robot.location} changed since it was planned "
-                "(its URDF differs from robot.urdf here); plan again"
+    with dir_lock(out_dir, create=False) as out:
+        listed, manifest_digest = _read_manifest(out)
+        for name in ("plan.npz", "task.json"):
+            if name not in listed:
+                raise ResultFileError(out / MANIFEST, f"does not list {name}")
+        npz_data = _read_listed(out, "plan.npz", listed)
+        task_data = _read_listed(out, "task.json", listed)
+        urdf_data = _read_listed(out, "robot.urdf", listed)
+        assert npz_data is not None and task_data is not None
+        try:
+            doc = json.loads(task_data)
+            with np.load(io.BytesIO(npz_data), allow_pickle=False) as npz:
+                times = np.asarray(npz["times"], dtype=float)
+                fault_tolerant = bool(npz["fault_tolerant"])
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
+            raise FtpError(f"{out}: cannot read the plan: {exc}") from None
+        task = parse_task(doc, str(out / "task.json"), out)
+        robot = task.build_robot()
+        if urdf_data is not None and task.robot.source != "model":
+            if robot.urdf_text != urdf_data.decode(errors="replace"):
+                raise FtpError(
+                    f"{out}: the robot file {task.robot.location} changed since it was planned "
+                    "(its URDF differs from robot.urdf here); plan again"
+                )
+        names = list(robot.joint_names)
+        csv_path = out / "trajectory.csv"
+        trajectory = trajectory_digest = None
+        if "trajectory.csv" in listed:
+            if not csv_path.is_file():
+                raise ResultFileError(csv_path, f"missing (listed in {MANIFEST})")
+            data = _read_bounded(
+                csv_path, _trajectory_limit(names, len(times)), "trajectory of this plan"
             )
-    problem = PlanningProblem.from_task(task, robot=robot)
-    return SavedPlan(problem, times, arrays.get("trajectory"), fault_tolerant)
+            times, trajectory = _parse_trajectory(csv_path, data, names, times)
+            trajectory_digest = _check_digest(csv_path, data, listed["trajectory.csv"])
+        elif csv_path.exists():
+            raise ResultFileError(
+                csv_path, f"not listed in {MANIFEST}: the plan found no trajectory"
+            )
+        _remove_stale_verification(out, manifest_digest)
+        problem = PlanningProblem.from_task(task, robot=robot)
+        return SavedPlan(
+            problem, times, trajectory, fault_tolerant, manifest_digest, trajectory_digest
+        )
+
+
+def _verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
+    """``verify.json`` if it verified the plan with this manifest and its figures are whole."""
+    try:
+        doc = json.loads(_read_bounded(out / "verify.json", 64 << 20, "a verification"))
+    except (FtpError, ValueError):
+        return None
+    if not isinstance(doc, dict) or doc.get("manifest_sha256") != manifest_digest:
+        return None
+    figures = doc.get("figures")
+    if not isinstance(figures, dict):
+        return None
+    for name, digest in figures.items():
+        try:
+            if name not in VERIFY_FILES or sha256_hex((out / name).read_bytes()) != digest:
+                return None
+        except OSError:
+            return None
+    return doc
+
+
+def _remove_stale_verification(out: Path, manifest_digest: str) -> None:
+    if (out / "verify.json").exists() and _verification_of(out, manifest_digest) is None:
+        for name in VERIFY_FILES:
+            try:
+                (out / name).unlink(missing_ok=True)
+            except OSError:  # a directory we may only read: ignored all the same
+                break
+
+
+def load_verification(out_dir: str | Path) -> dict[str, Any] | None:
+    """``verify.json`` of a result directory, if it verified the plan there now.
+
+    Returns:
+        The verification summary, or ``None`` when there is none, or it was
+        written for another plan (its ``manifest_sha256`` or
+        ``trajectory_sha256`` does not match), or a figure it lists changed.
+    """
+    out = Path(out_dir)
+    try:
+        listed, manifest_digest = _read_manifest(out)
+    except FtpError:
+        return None
+    doc = _verification_of(out, manifest_digest)
+    if doc is None:
+        return None
+    entry = listed.get("trajectory.csv")
+    if entry is None or doc.get("trajectory_sha256") != entry["sha256"]:
+        return None
+    return doc
+
+
+def save_verification(
+    out_dir: str | Path,
+    summary: Mapping[str, Any],
+    figures: Mapping[str, bytes] | None = None,
+    manifest_sha256: str | None = None,
+) -> list[Path]:
+    """Write ``verify.json`` and the verification figures as one set.
+
+    ``verify.json`` gets ``manifest_sha256`` and ``trajectory_sha256`` (the
+    digests of the plan and of the trajectory that was verified) and
+    ``figures`` (name -> SHA-256); the earlier verification files are removed
+    first and ``verify.json`` is moved in last.
+
+    Args:
+        out_dir: The result directory.
+        summary: :meth:`ftp.verification.Verification.summary`.
+        figures: Figure name (one of :data:`VERIFY_FILES`) -> PNG bytes.
+        manifest_sha256: The manifest digest of the plan that was verified
+            (:attr:`SavedPlan.manifest_sha256`); ``None`` takes the one there.
+
+    Raises:
+        FtpError: If the directory holds no trajectory, or its plan changed
+            since ``manifest_sha256`` was read.
+        ResultBusy: If another process is writing the directory.
+    """
+    figures = dict(figures or {})
+    unknown = [name for name in figures if name not in VERIFY_FILES[1:]]
+    if unknown:
+        raise FtpError(
+            f"unknown verification figure {unknown[0]!r} (valid: {', '.join(VERIFY_FILES[1:])})"
+        )
+    with dir_lock(out_dir, create=False) as out:
+        listed, digest = _read_manifest(out)
+        if manifest_sha256 is not None and digest != manifest_sha256:
+            raise ResultFileError(
+                out / MANIFEST, "changed while the plan was verified (planned again?); verify again"
+            )
+        if "trajectory.csv" not in listed:
+            raise FtpError(f"{out}: the plan found no fault-tolerant trajectory to verify")
+        doc = {
+            **summary,
+            "manifest_sha256": digest,
+            "trajectory_sha256": listed["trajectory.csv"]["sha256"],
+            "figures": {name: sha256_hex(content) for name, content in figures.items()},
+        }
+        files = {**figures, "verify.json": json_bytes(doc)}
+        return write_files(out, files, remove=list(VERIFY_FILES))

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -43,6 +44,27 @@ def run_captured(argv: Sequence[str]) -> tuple[int, str, str]:
 def stderr_lines(text: str) -> list[str]:
     """The non-blank lines of a stream's text."""
     return [line for line in text.splitlines() if line.strip()]
+
+
+def rewrite_result_file(out: Path, name: str, content: bytes) -> None:
+    """Replace one file of a result directory and update ``manifest.json`` to match.
+
+    The edit a careful hand would make: the manifest stays consistent, so only
+    the file's own checks (and what verification makes of it) can object.
+    """
+    from ftp.io import sha256_hex
+
+    (out / name).write_bytes(content)
+    manifest = json.loads((out / "manifest.json").read_text())
+    manifest["files"][name] = {"sha256": sha256_hex(content), "bytes": len(content)}
+    (out / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+
+
+def trajectory_csv(times: np.ndarray, trajectory: np.ndarray, names: Sequence[str]) -> bytes:
+    """``trajectory.csv`` bytes as ``ftp plan`` writes them."""
+    from ftp.io import csv_bytes
+
+    return csv_bytes(["t", *names], np.column_stack([times, trajectory]))
 
 
 def wrap(x: np.ndarray) -> np.ndarray:

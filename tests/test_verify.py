@@ -14,7 +14,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, run, run_captured, stderr_lines, wrap
+from conftest import (
+    ROOT,
+    rewrite_result_file,
+    run,
+    run_captured,
+    stderr_lines,
+    trajectory_csv,
+    wrap,
+)
 
 import ftp
 from ftp.baselines import pseudo_inverse
@@ -74,12 +82,15 @@ def verified_dir(
 def pinv_dir(
     tmp_path_factory: pytest.TempPathFactory, saved_dir: Path, pinv_trajectory: np.ndarray
 ) -> Path:
+    # the CSV a controller would run, edited with its manifest entry: verify must run it
     out = tmp_path_factory.mktemp("rmms") / "pinv"
     shutil.copytree(saved_dir, out)
     arrays = load_plan_arrays(out)
     assert arrays["trajectory"].shape == pinv_trajectory.shape
-    arrays["trajectory"] = pinv_trajectory
-    np.savez(out / "plan.npz", **arrays)
+    names = [str(n) for n in arrays["joint_names"]]
+    rewrite_result_file(
+        out, "trajectory.csv", trajectory_csv(arrays["times"], pinv_trajectory, names)
+    )
     return out
 
 

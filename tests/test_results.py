@@ -1,0 +1,277 @@
+"""A result directory as a set: manifest digests, trajectory.csv as run, the lock.
+
+``ftp verify`` and ``ftp view`` must run the ``trajectory.csv`` a controller
+runs, refuse it when it differs from what was planned or is malformed, and
+never let a verification of one plan stand beside another plan's files.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import (
+    ROOT,
+    SHIPPED,
+    rewrite_result_file,
+    run_captured,
+    stderr_lines,
+    trajectory_csv,
+)
+
+import ftp
+from ftp.io import sha256_hex
+from ftp.results import (
+    MANIFEST,
+    VERIFY_FILES,
+    load_saved_plan,
+    load_verification,
+    save_plan,
+)
+
+QUICK = ["--instants", "1", "--no-figures", "-q"]
+JOINTS = "t,joint1,joint2,joint3"
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory: pytest.TempPathFactory, planar_plan: ftp.Plan) -> Path:
+    out = tmp_path_factory.mktemp("results") / "planned"
+    save_plan(planar_plan, out, figures=False)
+    return out
+
+
+@pytest.fixture()
+def copy(tmp_path: Path, planned: Path) -> Path:
+    out = tmp_path / "copy"
+    shutil.copytree(planned, out)
+    return out
+
+
+def csv_rows(out: Path) -> list[str]:
+    return (out / "trajectory.csv").read_text().splitlines()
+
+
+def edit_cell(
+    out: Path, line: int, column: int, text: str | None = None, delta: float = 0.0
+) -> bytes:
+    """``trajectory.csv`` with one cell replaced (``text``) or moved by ``delta``."""
+    rows = csv_rows(out)
+    cells = rows[line - 1].split(",")
+    cells[column] = text if text is not None else repr(float(cells[column]) + delta)
+    rows[line - 1] = ",".join(cells)
+    return ("\n".join(rows) + "\n").encode()
+
+
+def one_error(err: str) -> str:
+    lines = stderr_lines(err)
+    assert len(lines) == 1, err
+    assert lines[0].startswith("ftp: error:") and "Traceback" not in err
+    return lines[0]
+
+
+def test_manifest_lists_every_file_with_its_digest(planned: Path) -> None:
+    manifest = json.loads((planned / MANIFEST).read_text())
+    assert manifest["format"] == "ftp-result/1"
+    names = {p.name for p in planned.iterdir()} - {MANIFEST}
+    assert set(manifest["files"]) == names
+    assert {"trajectory.csv", "plan.npz", "task.json", "robot.urdf", "summary.json"} <= names
+    for name, entry in manifest["files"].items():
+        data = (planned / name).read_bytes()
+        assert entry == {"sha256": sha256_hex(data), "bytes": len(data)}
+
+
+def test_untouched_copy_verifies(copy: Path) -> None:
+    # the non-vacuity check of the refusals below: the same directory, unedited, passes
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 0, err
+    assert load_verification(copy) is not None
+
+
+def test_csv_moved_by_half_a_radian_is_refused(copy: Path) -> None:
+    (copy / "trajectory.csv").write_bytes(edit_cell(copy, 50, 2, delta=0.5))
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    assert f"{copy / 'trajectory.csv'}:" in line and "changed since it was planned" in line
+    assert not (copy / "verify.json").exists()
+    code, _, err = run_captured(["view", copy, "--html", copy.parent / "x.html"])
+    assert code == 2 and "trajectory.csv" in one_error(err)
+    assert not (copy.parent / "x.html").exists()
+
+
+@pytest.mark.parametrize("consistent", [False, True])
+def test_csv_with_a_nan_is_refused(copy: Path, consistent: bool) -> None:
+    content = edit_cell(copy, 7, 3, text="nan")
+    if consistent:
+        rewrite_result_file(copy, "trajectory.csv", content)
+    else:
+        (copy / "trajectory.csv").write_bytes(content)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    assert "trajectory.csv: line 7, column joint3: 'nan' is not finite" in line
+    assert not (copy / "verify.json").exists()
+
+
+def test_csv_with_a_wrong_header_is_refused(copy: Path) -> None:
+    data = (copy / "trajectory.csv").read_bytes().replace(b"joint2", b"elbow", 1)
+    rewrite_result_file(copy, "trajectory.csv", data)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    assert "header 't,joint1,elbow,joint3'" in line and f"(valid: {JOINTS})" in line
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda rows: rows[:-1], "{short} rows, the plan has {steps} steps"),
+        (lambda rows: [*rows[:3], rows[3] + ",0.0", *rows[4:]], "line 4: 5 columns, expected 4"),
+        (lambda rows: [*rows[:5], rows[5] + "x", *rows[6:]], "line 6, column joint3: "),
+        (
+            lambda rows: [rows[0], "1e-6" + rows[1][rows[1].index(",") :], *rows[2:]],
+            "line 2, column t: 1e-06 s is not the plan's step time 0.0 s",
+        ),
+        (lambda rows: [*rows[:3], rows[4], rows[3], *rows[5:]], "line 5, column t: times must"),
+    ],
+)
+def test_csv_shape_and_times_are_checked(copy: Path, edit, message: str) -> None:
+    rows = csv_rows(copy)
+    message = message.format(short=len(rows) - 2, steps=len(rows) - 1)
+    rewrite_result_file(copy, "trajectory.csv", ("\n".join(edit(rows)) + "\n").encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    assert message in one_error(err)
+
+
+def test_oversized_csv_is_refused_before_parsing(copy: Path) -> None:
+    size = (copy / "trajectory.csv").stat().st_size
+    rewrite_result_file(copy, "trajectory.csv", b"t" * (10 * size + 1_000_000))
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    assert "bytes, more than the" in one_error(err)
+
+
+def test_verify_runs_the_csv_as_written(copy: Path, planar_plan: ftp.Plan) -> None:
+    # joint2 moved by 0.5 rad on every row, in the CSV and consistently in the
+    # manifest: plan.npz still holds the planned trajectory, but the CSV is
+    # what a controller runs, so the verification must fail
+    assert planar_plan.trajectory is not None
+    moved = planar_plan.trajectory + np.array([0.0, 0.5, 0.0])
+    rewrite_result_file(
+        copy, "trajectory.csv", trajectory_csv(planar_plan.times, moved, planar_plan.joint_names)
+    )
+    saved = load_saved_plan(copy)
+    assert saved.trajectory is not None
+    np.testing.assert_array_equal(saved.trajectory, moved)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 4, err
+    assert "without any failure: t = 0.000 s: tracking" in err
+    summary = json.loads((copy / "verify.json").read_text())
+    assert summary["all_tolerated"] is False
+    assert summary["trajectory_sha256"] == sha256_hex((copy / "trajectory.csv").read_bytes())
+
+
+@pytest.mark.parametrize("name", ["plan.npz", "task.json", "robot.urdf"])
+def test_other_plan_files_are_checked(copy: Path, name: str) -> None:
+    data = bytearray((copy / name).read_bytes())
+    data[len(data) // 2] ^= 0x01  # one bit, same size
+    (copy / name).write_bytes(bytes(data))
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    assert f"{copy / name}: changed since it was planned" in line
+
+
+def test_missing_manifest_is_refused(copy: Path) -> None:
+    (copy / MANIFEST).unlink()
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    assert "manifest.json: missing" in one_error(err)
+
+
+def test_verify_json_carries_the_digests(copy: Path) -> None:
+    code, _, err = run_captured(["verify", copy, "--instants", "2", "-q"])
+    assert code == 0, err
+    summary = json.loads((copy / "verify.json").read_text())
+    assert summary["trajectory_sha256"] == sha256_hex((copy / "trajectory.csv").read_bytes())
+    assert summary["manifest_sha256"] == sha256_hex((copy / MANIFEST).read_bytes())
+    assert set(summary["figures"]) == set(VERIFY_FILES[1:])
+    for name, digest in summary["figures"].items():
+        assert sha256_hex((copy / name).read_bytes()) == digest
+    assert load_verification(copy) == summary
+
+
+def test_a_verification_of_another_plan_is_ignored_and_removed(
+    tmp_path: Path, copy: Path, planar_task: ftp.Task
+) -> None:
+    assert run_captured(["verify", copy, *QUICK])[0] == 0
+    verified = (copy / "verify.json").read_bytes()
+    other = tmp_path / "other"
+    code, _, err = run_captured(
+        ["plan", SHIPPED, "--out", other, "--steps", "30", "--spacing", "2", "--no-figures", "-q"]
+    )
+    assert code in (0, 3), err
+    (other / "verify.json").write_bytes(verified)  # as a kill mid-swap or a copy might leave
+    assert load_verification(other) is None
+    assert load_verification(copy) is not None  # non-vacuity: it is valid where it was made
+    load_saved_plan(other)
+    assert not (other / "verify.json").exists()
+
+
+def test_replanning_never_leaves_an_earlier_verification(tmp_path: Path) -> None:
+    out = tmp_path / "plan"
+    plan_args = ["plan", SHIPPED, "--out", out, "--no-figures", "-q"]
+    assert run_captured([*plan_args, "--steps", "60", "--spacing", "1"])[0] == 0
+    assert run_captured(["verify", out, "--instants", "2", "-q"])[0] == 0
+    assert all((out / name).is_file() for name in VERIFY_FILES)
+    old_manifest = (out / MANIFEST).read_bytes()
+    assert run_captured([*plan_args, "--steps", "30", "--spacing", "2"])[0] in (0, 3)
+    assert (out / MANIFEST).read_bytes() != old_manifest
+    assert not any((out / name).exists() for name in VERIFY_FILES)
+    assert load_verification(out) is None
+    assert not any(p.name.startswith((".ftp-staging", ".ftp-lock")) for p in out.iterdir())
+
+
+LOCK_HOLDER = """
+import sys
+from ftp.io import dir_lock
+with dir_lock(sys.argv[1]):
+    print("locked", flush=True)
+    sys.stdin.read()
+"""
+
+
+def test_a_second_writer_is_refused_while_the_lock_is_held(copy: Path, tmp_path: Path) -> None:
+    holder = subprocess.Popen(
+        [sys.executable, "-c", LOCK_HOLDER, str(copy)],
+        cwd=ROOT,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "locked"
+        busy = f"{copy} is being written by another ftp process (pid {holder.pid})"
+        manifest = (copy / MANIFEST).read_bytes()
+        code, _, err = run_captured(
+            ["plan", SHIPPED, "--out", copy, "--steps", "30", "--spacing", "2", "-q"]
+        )
+        assert code == 2 and busy in one_error(err)
+        assert (copy / MANIFEST).read_bytes() == manifest  # nothing replaced
+        code, _, err = run_captured(["verify", copy, *QUICK])
+        assert code == 2 and busy in one_error(err)
+        assert not (copy / "verify.json").exists()
+    finally:
+        holder.send_signal(signal.SIGKILL)  # the lock goes with its holder, however it dies
+        holder.wait(timeout=30)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 0, err
+    assert not (copy / ".ftp-lock").exists()
+    assert not any(p.name.startswith(".ftp-staging") for p in copy.iterdir())
