@@ -163,3 +163,140 @@ def test_mesh_in_set_uses_the_nearest_vertex_within_a_spacing() -> None:
     assert not mesh.in_set(near[None], member, spacing=0.01)[0]  # too far
     member[7] = False
     assert not mesh.in_set(near[None], member, spacing=0.05)[0]
+
+
+# --- landings (PreimageMesh.landing_value) on synthetic grids -------------------------------
+
+H = 0.1  # [rad] the grid spacing of _grid_mesh, passed as the mesh spacing
+
+
+def _two_grids(gap: float) -> PreimageMesh:
+    """Two copies of :func:`_grid_mesh`, the second ``gap`` [rad] off along theta4.
+
+    No edge joins them: two components.
+    """
+    one = _grid_mesh()
+    other = one.postures + np.array([0.0, 0.0, 0.0, gap])
+    return PreimageMesh(
+        np.vstack([one.postures, other]),
+        np.vstack([one.triangles, one.triangles + one.size]),
+        np.zeros((0, 2), dtype=int),
+        slice_joint=0,
+    )
+
+
+@pytest.mark.parametrize("joint", [1, 2])
+@pytest.mark.parametrize("weights", [(0.2, 0.5, 0.3), (0.6, 0.3, 0.1), (0.05, 0.05, 0.9)])
+def test_landing_in_a_triangle_blends_that_triangles_values(
+    joint: int, weights: tuple[float, float, float]
+) -> None:
+    """A landing above a point of a triangle (off the grid along theta4, by
+    less than the radius) reads the barycentric blend of that triangle's
+    three values, whichever in-plane joint is locked; random values elsewhere
+    (an inverse-distance blend of the nearest vertices would differ)."""
+    mesh = _grid_mesh()
+    values = np.random.default_rng(3).uniform(0.0, 1.0, mesh.size)
+    tri = mesh.triangles[7]
+    w = np.array(weights)
+    point = w @ mesh.postures[tri]
+    landing = point + np.array([0.0, 0.0, 0.0, 0.3 * H])
+    value, landed = mesh.landing_value(values, landing[None], joint, H)
+    assert landed[0]
+    assert value[0] == pytest.approx(w @ values[tri], abs=1e-12)
+
+
+def test_landing_beyond_the_radius_is_not_landed() -> None:
+    """Off the grid by 1.5 spacings (within the old two-spacing reach) is not
+    landed; by half a spacing it is."""
+    mesh = _grid_mesh()
+    values = np.ones(mesh.size)
+    inside = mesh.postures[14] + np.array([0.0, 0.03, 0.04, 0.0])
+    for offset, expected in ((0.5 * H, True), (1.5 * H, False)):
+        landing = inside + np.array([0.0, 0.0, 0.0, offset])
+        value, landed = mesh.landing_value(values, landing[None], 1, H)
+        assert landed[0] == expected
+        assert value[0] == (1.0 if expected else 0.0)
+
+
+def test_landing_between_two_close_components_is_not_landed() -> None:
+    """With a second component half a spacing away, a landing near the first
+    is not landed (its nearest vertices are in both); with the second three
+    spacings away, the same landing is, with the first component's value."""
+    values_one = np.full(_grid_mesh().size, 1.0)
+    landing = _grid_mesh().postures[14] + np.array([0.0, 0.03, 0.04, 0.1 * H])
+    for gap, expected in ((0.5 * H, False), (3.0 * H, True)):
+        mesh = _two_grids(gap)
+        assert mesh.n_components == 2
+        values = np.concatenate([values_one, np.zeros(len(values_one))])
+        value, landed = mesh.landing_value(values, landing[None], 1, H)
+        assert landed[0] == expected
+        assert value[0] == (1.0 if expected else 0.0)
+
+
+def test_landing_whose_locked_angle_the_mesh_does_not_reach_is_refused() -> None:
+    """The grid has theta1 = 0.3 everywhere. A landing at theta1 = 0.35 (half a
+    spacing off the grid, within the radius) is refused with theta1 locked:
+    no point of the mesh has its locked angle; with theta2 locked the same
+    landing is landed. Within the locked-angle tolerance (a quarter spacing)
+    it is landed with theta1 locked too."""
+    mesh = _grid_mesh()
+    values = np.ones(mesh.size)
+    base = mesh.postures[14] + np.array([0.0, 0.03, 0.04, 0.0])
+    off = base + np.array([0.5 * H, 0.0, 0.0, 0.0])
+    assert not mesh.landing_value(values, off[None], 0, H).landed[0]
+    assert mesh.landing_value(values, off[None], 1, H).landed[0]
+    near = base + np.array([0.1 * H, 0.0, 0.0, 0.0])
+    assert mesh.landing_value(values, near[None], 0, H).landed[0]
+
+
+def test_landing_keeps_the_locked_angle_across_a_tilted_triangle() -> None:
+    """On a grid tilted so theta4 rises with theta2, a landing with theta4
+    locked reads the value where the mesh has that theta4, not at its
+    nearest point: values linear in theta2 read back the locked angle."""
+    mesh = _grid_mesh()
+    tilted = mesh.postures.copy()
+    tilted[:, 3] = tilted[:, 1]  # theta4 = theta2 on the mesh
+    mesh = PreimageMesh(tilted, mesh.triangles, mesh.loop_edges, slice_joint=0)
+    values = tilted[:, 1] / tilted[:, 1].max()  # linear in theta2
+    # a posture beside the mesh: theta4 = 0.25, theta2 = 0.2 (the nearest
+    # point of the mesh has theta2 = theta4 = 0.225, the locked one 0.25)
+    landing = np.array([0.3, 0.2, 0.23, 0.25])
+    value, landed = mesh.landing_value(values, landing[None], 3, H)
+    assert landed[0]
+    assert value[0] == pytest.approx(0.25 / tilted[:, 1].max(), abs=1e-12)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 3))
+def test_level_segment_is_the_closest_point_keeping_the_angle(seed: int, joint: int) -> None:
+    """Against the level set sampled exactly (for each u on a fine grid, the
+    v that keeps the angle, and the other way round): the point is in the
+    triangle, has the angle of ``joint`` nearest the posture's that the
+    triangle reaches, and is (to the sampling) the closest such point."""
+    from ftp.preimage.mesh import level_segment
+
+    rng = np.random.default_rng(seed)
+    postures = rng.uniform(-0.5, 0.5, (3, 4))
+    x = rng.uniform(-0.5, 0.5, (1, 4))
+    weights, dist, angle_error = level_segment(postures, np.array([[0, 1, 2]]), x, joint)
+    assert np.all(weights >= -1e-12) and weights.sum() == pytest.approx(1.0)
+    point = weights[0] @ postures
+    g = postures[:, joint]
+    kept = np.clip(x[0, joint], g.min(), g.max())
+    assert point[joint] == pytest.approx(kept, abs=1e-9)
+    assert angle_error[0] == pytest.approx(abs(kept - x[0, joint]), abs=1e-12)
+    assert dist[0] == pytest.approx(np.linalg.norm(point - x[0]), abs=1e-12)
+    # g(u, v) = g0 + u (g1 - g0) + v (g2 - g0) = kept, solved for v (then u)
+    t = np.linspace(0.0, 1.0, 20001)
+    d1, d2, rest = g[1] - g[0], g[2] - g[0], kept - g[0]
+    cand = []
+    if abs(d2) > 1e-12:
+        cand.append(np.column_stack([t, (rest - t * d1) / d2]))
+    if abs(d1) > 1e-12:
+        cand.append(np.column_stack([(rest - t * d2) / d1, t]))
+    uv = np.vstack(cand)
+    uv = uv[(uv >= -1e-12).all(axis=1) & (uv.sum(axis=1) <= 1 + 1e-12)]
+    assert len(uv)  # the triangle reaches the kept angle
+    level = postures[0] + uv @ (postures[1:] - postures[0])
+    best = np.linalg.norm(level - x[0], axis=1).min()
+    assert best - 1e-4 <= dist[0] <= best + 1e-12

@@ -10,9 +10,10 @@ singularities and lands on :math:`\\Sigma(p_{k+1})` in :math:`F_j^{t_{k+1}}`
 the landing posture by linear interpolation along the polyline segment it lies
 on, so the landing point is never snapped to a sample (which would let the
 locked angle drift) and verdicts converge as the sampling is refined; on a
-mesh (r = 2), by inverse-distance weights over the nearest vertices
-(:meth:`~ftp.preimage.Preimage.landing_value`). A sample is tolerant when its
-value is at least 1/2.
+mesh (r = 2), barycentrically in the triangle nearest the landing among the
+parts of the mesh that keep the locked angle, within one component and one
+spacing (:meth:`~ftp.preimage.Preimage.landing_value`). A sample is tolerant
+when its value is at least 1/2.
 """
 
 from __future__ import annotations

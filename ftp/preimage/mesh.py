@@ -34,7 +34,15 @@ from .base import Landing, Location, Nearest, Preimage, RegionSamples, _box
 from .polyline import PreimagePolyline, segment_point
 from .tracing import ErrorJacobian, ForwardMap, continue_preimage, find_preimage
 
-__all__ = ["FixedJointMap", "PreimageMesh", "SlicedMesh", "slice_values", "find_preimage_mesh"]
+__all__ = [
+    "FixedJointMap",
+    "PreimageMesh",
+    "SlicedMesh",
+    "slice_values",
+    "find_preimage_mesh",
+    "level_segment",
+    "LevelPoint",
+]
 
 
 @dataclass(frozen=True)
@@ -166,23 +174,140 @@ class PreimageMesh(Preimage):
             b[rows[head]], s[rows[head]], dist[rows[head]] = b_all[head], s_all[head], d_all[head]
         return Location(a, b, s, dist)
 
+    #: Landing radius in spacings: a landing farther than this from the part
+    #: of the mesh that keeps the locked angle is not landed (see
+    #: :meth:`landing_value`).
+    LANDING_RADIUS: ClassVar[float] = 1.0
+
+    #: Locked-angle tolerance in spacings, as on a polyline
+    #: (:meth:`PreimagePolyline.landing_value`).
+    LOCKED_ANGLE_TOL: ClassVar[float] = 0.25
+
+    #: Nearest vertices whose elements (triangles, bare edges) are searched
+    #: for the landing point.
+    LANDING_NEIGHBOURS: ClassVar[int] = 3
+
+    #: Nearest vertices checked for another component within the radius.
+    LANDING_COMPONENT_CHECK: ClassVar[int] = 8
+
+    @cached_property
+    def elements(self) -> np.ndarray:
+        """Triangles (T, 3), then the bare edges ``(a, b, b)``: those on no triangle.
+
+        Bare edges are the loop and bridge edges of the seams where slices
+        split or merge (see :func:`_stitch`): there the surface is only known
+        along them.
+        """
+        t = self.triangles.astype(int).reshape(-1, 3)
+        sides = np.sort(np.concatenate([t[:, [0, 1]], t[:, [1, 2]], t[:, [2, 0]]]), axis=1)
+        e = self.edges
+        if len(sides) and len(e):
+            code = e[:, 0] * self.size + e[:, 1]
+            bare = e[~np.isin(code, sides[:, 0] * self.size + sides[:, 1])]
+        else:
+            bare = e
+        return np.concatenate([t, bare[:, [0, 1, 1]]]).astype(int)
+
+    @cached_property
+    def _vertex_elements(self) -> csr_matrix:
+        """Incidence (N, M): which elements each vertex belongs to."""
+        el = self.elements
+        pairs = np.unique(np.column_stack([el.ravel(), np.repeat(np.arange(len(el)), 3)]), axis=0)
+        data = np.ones(len(pairs), dtype=bool)
+        return csr_matrix((data, (pairs[:, 0], pairs[:, 1])), shape=(self.size, len(el)))
+
     def landing_value(
         self, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
     ) -> Landing:
-        """A membership value interpolated at postures near the mesh.
+        """A membership value read where the mesh keeps a landing's locked angle.
 
-        Inverse-distance weights :math:`w_i = 1 / d_i` over the three nearest
-        vertices, :math:`\\sum_i w_i v_i / \\sum_i w_i`. A posture counts as
-        landed when its nearest vertex is within two spacings. The locked
-        ``joint`` is not checked: the reduced arm is still redundant and
-        moves on its own self-motion.
+        An alternate trajectory with joint :math:`j` locked at :math:`c`
+        lands on the curve :math:`\\Sigma(p) \\cap \\{\\theta_j = c\\}`, so the
+        value is read on the part of the mesh with that angle, as a polyline
+        reads it at a located point that keeps the locked angle. Each element
+        at the ``LANDING_NEIGHBOURS`` nearest vertices (a triangle, or a bare
+        edge as :math:`(a, b, b)`) is cut at the angle :math:`c^*` it reaches
+        nearest :math:`c` (:func:`level_segment`; :math:`c^* = c` when it
+        spans :math:`c`), and the landing posture ``x`` projected onto the
+        cut. Of the elements with :math:`|c^* - c| <` ``LOCKED_ANGLE_TOL``
+        spacings, the one nearest ``x`` gives the value, the barycentric blend
+        of its vertices' values,
+        :math:`(1 - u - v)\\,v_0 + u\\,v_1 + v\\,v_2`: values are blended within
+        one triangle (one component) only, never across components or from
+        far vertices.
+
+        It counts as landed when
+
+        * the mesh near ``x`` reaches the locked angle (to the tolerance:
+          a landing beside a part of the mesh with another locked angle is
+          refused),
+        * ``x`` is within ``LANDING_RADIUS`` spacings of that point, and
+        * no vertex of another component is within the radius (nor is the
+          nearest vertex in another one): there the mesh cannot tell which
+          component the arm is on.
+
+        The radius, one spacing ``h``: vertices are at most ``h`` apart along
+        the loops and slices at most ``h`` apart in the slice joint
+        (:func:`slice_values`), so a landing on the triangulated surface is
+        within the chord error :math:`O(\\kappa h^2)` of its triangle, and one
+        in a seam (known only along its bare edges) within about half a slice
+        gap, :math:`h / 2`, of them. Measured on ``tasks/rmms5_circle.toml``
+        (h = 8 deg; 24 148 landings of alternate trajectories at 7 steps):
+        median 0.05 h, 88 % within h / 2, 95 % within h; the tail beyond is
+        smooth (3 % beyond 1.5 h, 2 % beyond 3 h, up to 5.7 h) and is where
+        the mesh misses part of :math:`\\Sigma(p)`: 2.3 % of the landings have
+        no vertex within h. A landing farther than ``h`` is on a part of
+        :math:`\\Sigma(p)` the mesh does not resolve and gets no value (the
+        old reach of two spacings from the nearest vertex blended values
+        there); two components closer than ``h`` are not told apart by the
+        mesh either.
+
+        Args:
+            values: Value of each vertex (N,).
+            ends: Landing postures (K, n) [rad].
+            joint: The locked joint j.
+            spacing: Vertex spacing h [rad].
+
+        Returns:
+            The :class:`~ftp.preimage.Landing` (value 0 where not landed).
         """
-        k = min(3, self.size)
-        dist, idx = self.nearest(ends, k=k)
-        dist, idx = dist.reshape(len(ends), k), idx.reshape(len(ends), k)
-        weights = 1.0 / np.maximum(dist, 1e-9)
-        value = np.sum(weights * values[idx], axis=1) / np.sum(weights, axis=1)
-        return Landing(value, dist[:, 0] < 2.0 * spacing)
+        ends = np.atleast_2d(np.asarray(ends, dtype=float))
+        count = len(ends)
+        value = np.zeros(count)
+        landed = np.zeros(count, dtype=bool)
+        if self.size == 0 or count == 0:
+            return Landing(value, landed)
+        radius = self.LANDING_RADIUS * spacing
+        k = min(self.LANDING_COMPONENT_CHECK, self.size)
+        near_dist, near_idx = self.nearest(ends, k=k)
+        near_dist, near_idx = near_dist.reshape(count, k), near_idx.reshape(count, k)
+        # (landing, element) pairs: the elements at the few nearest vertices
+        incidence = self._vertex_elements
+        rows_list, elems_list = [], []
+        for col in range(min(self.LANDING_NEIGHBOURS, k)):
+            vert = near_idx[:, col]
+            per = np.diff(incidence.indptr)[vert]
+            first = np.repeat(incidence.indptr[vert], per)
+            within = np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)
+            rows_list.append(np.repeat(np.arange(count), per))
+            elems_list.append(incidence.indices[first + within])
+        rows, elems = np.concatenate(rows_list), np.concatenate(elems_list)
+        if len(rows) == 0:
+            return Landing(value, landed)
+        tri = self.elements[elems]
+        weights, dist, angle_error = level_segment(self.postures, tri, ends[rows], joint)
+        dist = np.where(angle_error < self.LOCKED_ANGLE_TOL * spacing, dist, np.inf)
+        order = np.lexsort((dist, rows))  # by landing, then distance
+        head = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+        who, best_dist, best_tri = rows[head], dist[head], tri[head]
+        component = self.component_of[best_tri[:, 0]]
+        others = self.component_of[near_idx[who]] != component[:, None]
+        close = near_dist[who] < radius
+        close[:, 0] = True  # the nearest vertex always counts
+        landed[who] = (best_dist < radius) & ~np.any(others & close, axis=1)
+        blend = np.einsum("ki,ki->k", weights[head], values[best_tri])
+        value[who] = np.where(landed[who], blend, 0.0)
+        return Landing(value, landed)
 
     def snap(self, q_batch: np.ndarray) -> Nearest:
         """The nearest vertex and its distance."""
@@ -228,6 +353,87 @@ class PreimageMesh(Preimage):
         if len(sources) == 0:
             return np.full(self.size, np.inf)
         return np.asarray(dijkstra(self.graph, directed=False, indices=sources, min_only=True))
+
+
+class LevelPoint(NamedTuple):
+    """Result of :func:`level_segment`, one row per triangle.
+
+    Attributes:
+        weights: Barycentric weights :math:`(1 - u - v, u, v)` of the point
+            on the triangle's vertices (K, 3).
+        distance: Distance of the posture to the point (K,) [rad].
+        angle_error: :math:`|\\theta_j(\\text{point}) - x_j|` (K,) [rad]: 0 when
+            the triangle reaches the posture's angle of the joint.
+    """
+
+    weights: np.ndarray
+    distance: np.ndarray
+    angle_error: np.ndarray
+
+
+def level_segment(
+    postures: np.ndarray, tri: np.ndarray, x: np.ndarray, joint: int
+) -> LevelPoint:
+    """Closest point to ``x`` of each triangle's part nearest ``x``'s angle of ``joint``.
+
+    For the triangle :math:`\\theta(u, v) = \\theta_0 + u e_1 + v e_2`
+    (:math:`e_i = \\theta_i - \\theta_0` wrapped; :math:`u, v \\ge 0`,
+    :math:`u + v \\le 1`) the angle of ``joint`` relative to :math:`c = x_j` is
+    linear, :math:`g(u, v) = g_0 + u (g_1 - g_0) + v (g_2 - g_0)` with
+    :math:`g_i = \\mathrm{wrap}(\\theta_{i,j} - c)`. The triangle is cut at the
+    level :math:`g^* = \\mathrm{clip}(0, \\min_i g_i, \\max_i g_i)` it reaches
+    nearest 0 (:math:`g^* = 0`, the locked angle itself, when the triangle
+    spans it). With the vertices sorted by :math:`g - g^*` as
+    :math:`l \\le m \\le h`, the level set is the segment :math:`PQ` with
+    :math:`P` on side :math:`(l, h)` at :math:`t = -g_l / (g_h - g_l)` and
+    :math:`Q` on side :math:`(l, m)` when :math:`g_m \\ge 0`, else on
+    :math:`(m, h)` (marching triangles); a constant :math:`g` gives the side
+    :math:`(l, h)`. ``x`` is projected onto :math:`PQ`
+    (:func:`~ftp.preimage.polyline.segment_point`). A degenerate triangle
+    ``(a, b, b)`` is the edge ``ab``.
+
+    Args:
+        postures: Vertices (N, n) [rad].
+        tri: Vertex indices of K triangles (K, 3).
+        x: One posture per triangle (K, n) [rad].
+        joint: The joint j whose angle is to be kept.
+
+    Returns:
+        The :class:`LevelPoint` ``(weights, distance, angle_error)``.
+    """
+    count = len(tri)
+    rows = np.arange(count)
+    q0 = postures[tri[:, 0]]
+    e1 = wrap(postures[tri[:, 1]] - q0)
+    e2 = wrap(postures[tri[:, 2]] - q0)
+    g0 = wrap(q0[:, joint] - x[:, joint])
+    g = np.column_stack([g0, g0 + e1[:, joint], g0 + e2[:, joint]])
+    level = np.clip(0.0, g.min(axis=1), g.max(axis=1))
+    g = g - level[:, None]
+    order = np.argsort(g, axis=1, kind="stable")
+    lo, mid, hi = order[:, 0], order[:, 1], order[:, 2]
+    gl, gm, gh = g[rows, lo], g[rows, mid], g[rows, hi]
+    corner = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    cl, cm, ch = corner[lo], corner[mid], corner[hi]
+
+    def fraction(ga: np.ndarray, gb: np.ndarray) -> np.ndarray:
+        """Where g crosses 0 from ga to gb, in [0, 1] (0 when they are equal)."""
+        span = gb - ga
+        return np.clip(np.where(span > 0, -ga / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
+
+    p_uv = cl + fraction(gl, gh)[:, None] * (ch - cl)
+    on_low = (gm >= 0.0)[:, None]
+    q_low = cl + fraction(gl, gm)[:, None] * (cm - cl)
+    q_high = cm + fraction(gm, gh)[:, None] * (ch - cm)
+    q_uv = np.where(on_low, np.where((gm > gl)[:, None], q_low, cm), q_high)
+    flat = (gh <= gl)[:, None]  # g constant: the side (l, h)
+    p_uv, q_uv = np.where(flat, cl, p_uv), np.where(flat, ch, q_uv)
+    p_pt = p_uv[:, :1] * e1 + p_uv[:, 1:] * e2
+    q_pt = q_uv[:, :1] * e1 + q_uv[:, 1:] * e2
+    s, dist = segment_point(wrap(x - q0), p_pt, q_pt)
+    point_uv = p_uv + s[:, None] * (q_uv - p_uv)
+    weights = np.column_stack([1.0 - point_uv.sum(axis=1), point_uv])
+    return LevelPoint(weights, dist, np.abs(level))
 
 
 def _loop_edges(start: int, count: int, closed: bool) -> np.ndarray:
