@@ -256,7 +256,9 @@ class PreimageMesh(Preimage):
         median 0.05 h, 88 % within h / 2, 95 % within h; the tail beyond is
         smooth (3 % beyond 1.5 h, 2 % beyond 3 h, up to 5.7 h) and is where
         the mesh misses part of :math:`\\Sigma(p)`: 2.3 % of the landings have
-        no vertex within h. A landing farther than ``h`` is on a part of
+        no vertex within h. On ``tasks/planar4r.toml`` (h = 6 deg; 64 373
+        landings at 5 steps): median 0.01 h, 97 % within h / 2, 97.9 % within
+        h, 0.6 % beyond 3 h. A landing farther than ``h`` is on a part of
         :math:`\\Sigma(p)` the mesh does not resolve and gets no value (the
         old reach of two spacings from the nearest vertex blended values
         there); two components closer than ``h`` are not told apart by the
