@@ -1,0 +1,57 @@
+"""Golden verdicts: every shipped task, at its own settings, planned and certified (CI).
+
+A verdict is a promise: a task the table calls ``certified`` must plan a
+trajectory that passes failure injection at every planner step and between
+the steps, and ``ftp verify`` must then exit 0 on the saved result directory;
+a task the table calls ``none`` must have no fault-tolerant trajectory even at
+the refined resolution. A change that flips a verdict fails here, and needs
+a test showing which verdict is right before the table changes.
+
+Marked ``golden``: ``make golden`` (and ``.ci/run``) runs it, the default
+``make test`` does not.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import pytest
+from conftest import TASKS, run_captured
+
+import ftp
+from ftp.results import save_plan
+
+#: The expected verdict of every shipped task (measured; see the closing notes).
+GOLDEN: dict[str, str] = {
+    "planar3r_paredis": "certified",
+    "planar4r": "certified",
+    "rmms_circle": "certified",
+    "rmms_circle_repeated": "certified",
+    "rmms5_circle": "certified",
+    "panda_pose": "certified",
+    "xarm7_pose": "certified",
+}
+
+
+def test_the_table_covers_every_shipped_task() -> None:
+    assert sorted(GOLDEN) == sorted(p.stem for p in TASKS.glob("*.toml"))
+
+
+@pytest.mark.golden
+@pytest.mark.parametrize("name", sorted(GOLDEN))
+def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
+    clock = time.perf_counter()
+    plan = ftp.plan(ftp.load_task(TASKS / f"{name}.toml"))
+    verdict = "certified" if plan.certified else "none" if not plan.fault_tolerant else "failed"
+    certificate = plan.certificate
+    rounds = [] if certificate is None else [r.summary() for r in certificate.rounds]
+    print(f"{name}: {verdict} in {time.perf_counter() - clock:.1f} s, rounds {rounds}")
+    assert verdict == GOLDEN[name], rounds
+    if verdict == "certified":
+        save_plan(plan, tmp_path / name, figures=False)
+        code, _, err = run_captured(["verify", tmp_path / name, "-q", "--no-figures"])
+        assert code == 0, err
+        summary = json.loads((tmp_path / name / "verify.json").read_text())
+        assert summary["all_tolerated"] is True
