@@ -53,6 +53,10 @@ class PlannerSettings:
             as joint-space arc length [deg].
         substeps: Damped-least-squares sub-steps per path step when tracing an
             alternate trajectory.
+        correctors: Most corrector (damped Newton) steps onto the path point
+            after the sub-steps; each alternate trajectory stops correcting as
+            soon as it lands within 1e-6, so this cap only decides how far
+            from the path a trajectory may end and still be corrected onto it.
         sigma_min: Singularity margin: floor on the smallest singular value of
             the reduced arm's task Jacobian [m/rad].
         damping: Largest damping of the singularity-robust inverse [m].
@@ -68,6 +72,7 @@ class PlannerSettings:
 
     spacing_deg: float = 0.5
     substeps: int = 3
+    correctors: int = 10
     sigma_min: float = 0.01
     damping: float = 0.01
     seeds: int = 64
@@ -77,7 +82,7 @@ class PlannerSettings:
     margin_deg: float = 10.0
 
     def __post_init__(self) -> None:
-        _validate(self, {"substeps": 1, "seeds": 1, "seed": 0})
+        _validate(self, {"substeps": 1, "correctors": 1, "seeds": 1, "seed": 0})
 
     @classmethod
     def names(cls) -> list[str]:

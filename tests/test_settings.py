@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 import ftp
 
 SETTINGS = [ftp.PlannerSettings, ftp.ControllerSettings]
-INTEGER_MINIMUM = {"substeps": 1, "seeds": 1, "seed": 0}
+INTEGER_MINIMUM = {"substeps": 1, "correctors": 1, "seeds": 1, "seed": 0}
 
 
 def real_fields(kind: type) -> list[str]:

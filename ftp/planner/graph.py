@@ -9,7 +9,7 @@ import numpy as np
 
 from .regions import Region
 
-__all__ = ["build_graph", "search", "Blocking", "diagnose"]
+__all__ = ["build_graph", "search", "Blocking", "Closest", "closest_intersection", "diagnose"]
 
 START, GOAL = "start", "goal"
 
@@ -63,6 +63,8 @@ class Blocking:
         joints_empty: For each joint name, the steps where F_j alone is empty.
         furthest_step: Last step a region sequence from the start reaches.
         message: One paragraph for the user.
+        closest: How near the tolerant sets came to intersecting at the
+            blocking steps (:func:`closest_intersection`), or ``None``.
     """
 
     empty_steps: list[int] = field(default_factory=list)
@@ -70,6 +72,7 @@ class Blocking:
     blocking_joints: list[str] = field(default_factory=list)
     furthest_step: int = -1
     message: str = ""
+    closest: Closest | None = None
 
 
 def _ranges(steps: list[int], times: np.ndarray) -> str:
@@ -178,3 +181,114 @@ def diagnose(
             text, blocking = _pinch(reach, acceptable_counts, exclusive_counts, joint_names, times)
             lines.append(text)
     return Blocking(empty, joints_empty, blocking, reach, "\n".join(lines))
+
+
+@dataclass(frozen=True)
+class Closest:
+    r"""The best intersection of the tolerant sets at the blocking steps.
+
+    Attributes:
+        steps: The steps examined: where A is empty or, when it is empty
+            nowhere, the five steps around the furthest one reached.
+        largest_acceptable: :math:`\max_k |A_k|` over those steps [samples].
+        step: The worst of them: where the best posture tolerates the fewest
+            failures (ties: the smallest leave-one-out share below).
+        tolerated: :math:`\max_{\theta} |\{j : \theta \in F_j\}|` at ``step``,
+            the most failures one posture there tolerates.
+        joints: n, the number of failures there are.
+        blocking_joint: The joint :math:`b` whose failure, left out, leaves the
+            largest intersection :math:`\cap_{j \ne b} F_j` at ``step``.
+        share_without: :math:`|\cap_{j \ne b} F_j| / |\Sigma(p_k)|` at ``step``.
+        share_blocking: :math:`|F_b| / |\Sigma(p_k)|` at ``step``.
+    """
+
+    steps: list[int]
+    largest_acceptable: int
+    step: int
+    tolerated: int
+    joints: int
+    blocking_joint: str
+    share_without: float
+    share_blocking: float
+
+    def text(self, times: np.ndarray) -> str:
+        """One sentence: how little A missed by."""
+        return (
+            f"Closest: at step {self.step} (t = {times[self.step]:.2f} s) the best posture "
+            f"tolerates {self.tolerated} of {self.joints} failures; "
+            f"{100 * self.share_without:.1f}% of the preimage tolerates every failure but "
+            f"{self.blocking_joint}'s and {100 * self.share_blocking:.1f}% tolerates "
+            f"{self.blocking_joint}'s, and the two do not meet (largest |A| over steps "
+            f"{self.steps[0]}-{self.steps[-1]}: {self.largest_acceptable} sample(s))."
+        )
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return {
+            "steps": list(self.steps),
+            "largest_acceptable": self.largest_acceptable,
+            "step": self.step,
+            "tolerated": self.tolerated,
+            "joints": self.joints,
+            "blocking_joint": self.blocking_joint,
+            "share_without": round(self.share_without, 4),
+            "share_blocking": round(self.share_blocking, 4),
+        }
+
+
+def closest_intersection(
+    tolerant: list[np.ndarray], blocking: Blocking, joint_names: list[str]
+) -> Closest:
+    r"""How near :math:`A = \cap_j F_j` came to connecting, at the blocking steps.
+
+    At each examined step k, with :math:`c(\theta) = |\{j : \theta \in F_j\}|`,
+    the best posture tolerates :math:`\max_\theta c(\theta)` failures, and for
+    each joint b the leave-one-out intersection
+    :math:`I_b = \cap_{j \ne b} F_j` has share :math:`|I_b| / N_k`. The worst
+    step minimises :math:`(\max_\theta c, \max_b |I_b| / N_k)`; there the
+    blocking joint is :math:`\arg\max_b |I_b|`.
+
+    Args:
+        tolerant: :math:`F_j` membership (n, N_k) of every step.
+        blocking: The diagnosis (empty steps and furthest step reached).
+        joint_names: Joint names in model order.
+    """
+    if blocking.empty_steps:
+        steps = list(blocking.empty_steps)
+    else:
+        reach = max(blocking.furthest_step, 0)
+        steps = list(range(max(reach - 2, 0), min(reach + 3, len(tolerant))))
+    best: tuple[int, float, int, int, float] | None = None
+    largest = 0
+    for k in steps:
+        member = np.asarray(tolerant[k], dtype=bool)
+        n, size = member.shape
+        count = member.sum(axis=0)
+        largest = max(largest, int((count == n).sum()))
+        # |I_b|: samples in every F_j but possibly F_b, i.e. count >= n - 1 and
+        # (count == n or the one missing joint is b)
+        leave_one_out = np.array(
+            [int(((count == n) | ((count == n - 1) & ~member[b])).sum()) for b in range(n)]
+        )
+        b = int(np.argmax(leave_one_out))
+        key = (
+            int(count.max(initial=0)),
+            float(leave_one_out[b] / max(size, 1)),
+            k,
+            b,
+            float(member[b].sum() / max(size, 1)),
+        )
+        if best is None or key[:2] < best[:2]:
+            best = key
+    assert best is not None, "no step to examine"
+    tolerated, share, k, b, share_b = best
+    return Closest(
+        steps=steps,
+        largest_acceptable=largest,
+        step=int(k),
+        tolerated=int(tolerated),
+        joints=len(joint_names),
+        blocking_joint=joint_names[int(b)],
+        share_without=float(share),
+        share_blocking=float(share_b),
+    )

@@ -13,13 +13,13 @@ from ..angles import wrap
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
-from .graph import Blocking, build_graph, diagnose, search
+from .graph import Blocking, build_graph, closest_intersection, diagnose, search
 from .problem import PlanningProblem
 from .regions import Region, find_regions, link_regions, region_labels
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
 
-__all__ = ["Plan", "PlanObserver", "plan", "solve"]
+__all__ = ["Plan", "PlanObserver", "REFINEMENT", "plan", "refined_settings", "solve"]
 
 
 @dataclass
@@ -45,6 +45,12 @@ class Plan:
         problem: The problem solved (the task as planned and its robot),
             so that the plan can be executed, verified and drawn without
             loading anything again.
+        refinements: The attempts made before the verdict, in order, when
+            the first one found no fault-tolerant trajectory: per attempt the
+            accuracy settings tried (``spacing_deg``, ``substeps``,
+            ``correctors``), ``fault_tolerant``, ``elapsed_s`` and, where it
+            found none, ``closest`` (:class:`~ftp.planner.graph.Closest` as a
+            dict). Empty when the first attempt found one.
     """
 
     task_name: str
@@ -62,6 +68,7 @@ class Plan:
     timings: dict[str, float] = field(default_factory=dict)
     alternate_steps: int = 0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
+    refinements: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def task(self) -> Task:
@@ -137,6 +144,10 @@ class Plan:
                 "empty_steps": self.blocking.empty_steps,
                 "furthest_step": self.blocking.furthest_step,
             }
+            if self.blocking.closest is not None:
+                out["blocking"]["closest"] = self.blocking.closest.as_dict()
+        if self.refinements:
+            out["refinements"] = list(self.refinements)
         return out
 
 
@@ -156,18 +167,90 @@ class PlanObserver(Protocol):
         """Called once with the finished plan."""
 
 
+#: How the re-check of a "none" verdict refines the accuracy settings: each
+#: is multiplied by its factor (spacing halved, sub-steps and corrector cap
+#: doubled).
+REFINEMENT: dict[str, float] = {"spacing_deg": 0.5, "substeps": 2, "correctors": 2}
+ACCURACY = tuple(REFINEMENT)
+
+
+def refined_settings(settings: PlannerSettings) -> PlannerSettings:
+    """The settings of the re-check: spacing halved, sub-steps and corrector cap doubled.
+
+    These settings only buy accuracy (the sampling of each preimage, the
+    integration of the alternate trajectories, how far a landing may be
+    corrected), so a verdict that is real survives them.
+    """
+    changes: dict[str, Any] = {}
+    for name, factor in REFINEMENT.items():
+        value = getattr(settings, name)
+        changes[name] = type(value)(value * factor)
+    return settings.updated(**changes)
+
+
+def _attempt(plan: Plan) -> dict[str, Any]:
+    """One entry of :attr:`Plan.refinements`."""
+    entry: dict[str, Any] = {name: getattr(plan.settings, name) for name in ACCURACY}
+    entry["fault_tolerant"] = bool(plan.fault_tolerant)
+    entry["elapsed_s"] = round(plan.elapsed_s, 3)
+    if plan.blocking is not None and plan.blocking.closest is not None:
+        entry["closest"] = plan.blocking.closest.as_dict()
+    return entry
+
+
+def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None) -> Plan:
+    """Re-plan ``problem`` at :func:`refined_settings` after ``coarse`` found nothing.
+
+    Returns the refined plan when it is fault tolerant (its problem carries
+    the refined settings, so executing and verifying it uses them), else
+    ``coarse`` with the refinement's agreement and closest miss added to its
+    blocking message. Either way :attr:`Plan.refinements` lists both attempts.
+    """
+    settings = refined_settings(problem.settings)
+    finer = PlanningProblem.from_task(problem.task, settings, robot=problem.robot)
+    relay: Progress | None = None
+    if progress is not None:
+        outer = progress
+        relay = lambda phase, done, total: outer(f"{phase} (refined)", done, total)  # noqa: E731
+    refined = solve(finer, relay, refine=False)
+    attempts = [_attempt(coarse), _attempt(refined)]
+    if refined.fault_tolerant:
+        refined.refinements = attempts
+        refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
+        return refined
+    coarse.refinements = attempts
+    assert coarse.blocking is not None and refined.blocking is not None
+    tried = ", ".join(f"{name} = {getattr(settings, name):g}" for name in ACCURACY)
+    lines = [coarse.blocking.message, f"Re-checked at a refined resolution ({tried}): also none."]
+    if refined.blocking.closest is not None:
+        lines.append("  Refined: " + refined.blocking.closest.text(finer.times))
+    coarse.blocking.message = "\n".join(lines)
+    coarse.timings["refined attempt"] = refined.elapsed_s
+    return coarse
+
+
 def solve(
     problem: PlanningProblem,
     progress: Progress | None = None,
     viewer: PlanObserver | None = None,
+    *,
+    refine: bool = True,
 ) -> Plan:
     """Run both parts of the algorithm on a built problem.
+
+    When no fault-tolerant trajectory is found, and ``refine`` is set, the
+    verdict is re-checked by planning again at :func:`refined_settings`:
+    "none exists" is reported only if the refinement agrees (with the closest
+    miss, :func:`~ftp.planner.graph.closest_intersection`, in the blocking
+    message), and the refinement's plan is returned if it finds one
+    (:attr:`Plan.refinements` says so).
 
     Args:
         problem: The built problem.
         progress: Called as ``progress(phase, done, total)``.
         viewer: Shown each swept step, then the plan (a
             :class:`ftp.viz.viewer.Viewer`, say), or ``None``.
+        refine: Re-check a "none" verdict at a refined resolution.
     """
     on_step: StepCallback | None = None if viewer is None else viewer.show_step
     timings: dict[str, float] = {}
@@ -205,6 +288,8 @@ def solve(
             problem.times,
             np.array([_exclusive_failures(s) for s in sets]).T,
         )
+        blocking.closest = closest_intersection([s.tolerant for s in sets], blocking, names)
+        blocking.message += "\n  " + blocking.closest.text(problem.times)
     else:
         trajectory = select_trajectory(
             [regions[k][i] for k, i in sequence],
@@ -233,6 +318,8 @@ def solve(
         alternate_steps=evaluated,
         settings=problem.settings,
     )
+    if sequence is None and refine:
+        result = _refine(problem, result, progress)
     if viewer is not None:
         viewer.show_plan(result)
     return result

@@ -43,9 +43,19 @@ __all__ = [
     "sweep_tolerant_sets",
     "feasibility",
     "trace_alternate",
+    "LANDING_TOLERANCE",
+    "MIN_CORRECTORS",
 ]
 
 StepCallback = Callable[[int, "StepSets"], None]
+
+#: Task-space distance [m, rad] within which an alternate trajectory has
+#: landed on the next path point.
+LANDING_TOLERANCE = 1e-6
+#: Corrector steps every alternate trajectory takes, by redundancy r (capped
+#: by the ``correctors`` setting); more follow only where they have not landed.
+MIN_CORRECTORS = {1: 1, 2: 3}
+
 
 @dataclass
 class StepSets:
@@ -102,7 +112,8 @@ class AlternateEnds(NamedTuple):
     Attributes:
         postures: End postures (K, n) [rad] at :math:`t_{k+1}` (not wrapped).
         ok: Whether limits and the singularity margin held at every sub-step
-            and the end posture reached the path point to 1e-6 (K,).
+            and corrector step and the end posture reached the path point to
+            ``LANDING_TOLERANCE`` (K,).
     """
 
     postures: np.ndarray
@@ -182,48 +193,81 @@ def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarr
 def trace_alternate(
     problem: PlanningProblem, postures: np.ndarray, locked: np.ndarray, k: int
 ) -> AlternateEnds:
-    """Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
+    r"""Alternate trajectories from :math:`t_k` to :math:`t_{k+1}`.
 
     Runs the redundancy-resolution law with the locked joints' columns zeroed,
-    in ``substeps`` sub-steps of the path, then corrector steps onto the path
-    point (one for r = 1, three for r = 2). After a failure the law has no
-    null-space term (least-norm motion), which keeps it Markovian: where the
-    arm goes next depends only on where it is, as the backward sweep
-    requires. For a reduced arm that is still redundant (r = 2) that is the
-    self-motion it takes.
+    in ``substeps`` sub-steps of the path, then corrects onto the path point
+    :math:`p_{k+1}` until it lands. After a failure the law has no null-space
+    term (least-norm motion), which keeps it Markovian: where the arm goes
+    next depends only on where it is, as the backward sweep requires. For a
+    reduced arm that is still redundant (r = 2) that is the self-motion it
+    takes.
+
+    The corrector is the law's own step
+    :math:`\theta \leftarrow \theta + J_{\bar j}^*(p_{k+1} - f(\theta))`
+    (:meth:`~ftp.resolution.DampedLeastSquares.step`): every trajectory takes
+    ``MIN_CORRECTORS[r]`` of them (one for r = 1, three for r = 2, whose
+    least-norm steps also drift along the self-motion), then each one still
+    farther than ``LANDING_TOLERANCE`` from :math:`p_{k+1}` (and within the
+    limits and the singularity margin) takes more, up to ``correctors`` in
+    all, until it lands. The verdict therefore does not hang on a fixed step
+    count: on a pose task the orientation is nonlinear and one Newton step can
+    leave an error of :math:`10^{-5}` that the next one removes. To first
+    order a damped step scales the error along the smallest singular
+    direction by :math:`\lambda^2 / (\sigma^2 + \lambda^2)`; with the
+    default damping (:math:`\lambda_{max} = \sigma_{min}`, threshold
+    :math:`2\sigma_{min}`) that factor is at most 3/7 for
+    :math:`\sigma \ge \sigma_{min}`, so ten steps take an error of
+    :math:`10^{-3}` below :math:`10^{-6}`, and quadratic Newton convergence
+    does far better away from the margin.
 
     Args:
         problem: The planning problem.
-        postures: Start postures (K, n) on :math:`\\Sigma(p_k)`.
+        postures: Start postures (K, n) on :math:`\Sigma(p_k)`.
         locked: Locked-joint masks (K, n).
         k: Path step.
 
     Returns:
         The :class:`AlternateEnds` ``(postures (K, n), ok (K,))``: ok when
-        limits and the singularity margin held at every sub-step and the end
-        posture reached the path.
+        limits and the singularity margin held at every sub-step and
+        corrector step and the end posture reached the path to
+        ``LANDING_TOLERANCE``.
     """
     settings = problem.settings
     robot = problem.robot
     law = problem.resolution
+    kmap = problem.kmap
     path = problem.task.path
     t0, t1 = problem.times[k], problem.times[k + 1]
+    goal = problem.targets[k + 1]
     sub_times = np.linspace(t0, t1, settings.substeps + 1)[1:]
     q = postures.copy()
     ok = np.ones(len(q), dtype=bool)
-    # a square reduced arm (r = 1) lands with one Newton step; a redundant one
-    # (r = 2) drifts along its self-motion and needs a few
-    correctors = 1 if robot.r == 1 else 3
-    targets = [*path.position(sub_times), *([problem.targets[k + 1]] * correctors)]
-    for target in targets:
-        err, jac = problem.kmap.error_and_jacobian(q, target)
+    first = min(MIN_CORRECTORS[robot.r], settings.correctors)
+    for target in [*path.position(sub_times), *([goal] * first)]:
+        err, jac = kmap.error_and_jacobian(q, target)
         dq, sigma = law.step(jac, err, locked)
         ok &= sigma >= settings.sigma_min
         q = q + dq
         ok &= robot.within_limits(q)
-    err, _ = problem.kmap.error_and_jacobian(q, problem.targets[k + 1], jacobian=False)
-    ok &= np.linalg.norm(err, axis=1) < 1e-6
-    return AlternateEnds(q, ok)
+    err, _ = kmap.error_and_jacobian(q, goal, jacobian=False)
+    landed = np.linalg.norm(err, axis=1) < LANDING_TOLERANCE
+    # correct until converged: only the rows still off the path step again
+    active = np.flatnonzero(ok & ~landed)
+    if active.size:
+        err, jac = kmap.error_and_jacobian(q[active], goal)
+    for _ in range(settings.correctors - first):
+        if not active.size:
+            break
+        dq, sigma = law.step(jac, err, locked[active])
+        q_active = q[active] + dq
+        q[active] = q_active
+        ok[active] &= (sigma >= settings.sigma_min) & robot.within_limits(q_active)
+        err, jac = kmap.error_and_jacobian(q_active, goal)
+        landed[active] = np.linalg.norm(err, axis=1) < LANDING_TOLERANCE
+        keep = ok[active] & ~landed[active]
+        active, err, jac = active[keep], err[keep], jac[keep]
+    return AlternateEnds(q, ok & landed)
 
 
 def sweep_tolerant_sets(

@@ -1,0 +1,201 @@
+"""A verdict must not depend on settings that only buy accuracy.
+
+The landing test of an alternate trajectory corrects until it lands (up to the
+``correctors`` cap), so the F_j memberships do not change with the cap once it
+is large enough; a "none" verdict is re-checked at a refined resolution
+(:func:`ftp.planner.plan.refined_settings`) before it is reported, and the
+report says how near the tolerant sets came to intersecting.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import TASKS
+
+import ftp
+from ftp.path import CirclePath
+from ftp.planner import PlanningProblem, solve
+from ftp.planner import sweep as sweep_module
+from ftp.planner.graph import Blocking, closest_intersection
+from ftp.planner.plan import refined_settings
+from ftp.planner.sweep import LANDING_TOLERANCE, compute_preimages, sweep_tolerant_sets
+
+# the module (ftp.planner.plan is also the name of the function)
+plan_module = importlib.import_module("ftp.planner.plan")
+
+
+def _memberships(problem: PlanningProblem, preimages: list, correctors: int) -> np.ndarray:
+    settings = problem.settings.updated(correctors=correctors)
+    capped = PlanningProblem.from_task(problem.task, settings, robot=problem.robot)
+    sets = sweep_tolerant_sets(capped, preimages).sets
+    return np.concatenate([s.tolerant.ravel() for s in sets])
+
+
+def test_landing_verdict_does_not_depend_on_the_corrector_cap(planar_task: ftp.Task) -> None:
+    task = replace(planar_task, steps=60)
+    problem = PlanningProblem.from_task(task)
+    preimages = compute_preimages(problem)
+    at_10 = _memberships(problem, preimages, 10)
+    at_30 = _memberships(problem, preimages, 30)
+    np.testing.assert_array_equal(at_10, at_30)
+    # not vacuous: one fixed corrector step (the rule of commit 5206043) loses
+    # alternate trajectories that a second step lands (thousands of samples)
+    at_1 = _memberships(problem, preimages, 1)
+    assert (at_10 & ~at_1).sum() > 1000
+    assert not (at_1 & ~at_10).any()  # more correction never un-lands one
+
+
+def test_alternate_trajectories_that_land_are_on_the_path(planar_problem) -> None:
+    """Independent check of the landing claim: forward kinematics at the ends."""
+    problem = planar_problem
+    preimages = compute_preimages(
+        replace(problem, times=problem.times[:12], targets=problem.targets[:12])
+    )
+    k = 10
+    n = problem.robot.n
+    starts = np.tile(preimages[k].postures, (n, 1))
+    locked = np.repeat(np.eye(n, dtype=bool), preimages[k].size, axis=0)
+    ends, ok = sweep_module.trace_alternate(problem, starts, locked, k)
+    assert ok.any()
+    np.testing.assert_array_equal(ends[locked], starts[locked])
+    for q in ends[ok][::97]:
+        tip = problem.robot.tip_pose_world(q).translation[:2]
+        assert np.linalg.norm(tip - problem.targets[k + 1]) < LANDING_TOLERANCE
+
+
+def test_refined_settings_halve_the_spacing_and_double_the_rest() -> None:
+    settings = ftp.PlannerSettings(spacing_deg=3.0, substeps=3, correctors=10)
+    finer = refined_settings(settings)
+    assert (finer.spacing_deg, finer.substeps, finer.correctors) == (1.5, 6, 20)
+    assert isinstance(finer.substeps, int) and isinstance(finer.correctors, int)
+    assert finer.sigma_min == settings.sigma_min and finer.seed == settings.seed
+
+
+def test_closest_intersection_against_brute_force() -> None:
+    rng = np.random.default_rng(3)
+    names = ["a", "b", "c", "d"]
+    tolerant = [rng.random((4, 50)) < 0.75 for _ in range(6)]
+    tolerant[2][:, :] = tolerant[2] & ~np.all(tolerant[2], axis=0)  # A empty at step 2
+    tolerant[4][1] = False  # F_b empty at step 4: nobody tolerates b
+    blocking = Blocking(empty_steps=[2, 4])
+    closest = closest_intersection(tolerant, blocking, names)
+    # brute force, one posture and one left-out joint at a time
+    best = {}
+    for k in (2, 4):
+        size = tolerant[k].shape[1]
+        counts = [int(tolerant[k][:, i].sum()) for i in range(size)]
+        shares = []
+        for b in range(4):
+            others = [j for j in range(4) if j != b]
+            inside = [i for i in range(size) if all(tolerant[k][j, i] for j in others)]
+            shares.append(len(inside) / size)
+        best[k] = (max(counts), max(shares), names[int(np.argmax(shares))])
+    worst = min(best, key=lambda k: best[k][:2])
+    assert closest.step == worst
+    assert (closest.tolerated, closest.blocking_joint) == (best[worst][0], best[worst][2])
+    assert closest.share_without == pytest.approx(best[worst][1])
+    assert closest.largest_acceptable == 0 and closest.steps == [2, 4] and closest.joints == 4
+    # at step 4 alone nobody tolerates b's failure: b blocks, with |F_b| = 0
+    only_4 = closest_intersection(tolerant, Blocking(empty_steps=[4]), names)
+    assert (only_4.step, only_4.blocking_joint, only_4.share_blocking) == (4, "b", 0.0)
+    assert only_4.tolerated == 3 and only_4.share_without == pytest.approx(best[4][1])
+    # A non-empty everywhere: the five steps around the furthest one reached
+    around = closest_intersection(tolerant, Blocking(furthest_step=1), names)
+    assert around.steps == [0, 1, 2, 3]
+
+
+def test_refinement_rescues_a_coarse_none(monkeypatch, planar_task: ftp.Task) -> None:
+    """The coarse attempt is made to miss (F_1 emptied at one step); the refined one finds."""
+    task = replace(planar_task, steps=40)
+    settings = planar_task.settings.updated(spacing_deg=4.0)
+    original = plan_module.sweep_tolerant_sets
+    seen = {}
+
+    def sabotaged(problem, preimages, progress=None, on_step=None):
+        result = original(problem, preimages, progress, on_step)
+        if problem.settings.spacing_deg == 4.0:
+            sets = result.sets[20]
+            seen["kept"] = sets.tolerant[1:].all(axis=0).mean()
+            sets.tolerance[0] = 0.0
+        return result
+
+    monkeypatch.setattr(plan_module, "sweep_tolerant_sets", sabotaged)
+    problem = PlanningProblem.from_task(task, settings)
+    plan = solve(problem)
+    assert plan.fault_tolerant and plan.blocking is None
+    assert plan.settings == refined_settings(settings)
+    assert plan.check(plan.problem) == []
+    coarse, refined = plan.refinements
+    assert (coarse["spacing_deg"], coarse["fault_tolerant"]) == (4.0, False)
+    assert (refined["spacing_deg"], refined["substeps"], refined["fault_tolerant"]) == (
+        2.0,
+        6,
+        True,
+    )
+    closest = coarse["closest"]
+    assert (closest["step"], closest["blocking_joint"], closest["share_blocking"]) == (
+        20,
+        "joint1",
+        0.0,
+    )
+    assert closest["tolerated"] == 2 and closest["share_without"] == pytest.approx(
+        seen["kept"], abs=1e-4
+    )
+    assert plan.summary()["refinements"] == plan.refinements
+    assert "unrefined attempt" in plan.timings
+
+
+def test_impossible_task_stays_none_after_refinement(planar_task: ftp.Task) -> None:
+    """Near the outer workspace boundary no posture tolerates every failure."""
+    path = CirclePath(np.zeros(2), 2.9, np.array([0, 0, 1.0]), np.array([2.9, 0.0]), 10.0)
+    task = replace(planar_task, path=path, steps=40)
+    plan = ftp.plan(task, planar_task.settings.updated(spacing_deg=2.0))
+    assert not plan.fault_tolerant and plan.blocking is not None
+    assert [r["fault_tolerant"] for r in plan.refinements] == [False, False]
+    assert [r["spacing_deg"] for r in plan.refinements] == [2.0, 1.0]
+    message = plan.blocking.message
+    assert "no fault-tolerant trajectory" in message
+    assert "Re-checked at a refined resolution" in message and "also none" in message
+    assert message.count("Closest:") == 2
+    closest = plan.blocking.closest
+    assert closest is not None
+    # independent: recount the returned plan's sets
+    sets = plan.sets
+    assert closest.largest_acceptable == max(int(sets[k].acceptable.sum()) for k in closest.steps)
+    assert closest.tolerated == int(sets[closest.step].tolerant.sum(axis=0).max())
+    assert closest.tolerated < len(plan.joint_names)
+    summary = plan.summary()
+    assert summary["blocking"]["closest"]["step"] == closest.step
+    assert len(summary["refinements"]) == 2
+
+
+@pytest.mark.slow
+def test_xarm7_pose_plans_fault_tolerant() -> None:
+    """Regression: since 5206043 one corrector step left A empty at steps 0-11."""
+    task = ftp.load_task(TASKS / "xarm7_pose.toml")
+    plan = ftp.plan(task)
+    assert plan.fault_tolerant, plan.blocking
+    assert plan.refinements == []  # the task's own resolution suffices
+    assert min(int(s.acceptable.sum()) for s in plan.sets) > 0
+    assert plan.check(plan.problem) == []
+
+
+@pytest.mark.slow
+def test_refinement_rescues_xarm7_with_one_corrector() -> None:
+    """The 5206043 rule (one corrector step) says none; the refined re-check does not."""
+    task = ftp.load_task(TASKS / "xarm7_pose.toml")
+    plan = ftp.plan(task, task.settings.updated(correctors=1))
+    assert [r["fault_tolerant"] for r in plan.refinements] == [False, True]
+    assert plan.fault_tolerant and plan.settings.correctors == 2
+    assert plan.check(plan.problem) == []
+
+
+def test_sweep_module_constants() -> None:
+    assert sweep_module.MIN_CORRECTORS == {1: 1, 2: 3}
+    assert ftp.PlannerSettings().correctors == 10
+    with pytest.raises(ftp.InvalidSetting, match="correctors must be at least 1"):
+        ftp.PlannerSettings(correctors=0)
