@@ -141,7 +141,8 @@ def certify(
     current = problem
     for index in range(max_rounds):
         clock = time.perf_counter()
-        result = solve(current, progress, viewer if index == 0 else None)
+        first = index == 0  # a later round that finds nothing ends the rounds: no re-check
+        result = solve(current, progress, viewer if first else None, refine=first)
         spacing, substeps = current.settings.spacing_deg, current.settings.substeps
         if result.trajectory is None:
             elapsed = time.perf_counter() - clock
