@@ -40,8 +40,13 @@ def test_batch_exit_code_gates_on_verification(
     code, rows = shipped_batch
     planned = [r for r in rows if r["fault_tolerant"] == "True"]
     failed = [r for r in planned if int(r["tolerated"]) < int(r["injected"])]
+    uncertified = [r for r in planned if r["certified"] != "True"]
     no_plan = [r for r in rows if r["fault_tolerant"] == "False"]
-    assert code == (4 if failed else 3 if no_plan else 0)
+    assert code == (4 if failed or uncertified else 3 if no_plan else 0)
+    # a quick, coarse CI run never reports a false claim: every trajectory it
+    # plans is certified (and then passes its verification), or it says none
+    assert code in (0, 3) and not failed and not uncertified, (failed, uncertified)
+    assert all(r["certified"] == "" for r in no_plan)
     for row in planned:  # every planned trajectory was verified at every step
         assert int(row["injected"]) > 0
         assert 0.0 <= float(row["tolerated_fraction"]) <= 1.0

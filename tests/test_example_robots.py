@@ -3,8 +3,8 @@
 The Panda and the xArm7 come with mesh collision geometry and an SRDF. Their
 limits are checked against the URDF files themselves (read with ElementTree,
 not through Pinocchio), their self-collision pairs against the SRDF's
-``disable_collisions`` entries, and the shipped pose tasks are planned and
-verified (slow).
+``disable_collisions`` entries; the shipped pose tasks are planned,
+certified and verified by the golden-verdict suite (``tests/test_golden.py``).
 """
 
 from __future__ import annotations
@@ -272,21 +272,6 @@ def test_pose_task_is_reachable_with_its_orientation(name: str) -> None:
         np.testing.assert_allclose(pose.translation, target, atol=1e-9)
         np.testing.assert_allclose(pose.rotation, task.rotation_tool_world, atol=1e-9)
         assert robot.within_limits(q).all() and not robot.world.in_collision(q), t
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("name", sorted(ARMS))
-def test_pose_task_plans_and_verifies(name: str) -> None:
-    task = ftp.load_task(TASKS / ARMS[name][2])
-    plan = ftp.plan(task)
-    assert plan.fault_tolerant, plan.blocking
-    assert plan.check() == []
-    assert plan.trajectory is not None and plan.trajectory.shape == (task.steps, 7)
-    robot = task.build_robot()
-    assert not robot.world.collisions(plan.trajectory).any()
-    result = ftp.verify(plan)
-    assert result.all_tolerated, result.events[:3]
-    assert result.max_error < task.controller.position_tolerance
 
 
 # --- an arm of the user's own ----------------------------------------------------------------

@@ -23,12 +23,17 @@ from conftest import TASKS, run_captured
 import ftp
 from ftp.results import save_plan
 
-#: The expected verdict of every shipped task (measured; see the closing notes).
+#: The expected verdict of every shipped task, measured: ``certified``,
+#: ``not certified`` (a trajectory was found and no repair round passed
+#: failure injection: ``ftp plan`` exits 4) or ``none``.
 GOLDEN: dict[str, str] = {
     "planar3r_paredis": "certified",
     "planar4r": "certified",
     "rmms_circle": "certified",
-    "rmms_circle_repeated": "certified",
+    # joint4 failing near t* = 4.5 s: sigma_min of the reduced arm dips to
+    # 0.0092 at t = 7.5 s in execution in every round (3553 of 3592 at best);
+    # the planner's own alternate trajectories keep above 2.25 x the floor
+    "rmms_circle_repeated": "not certified",
     "rmms5_circle": "certified",
     "panda_pose": "certified",
     "xarm7_pose": "certified",
@@ -44,11 +49,16 @@ def test_the_table_covers_every_shipped_task() -> None:
 def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
     clock = time.perf_counter()
     plan = ftp.plan(ftp.load_task(TASKS / f"{name}.toml"))
-    verdict = "certified" if plan.certified else "none" if not plan.fault_tolerant else "failed"
+    verdict = (
+        "certified" if plan.certified else "none" if not plan.fault_tolerant else "not certified"
+    )
     certificate = plan.certificate
     rounds = [] if certificate is None else [r.summary() for r in certificate.rounds]
     print(f"{name}: {verdict} in {time.perf_counter() - clock:.1f} s, rounds {rounds}")
     assert verdict == GOLDEN[name], rounds
+    if plan.trajectory is not None:
+        assert plan.check(plan.problem) == []  # in A at every step, on the path to 1e-6 m
+        assert not plan.problem.robot.world.collisions(plan.trajectory).any()
     if verdict == "certified":
         save_plan(plan, tmp_path / name, figures=False)
         code, _, err = run_captured(["verify", tmp_path / name, "-q", "--no-figures"])

@@ -101,15 +101,6 @@ def test_region_margins_are_graph_distances_to_outside(kmap: KinematicMap) -> No
         assert np.all(region.boundary_distance >= lower - SPACING)
 
 
-@pytest.mark.slow
-def test_planar4r_task_plans_and_verifies() -> None:
-    task = ftp.load_task(ROOT / "tasks" / "planar4r.toml")
-    plan = ftp.plan(task)
-    assert plan.fault_tolerant and plan.check() == []
-    result = ftp.verify(plan)
-    assert result.all_tolerated
-
-
 def _grid_mesh(m: int = 6, h: float = 0.1) -> PreimageMesh:
     """A flat m x m grid of spacing h in the (theta2, theta3) plane, split into triangles."""
     u, v = np.meshgrid(np.arange(m), np.arange(m), indexing="ij")

@@ -174,21 +174,10 @@ def test_impossible_task_stays_none_after_refinement(planar_task: ftp.Task) -> N
 
 
 @pytest.mark.slow
-def test_xarm7_pose_plans_fault_tolerant() -> None:
-    """Regression: since 5206043 one corrector step left A empty at steps 0-11."""
-    task = ftp.load_task(TASKS / "xarm7_pose.toml")
-    plan = ftp.plan(task)
-    assert plan.fault_tolerant, plan.blocking
-    assert plan.refinements == []  # the task's own resolution suffices
-    assert min(int(s.acceptable.sum()) for s in plan.sets) > 0
-    assert plan.check(plan.problem) == []
-
-
-@pytest.mark.slow
 def test_refinement_rescues_xarm7_with_one_corrector() -> None:
     """The 5206043 rule (one corrector step) says none; the refined re-check does not."""
     task = ftp.load_task(TASKS / "xarm7_pose.toml")
-    plan = ftp.plan(task, task.settings.updated(correctors=1))
+    plan = ftp.plan(task, task.settings.updated(correctors=1), certified=False)
     assert [r["fault_tolerant"] for r in plan.refinements] == [False, True]
     assert plan.fault_tolerant and plan.settings.correctors == 2
     assert plan.check(plan.problem) == []
