@@ -66,11 +66,6 @@ class BatchRow:
     error: str = ""
 
     @property
-    def verified(self) -> bool:
-        """Whether a planned trajectory passed its verification."""
-        return bool(self.fault_tolerant and self.injected and self.tolerated == self.injected)
-
-    @property
     def failed_verification(self) -> bool:
         """Whether a planned trajectory failed certification or verification (CI gates on this)."""
         return bool(self.fault_tolerant and (not self.certified or self.tolerated < self.injected))

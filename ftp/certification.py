@@ -33,6 +33,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .exceptions import FtpError
 from .planner import (
     Certificate,
     CertificationRound,
@@ -134,7 +135,15 @@ def certify(
         The plan with its :class:`~ftp.planner.Certificate`: the first
         passing round's, else the round that tolerated the most failures,
         else (no trajectory in the first round) the planner's verdict.
+
+    Raises:
+        FtpError: If ``max_rounds`` or ``instants_per_step`` is below 1.
     """
+    if max_rounds < 1 or instants_per_step < 1:
+        raise FtpError(
+            f"certify needs max_rounds >= 1 and instants_per_step >= 1 "
+            f"(got {max_rounds} and {instants_per_step})"
+        )
     instants = certification_instants(problem.times, instants_per_step)
     rounds: list[CertificationRound] = []
     plans: list[Plan] = []
@@ -143,6 +152,7 @@ def certify(
         clock = time.perf_counter()
         first = index == 0  # a later round that finds nothing ends the rounds: no re-check
         result = solve(current, progress, viewer if first else None, refine=first)
+        current = result.problem  # a refined re-check may have made the plan at finer settings
         spacing, substeps = current.settings.spacing_deg, current.settings.substeps
         if result.trajectory is None:
             elapsed = time.perf_counter() - clock

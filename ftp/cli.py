@@ -5,12 +5,13 @@ certifies the trajectory by failure injection (``--no-certify`` skips that),
 and ``ftp verify DIR`` injects every single-joint failure into the trajectory
 file of a result directory.
 
-Exit codes: 0 success (a certified fault-tolerant trajectory; every injected
-failure was tolerated), 2 bad input (one line on standard error, no
+Exit codes: 0 success (a certified fault-tolerant trajectory, or with
+``--no-certify`` a fault-tolerant one; every injected failure was
+tolerated), 2 bad input (one line on standard error, no
 traceback), 3 no fault-tolerant trajectory exists (the reason on standard
 error), 4 some injected failure was not tolerated (for ``ftp plan``: a
 trajectory was found but could not be certified). ``ftp batch`` returns 4
-when any planned trajectory fails its verification, else 2 when a task file
+when any planned trajectory is not certified or fails its verification, else 2 when a task file
 could not be read, else 3 when a task has no fault-tolerant trajectory.
 """
 

@@ -42,6 +42,7 @@ def _validate(settings: Any, minimum: dict[str, float]) -> None:
             raise InvalidSetting(f.name, value, "must be a number")
         if not (math.isfinite(value) and value > 0):
             raise InvalidSetting(f.name, value, "must be positive and finite")
+        object.__setattr__(settings, f.name, float(value))  # spacing_deg = 3 is 3.0
 
 
 @dataclass(frozen=True)

@@ -140,3 +140,20 @@ def test_cli_plan_certifies_and_no_certify_says_so(tmp_path: Path) -> None:
     assert code == 0 and "not certified" in out
     summary = json.loads((tmp_path / "quick" / "summary.json").read_text())
     assert summary["certified"] is False and summary["certification"] is None
+
+
+@pytest.mark.parametrize("bad", [dict(max_rounds=0), dict(instants_per_step=0)])
+def test_certify_refuses_no_rounds_or_no_instants(
+    small_planar: ftp.PlanningProblem, bad: dict[str, int]
+) -> None:
+    with pytest.raises(ftp.FtpError, match="certify needs"):
+        ftp.certify(small_planar, **bad)
+
+
+def test_whole_number_spacing_refines_to_half() -> None:
+    from ftp.planner.plan import refined_settings
+
+    settings = ftp.PlannerSettings(spacing_deg=3)  # as a task file gives it
+    assert isinstance(settings.spacing_deg, float)
+    assert refined_settings(settings).spacing_deg == 1.5
+    assert refined_settings(ftp.PlannerSettings(spacing_deg=1)).spacing_deg == 0.5

@@ -76,8 +76,9 @@ class Certificate:
     Attributes:
         certified: The trajectory kept tolerated every single-joint failure
             injected at every instant (and the run without failure passed).
-        rounds: The rounds, in order; the plan's trajectory is the last
-            passing round's, or the best one when none passed.
+        rounds: The rounds, in order; the plan's trajectory is the first
+            passing round's (the rounds stop there), or the best one when
+            none passed.
         instants: Failure instants injected per joint.
         instants_per_step: Instants per planner step interval (the steps
             themselves and ``instants_per_step - 1`` between each pair).

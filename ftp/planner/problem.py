@@ -48,11 +48,6 @@ class Margins:
         if not (np.isfinite(self.limit_rad) and self.limit_rad >= 0.0):
             raise FtpError(f"margins.limit_rad must be non-negative, got {self.limit_rad}")
 
-    @property
-    def any(self) -> bool:
-        """Whether any margin is set."""
-        return self.sigma_factor > 1.0 or self.limit_rad > 0.0
-
 
 @dataclass
 class PlanningProblem:

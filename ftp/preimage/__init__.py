@@ -19,13 +19,11 @@ from .tracing import (
 )
 
 #: Former name of the union of the preimage kinds; now the base class.
-AnyPreimage = Preimage
 
 __all__ = [
     "Preimage",
     "PreimagePolyline",
     "PreimageMesh",
-    "AnyPreimage",
     "Location",
     "Nearest",
     "Landing",
