@@ -45,7 +45,7 @@ from .planner import (
 from .progress import Progress
 from .settings import PlannerSettings
 from .task import Task
-from .verification import Verification, verify_trajectory
+from .verification import verify_trajectory
 
 __all__ = ["certify", "certification_instants", "plan"]
 
@@ -69,22 +69,6 @@ def certification_instants(times: np.ndarray, per_step: int = INSTANTS_PER_STEP)
     fractions = np.arange(per_step) / per_step
     inner = (times[:-1, None] + fractions[None, :] * np.diff(times)[:, None]).ravel()
     return np.append(inner, times[-1])
-
-
-def _events(result: Verification, limit: int = 5) -> tuple[tuple[str, ...], tuple[str, ...]]:
-    """Kinds of the offending events, and the first few as sentences."""
-    kinds = {e.kind for e in result.events.values()}
-    lines = []
-    if result.nominal_event is not None:
-        kinds.add(result.nominal_event.kind)
-        e = result.nominal_event
-        lines.append(f"without any failure: t = {e.time:.3f} s: {e.kind}: {e.detail}")
-    for (j, f), e in list(result.events.items())[:limit]:
-        lines.append(
-            f"{result.joint_names[j]} failing at t* = {result.failure_times[f]:.3f} s: "
-            f"t = {e.time:.3f} s: {e.kind}: {e.detail}"
-        )
-    return tuple(sorted(kinds)), tuple(lines[:limit])
 
 
 def _repaired(
@@ -165,7 +149,7 @@ def certify(
             break
         trajectory = result.trajectory
         check = verify_trajectory(problem, result.times, trajectory, instants, None, progress)
-        kinds, lines = _events(check)
+        kinds = check.event_kinds
         rounds.append(
             CertificationRound(
                 current.margins,
@@ -176,7 +160,7 @@ def certify(
                 tolerated=int(check.tolerated.sum()),
                 nominal_ok=check.nominal_event is None,
                 kinds=kinds,
-                first_events=lines,
+                first_events=tuple(check.event_lines(5)),
                 elapsed_s=time.perf_counter() - clock,
             )
         )

@@ -72,7 +72,8 @@ def _parser() -> argparse.ArgumentParser:
         "--instants",
         type=int,
         default=None,
-        help="failure instants, evenly spaced (default: every planner step)",
+        help="failure instants, evenly spaced (default: the certification's: every planner "
+        "step and two between each pair)",
     )
     check.add_argument(
         "--rate",
@@ -259,6 +260,7 @@ def _verify(args: argparse.Namespace) -> int:
 def _verify_locked(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from .certification import certification_instants
     from .control import Failure
     from .progress import progress_bar
     from .results import load_saved_plan, save_verification
@@ -275,7 +277,7 @@ def _verify_locked(args: argparse.Namespace) -> int:
         if value is not None and not (math.isfinite(value) and value > 0):
             raise FtpError(f"--{name} must be a positive finite number (got {value})")
     controller = task.controller.updated(rate_hz=args.rate, position_tolerance=args.tolerance)
-    instants = None
+    instants = certification_instants(saved.times)  # the instants the plan was certified at
     if args.instants is not None:
         instants = np.linspace(0.0, task.duration, args.instants)
     names = list(saved.problem.robot.joint_names)
@@ -301,17 +303,11 @@ def _verify_locked(args: argparse.Namespace) -> int:
         f"{result.elapsed_s:.2f} s -> {args.dir / 'verify.json'}"
     )
     if not result.all_tolerated:
-        if result.nominal_event is not None:
-            e = result.nominal_event
-            print(f"without any failure: t = {e.time:.3f} s: {e.kind}: {e.detail}", file=sys.stderr)
-        for (j, f), e in list(result.events.items())[:10]:
-            print(
-                f"{names[j]} failing at t* = {result.failure_times[f]:.3f} s: "
-                f"t = {e.time:.3f} s: {e.kind}: {e.detail}",
-                file=sys.stderr,
-            )
-        if len(result.events) > 10:
-            print(f"... and {len(result.events) - 10} more (see verify.json)", file=sys.stderr)
+        lines = result.event_lines()
+        for line in lines[:10]:
+            print(line, file=sys.stderr)
+        if len(lines) > 10:
+            print(f"... and {len(lines) - 10} more (see verify.json)", file=sys.stderr)
         return EXIT_NOT_TOLERATED
     return EXIT_OK
 

@@ -97,6 +97,33 @@ class Verification:
         """Largest position error over all runs [m]."""
         return float(max(self.nominal_error, self.max_position_error.max(initial=0.0)))
 
+    @property
+    def event_kinds(self) -> tuple[str, ...]:
+        """Kinds of the offending events (nominal run included), sorted."""
+        kinds = {e.kind for e in self.events.values()}
+        if self.nominal_event is not None:
+            kinds.add(self.nominal_event.kind)
+        return tuple(sorted(kinds))
+
+    def event_lines(self, limit: int | None = None) -> list[str]:
+        """The offending events as sentences, joints by name, the nominal run's first.
+
+        Args:
+            limit: At most this many lines; all when ``None``.
+        """
+        lines = []
+        if self.nominal_event is not None:
+            e = self.nominal_event
+            lines.append(f"without any failure: t = {e.time:.3f} s: {e.kind}: {e.detail}")
+        for (j, f), e in self.events.items():
+            if limit is not None and len(lines) >= limit:
+                break
+            lines.append(
+                f"{self.joint_names[j]} failing at t* = {self.failure_times[f]:.3f} s: "
+                f"t = {e.time:.3f} s: {e.kind}: {e.detail}"
+            )
+        return lines[:limit]
+
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (``verify.json``)."""
         failures = [

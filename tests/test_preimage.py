@@ -151,7 +151,7 @@ def test_location_names_the_segment_and_fraction(frac, index, offset):
     assert pre.snap(point[None]).sample[0] in nearer
 
 
-def test_in_set_needs_both_segment_ends():
+def test_in_set_needs_both_segment_ends_or_a_member_sample():
     t = np.linspace(0, 2 * np.pi, 100, endpoint=False)
     pre = PreimagePolyline.from_loops([np.column_stack([np.cos(t), np.sin(t), np.zeros(100)])])
     middle = 0.5 * (pre.postures[10] + pre.postures[11])
@@ -162,6 +162,14 @@ def test_in_set_needs_both_segment_ends():
     assert pre.in_set(chord[None], member, spacing=1.0)[0]
     assert not pre.in_set(middle[None], member, spacing=1.0)[0]  # 1e-6 tolerance
     member[11] = False
+    assert not pre.in_set(chord[None], member, spacing=1.0)[0]
+    # the last member of a run is in the set, whichever segment locate picks;
+    # the next sample (not a member) is not
+    assert pre.in_set(pre.postures[[10]], member, spacing=1.0)[0]
+    assert not pre.in_set(pre.postures[[11]], member, spacing=1.0)[0]
+    member[:] = False
+    member[[11]] = True  # a run of one sample: its own posture only
+    assert pre.in_set(pre.postures[[11]], member, spacing=1.0)[0]
     assert not pre.in_set(chord[None], member, spacing=1.0)[0]
 
 

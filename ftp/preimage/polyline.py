@@ -86,6 +86,9 @@ class PreimagePolyline(Preimage):
     #: Tolerance [rad] of :meth:`in_set`: a posture of a trajectory picked
     #: from the samples lies on the polyline itself.
     ON_CURVE_TOL: ClassVar[float] = 1e-6
+    #: Fraction of a segment within which :meth:`in_set` takes a posture to be
+    #: at the segment's end sample.
+    AT_SAMPLE: ClassVar[float] = 1e-6
 
     @classmethod
     def from_loops(
@@ -218,12 +221,18 @@ class PreimagePolyline(Preimage):
         return out
 
     def in_set(self, q_batch: np.ndarray, member: np.ndarray, spacing: float) -> np.ndarray:
-        """On a segment whose two ends are members, within :attr:`ON_CURVE_TOL`.
+        """On the curve (within :attr:`ON_CURVE_TOL`) inside a run of members.
 
-        ``spacing`` is not used: the postures are expected on the curve.
+        A posture is in the set when it lies on a segment whose two ends are
+        members, or on a member sample itself (``s`` within :attr:`AT_SAMPLE`
+        of an end): the last sample of a run is in the set, the segment from
+        it to a non-member is not. ``spacing`` is not used: the postures are
+        expected on the curve.
         """
-        a, b, _, dist = self.locate(q_batch)
-        return np.asarray((dist <= self.ON_CURVE_TOL) & member[a] & member[b])
+        a, b, s, dist = self.locate(q_batch)
+        on_member = (member[a] & member[b]) | (member[a] & (s <= self.AT_SAMPLE))
+        on_member |= member[b] & (s >= 1.0 - self.AT_SAMPLE)
+        return np.asarray((dist <= self.ON_CURVE_TOL) & on_member)
 
     def plan_arrays(self, offset: int) -> dict[str, np.ndarray]:
         """``alpha``: the parameter of each sample (N,) [rad]."""
