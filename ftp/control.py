@@ -3,13 +3,19 @@
 .. math::
 
     \\dot\\theta = J^*(\\dot p + \\alpha (p - x))
-        + \\beta (I - J^* J)\\, z(\\theta),
+        + (I - J^* J)\\,(\\dot\\theta_{ft} + \\beta z(\\theta)),
     \\qquad z(\\theta) = \\theta_{ft} - \\theta \\text{ (by default)}
 
-is evaluated at ``rate_hz``; the joint velocities are held for one period
+is evaluated at ``rate_hz``. This is eq. (8) with the planned trajectory's
+velocity :math:`\\dot\\theta_{ft}` fed forward in the null space, as
+:math:`\\dot p` is in the task space: with the pull alone the arm lags
+:math:`\\theta_{ft}` by about :math:`\\dot\\theta_{ft} / \\beta` (0.9° on
+``rmms_circle_repeated``), so a joint would lock at another angle than the
+one the planner certified; with the feed-forward the lag is second order.
+The joint velocities are held for one period the joint velocities are held for one period
 (:math:`\\theta_{k+1} = \\theta_k + \\dot\\theta_k / f`), as a velocity-
-controlled arm does, and :math:`\\dot p` is the path's chord velocity over
-that period. A failure of joint j at :math:`t^*` zeroes its Jacobian
+controlled arm does, and :math:`\\dot p` and :math:`\\dot\\theta_{ft}` are
+chord velocities over that period. A failure of joint j at :math:`t^*` zeroes its Jacobian
 column and holds :math:`\\theta_j`; while a joint is locked the null-space
 term is off (least-norm motion), exactly as the planner assumed (it matters
 only when the reduced arm is still redundant); a temporary failure ends at
@@ -34,6 +40,7 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
+from .angles import wrap
 from .exceptions import FtpError, ShapeError
 from .path import CartesianPath
 from .preimage import KinematicMap
@@ -178,7 +185,7 @@ class Executor:
     .. math::
 
         \\dot\\theta = J^*(\\dot p + \\alpha (p - x))
-            + \\beta (I - J^* J)\\, z(\\theta),
+            + (I - J^* J)\\,(v + \\beta z(\\theta)),
 
     with :math:`J` the task Jacobian (locked columns zeroed), :math:`J^*`
     its damped inverse, :math:`\\alpha` the law's ``gain``, :math:`\\beta`
@@ -186,7 +193,9 @@ class Executor:
     null-space direction is
 
     - :math:`z = \\operatorname{wrap}(\\theta_{ft}(t) - \\theta)`, the pull
-      onto the planned trajectory, by default;
+      onto the planned trajectory, by default, with the feed-forward
+      :math:`v = (\\theta_{ft}(t + T) - \\theta_{ft}(t)) / T` over the
+      control period T (:math:`v = 0` otherwise);
     - :math:`z = d(\\theta)` when :meth:`run` is given a ``drive`` d: a
       mapping from postures (B, n) [rad] to directions (B, n), e.g. a
       gradient to climb; a caller wanting its own gain passes a law with
@@ -304,7 +313,9 @@ class Executor:
             qdot = self.resolution.velocity(
                 jac, err, task_velocity=self._task_velocity(float(t), period), locked=locked
             )
-            qdot = qdot + self._nullspace(locked_jac, q, locked, float(t), reference, drive)
+            qdot = qdot + self._nullspace(
+                locked_jac, q, locked, float(t), period, reference, drive
+            )
             q = q + period * qdot
         return record.finish(times, self.rate_hz)
 
@@ -314,13 +325,16 @@ class Executor:
         q: np.ndarray,
         locked: np.ndarray,
         t: float,
+        period: float,
         reference: JointReference | None,
         drive: NullSpaceDrive | None,
     ) -> np.ndarray:
-        """:math:`\\beta (I - J^* J) z` (B, n), zero in runs with a locked joint.
+        """:math:`(I - J^* J)(v + \\beta z)` (B, n), zero in runs with a locked joint.
 
-        :math:`z` is ``drive(q)``, else :math:`\\operatorname{wrap}(\\theta_{ft}(t) - q)`;
-        the term is zero without either, or with :math:`\\beta = 0`.
+        :math:`z` is ``drive(q)`` (and :math:`v = 0`), else
+        :math:`\\operatorname{wrap}(\\theta_{ft}(t) - q)` with the reference's
+        chord velocity :math:`v` over the coming ``period`` [s]; the term is
+        zero without either, or with :math:`\\beta = 0`.
         """
         law = self.resolution
         if law.nullspace_gain <= 0 or (drive is None and reference is None):
@@ -329,14 +343,16 @@ class Executor:
             z = np.asarray(drive(q), dtype=float)
             if z.shape != q.shape:
                 raise ShapeError("drive(q)", str(q.shape), z.shape)
+            command = law.nullspace_gain * z
         else:
             assert reference is not None
-            diff = reference.at(t) - q
-            z = np.arctan2(np.sin(diff), np.cos(diff))
+            now = reference.at(t)
+            feed_forward = (reference.at(t + period) - now) / period
+            command = feed_forward + law.nullspace_gain * wrap(now - q)
         # while a joint is locked there is no null-space term (the planner's assumption)
-        z = np.where(np.any(locked, axis=1, keepdims=True), 0.0, z)
+        command = np.where(np.any(locked, axis=1, keepdims=True), 0.0, command)
         projector = np.eye(q.shape[1]) - law.inverse(locked_jac) @ locked_jac
-        term = law.nullspace_gain * np.einsum("nij,nj->ni", projector, z)
+        term = np.einsum("nij,nj->ni", projector, command)
         return np.asarray(np.where(locked, 0.0, term))
 
     def _task_velocity(self, t: float, period: float) -> np.ndarray:

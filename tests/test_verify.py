@@ -211,14 +211,18 @@ def test_planner_tolerant_sets_predict_the_simulation_of_an_unplanned_trajectory
 
 def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
     broken = rmms_plan.trajectory.copy()
-    broken[40:60, 1] = np.deg2rad(200.0)  # joint2 far beyond its 165 deg limit
+    # joint2 ramps to far beyond its 165 deg limit (the executor feeds the
+    # reference's velocity forward, so a ramp is followed, not a jump)
+    ramp = np.linspace(broken[30, 1], np.deg2rad(200.0), 11)
+    broken[30:41, 1] = ramp
+    broken[40:60, 1] = np.deg2rad(200.0)
     v = verify_trajectory(
         rmms_plan.problem, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5)
     )
     assert v.nominal_event is not None
     assert v.nominal_event.kind == "joint_limit"
     assert "joint2" in v.nominal_event.detail
-    assert rmms_plan.times[39] < v.nominal_event.time < rmms_plan.times[60]
+    assert rmms_plan.times[30] < v.nominal_event.time < rmms_plan.times[60]
     assert not v.all_tolerated
     assert (~v.tolerated).sum() > 0
 
