@@ -57,6 +57,18 @@ else:  # pragma: no cover
 __all__ = ["Task", "RobotSpec", "load_task", "parse_task"]
 
 PATH_KINDS = ("polyline", "circle")
+#: Largest magnitude of any number of a task file (coordinates [m], durations
+#: [s], angles [deg]): beyond it squares overflow and the task means nothing.
+MAX_MAGNITUDE = 1e9
+LIMIT = "1e9"  # MAX_MAGNITUDE as messages say it
+#: Longest string of a task file (names, file paths, frames) [characters].
+MAX_STRING = 4096
+#: Longest task file [bytes]: read in full, so bounded.
+MAX_FILE_BYTES = 64 << 20
+#: Deepest nesting of tables and arrays in a task file (the format needs 3).
+MAX_DEPTH = 8
+#: Longest value shown in a message [characters].
+SHOWN = 80
 SettingsT = TypeVar("SettingsT", PlannerSettings, ControllerSettings)
 ROBOT_SOURCES = ("urdf", "xacro", "model")
 
@@ -143,6 +155,36 @@ class Task:
 # -- parsing helpers ----------------------------------------------------------
 
 
+def _shown(value: Any) -> str:
+    """A value for a message: its repr, cut to ``SHOWN`` characters."""
+    text = repr(value)
+    return text if len(text) <= SHOWN else text[: SHOWN - 3] + "..."
+
+
+def _file_name(path: Path) -> str:
+    """A file name for a message: as is, or its cut repr when long or not printable."""
+    text = str(path)
+    return text if len(text) <= 2 * SHOWN and text.isprintable() else _shown(text)
+
+
+def _value_at(value: Any, index: tuple[int, ...]) -> Any:
+    """The element of nested lists at ``index``."""
+    for i in index:
+        value = value[i]
+    return value
+
+
+def _numeric_array(value: Any, depth: int) -> bool:
+    """Whether ``value`` is nested lists ``depth`` deep of numbers (not booleans).
+
+    Checked before numpy sees the value, so that strings, booleans, tables
+    and ragged or too deep nesting are refused with one clear message.
+    """
+    if depth == 0:
+        return isinstance(value, (int, float)) and not isinstance(value, bool)
+    return isinstance(value, list) and all(_numeric_array(v, depth - 1) for v in value)
+
+
 class _Reader:
     """Typed access to a TOML table that reports the dotted field on error."""
 
@@ -168,7 +210,10 @@ class _Reader:
     def number(self, key: str, default: Any = ..., positive: bool = False) -> float:
         value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {value!r}")
+            raise self.error(key, f"must be a number, got {_shown(value)}")
+        if not abs(value) <= MAX_MAGNITUDE:  # NaN and inf too; exact for huge integers
+            reason = f"must be a finite number of magnitude at most {LIMIT}"
+            raise self.error(key, f"{reason}, got {_shown(value)}")
         if positive and value <= 0:
             raise self.error(key, f"must be positive, got {value!r}")
         return float(value)
@@ -176,7 +221,7 @@ class _Reader:
     def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
         value = self.get(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"must be an integer, got {value!r}")
+            raise self.error(key, f"must be an integer, got {_shown(value)}")
         if value < minimum:
             raise self.error(key, f"must be at least {minimum}, got {value}")
         return int(value)
@@ -184,9 +229,15 @@ class _Reader:
     def string(self, key: str, default: Any = ..., choices: Any = None) -> str:
         value = self.get(key, default)
         if not isinstance(value, str):
-            raise self.error(key, f"must be a string, got {value!r}", choices)
+            raise self.error(key, f"must be a string, got {_shown(value)}", choices)
         if choices is not None and value not in choices:
-            raise self.error(key, f"unknown value {value!r}", choices)
+            raise self.error(key, f"unknown value {_shown(value)}", choices)
+        if len(value) > MAX_STRING or any(ord(c) < 32 or c == "\x7f" for c in value):
+            raise self.error(
+                key,
+                f"must be at most {MAX_STRING} characters without control characters, "
+                f"got {_shown(value)}",
+            )
         return value
 
     def boolean(self, key: str, default: Any = ...) -> bool:
@@ -198,17 +249,25 @@ class _Reader:
     def array(self, key: str, shape: tuple[int | None, ...], default: Any = ...) -> np.ndarray:
         value = self.get(key, default)
         text = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        if not _numeric_array(value, len(shape)):
+            raise self.error(key, f"must be an array of numbers of shape {text}")
         try:
             arr = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            raise self.error(key, f"must be an array of numbers of shape {text}") from None
+        except OverflowError:  # an integer beyond float range
+            arr = np.full(np.shape(value), np.inf)
         ok = arr.ndim == len(shape) and all(
             want is None or want == got for want, got in zip(shape, arr.shape)
         )
         if not ok:
             raise self.error(key, f"must have shape {text}, got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise self.error(key, "must contain finite numbers")
+        bad = ~(np.isfinite(arr) & (np.abs(arr) <= MAX_MAGNITUDE))
+        if bad.any():
+            where = tuple(int(i) for i in np.argwhere(bad)[0])
+            raise self.error(
+                key,
+                f"must contain finite numbers of magnitude at most {LIMIT}, "
+                f"got {_shown(_value_at(value, where))} at index {list(where)}",
+            )
         return arr
 
     def subtable(self, key: str, required: bool = True) -> _Reader:
@@ -303,7 +362,11 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         {"name", "robot", "task", "path", "obstacles", "limits", "planner", "controller"}
     )
     name = top.string("name", Path(file).stem if file else "task")
-    robot = _parse_robot(top.subtable("robot"), base)
+    try:  # the robot file's name is checked on disk: the one file access of parsing
+        robot = _parse_robot(top.subtable("robot"), base)
+    except (OSError, ValueError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise TaskFileError(file, "robot", f"the robot file cannot be read: {reason}") from None
     t = top.subtable("task")
     t.reject_unknown({"space", "duration", "steps", "rpy_deg", "clearance"})
     space = t.string("space", choices=TASK_SPACES)
@@ -376,10 +439,44 @@ def load_task(path: str | Path) -> Task:
             wrong; the message names the file and the field.
     """
     path = Path(path)
-    if not path.is_file():
-        raise TaskFileError(str(path), "file", "task file not found")
+    name = _file_name(path)
     try:
-        data = tomllib.loads(path.read_text())
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise TaskFileError(str(path), "file", f"not valid TOML: {exc}") from None
+        if not path.is_file():
+            what = "a directory, not a task file" if path.is_dir() else "task file not found"
+            raise TaskFileError(name, "file", what)
+        with path.open("rb") as stream:
+            raw = stream.read(MAX_FILE_BYTES + 1)
+        if len(raw) > MAX_FILE_BYTES:
+            raise TaskFileError(name, "file", f"larger than {MAX_FILE_BYTES >> 20} MiB")
+        text = raw.decode("utf-8")
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise TaskFileError(name, "file", f"not valid TOML: {exc}") from None
+    except UnicodeDecodeError as exc:
+        reason = f"not UTF-8 text: {exc.reason} at byte {exc.start}"
+        raise TaskFileError(name, "file", reason) from None
+    except RecursionError:
+        raise TaskFileError(name, "file", "nested too deeply to be a task file") from None
+    except (OSError, ValueError) as exc:  # a NUL byte, a name too long, no permission
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise TaskFileError(name, "file", f"cannot be read: {reason}") from None
+    depth = _depth(data)
+    if depth > MAX_DEPTH:
+        raise TaskFileError(name, "file", f"nested {depth} deep (at most {MAX_DEPTH})")
     return parse_task(data, str(path), path.parent)
+
+
+def _depth(value: Any, limit: int = 64) -> int:
+    """Nesting depth of tables and arrays, counted up to ``limit + 1`` (iterative)."""
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(value, 0)]
+    while stack:
+        item, depth = stack.pop()
+        deepest = max(deepest, depth)
+        if deepest > limit:
+            break
+        if isinstance(item, dict):
+            stack.extend((v, depth + 1) for v in item.values())
+        elif isinstance(item, list):
+            stack.extend((v, depth + 1) for v in item)
+    return deepest
