@@ -13,6 +13,13 @@ links, pairs that never touch); a URDF or xacro arm has none (see
 :mod:`ftp.loaders`). *Obstacle pairs* (every robot geometry against every
 obstacle) are added here. The security margin ``clearance`` applies to
 obstacle pairs only; self pairs use margin 0.
+
+At most :data:`MAX_OBSTACLES` obstacles: Pinocchio's
+``GeometryModel.addGeometryObject`` (4.1) resizes the model's
+geometries-by-geometries pair table on every call, so adding N obstacles
+costs O(N^3) (measured: 1,000 in 1.2 s, 2,000 in 15 s, 3,000 in 27 s), and
+its ``appendModel`` (the one bulk alternative) crashes on a geometry-only
+model. 1,000 obstacles load in about a second.
 """
 
 from __future__ import annotations
@@ -23,10 +30,14 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import FtpError
 from .kinematics import check_batch
 from .obstacles import Obstacle
 
-__all__ = ["CollisionWorld"]
+__all__ = ["CollisionWorld", "MAX_OBSTACLES"]
+
+#: Most obstacles a collision world takes (their loading is cubic, see above).
+MAX_OBSTACLES = 1000
 
 
 class CollisionWorld:
@@ -43,6 +54,9 @@ class CollisionWorld:
     The collision pairs already in ``collision_model`` are taken as the arm's
     self-collision pairs (margin 0); one pair per robot geometry and obstacle
     is added to them (margin ``clearance``).
+
+    Raises:
+        FtpError: If there are more than :data:`MAX_OBSTACLES` obstacles.
 
     Attributes:
         model: The kinematic model (shared, not modified).
@@ -61,6 +75,11 @@ class CollisionWorld:
         obstacles: Sequence[Obstacle] = (),
         clearance: float = 0.0,
     ) -> None:
+        if len(obstacles) > MAX_OBSTACLES:
+            raise FtpError(
+                f"{len(obstacles)} obstacles: at most {MAX_OBSTACLES} are supported "
+                "(loading them costs the cube of their number)"
+            )
         self.model = model
         self.data = model.createData()
         self.obstacles = list(obstacles)

@@ -41,6 +41,7 @@ from typing import Any, TypeVar
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .collision import MAX_OBSTACLES
 from .exceptions import InvalidSetting, TaskFileError
 from .loaders import load_robot
 from .obstacles import OBSTACLE_KINDS, Obstacle
@@ -386,6 +387,10 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
     raw_obstacles = top.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
         raise top.error("obstacles", "must be an array of tables ([[obstacles]])")
+    if len(raw_obstacles) > MAX_OBSTACLES:
+        raise top.error(
+            "obstacles", f"{len(raw_obstacles)} obstacles: at most {MAX_OBSTACLES} are supported"
+        )
     obstacles = []
     for i, item in enumerate(raw_obstacles):
         if not isinstance(item, dict):
