@@ -24,7 +24,7 @@ from .exceptions import (
     UnreachablePath,
 )
 from .loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
-from .planner import Plan, PlanningProblem, solve
+from .planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
 from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
 from .task import Task, load_task, parse_task
@@ -52,6 +52,8 @@ __all__ = [
     "PlannerSettings",
     "ControllerSettings",
     "PlanningProblem",
+    "Budget",
+    "BudgetExceeded",
     "Plan",
     "plan",
     "certify",

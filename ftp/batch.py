@@ -2,8 +2,10 @@
 
 Each task's results go to ``OUT/<task file stem>/`` (the files of ``ftp plan``
 and ``ftp verify``); the table goes to ``OUT/batch.csv`` and ``OUT/batch.md``.
-A task file that cannot be read is a row with its error, not the end of the
-run.
+A task file that cannot be read (or whose problem is refused: a value out of
+range, over the memory budget) is a row with its error, not the end of the
+run; so is a task with no fault-tolerant trajectory, whose ``error`` is the
+planner's reason.
 """
 
 from __future__ import annotations
@@ -15,10 +17,14 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .exceptions import FtpError
 from .io import write_files
 from .progress import Progress
+
+if TYPE_CHECKING:
+    from .planner import Budget
 
 __all__ = ["BatchRow", "expand_task_paths", "run_batch", "table_csv", "table_markdown"]
 COLUMNS = (
@@ -51,7 +57,9 @@ class BatchRow:
         max_position_error: Largest position error over all runs [m], or ``None``.
         plan_s: Planning and certification wall time [s].
         verify_s: Verification wall time [s].
-        error: The error that stopped this task, or ``""``.
+        error: The error that stopped this task (``fault_tolerant`` is then
+            ``None``), or why no fault-tolerant trajectory exists
+            (``fault_tolerant`` is ``False``), or ``""``.
     """
 
     task: str
@@ -64,6 +72,11 @@ class BatchRow:
     plan_s: float = 0.0
     verify_s: float = 0.0
     error: str = ""
+
+    @property
+    def bad_input(self) -> bool:
+        """Whether the task could not be read or its problem was refused."""
+        return self.fault_tolerant is None
 
     @property
     def failed_verification(self) -> bool:
@@ -104,7 +117,12 @@ def expand_task_paths(patterns: Sequence[str]) -> list[Path]:
 
 
 def _run_one(
-    path: Path, out: Path, steps: int | None, spacing_scale: float, figures: bool
+    path: Path,
+    out: Path,
+    steps: int | None,
+    spacing_scale: float,
+    figures: bool,
+    budget: Budget | None,
 ) -> BatchRow:
     from .certification import certify
     from .io import dir_lock
@@ -119,12 +137,13 @@ def _run_one(
             task = replace(task, steps=min(task.steps, steps))
         settings = task.settings.updated(spacing_deg=task.settings.spacing_deg * spacing_scale)
         clock = time.perf_counter()
-        result = certify(PlanningProblem.from_task(task, settings))
+        result = certify(PlanningProblem.from_task(task, settings, budget=budget))
         plan_s = time.perf_counter() - clock
         with dir_lock(out / path.stem):  # the plan and its verification as one writer
             save_plan(result, out / path.stem, figures=figures)
             if not result.fault_tolerant:
-                return BatchRow(task.name, str(path), False, plan_s=plan_s)
+                reason = result.blocking.message if result.blocking is not None else ""
+                return BatchRow(task.name, str(path), False, plan_s=plan_s, error=_line(reason))
             clock = time.perf_counter()
             check = verify(result)
             verify_s = time.perf_counter() - clock
@@ -141,7 +160,12 @@ def _run_one(
             verify_s,
         )
     except FtpError as exc:
-        return BatchRow(path.stem, str(path), None, error=" ".join(str(exc).split()))
+        return BatchRow(path.stem, str(path), None, error=_line(str(exc)))
+
+
+def _line(text: str) -> str:
+    """A message as one line (its whitespace runs collapsed)."""
+    return " ".join(text.split())
 
 
 def run_batch(
@@ -151,6 +175,7 @@ def run_batch(
     spacing_scale: float = 1.0,
     figures: bool = False,
     progress: Progress | None = None,
+    budget: Budget | None = None,
 ) -> list[BatchRow]:
     """Plan and verify every task; write the table; return its rows.
 
@@ -161,13 +186,16 @@ def run_batch(
         spacing_scale: Factor on each task's preimage spacing.
         figures: Also write each plan's figures.
         progress: Called as ``progress("tasks", done, total)``.
+        budget: Each task's memory and work budget (the default
+            :class:`~ftp.planner.Budget` when ``None``); a task over it is a
+            row with its error.
     """
     if spacing_scale <= 0:
         raise FtpError(f"spacing_scale must be positive (got {spacing_scale})")
     out = Path(out)
     rows = []
     for i, path in enumerate(paths):
-        rows.append(_run_one(path, out, steps, spacing_scale, figures))
+        rows.append(_run_one(path, out, steps, spacing_scale, figures, budget))
         if progress is not None:
             progress("tasks", i + 1, len(paths))
     write_files(out, {"batch.csv": table_csv(rows), "batch.md": table_markdown(rows)})

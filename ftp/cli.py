@@ -5,7 +5,7 @@ certifies the trajectory by failure injection (``--no-certify`` skips that),
 and ``ftp verify DIR`` injects every single-joint failure into the trajectory
 file of a result directory.
 
-Exit codes: 0 success (a certified fault-tolerant trajectory, or with
+Exit codes (``ftp batch --help`` too): 0 success (a certified fault-tolerant trajectory, or with
 ``--no-certify`` a fault-tolerant one; every injected failure was
 tolerated), 2 bad input (one line on standard error, no
 traceback), 3 no fault-tolerant trajectory exists (the reason on standard
@@ -36,6 +36,20 @@ __all__ = ["main"]
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_NOT_TOLERATED = 0, 2, 3, 4
 
 
+MAX_MEMORY_HELP = (
+    "refuse a task whose estimated memory exceeds this [GB] (default 4), before planning"
+)
+
+
+def _budget(args: argparse.Namespace) -> Any:
+    """The planning budget of ``--max-memory``."""
+    from .planner import Budget
+
+    if not (math.isfinite(args.max_memory) and args.max_memory > 0):
+        raise FtpError(f"--max-memory must be a positive number [GB] (got {args.max_memory})")
+    return Budget(max_memory_bytes=args.max_memory * 1e9)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         self.print_usage(sys.stderr)
@@ -61,6 +75,7 @@ def _parser() -> argparse.ArgumentParser:
         help="skip failure injection and repair (the plan is then reported not certified)",
     )
     plan.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    plan.add_argument("--max-memory", type=float, default=4.0, metavar="GB", help=MAX_MEMORY_HELP)
     plan.add_argument(
         "--view", action="store_true", help="stream the sweep to a meshcat viewer (127.0.0.1)"
     )
@@ -96,7 +111,14 @@ def _parser() -> argparse.ArgumentParser:
     versus.add_argument("task", type=Path)
     versus.add_argument("--out", type=Path, required=True, help="result directory")
     versus.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    batch = sub.add_parser("batch", help="plan and verify many tasks; one summary table")
+    batch = sub.add_parser(
+        "batch",
+        help="plan and verify many tasks; one summary table",
+        description="Plan, certify and verify every task; write OUT/batch.csv and OUT/batch.md. "
+        "A task that cannot be read or is refused is a row with its error, and the run goes on. "
+        "Exit 4 when any planned trajectory is not certified or fails verification, else 2 when "
+        "any task file was bad, else 3 when a task has no fault-tolerant trajectory, else 0.",
+    )
     batch.add_argument("tasks", nargs="+", help="task files or glob patterns")
     batch.add_argument("--out", type=Path, required=True, help="result directory")
     batch.add_argument("--steps", type=int, default=None, help="cap on every task's steps P")
@@ -105,6 +127,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     batch.add_argument("--figures", action="store_true", help="also write each plan's figures")
     batch.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    batch.add_argument(
+        "--max-memory", type=float, default=4.0, metavar="GB", help=MAX_MEMORY_HELP
+    )
     view = sub.add_parser("view", help="play a plan (and a failure) in a meshcat 3-D viewer")
     view.add_argument("dir", type=Path, help="result directory written by ftp plan")
     view.add_argument(
@@ -154,7 +179,8 @@ def _plan(args: argparse.Namespace) -> int:
             raise FtpError("--spacing must be positive [deg]")
         settings = settings.updated(spacing_deg=args.spacing)
     out = args.out or Path("out") / args.task.stem
-    problem = PlanningProblem.from_task(task, settings)  # the one robot build of this command
+    budget = _budget(args)
+    problem = PlanningProblem.from_task(task, settings, budget=budget)  # the one robot build
     viewer = None
     if args.view:
         from .viz.viewer import Viewer
@@ -359,7 +385,9 @@ def _batch(args: argparse.Namespace) -> int:
     paths = expand_task_paths(args.tasks)
     progress, close = progress_bar(not args.quiet)
     try:
-        rows = run_batch(paths, args.out, args.steps, args.spacing_scale, args.figures, progress)
+        rows = run_batch(
+            paths, args.out, args.steps, args.spacing_scale, args.figures, progress, _budget(args)
+        )
     finally:
         close()
     print(table_markdown(rows).decode(), end="")
@@ -369,7 +397,7 @@ def _batch(args: argparse.Namespace) -> int:
             print(f"{row.file}: {row.error}", file=sys.stderr)
     if any(r.failed_verification for r in rows):
         return EXIT_NOT_TOLERATED
-    if any(r.error for r in rows):
+    if any(r.bad_input for r in rows):
         return EXIT_BAD_INPUT
     if any(r.fault_tolerant is False for r in rows):
         return EXIT_NO_SOLUTION

@@ -31,7 +31,7 @@ def test_batch_covers_every_shipped_task(shipped_batch: tuple[int, list[dict[str
     _, rows = shipped_batch
     assert [Path(r["file"]).name for r in rows] == [p.name for p in SHIPPED]
     assert list(rows[0]) == list(COLUMNS)
-    assert all(r["error"] == "" for r in rows)
+    assert all((r["error"] == "") == (r["fault_tolerant"] != "False") for r in rows)
 
 
 def test_batch_exit_code_gates_on_verification(

@@ -1,5 +1,6 @@
 """The fault-tolerant trajectory planner (paper Section 3)."""
 
+from .budget import Budget, BudgetExceeded
 from .certificate import Certificate, CertificationRound
 from .graph import Blocking
 from .plan import Plan, PlanObserver, solve
@@ -13,6 +14,8 @@ __all__ = [
     "solve",
     "PlanningProblem",
     "Margins",
+    "Budget",
+    "BudgetExceeded",
     "Certificate",
     "CertificationRound",
     "Region",

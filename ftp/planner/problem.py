@@ -18,6 +18,7 @@ from ..resolution import DampedLeastSquares
 from ..robot import Robot
 from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
+from .budget import Budget, check_budget, estimate
 
 __all__ = ["Margins", "PlanningProblem"]
 
@@ -64,6 +65,8 @@ class PlanningProblem:
             (the executor runs the same object).
         margins: How much stricter than the verification S is (none by
             default).
+        budget: The most memory and work the problem may take; checked on
+            construction by :meth:`from_task` (and :meth:`refined`).
     """
 
     task: Task
@@ -74,6 +77,7 @@ class PlanningProblem:
     settings: PlannerSettings
     resolution: DampedLeastSquares
     margins: Margins = Margins()
+    budget: Budget = Budget()
 
     @classmethod
     def from_task(
@@ -81,19 +85,25 @@ class PlanningProblem:
         task: Task,
         settings: PlannerSettings | None = None,
         robot: Robot | None = None,
+        budget: Budget | None = None,
     ) -> PlanningProblem:
-        """Load the robot and sample the path.
+        """Load the robot, check the problem's size against its budget, sample the path.
 
         Args:
             task: The task.
             settings: Overrides the task's ``[planner]`` settings.
             robot: The task's robot, already built (``task.build_robot()``);
                 built here when ``None``.
+            budget: The most memory and work planning and certifying may take
+                (:class:`~ftp.planner.budget.Budget`; 4 GB by default).
 
         Raises:
             FtpError: If the robot cannot be loaded, or the redundancy is not 1
                 or 2 (the degrees this planner handles).
+            BudgetExceeded: If the estimated size is over the budget (before
+                the path is sampled).
         """
+        budget = budget or Budget()
         settings = settings or task.settings
         task = replace(task, settings=settings)
         robot = task.build_robot() if robot is None else robot
@@ -103,6 +113,10 @@ class PlanningProblem:
                 f"this task has n = {robot.n}, m = {robot.m}, r = {robot.r} "
                 "(valid: tasks with n - m = 1 or 2)"
             )
+        size = estimate(
+            robot.n, robot.m, task.steps, task.duration, settings, task.controller
+        )
+        check_budget(task.file or task.name, size, budget)
         times = task.times()
         resolution = DampedLeastSquares.from_settings(settings, task.controller)
         return cls(
@@ -113,18 +127,21 @@ class PlanningProblem:
             targets=np.asarray(task.path.position(times)),
             settings=settings,
             resolution=resolution,
+            budget=budget,
         )
 
     def refined(
         self, settings: PlannerSettings | None = None, margins: Margins | None = None
     ) -> PlanningProblem:
-        """The same task and robot with other settings and margins (nothing is loaded).
+        """The same task, robot and budget with other settings and margins (nothing is loaded).
 
         Args:
             settings: Planner settings (the current ones when ``None``).
             margins: Margins of S (the current ones when ``None``).
         """
-        problem = PlanningProblem.from_task(self.task, settings or self.settings, self.robot)
+        problem = PlanningProblem.from_task(
+            self.task, settings or self.settings, self.robot, self.budget
+        )
         return replace(problem, margins=self.margins if margins is None else margins)
 
     @property
