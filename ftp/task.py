@@ -254,8 +254,9 @@ class _Reader:
             raise self.error(key, f"must be an array of numbers of shape {text}")
         try:
             arr = np.asarray(value, dtype=float)
-        except OverflowError:  # an integer beyond float range
-            arr = np.full(np.shape(value), np.inf)
+        except (OverflowError, ValueError):  # an integer beyond float range; ragged rows
+            reason = f"must have shape {text}: rows of equal length, numbers at most {LIMIT}"
+            raise self.error(key, reason) from None
         ok = arr.ndim == len(shape) and all(
             want is None or want == got for want, got in zip(shape, arr.shape)
         )
