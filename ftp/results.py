@@ -23,6 +23,12 @@ robot's joint names and the plan's step times. :func:`save_verification`
 writes ``verify.json`` (last) with the digests of the manifest and of the
 trajectory verified, so :func:`load_verification` can tell a verification of
 another plan. Writers hold :func:`ftp.io.dir_lock`.
+
+Every file is read as data that may be hostile (a directory can carry a
+manifest of its own making): each read is bounded, JSON nesting is bounded,
+and ``plan.npz`` is opened member by member with :func:`ftp.bounded.read_npz`
+against limits derived from the saved task (its steps) and ``summary.json``
+(its joints, samples and regions per step), never with :func:`numpy.load`.
 """
 
 from __future__ import annotations
@@ -30,9 +36,7 @@ from __future__ import annotations
 import copy
 import csv
 import io
-import json
 import math
-import zipfile
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -40,6 +44,14 @@ from typing import Any, cast
 
 import numpy as np
 
+from .bounded import (
+    MAX_NPY_HEADER_BYTES,
+    MAX_NPZ_MEMBER_BYTES,
+    ArraySpec,
+    parse_json,
+    read_bounded,
+    read_npz,
+)
 from .exceptions import FtpError, ResultFileError
 from .io import csv_bytes, dir_lock, json_bytes, npz_bytes, sha256_hex, write_files
 from .planner import Plan, PlanningProblem
@@ -64,6 +76,12 @@ MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "ftp-result/1"
 TIME_TOLERANCE_S = 1e-9  # trajectory.csv times against the plan's step times
 MANIFEST_MAX_BYTES = 1 << 20
+TASK_MAX_BYTES = 16 << 20  # task.json
+SUMMARY_MAX_BYTES = 64 << 20  # summary.json
+URDF_MAX_BYTES = 64 << 20  # robot.urdf
+VERIFY_MAX_BYTES = 64 << 20  # verify.json and each verification figure
+MAX_TASK_SPACE_COLUMNS = 16  # targets (P, m)
+MAX_JOINT_NAME_CHARS = 256
 PLAN_FILES = ("trajectory.csv", "plan.npz", "task.json", "robot.urdf", "summary.json")
 
 
@@ -185,16 +203,125 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
 def _listed_files(out: Path) -> list[str]:
     """The plain file names an earlier manifest here lists (best effort)."""
     try:
-        listed = json.loads((out / MANIFEST).read_bytes()[:MANIFEST_MAX_BYTES])["files"]
+        doc = parse_json(out / MANIFEST, read_bounded(out / MANIFEST, MANIFEST_MAX_BYTES, ""))
+        listed = doc["files"]
         return [n for n in listed if isinstance(n, str) and n == Path(n).name]
-    except (OSError, ValueError, KeyError, TypeError):
+    except (FtpError, KeyError, TypeError):
         return []
 
 
+@dataclass(frozen=True)
+class _PlanSize:
+    """How large the arrays of one plan may be, from its task and ``summary.json``.
+
+    Attributes:
+        steps: Path samples P (the task's).
+        joints: Joints n.
+        samples: Preimage samples of all steps.
+        regions: Regions of all steps.
+        edges: Most edges between regions of consecutive steps.
+    """
+
+    steps: int
+    joints: int
+    samples: int
+    regions: int
+    edges: int
+
+    def specs(self) -> dict[str, ArraySpec]:
+        """What each member of ``plan.npz`` may be (see :func:`plan_arrays`)."""
+        p, n, s = self.steps, self.joints, self.samples
+        f, i, b = "f", "iu", "b"
+        return {
+            "times": ArraySpec(f, p, 1),
+            "targets": ArraySpec(f, p * MAX_TASK_SPACE_COLUMNS, 2),
+            "joint_names": ArraySpec("U", n, 1, max_itemsize=4 * MAX_JOINT_NAME_CHARS),
+            "step_offsets": ArraySpec(i, p + 1, 1),
+            "postures": ArraySpec(f, s * n, 2, n),
+            "component": ArraySpec(i, s, 1),
+            "in_s": ArraySpec(b, n * s, 2),
+            "tolerance": ArraySpec(f, n * s, 2),
+            "acceptable": ArraySpec(b, s, 1),
+            "regions": ArraySpec(i, 6 * self.regions, 2, 6),
+            "edges": ArraySpec(i, 3 * self.edges, 2, 3),
+            "fault_tolerant": ArraySpec(b, 1, 0),
+            "alpha": ArraySpec(f, s, 1),  # curves (r = 1)
+            # surfaces (r = 2): a triangulated surface has about 2 triangles a vertex
+            "triangles": ArraySpec(i, 3 * (4 * s + p), 2, 3),
+            "triangle_offsets": ArraySpec(i, p + 1, 1),
+            "trajectory": ArraySpec(f, p * n, 2, n),
+            "region_path": ArraySpec(i, 2 * p, 2, 2),
+        }
+
+    def npz_limit(self) -> int:
+        """Largest ``plan.npz`` these arrays can make [bytes] (deflate never grows much)."""
+        members = [
+            min(MAX_NPZ_MEMBER_BYTES, MAX_NPY_HEADER_BYTES + spec.max_elements * spec.max_itemsize)
+            for spec in self.specs().values()
+        ]
+        return sum(m + m // 64 + 1024 for m in members) + 65536
+
+
+def _plan_size(path: Path, doc: Any, steps: int) -> _PlanSize:
+    """The sizes ``summary.json`` (already parsed) records, checked against the task's steps."""
+
+    def counts(field: str) -> list[int]:
+        value = doc.get(field) if isinstance(doc, dict) else None
+        if not (
+            isinstance(value, list)
+            and len(value) <= steps
+            and all(type(x) is int and 0 <= x <= MAX_NPZ_MEMBER_BYTES for x in value)
+        ):
+            raise ResultFileError(
+                path, f"[{field}] must be a list of at most {steps} counts (one a step)"
+            )
+        return cast(list[int], value)
+
+    joints = doc.get("joints") if isinstance(doc, dict) else None
+    if not (
+        isinstance(joints, list)
+        and 0 < len(joints) <= 1024
+        and all(isinstance(j, str) and len(j) <= MAX_JOINT_NAME_CHARS for j in joints)
+    ):
+        raise ResultFileError(path, "[joints] must be a list of joint names")
+    samples = counts("preimage_samples_per_step")
+    regions = counts("regions_per_step")
+    edges = sum(a * b for a, b in zip(regions, regions[1:]))
+    return _PlanSize(steps, len(joints), sum(samples), sum(regions), edges)
+
+
+def _steps_of(path: Path, doc: Any) -> int:
+    """The steps P of a ``task.json`` (already parsed), for the limits on ``plan.npz``."""
+    steps = doc.get("task", {}).get("steps") if isinstance(doc, dict) else None
+    if isinstance(doc, dict) and not isinstance(doc.get("task", {}), dict):
+        steps = None
+    if type(steps) is not int or not 0 < steps <= 10_000_000:
+        raise ResultFileError(path, "[task.steps] must be a positive whole number")
+    return steps
+
+
 def load_plan_arrays(out_dir: str | Path) -> dict[str, np.ndarray]:
-    """Read back ``plan.npz`` from a result directory (unchecked; see :func:`load_saved_plan`)."""
-    with np.load(Path(out_dir) / "plan.npz", allow_pickle=False) as data:
-        return {k: data[k] for k in data.files}
+    """``plan.npz`` of a result directory, digests unchecked (see :func:`load_saved_plan`).
+
+    The archive is read within the limits its ``task.json`` and
+    ``summary.json`` set, like :func:`load_saved_plan` reads it.
+
+    Raises:
+        ResultFileError: If a file is missing, too large or malformed.
+    """
+    out = Path(out_dir)
+    task_doc = parse_json(
+        out / "task.json", read_bounded(out / "task.json", TASK_MAX_BYTES, "task.json")
+    )
+    summary = out / "summary.json"
+    size = _plan_size(
+        summary,
+        parse_json(summary, read_bounded(summary, SUMMARY_MAX_BYTES, "summary.json")),
+        _steps_of(out / "task.json", task_doc),
+    )
+    path = out / "plan.npz"
+    data = read_bounded(path, size.npz_limit(), "plan of this task")
+    return read_npz(path, data, size.specs())
 
 
 @dataclass(frozen=True)
@@ -226,19 +353,7 @@ class SavedPlan:
         return self.problem.task
 
 
-def _read_bounded(path: Path, limit: int, what: str) -> bytes:
-    """The bytes of ``path``, refused unread when there are more than ``limit``."""
-    try:
-        size = path.stat().st_size
-        if size > limit:
-            raise ResultFileError(path, f"{size} bytes, more than the {limit} {what} allows")
-        with open(path, "rb") as fh:
-            data = fh.read(limit + 1)
-    except OSError as exc:
-        raise ResultFileError(path, f"cannot read it: {exc.strerror or exc}") from None
-    if len(data) > limit:
-        raise ResultFileError(path, f"more than the {limit} bytes {what} allows")
-    return data
+_read_bounded = read_bounded
 
 
 def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:
@@ -253,10 +368,7 @@ def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:
             "interrupted; plan again",
         )
     data = _read_bounded(path, MANIFEST_MAX_BYTES, "a manifest")
-    try:
-        doc = json.loads(data)
-    except ValueError as exc:
-        raise ResultFileError(path, f"not JSON: {exc}") from None
+    doc = parse_json(path, data)
     if not isinstance(doc, dict) or doc.get("format") != MANIFEST_FORMAT:
         found = doc.get("format") if isinstance(doc, dict) else None
         raise ResultFileError(path, f"format is {found!r}", [MANIFEST_FORMAT])
@@ -264,7 +376,7 @@ def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:
     ok = isinstance(listed, dict) and all(
         isinstance(entry, dict)
         and isinstance(entry.get("sha256"), str)
-        and isinstance(entry.get("bytes"), int)
+        and type(entry.get("bytes")) is int
         and entry["bytes"] >= 0
         for entry in listed.values()
     )
@@ -284,8 +396,14 @@ def _check_digest(path: Path, data: bytes, entry: Mapping[str, Any]) -> str:
     return digest
 
 
-def _read_listed(out: Path, name: str, listed: Mapping[str, Mapping[str, Any]]) -> bytes | None:
-    """A file the manifest lists, checked against its digest; ``None`` if not listed."""
+def _read_listed(
+    out: Path, name: str, listed: Mapping[str, Mapping[str, Any]], limit: int
+) -> bytes | None:
+    """A file the manifest lists, checked against its digest; ``None`` if not listed.
+
+    Files larger than ``limit`` [bytes] are refused unread, whatever the
+    manifest lists.
+    """
     path = out / name
     if name not in listed:
         if path.exists():
@@ -294,6 +412,10 @@ def _read_listed(out: Path, name: str, listed: Mapping[str, Mapping[str, Any]]) 
     if not path.is_file():
         raise ResultFileError(path, f"missing (listed in {MANIFEST})")
     entry = listed[name]
+    if entry["bytes"] > limit:
+        raise ResultFileError(
+            path, f"{MANIFEST} lists {entry['bytes']} bytes, more than the {limit} it may have"
+        )
     size = path.stat().st_size
     if size != entry["bytes"]:
         raise ResultFileError(
@@ -394,20 +516,33 @@ def load_saved_plan(out_dir: str | Path) -> SavedPlan:
     """
     with dir_lock(out_dir, create=False) as out:
         listed, manifest_digest = _read_manifest(out)
-        for name in ("plan.npz", "task.json"):
+        for name in ("plan.npz", "task.json", "summary.json"):
             if name not in listed:
                 raise ResultFileError(out / MANIFEST, f"does not list {name}")
-        npz_data = _read_listed(out, "plan.npz", listed)
-        task_data = _read_listed(out, "task.json", listed)
-        urdf_data = _read_listed(out, "robot.urdf", listed)
-        assert npz_data is not None and task_data is not None
-        try:
-            doc = json.loads(task_data)
-            with np.load(io.BytesIO(npz_data), allow_pickle=False) as npz:
-                times = np.asarray(npz["times"], dtype=float)
-                fault_tolerant = bool(npz["fault_tolerant"])
-        except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
-            raise FtpError(f"{out}: cannot read the plan: {exc}") from None
+        task_data = _read_listed(out, "task.json", listed, TASK_MAX_BYTES)
+        summary_data = _read_listed(out, "summary.json", listed, SUMMARY_MAX_BYTES)
+        assert task_data is not None and summary_data is not None
+        doc = parse_json(out / "task.json", task_data)
+        size = _plan_size(
+            out / "summary.json",
+            parse_json(out / "summary.json", summary_data),
+            _steps_of(out / "task.json", doc),
+        )
+        npz_data = _read_listed(out, "plan.npz", listed, size.npz_limit())
+        urdf_data = _read_listed(out, "robot.urdf", listed, URDF_MAX_BYTES)
+        assert npz_data is not None
+        npz_path = out / "plan.npz"
+        arrays = read_npz(
+            npz_path,
+            npz_data,
+            size.specs(),
+            required=("times", "fault_tolerant"),
+            read=("times", "fault_tolerant"),
+        )
+        times = arrays["times"].astype(float)
+        fault_tolerant = bool(arrays["fault_tolerant"])
+        if not np.all(np.isfinite(times)):
+            raise ResultFileError(npz_path, "member 'times.npy': not all finite")
         task = parse_task(doc, str(out / "task.json"), out)
         robot = task.build_robot()
         if urdf_data is not None and task.robot.source != "model":
@@ -440,9 +575,10 @@ def load_saved_plan(out_dir: str | Path) -> SavedPlan:
 
 def _verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
     """``verify.json`` if it verified the plan with this manifest and its figures are whole."""
+    path = out / "verify.json"
     try:
-        doc = json.loads(_read_bounded(out / "verify.json", 64 << 20, "a verification"))
-    except (FtpError, ValueError):
+        doc = parse_json(path, _read_bounded(path, VERIFY_MAX_BYTES, "a verification"))
+    except FtpError:
         return None
     if not isinstance(doc, dict) or doc.get("manifest_sha256") != manifest_digest:
         return None
@@ -451,9 +587,12 @@ def _verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
         return None
     for name, digest in figures.items():
         try:
-            if name not in VERIFY_FILES or sha256_hex((out / name).read_bytes()) != digest:
+            if name not in VERIFY_FILES or name == "verify.json":
                 return None
-        except OSError:
+            figure = _read_bounded(out / name, VERIFY_MAX_BYTES, "a verification figure")
+            if sha256_hex(figure) != digest:
+                return None
+        except FtpError:
             return None
     return doc
 

@@ -28,7 +28,7 @@ LAYERS: list[set[str]] = [
     {"robot"},
     {"collision"},
     {"kinematics", "obstacles", "resolution"},
-    {"exceptions", "io", "linalg", "path", "progress", "settings", "task_space", "angles"},
+    {"exceptions", "bounded", "io", "linalg", "path", "progress", "settings", "task_space", "angles"},
 ]
 
 

@@ -7,11 +7,15 @@ never let a verification of one plan stand beside another plan's files.
 
 from __future__ import annotations
 
+import io
 import json
+import re
 import shutil
 import signal
 import subprocess
 import sys
+import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +33,9 @@ import ftp
 from ftp.io import sha256_hex
 from ftp.results import (
     MANIFEST,
+    URDF_MAX_BYTES,
     VERIFY_FILES,
+    load_plan_arrays,
     load_saved_plan,
     load_verification,
     save_plan,
@@ -275,3 +281,233 @@ def test_a_second_writer_is_refused_while_the_lock_is_held(copy: Path, tmp_path:
     assert code == 0, err
     assert not (copy / ".ftp-lock").exists()
     assert not any(p.name.startswith(".ftp-staging") for p in copy.iterdir())
+
+
+# -- plan.npz and the JSON files are data: bounded before they are read ---------------------
+
+MEMORY_SCRIPT = """
+import resource, sys, time
+from ftp.cli import main
+clock = time.perf_counter()
+code = main(sys.argv[1:])
+print(f"maxrss_kib={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", file=sys.stderr)
+print(f"elapsed_s={time.perf_counter() - clock:.3f}", file=sys.stderr)
+sys.exit(code)
+"""
+
+
+def npy_bytes(array: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, array, allow_pickle=array.dtype.hasobject)
+    return buf.getvalue()
+
+
+def npz_of(members: dict[str, bytes]) -> bytes:
+    """A deflated zip of ``{member name: bytes}``, as ``np.savez_compressed`` makes them."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for name, content in members.items():
+            archive.writestr(name, content)
+    return buf.getvalue()
+
+
+def members_of(out: Path) -> dict[str, bytes]:
+    return {k + ".npy": npy_bytes(v) for k, v in load_plan_arrays(out).items()}
+
+
+def bomb_npz(members: dict[str, bytes], name: str, inflated_bytes: int) -> bytes:
+    """``members`` with ``name`` replaced by a zero-filled float array of ``inflated_bytes``.
+
+    A real zip bomb: zeros deflate about 700 to 1, the member's header
+    declares its real shape and its zip entry its real size.
+    """
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "<f8", "fortran_order": False, "shape": (inflated_bytes // 8,)}
+    )
+    buf = io.BytesIO()
+    zeros = bytes(1 << 22)
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+        for member, content in members.items():
+            if member != name:
+                archive.writestr(member, content)
+        with archive.open(name, "w", force_zip64=True) as fh:
+            fh.write(header.getvalue())
+            for _ in range(inflated_bytes // len(zeros)):
+                fh.write(zeros)
+    return buf.getvalue()
+
+
+def lying_npz(members: dict[str, bytes], name: str, inflated_bytes: int) -> bytes:
+    """``members`` with ``name``'s zip entry declaring its true size but inflating to far more.
+
+    The member's header and declared size (local header and central directory)
+    are those of the real array; its deflated stream holds the real data
+    followed by ``inflated_bytes`` of zeros.
+    """
+    true = members[name]
+    buf = io.BytesIO()
+    zeros = bytes(1 << 22)
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as archive:
+        for member, content in members.items():
+            if member != name:
+                archive.writestr(member, content)
+        with archive.open(name, "w") as fh:
+            fh.write(true)
+            for _ in range(inflated_bytes // len(zeros)):
+                fh.write(zeros)
+    data = bytearray(buf.getvalue())
+    with zipfile.ZipFile(io.BytesIO(bytes(data))) as archive:
+        local = archive.getinfo(name).header_offset
+        central = archive.start_dir  # type: ignore[attr-defined]
+    assert data[local : local + 4] == b"PK\x03\x04"
+    data[local + 22 : local + 26] = len(true).to_bytes(4, "little")  # uncompressed size
+    while data[central + 46 : central + 46 + len(name)] != name.encode():
+        lengths = [
+            int.from_bytes(data[central + i : central + i + 2], "little") for i in (28, 30, 32)
+        ]
+        central += 46 + sum(lengths)
+    data[central + 24 : central + 28] = len(true).to_bytes(4, "little")
+    return bytes(data)
+
+
+def verify_measured(out: Path) -> tuple[int, str, int, float]:
+    """``ftp verify`` in its own process: exit code, stderr, peak RSS [KiB], time [s]."""
+    clock = time.perf_counter()
+    proc = subprocess.run(
+        [sys.executable, "-c", MEMORY_SCRIPT, "verify", str(out), *QUICK],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    wall = time.perf_counter() - clock
+    rss = int(re.search(r"maxrss_kib=(\d+)", proc.stderr).group(1))  # type: ignore[union-attr]
+    err = "\n".join(
+        line for line in proc.stderr.splitlines() if not line.startswith(("maxrss_", "elapsed_"))
+    )
+    return proc.returncode, err, rss, wall
+
+
+PEAK_RSS_LIMIT_KIB = 600 * 1024  # the bombs below inflate to 1 GiB and more
+
+
+def test_a_rebuilt_npz_of_the_same_arrays_verifies(copy: Path) -> None:
+    # non-vacuity of the refusals below: the archive rebuilt by hand is accepted
+    rewrite_result_file(copy, "plan.npz", npz_of(members_of(copy)))
+    code, err, rss, _ = verify_measured(copy)
+    assert code == 0, err
+    assert rss < PEAK_RSS_LIMIT_KIB
+
+
+def test_a_zip_bomb_is_refused_before_it_inflates(copy: Path) -> None:
+    inflated = 3 << 30
+    bomb = bomb_npz(members_of(copy), "postures.npy", inflated)
+    assert len(bomb) < 20 << 20  # small on disk, 3 GiB inflated
+    rewrite_result_file(copy, "plan.npz", bomb)  # a hostile directory writes its own manifest
+    code, err, rss, wall = verify_measured(copy)
+    assert code == 2
+    line = one_error(err)
+    assert f"{copy / 'plan.npz'}: member 'postures.npy' declares {inflated + 128} bytes" in line
+    assert rss < PEAK_RSS_LIMIT_KIB and wall < 30
+    assert not (copy / "verify.json").exists()
+
+
+def test_a_member_that_inflates_past_its_declared_size_is_refused(copy: Path) -> None:
+    lying = lying_npz(members_of(copy), "times.npy", 1 << 30)
+    rewrite_result_file(copy, "plan.npz", lying)
+    code, err, rss, wall = verify_measured(copy)
+    assert code == 2
+    line = one_error(err)
+    assert f"{copy / 'plan.npz'}: member 'times.npy'" in line
+    assert rss < PEAK_RSS_LIMIT_KIB and wall < 30
+
+
+def _object_member(members: dict[str, bytes]) -> dict[str, bytes]:
+    return {**members, "joint_names.npy": npy_bytes(np.array(["a", 1, None], dtype=object))}
+
+
+def _with(name: str, array: np.ndarray):  # type: ignore[no-untyped-def]
+    return lambda members: {**members, name: npy_bytes(array)}
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (_object_member, "member 'joint_names.npy': dtype '|O'"),
+        (lambda m: {**m, "evil.npy": npy_bytes(np.zeros(3))}, "unexpected member 'evil.npy'"),
+        (lambda m: {**m, "notes.txt": b"hello"}, "unexpected member 'notes.txt'"),
+        (_with("times.npy", np.zeros(200, dtype=complex)), "member 'times.npy': dtype '<c16'"),
+        (_with("times.npy", np.zeros(201)), "member 'times.npy': shape (201,): 201 elements"),
+        (_with("trajectory.npy", np.zeros((200, 4))), "shape (200, 4), expected 3 columns"),
+        (_with("fault_tolerant.npy", np.array([True])), "shape (1,), expected 0 dimensions"),
+        (lambda m: {k: v for k, v in m.items() if k != "times.npy"}, "no member 'times.npy'"),
+        (lambda m: {"times.npy": b"\x93NUMPY\x01\x00" + b"\xff\xff" + b"{" * 40}, "times.npy"),
+    ],
+)
+def test_tampered_npz_members_are_refused(copy: Path, edit, message: str) -> None:
+    rewrite_result_file(copy, "plan.npz", npz_of(edit(members_of(copy))))
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    assert line.startswith(f"ftp: error: {copy / 'plan.npz'}: ") and message in line
+
+
+def test_an_npz_that_is_no_zip_is_refused(copy: Path) -> None:
+    rewrite_result_file(copy, "plan.npz", b"PK\x03\x04" + b"\x00" * 100)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2 and "plan.npz: not an .npz archive" in one_error(err)
+
+
+@pytest.mark.parametrize("name", ["task.json", "summary.json", MANIFEST])
+def test_deeply_nested_json_is_refused(copy: Path, name: str) -> None:
+    deep = b"[" * 200_000 + b"]" * 200_000
+    if name == MANIFEST:
+        (copy / MANIFEST).write_bytes(deep[:400_000])
+    else:
+        rewrite_result_file(copy, name, deep)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    assert f"{copy / name}: nested deeper than 64 levels" in line
+    # nesting the parser accepts but the limit does not
+    shallow_enough = b"[" * 100 + b"]" * 100
+    if name == MANIFEST:
+        (copy / MANIFEST).write_bytes(shallow_enough)
+    else:
+        rewrite_result_file(copy, name, shallow_enough)
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2 and "nested deeper than 64 levels" in one_error(err)
+
+
+def test_a_deep_verify_json_is_ignored(copy: Path) -> None:
+    assert run_captured(["verify", copy, *QUICK])[0] == 0
+    assert load_verification(copy) is not None
+    (copy / "verify.json").write_bytes(b'{"a":' * 100_000 + b"1" + b"}" * 100_000)
+    assert load_verification(copy) is None
+
+
+def test_summary_sizes_are_checked(copy: Path) -> None:
+    summary = json.loads((copy / "summary.json").read_text())
+    summary["preimage_samples_per_step"] = [1] * 5
+    rewrite_result_file(copy, "summary.json", json.dumps(summary).encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    line = one_error(err)
+    # the plan's arrays no longer fit the 5 samples summary.json records
+    assert f"{copy / 'plan.npz'}: " in line and "more than the" in line
+    summary["joints"] = "joint1"
+    rewrite_result_file(copy, "summary.json", json.dumps(summary).encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2 and "summary.json: [joints] must be a list" in one_error(err)
+
+
+def test_a_file_larger_than_its_cap_is_refused_unread(copy: Path) -> None:
+    manifest = json.loads((copy / MANIFEST).read_text())
+    manifest["files"]["robot.urdf"]["bytes"] = URDF_MAX_BYTES + 1
+    (copy / MANIFEST).write_text(json.dumps(manifest))
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    assert f"{copy / 'robot.urdf'}: manifest.json lists {URDF_MAX_BYTES + 1} bytes" in one_error(
+        err
+    )
