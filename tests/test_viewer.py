@@ -5,7 +5,10 @@ from __future__ import annotations
 import base64
 import re
 import shutil
+import signal
 import subprocess
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
+from conftest import ROOT, SHIPPED
 
 import ftp
 from ftp.cli import main
@@ -206,3 +210,68 @@ def test_saved_page_renders_the_arm_in_headless_chromium(
     assert scene.shape == blank.shape and scene.std() > 0.05  # not a blank page
     differs = np.abs(scene - blank).sum(axis=2) > 0.1
     assert differs.sum() > 500  # the arm, the obstacle and the path are drawn
+
+
+VIEWER_PARENT = """
+import sys, threading, time
+import ftp
+from ftp.viz.viewer import Viewer
+
+problem = ftp.PlanningProblem.from_task(ftp.load_task(sys.argv[1]))
+viewers = []
+def open_viewer():
+    viewers.append(Viewer.from_problem(problem))
+if sys.argv[2] == "thread":  # the watchdog alone: no parent-death signal from a thread
+    worker = threading.Thread(target=open_viewer)
+    worker.start()
+    worker.join()
+else:
+    open_viewer()
+viewer = viewers[0]
+print(viewer.server_process.pid, viewer.url(), viewer.vis.window.zmq_url, flush=True)
+time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie holds no sockets: not alive)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc")
+@pytest.mark.parametrize(
+    ("how", "where"),
+    [(signal.SIGKILL, "main"), (signal.SIGTERM, "main"), (signal.SIGKILL, "thread")],
+)
+def test_the_server_dies_with_the_process_that_started_it(how: int, where: str) -> None:
+    parent = subprocess.Popen(
+        [sys.executable, "-c", VIEWER_PARENT, str(SHIPPED), where],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert parent.stdout is not None
+        pid_text, url, zmq_url = parent.stdout.readline().split()
+        server = int(pid_text)
+        ports = [int(url.split(":")[2].split("/")[0]), int(zmq_url.rsplit(":", 1)[1])]
+        # non-vacuity: while its parent lives, the server runs and listens
+        time.sleep(1.0)
+        assert _alive(server)
+        assert all(_listening_addresses(port) == {"0100007F"} for port in ports)
+        parent.send_signal(how)
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and (
+            _alive(server) or any(_listening_addresses(port) for port in ports)
+        ):
+            time.sleep(0.1)
+        assert not _alive(server)
+        assert not any(_listening_addresses(port) for port in ports)
+    finally:
+        parent.kill()
+        parent.wait(timeout=10)

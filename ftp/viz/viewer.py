@@ -1,8 +1,8 @@
 """A meshcat 3-D view of a task: the arm, the obstacles, the path, planning and playback.
 
 The viewer starts its own meshcat server, bound to 127.0.0.1 only (ZeroMQ and
-web side: see :mod:`ftp.viz.meshcat_server`), or uses a ``meshcat.Visualizer``
-you pass. It needs no browser and no display:
+web side: see :mod:`ftp.viz.meshcat_server`), which exits when this process
+does, by any signal, or uses a ``meshcat.Visualizer`` you pass. It needs no browser and no display:
 :meth:`Viewer.save_html` writes a self-contained page (meshcat's JavaScript
 inlined, no CDN) of the scene and its animation. In Jupyter,
 :meth:`Viewer.jupyter_cell` shows the live scene inline.
