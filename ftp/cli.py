@@ -140,9 +140,11 @@ def _info(args: argparse.Namespace) -> int:
 def _plan(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from .io import check_out_dir
     from .planner import PlanningProblem
     from .task import load_task
 
+    out = check_out_dir(args.out or Path("out") / args.task.stem)  # before any work
     task = load_task(args.task)
     if args.steps is not None:
         if args.steps < 3:
@@ -153,7 +155,6 @@ def _plan(args: argparse.Namespace) -> int:
         if args.spacing <= 0:
             raise FtpError("--spacing must be positive [deg]")
         settings = settings.updated(spacing_deg=args.spacing)
-    out = args.out or Path("out") / args.task.stem
     problem = PlanningProblem.from_task(task, settings)  # the one robot build of this command
     viewer = None
     if args.view:
@@ -317,8 +318,10 @@ def _verify_locked(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from .io import check_out_dir, write_files
+
+    check_out_dir(args.out)  # before any work (and the imports below)
     from .compare import compare, comparison_csv, comparison_markdown
-    from .io import write_files
     from .planner import PlanningProblem
     from .progress import progress_bar
     from .task import load_task
@@ -350,8 +353,10 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _batch(args: argparse.Namespace) -> int:
     from .batch import expand_task_paths, run_batch, table_markdown
+    from .io import check_out_dir
     from .progress import progress_bar
 
+    check_out_dir(args.out)  # before any work
     if args.steps is not None and args.steps < 3:
         raise FtpError("--steps must be at least 3")
     if not (math.isfinite(args.spacing_scale) and args.spacing_scale > 0):
@@ -388,10 +393,13 @@ def _wait_for_interrupt(url: str) -> None:
 def _view(args: argparse.Namespace) -> int:
 
     from .control import Failure, JointReference
+    from .io import check_out_file
     from .results import load_saved_plan
     from .verification import execute_failure
     from .viz.viewer import Viewer
 
+    if args.html is not None:
+        check_out_file(args.html, "--html")  # before any work
     saved = load_saved_plan(args.dir)
     if saved.trajectory is None:
         raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to play")

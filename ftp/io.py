@@ -11,6 +11,11 @@ shows a reader an index beside files it does not describe.
 :func:`dir_lock` is the advisory lock (``fcntl.flock`` on ``DIR/.ftp-lock``)
 that keeps a second ``ftp`` process from writing the same directory; the
 kernel releases it when its holder dies.
+
+:func:`check_out_dir` and :func:`check_out_file` check a destination the user
+named (``--out``, ``--html``) before any work starts: a command that would
+fail to write its result after minutes of planning fails at once instead.
+Symbolic links are refused, not followed: the destination is the path given.
 """
 
 from __future__ import annotations
@@ -35,6 +40,8 @@ from .exceptions import FtpError, ResultBusy
 
 __all__ = [
     "LOCK_NAME",
+    "check_out_dir",
+    "check_out_file",
     "dir_lock",
     "sha256_hex",
     "write_file",
@@ -53,6 +60,72 @@ _held: dict[Path, list[int]] = {}
 def sha256_hex(content: bytes) -> str:
     """The SHA-256 digest of ``content``, as 64 hex digits."""
     return hashlib.sha256(content).hexdigest()
+
+
+def _check_destination(path: Path, option: str) -> None:
+    """The checks a new or existing destination shares: no link, a writable place."""
+    if path.is_symlink():
+        target = os.readlink(path)
+        what = "a symbolic link" if path.exists() else "a dangling symbolic link"
+        raise FtpError(
+            f"{option} {path}: is {what} (to {target}); symbolic links are not followed "
+            "(valid: the real path, or a new name)"
+        )
+    if path.exists():
+        return
+    ancestor = path.parent
+    while not ancestor.exists() and not ancestor.is_symlink() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        raise FtpError(f"{option} {path}: cannot create it, {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise FtpError(f"{option} {path}: cannot create it, {ancestor} is not writable")
+
+
+def check_out_dir(path: str | Path, option: str = "--out") -> Path:
+    """Check that ``path`` can be a result directory, before any work is done.
+
+    Valid: an existing directory this process may write, or a new name whose
+    nearest existing ancestor is such a directory. Refused: a file, a
+    symbolic link (dangling or not; links are not followed), a directory
+    that is not writable, a parent that is not a directory.
+
+    Args:
+        path: The destination.
+        option: The command-line option that named it, for the message.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        FtpError: Naming ``option``, the path and what is wrong.
+    """
+    path = Path(path)
+    _check_destination(path, option)
+    if path.exists():
+        if not path.is_dir():
+            raise FtpError(
+                f"{option} {path}: exists and is not a directory (valid: a directory or a new name)"
+            )
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise FtpError(f"{option} {path}: the directory is not writable")
+    return path
+
+
+def check_out_file(path: str | Path, option: str) -> Path:
+    """Check that ``path`` can be written as one file (see :func:`check_out_dir`).
+
+    Raises:
+        FtpError: If it is a directory, a symbolic link, a file this process
+            may not replace, or its parent cannot be created or written.
+    """
+    path = Path(path)
+    _check_destination(path, option)
+    if path.is_dir():
+        raise FtpError(f"{option} {path}: is a directory (valid: a file name)")
+    if path.exists() and not os.access(path.parent, os.W_OK | os.X_OK):
+        raise FtpError(f"{option} {path}: its directory is not writable")
+    return path
 
 
 def _fsync_dir(path: Path) -> None:
