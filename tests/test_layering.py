@@ -28,7 +28,17 @@ LAYERS: list[set[str]] = [
     {"robot"},
     {"collision"},
     {"kinematics", "obstacles", "resolution"},
-    {"exceptions", "bounded", "io", "linalg", "path", "progress", "settings", "task_space", "angles"},
+    {
+        "exceptions",
+        "bounded",
+        "io",
+        "linalg",
+        "path",
+        "progress",
+        "settings",
+        "task_space",
+        "angles",
+    },
 ]
 
 
