@@ -113,13 +113,29 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument(
         "--html", type=Path, default=None, help="write a self-contained HTML page and exit"
     )
+    for command in (info, plan, check, versus, view):
+        command.add_argument(
+            "--trust-robot-files",
+            action="store_true",
+            help="expand the robot's xacro with full xacro (Python) and allow files anywhere; "
+            "only for your own robot files",
+        )
     return parser
+
+
+def _trusting(task: Any, args: argparse.Namespace) -> Any:
+    """``task`` with its robot files trusted when ``--trust-robot-files`` was given."""
+    from dataclasses import replace
+
+    if not args.trust_robot_files:
+        return task
+    return replace(task, robot=replace(task.robot, trusted=True))
 
 
 def _info(args: argparse.Namespace) -> int:
     from .task import load_task
 
-    task = load_task(args.task)
+    task = _trusting(load_task(args.task), args)
     robot = task.build_robot()
     lines = [
         f"task        {task.name}  ({task.file})",
@@ -143,7 +159,7 @@ def _plan(args: argparse.Namespace) -> int:
     from .planner import PlanningProblem
     from .task import load_task
 
-    task = load_task(args.task)
+    task = _trusting(load_task(args.task), args)
     if args.steps is not None:
         if args.steps < 3:
             raise FtpError("--steps must be at least 3")
@@ -264,7 +280,9 @@ def _verify_locked(args: argparse.Namespace) -> int:
     from .results import load_saved_plan, save_verification
     from .verification import execute_failure, verify
 
-    saved = load_saved_plan(args.dir)  # the one robot build of this command; trajectory.csv
+    # the one robot build of this command; trajectory.csv. A `trusted` in the
+    # directory's task.json is ignored (the directory may come from anyone).
+    saved = load_saved_plan(args.dir, args.trust_robot_files)
     task = saved.task
     if saved.trajectory is None:
         raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to verify")
@@ -325,7 +343,7 @@ def _compare(args: argparse.Namespace) -> int:
     from .viz.figures import _png
     from .viz.verification import figure_comparison
 
-    task = load_task(args.task)
+    task = _trusting(load_task(args.task), args)
     problem = PlanningProblem.from_task(task)  # the one robot build of this command
     names = list(problem.robot.joint_names)
     progress, close = progress_bar(not args.quiet)
@@ -392,7 +410,7 @@ def _view(args: argparse.Namespace) -> int:
     from .verification import execute_failure
     from .viz.viewer import Viewer
 
-    saved = load_saved_plan(args.dir)
+    saved = load_saved_plan(args.dir, args.trust_robot_files)
     if saved.trajectory is None:
         raise FtpError(f"{args.dir}: the plan found no fault-tolerant trajectory to play")
     task = saved.task

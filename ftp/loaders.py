@@ -9,6 +9,13 @@ worker process can do it), a xacro file expanded by xacrodoc without ROS
 (:func:`load_robot`). What the C++ parsers print to standard error is folded
 into the one-line :class:`~ftp.exceptions.RobotError`.
 
+Robot files are untrusted by default: a xacro file is expanded safely
+(:mod:`ftp.xacro_safe`: no Python, no environment, within a budget), and
+included files and meshes must lie in the robot file's folder tree or a
+known package directory, within the size limits below. ``trusted=True``
+(``[robot] trusted = true``, ``--trust-robot-files``) lifts all of this and
+says so on standard error.
+
 Self-collision pairs are set here: an example-robot-data arm gets every pair
 of geometries on different joints minus the pairs its SRDF disables
 (adjacent links, pairs that never touch); a URDF or xacro arm has none. Its
@@ -26,14 +33,20 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import FrameNotFound, FtpError, RobotError, ShapeError, TaskFileError
 from .robot import Robot
+from .xacro_safe import Budget, XacroRefused, restricted_xacro, xacro_lock
 
 __all__ = [
+    "MAX_MESH_BYTES",
+    "MAX_MESH_TOTAL_BYTES",
+    "MAX_ROBOT_FILE_BYTES",
+    "MAX_URDF_BYTES",
     "RobotSource",
     "example_robot_names",
     "expand_xacro",
@@ -43,6 +56,11 @@ __all__ = [
     "load_urdf_string",
     "load_xacro",
 ]
+
+MAX_ROBOT_FILE_BYTES = 10 << 20  # a URDF or xacro file, and each file it includes
+MAX_URDF_BYTES = 20 << 20  # the URDF a xacro file expands to (characters)
+MAX_MESH_BYTES = 20 << 20  # each mesh file a URDF refers to
+MAX_MESH_TOTAL_BYTES = 64 << 20  # all mesh references of one URDF together
 
 
 class _NativeStderr:
@@ -70,36 +88,186 @@ def _captured_stderr() -> Iterator[_NativeStderr]:
             captured.text = sink.read().decode(errors="replace")
 
 
-def load_urdf(
-    path: str | Path,
-    tip: str,
-    package_dirs: Sequence[str] = (),
-    **kwargs: Any,
-) -> Robot:
-    """Load an arm from a URDF file.
+_TRUST_HINT = (
+    "refused in safe mode; for your own files set [robot] trusted = true "
+    "or pass --trust-robot-files"
+)
 
-    Args:
-        path: The URDF file.
-        tip: Tip frame name.
-        package_dirs: Directories to resolve ``package://`` mesh paths (the
-            file's own directory is searched first).
-        **kwargs: Passed to :class:`~ftp.robot.Robot`.
+
+@dataclass(frozen=True)
+class _Place:
+    """Where a robot file may reach: its folder tree and the known package directories.
+
+    Attributes:
+        robot_file: The robot file (or ``"<urdf text>"``), for messages.
+        roots: Resolved directories that included files and meshes must lie in.
+        search_dirs: Directories ``package://`` and relative mesh names are
+            looked up in, in Pinocchio's order (the first that has the file).
+        packages: Package name -> directory, for ``$(find pkg)``.
+    """
+
+    robot_file: str
+    roots: tuple[Path, ...]
+    search_dirs: tuple[str, ...]
+    packages: dict[str, str]
+
+    def inside(self, path: Path) -> bool:
+        """Whether ``path`` (resolved) lies in one of the roots."""
+        return any(path == root or path.is_relative_to(root) for root in self.roots)
+
+    def where(self) -> str:
+        return ", ".join(str(r) for r in self.roots) or "none"
+
+
+@functools.lru_cache(maxsize=1)
+def _example_robot_data_package() -> Path | None:
+    """The ``example-robot-data`` package directory (``package://example-robot-data/...``)."""
+    try:
+        from example_robot_data.robots_loader import getModelPath
+
+        return Path(getModelPath("panda_description/urdf/panda.urdf")).resolve().parent
+    except Exception:  # pragma: no cover - example-robot-data is a dependency
+        return None
+
+
+def _place(robot_file: Path | None, package_dirs: Sequence[str | Path]) -> _Place:
+    """The folder tree of ``robot_file`` plus the package directories the loader knows.
+
+    A directory ``D`` of ``package_dirs`` holds packages (``package://X/...``
+    is ``D/X/...``, as for Pinocchio) and may be a package itself (``X`` =
+    its name); example-robot-data's package is always known.
+    """
+    roots: list[Path] = []
+    search: list[str] = []
+    packages: dict[str, str] = {}
+    if robot_file is not None:
+        roots.append(robot_file.parent.resolve())
+        search.append(str(robot_file.parent))
+    dirs = [Path(d).resolve() for d in package_dirs]
+    for d in dirs:
+        roots.append(d)
+        search.append(str(d))
+        with contextlib.suppress(OSError):
+            for child in sorted(d.iterdir())[:10_000]:
+                if child.is_dir():
+                    packages.setdefault(child.name, str(child))
+    for d in dirs:
+        packages.setdefault(d.name, str(d))
+        search.append(str(d.parent))
+    erd = _example_robot_data_package()
+    if erd is not None:
+        roots.append(erd)
+        search.append(str(erd.parent))
+        packages.setdefault(erd.name, str(erd))
+    name = str(robot_file) if robot_file is not None else "<urdf text>"
+    return _Place(name, tuple(roots), tuple(search), packages)
+
+
+def _checked_file(place: _Place, what: str, reference: str, path: Path, limit: int) -> int:
+    """The size of ``path`` after checking it lies inside ``place`` and is small enough."""
+    try:
+        real = path.resolve(strict=True)
+    except (OSError, RuntimeError):
+        raise RobotError(f"{place.robot_file}: {what} {reference!r} not found ({path})") from None
+    if not place.inside(real):
+        raise RobotError(
+            f"{place.robot_file}: {what} {reference!r} resolves to {real}, outside the robot's "
+            f"folder and the known package directories ({place.where()}); {_TRUST_HINT}"
+        )
+    if not real.is_file():
+        raise RobotError(f"{place.robot_file}: {what} {reference!r} is not a regular file ({real})")
+    size = real.stat().st_size
+    if size > limit:
+        raise RobotError(
+            f"{place.robot_file}: {what} {reference!r} is {size / 2**20:.1f} MB, more than the "
+            f"{limit / 2**20:g} MB allowed ({real}); {_TRUST_HINT}"
+        )
+    return size
+
+
+def _read_robot_file(path: Path, place: _Place, what: str) -> str:
+    """The text of a robot file, refused when it is larger than :data:`MAX_ROBOT_FILE_BYTES`."""
+    _checked_file(place, what, str(path), path, MAX_ROBOT_FILE_BYTES)
+    try:
+        with path.open("rb") as fh:
+            data = fh.read(MAX_ROBOT_FILE_BYTES + 1)
+        return data.decode()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise RobotError(f"cannot read {what} {path}: {exc}") from None
+
+
+def _mesh_path(reference: str, place: _Place) -> Path | None:
+    """The file Pinocchio opens for a mesh ``filename`` (its lookup rule), or ``None``."""
+    scheme, sep, rest = reference.partition("://")
+    if sep and scheme in ("package", "model"):
+        candidates = [f"{d}/{rest}" for d in place.search_dirs]
+    elif sep and scheme == "file":
+        candidates = [rest]
+    elif sep:
+        raise RobotError(
+            f"{place.robot_file}: mesh {reference!r}: unknown scheme {scheme!r} "
+            "(valid: package, file)"
+        )
+    elif not os.path.isabs(reference):
+        candidates = [f"{d}/{reference}" for d in place.search_dirs]
+    else:
+        candidates = [reference]
+    for candidate in candidates:
+        if os.path.exists(candidate):
+            return Path(candidate)
+    return None
+
+
+def _check_meshes(urdf_text: str, place: _Place) -> None:
+    """Refuse mesh (and texture) files outside ``place``, too large, or too many bytes in all.
 
     Raises:
-        RobotError: If the file is missing or Pinocchio cannot parse it.
+        RobotError: Naming the robot file and the offending file name.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise RobotError(f"URDF file not found: {path}")
-    dirs = [str(path.parent), *package_dirs]
+    if len(urdf_text) > MAX_URDF_BYTES:
+        raise RobotError(
+            f"{place.robot_file}: the URDF has {len(urdf_text)} characters, more than "
+            f"{MAX_URDF_BYTES} allowed; {_TRUST_HINT}"
+        )
+    try:
+        root = ElementTree.fromstring(urdf_text)
+    except ElementTree.ParseError as exc:
+        raise RobotError(f"cannot parse URDF {place.robot_file}: {exc}") from None
+    total = 0
+    for element in root.iter():
+        if element.tag not in ("mesh", "texture") or "filename" not in element.attrib:
+            continue
+        reference = element.attrib["filename"]
+        path = _mesh_path(reference, place)
+        if path is None:
+            raise RobotError(
+                f"{place.robot_file}: mesh {reference!r} not found "
+                f"(looked in {', '.join(place.search_dirs) or 'no directory'})"
+            )
+        total += _checked_file(place, element.tag, reference, path, MAX_MESH_BYTES)
+        if total > MAX_MESH_TOTAL_BYTES:
+            raise RobotError(
+                f"{place.robot_file}: its meshes add up to more than "
+                f"{MAX_MESH_TOTAL_BYTES / 2**20:g} MB (at {reference!r}); {_TRUST_HINT}"
+            )
+
+
+def _say_trusted(robot_file: str, how: str) -> None:
+    print(f"ftp: robot file {robot_file} {how} (trusted)", file=sys.stderr, flush=True)
+
+
+def _build_models(
+    urdf_text: str, dirs: Sequence[str], where: str
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """Model, collision and visual geometry from URDF text (meshes looked up in ``dirs``)."""
     with _captured_stderr() as native:
         try:
-            model = pin.buildModelFromUrdf(str(path))
-            collision = pin.buildGeomFromUrdf(
-                model, str(path), pin.GeometryType.COLLISION, package_dirs=dirs
+            model = pin.buildModelFromXML(urdf_text)
+            collision = pin.buildGeomFromUrdfString(
+                model, urdf_text, pin.GeometryType.COLLISION, package_dirs=list(dirs)
             )
-            visual = pin.buildGeomFromUrdf(
-                model, str(path), pin.GeometryType.VISUAL, package_dirs=dirs
+            visual = pin.buildGeomFromUrdfString(
+                model, urdf_text, pin.GeometryType.VISUAL, package_dirs=list(dirs)
             )
         except (RuntimeError, ValueError) as exc:
             error: Exception | None = exc
@@ -107,10 +275,49 @@ def load_urdf(
             error = None
     if error is not None:
         detail = " ".join((str(error) + " " + native.text).split())
-        raise RobotError(f"cannot parse URDF {path}: {detail}") from None
+        raise RobotError(f"cannot parse URDF {where}: {detail}") from None
+    return model, collision, visual
+
+
+def load_urdf(
+    path: str | Path,
+    tip: str,
+    package_dirs: Sequence[str] = (),
+    trusted: bool = False,
+    **kwargs: Any,
+) -> Robot:
+    """Load an arm from a URDF file.
+
+    Unless ``trusted``, the file must be at most :data:`MAX_ROBOT_FILE_BYTES`
+    and every mesh must resolve inside the file's folder tree or a package
+    directory (``package_dirs``, example-robot-data's), at most
+    :data:`MAX_MESH_BYTES` each and :data:`MAX_MESH_TOTAL_BYTES` in all.
+
+    Args:
+        path: The URDF file.
+        tip: Tip frame name.
+        package_dirs: Directories to resolve ``package://`` mesh paths (the
+            file's own directory is searched first).
+        trusted: Skip the path and size checks (and say so on stderr).
+        **kwargs: Passed to :class:`~ftp.robot.Robot`.
+
+    Raises:
+        RobotError: If the file is missing, too large, refers to a mesh
+            outside its place, or Pinocchio cannot parse it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RobotError(f"URDF file not found: {path}")
+    place = _place(path, package_dirs)
+    if trusted:
+        _say_trusted(str(path), "loaded without path or size checks")
+        text = kwargs.pop("urdf_text", None) or path.read_text()
+    else:
+        text = kwargs.pop("urdf_text", None) or _read_robot_file(path, place, "URDF file")
+        _check_meshes(text, place)
+    model, collision, visual = _build_models(text, place.search_dirs, str(path))
     kwargs.setdefault("name", model.name or path.stem)
-    if "urdf_text" not in kwargs:
-        kwargs["urdf_text"] = path.read_text()
+    kwargs["urdf_text"] = text
     kwargs.setdefault("visual_model", visual)
     return Robot(model, collision, tip, **kwargs)
 
@@ -119,55 +326,70 @@ def load_urdf_string(
     urdf_text: str,
     tip: str,
     package_dirs: Sequence[str] = (),
+    trusted: bool = False,
     **kwargs: Any,
 ) -> Robot:
     """Load an arm from URDF text (plain data, so a worker process can do it).
 
+    Unless ``trusted``, meshes must resolve inside ``package_dirs`` (or
+    example-robot-data's package), with the size limits of :func:`load_urdf`.
+
     Args:
         urdf_text: The URDF XML.
         tip: Tip frame name.
-        package_dirs: Directories to resolve ``package://`` mesh paths.
+        package_dirs: Directories to resolve ``package://`` and relative mesh paths.
+        trusted: Skip the path and size checks.
         **kwargs: Passed to :class:`~ftp.robot.Robot`.
 
     Raises:
-        RobotError: If Pinocchio cannot parse the URDF.
+        RobotError: If a mesh is refused or Pinocchio cannot parse the URDF.
     """
-    with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as fh:
-        fh.write(urdf_text)
-        tmp = fh.name
-    try:
-        return load_urdf(tmp, tip, package_dirs, urdf_text=urdf_text, **kwargs)
-    finally:
-        os.unlink(tmp)
+    return _load_urdf_text(urdf_text, tip, _place(None, package_dirs), trusted, **kwargs)
+
+
+def _load_urdf_text(urdf_text: str, tip: str, place: _Place, trusted: bool, **kwargs: Any) -> Robot:
+    if not trusted:
+        _check_meshes(urdf_text, place)
+    model, collision, visual = _build_models(urdf_text, place.search_dirs, place.robot_file)
+    kwargs.setdefault("name", model.name or "robot")
+    kwargs["urdf_text"] = urdf_text
+    kwargs.setdefault("visual_model", visual)
+    return Robot(model, collision, tip, **kwargs)
 
 
 def load_xacro(
     path: str | Path,
     tip: str,
     args: dict[str, str] | None = None,
+    package_dirs: Sequence[str] = (),
+    trusted: bool = False,
     **kwargs: Any,
 ) -> Robot:
     """Load an arm from a xacro file, expanded with xacrodoc (no ROS needed).
 
     Relative ``xacro:include`` file names resolve against the directory of
-    ``path``, as ROS xacro resolves them; ``$(find pkg)`` works for any
-    package whose ``package.xml`` lies above ``path``.
+    ``path``, as ROS xacro resolves them. Unless ``trusted``, the expansion
+    is safe (:func:`expand_xacro`) and the meshes of the result are checked
+    as :func:`load_urdf` checks them.
 
     Args:
         path: The xacro file.
         tip: Tip frame name.
         args: Values of the file's ``<xacro:arg>`` directives.
+        package_dirs: Package directories (``$(find pkg)``, ``package://``).
+        trusted: Full xacro (Python expressions, any file), said on stderr.
         **kwargs: Passed to :class:`~ftp.robot.Robot`.
 
     Raises:
-        RobotError: If the file is missing or xacro expansion fails.
+        RobotError: If the file is missing, xacro expansion fails or is
+            refused, or a mesh is refused.
     """
     path = Path(path).resolve()
     if not path.is_file():
         raise RobotError(f"xacro file not found: {path}")
-    text = expand_xacro(path, args)
+    text = expand_xacro(path, args, package_dirs, trusted)
     kwargs.setdefault("name", path.name.split(".")[0])
-    return load_urdf_string(text, tip, **kwargs)
+    return _load_urdf_text(text, tip, _place(path, package_dirs), trusted, **kwargs)
 
 
 @contextlib.contextmanager
@@ -181,22 +403,88 @@ def _working_directory(directory: Path) -> Iterator[None]:
         os.chdir(saved)
 
 
-def expand_xacro(path: str | Path, args: dict[str, str] | None = None) -> str:
-    """Expand a xacro file to URDF text with xacrodoc.
+def _compile_safely(text: str, subargs: dict[str, str], budget: Budget) -> Any:
+    """The compile loop of xacrodoc (to a fixed point), with the size checked each pass."""
+    import xacro
+
+    dom = xacro.parse(text)
+    before = dom.toxml()
+    for _ in range(9):  # xacrodoc's max_runs = 10
+        xacro.process_doc(dom, mappings=subargs)
+        after = dom.toxml()
+        if len(after) > MAX_URDF_BYTES:
+            raise XacroRefused(f"the expanded URDF exceeds {MAX_URDF_BYTES} characters (budget)")
+        if after == before:
+            return dom
+        before = after
+        budget.check_time()
+    raise XacroRefused("URDF file did not converge")
+
+
+def expand_xacro(
+    path: str | Path,
+    args: dict[str, str] | None = None,
+    package_dirs: Sequence[str] = (),
+    trusted: bool = False,
+) -> str:
+    """Expand a xacro file to URDF text.
+
+    Safe by default (:mod:`ftp.xacro_safe`): expressions go through a
+    restricted evaluator, ``$(arg)`` and ``$(find pkg)`` of known packages
+    only, includes inside the file's folder tree or a package directory, and
+    the expansion runs within a budget. ``trusted`` expands with full
+    xacrodoc (Python expressions, ``$(env)``, ``load_yaml``, any file) and
+    says so on stderr.
+
+    Args:
+        path: The xacro file.
+        args: Values of the file's ``<xacro:arg>`` directives.
+        package_dirs: Package directories the file may use.
+        trusted: Expand with full xacro.
 
     Raises:
-        RobotError: If expansion fails (the message carries xacro's reason).
+        RobotError: If expansion fails or is refused (the message carries
+            xacro's reason and names the file).
     """
+    import xacro
     from xacrodoc import XacroDoc
 
     path = Path(path).resolve()
+    place = _place(path, package_dirs)
+    subargs = {str(k): str(v) for k, v in (args or {}).items()}
+
+    def check_include(filename: str) -> None:
+        _checked_file(place, "include", filename, Path(filename), MAX_ROBOT_FILE_BYTES)
+
     try:
-        with _working_directory(path.parent):
-            doc = XacroDoc.from_file(str(path), subargs=dict(args or {}))
-            return str(doc.to_urdf_string())
+        with xacro_lock, _working_directory(path.parent):
+            xacro.init_stacks(None)  # no stale file stack from an earlier failed expansion
+            if trusted:
+                _say_trusted(str(path), "expanded with full xacro")
+                doc = XacroDoc.from_file(str(path), subargs=subargs)
+                return str(doc.to_urdf_string())
+            text = _read_robot_file(path, place, "xacro file")
+            with restricted_xacro(place.packages, check_include) as budget:
+                dom = _compile_safely(text, subargs, budget)
+                return str(XacroDoc(dom, rootdir=path.parent).to_urdf_string())
+    except RobotError:  # a refused file: the message names the robot file and the file
+        raise
     except Exception as exc:  # xacro and xacrodoc raise assorted types
         detail = " ".join(str(exc).split())
+        if _refused(exc):
+            detail += f" ({_TRUST_HINT})"
         raise RobotError(f"cannot expand xacro {path}: {detail}") from None
+
+
+def _refused(exc: BaseException | None) -> bool:
+    """Whether ``exc`` is, or wraps (xacro's ``exc`` attribute), a safe-mode refusal."""
+    seen = 0
+    while exc is not None and seen < 32:
+        if isinstance(exc, XacroRefused):
+            return True
+        exc = getattr(exc, "exc", None)
+        seen += 1
+    return False
 
 
 def _lock_joints_off_chain(
@@ -342,6 +630,9 @@ class RobotSource(Protocol):
         source: ``"urdf"``, ``"xacro"`` or ``"model"``.
         location: Absolute file path, or the example-robot-data name.
         tip: Tip frame name.
+        trusted: Load the robot file with full xacro and no path or size
+            checks.
+        package_dirs: Absolute package directories the robot file may use.
     """
 
     @property
@@ -359,12 +650,23 @@ class RobotSource(Protocol):
         """Tip frame name."""
         ...
 
+    @property
+    def trusted(self) -> bool:
+        """Load the robot file with full xacro and no path or size checks."""
+        ...
+
+    @property
+    def package_dirs(self) -> Sequence[str]:
+        """Absolute package directories the robot file may use."""
+        ...
+
 
 def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) -> Robot:
     """Load a task's robot and check that it is redundant for its task space.
 
     Args:
-        spec: The task's ``[robot]`` table (source, location, tip).
+        spec: The task's ``[robot]`` table (source, location, tip, trust,
+            package directories).
         file: The task file, for messages.
         **robot_kwargs: Passed to :class:`~ftp.robot.Robot` (task space, tool
             orientation, limits, obstacles, clearance).
@@ -376,10 +678,11 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
             (``task.space``).
     """
     try:
+        dirs, trusted = tuple(spec.package_dirs), spec.trusted
         if spec.source == "urdf":
-            robot = load_urdf(spec.location, spec.tip, **robot_kwargs)
+            robot = load_urdf(spec.location, spec.tip, dirs, trusted, **robot_kwargs)
         elif spec.source == "xacro":
-            robot = load_xacro(spec.location, spec.tip, **robot_kwargs)
+            robot = load_xacro(spec.location, spec.tip, None, dirs, trusted, **robot_kwargs)
         else:
             robot = load_example_robot(spec.location, spec.tip, **robot_kwargs)
     except FrameNotFound as exc:

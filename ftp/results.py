@@ -34,7 +34,7 @@ import json
 import math
 import zipfile
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, cast
 
@@ -87,6 +87,10 @@ def task_document(task: Task) -> dict[str, Any]:
     doc = copy.deepcopy(task.document)
     doc["name"] = task.name
     doc["robot"] = {task.robot.source: task.robot.location, "tip": task.robot.tip}
+    if task.robot.package_dirs:
+        doc["robot"]["package_dirs"] = list(task.robot.package_dirs)
+    if task.robot.trusted:  # a record only: reloading trusts by --trust-robot-files alone
+        doc["robot"]["trusted"] = True
     doc.setdefault("task", {})["steps"] = task.steps
     doc["planner"] = asdict(task.settings)
     doc["controller"] = asdict(task.controller)
@@ -376,8 +380,12 @@ def _trajectory_limit(joint_names: Sequence[str], steps: int) -> int:
     return header + steps * (len(joint_names) + 1) * 32 + 4096
 
 
-def load_saved_plan(out_dir: str | Path) -> SavedPlan:
+def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> SavedPlan:
     """Read a result directory written by :func:`save_plan`, checked as a set.
+
+    The robot is rebuilt from its file with the safe rules unless
+    ``trust_robot_files``; a ``trusted`` recorded in ``task.json`` is ignored
+    (the directory may come from someone else).
 
     Every file ``manifest.json`` lists among ``plan.npz``, ``task.json``,
     ``robot.urdf`` and ``trajectory.csv`` must match its digest; the
@@ -409,6 +417,7 @@ def load_saved_plan(out_dir: str | Path) -> SavedPlan:
         except (OSError, ValueError, KeyError, zipfile.BadZipFile) as exc:
             raise FtpError(f"{out}: cannot read the plan: {exc}") from None
         task = parse_task(doc, str(out / "task.json"), out)
+        task = replace(task, robot=replace(task.robot, trusted=trust_robot_files))
         robot = task.build_robot()
         if urdf_data is not None and task.robot.source != "model":
             if robot.urdf_text != urdf_data.decode(errors="replace"):

@@ -7,6 +7,8 @@ A task file is TOML. The keys below are a user-facing contract::
     urdf = "../robots/planar3r.urdf"  # relative to the task file
     # or: model = "panda" (example-robot-data), or: xacro = "..."
     tip = "tip"
+    # trusted = true          # full xacro, files anywhere (see loaders)
+    # package_dirs = ["..."]  # package directories, relative to the task file
     [task]
     space = "xy"        # "xy" | "xyz" | "pose"
     duration = 10.0     # [s]
@@ -69,11 +71,15 @@ class RobotSpec:
         source: ``"urdf"``, ``"xacro"`` or ``"model"``.
         location: Absolute file path, or the example-robot-data name.
         tip: Tip frame name.
+        trusted: ``[robot] trusted``: full xacro, no path or size checks.
+        package_dirs: ``[robot] package_dirs``, absolute.
     """
 
     source: str
     location: str
     tip: str
+    trusted: bool = False
+    package_dirs: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -238,8 +244,18 @@ def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
         if not path.is_file():
             raise r.error(source, f"file not found: {path}")
         location = str(path)
-    r.reject_unknown({*ROBOT_SOURCES, "tip"})
-    return RobotSpec(source, location, r.string("tip"))
+    r.reject_unknown({*ROBOT_SOURCES, "tip", "trusted", "package_dirs"})
+    dirs = r.get("package_dirs", [])
+    if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
+        raise r.error("package_dirs", f"must be an array of strings, got {dirs!r}")
+    package_dirs = []
+    for d in dirs:
+        path = (base / d).resolve()
+        if not path.is_dir():
+            raise r.error("package_dirs", f"directory not found: {path}")
+        package_dirs.append(str(path))
+    trusted = r.boolean("trusted", False)
+    return RobotSpec(source, location, r.string("tip"), trusted, tuple(package_dirs))
 
 
 def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:

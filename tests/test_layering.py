@@ -25,6 +25,7 @@ LAYERS: list[set[str]] = [
     {"preimage"},
     {"task"},
     {"loaders", "robots"},
+    {"xacro_safe"},
     {"robot"},
     {"collision"},
     {"kinematics", "obstacles", "resolution"},
