@@ -466,7 +466,8 @@ def expand_xacro(
             text = _read_robot_file(path, place, "xacro file")
             with restricted_xacro(place.packages, check_include) as budget:
                 dom = _compile_safely(text, subargs, budget)
-                return str(XacroDoc(dom, rootdir=path.parent).to_urdf_string())
+            _check_meshes(dom.toxml(), place)  # as written (the URDF is checked again)
+            return str(XacroDoc(dom, rootdir=path.parent).to_urdf_string())
     except RobotError:  # a refused file: the message names the robot file and the file
         raise
     except Exception as exc:  # xacro and xacrodoc raise assorted types

@@ -85,7 +85,7 @@ def _checked(value: Any) -> Value:
 
 
 def _number(value: Any, what: str) -> float | int:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if not isinstance(value, (int, float)):  # bool is an int, as in Python
         raise XacroRefused(f"{what} needs numbers, got {type(value).__name__}")
     return value
 
@@ -224,7 +224,7 @@ class Budget:
 
     seconds: float = 10.0
     elements: int = 200_000
-    macro_calls: int = 20_000
+    macro_calls: int = 10_000
     macro_depth: int = 50
     nodes: int = 2_000_000
     used_elements: int = field(default=0, init=False)
