@@ -249,8 +249,17 @@ def test_includes_outside_the_folder_are_refused(name: str, layout: Layout) -> N
 def test_includes_inside_the_folder_are_accepted(layout: Layout) -> None:
     (layout.folder / "parts").mkdir()
     shutil.copy(layout.root / "outside.xacro", layout.folder / "parts" / "inside.xacro")
-    robot = layout.robot(head='<xacro:include filename="parts/inside.xacro"/>')
-    assert '<link name="o"/>' in expand_xacro(robot)
+    (layout.folder / "parts" / "props.xacro").write_text(
+        '<robot xmlns:xacro="http://www.ros.org/wiki/xacro">'
+        '<xacro:property name="width" value="0.25"/></robot>'
+    )
+    head = (
+        '<xacro:include filename="parts/inside.xacro"/>'
+        '<xacro:include filename="parts/props.xacro" ns="props"/>'
+    )
+    robot = layout.robot(head=head, size="${2 * props.width}")
+    text = expand_xacro(robot)
+    assert '<link name="o"/>' in text and 'size="0.5 0.1 0.1"' in text
 
 
 def test_an_include_symlinked_outside_is_refused(layout: Layout) -> None:
