@@ -191,7 +191,7 @@ def _read_robot_file(path: Path, place: _Place, what: str) -> str:
     try:
         with path.open("rb") as fh:
             data = fh.read(MAX_ROBOT_FILE_BYTES + 1)
-        return data.decode()
+        return data.decode().replace("\r\n", "\n").replace("\r", "\n")  # as read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise RobotError(f"cannot read {what} {path}: {exc}") from None
 

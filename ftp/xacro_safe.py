@@ -178,7 +178,10 @@ def _max(*args: Any) -> Any:
 
 
 def _round(value: Any, *digits: Any) -> Any:
-    return round(_number(value, "round"), *(int(_number(d, "round")) for d in digits))
+    places = [int(_number(d, "round")) for d in digits]
+    if any(abs(d) > 400 for d in places):  # round(5, -10**9) would build 10**(10**9)
+        raise XacroRefused(f"round: digits out of range (|digits| <= 400): {places}")
+    return round(_number(value, "round"), *places)
 
 
 _MATH_NAMES = (

@@ -521,6 +521,8 @@ def test_the_evaluator_agrees_with_python(expression: str) -> None:
         "sin(x=1)",
         "9 ** 9 ** 9",
         "pow(10, 400)",
+        "round(5, -10 ** 9)",
+        "int('9' * 5)",
         "1e308 * 10",
         "'a' * 3",
         "'%s' % 1",
