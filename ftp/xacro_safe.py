@@ -223,6 +223,8 @@ class Budget:
         macro_calls: Most macro expansions.
         macro_depth: Deepest nesting of macro calls.
         nodes: Most expression syntax nodes evaluated.
+        characters: Most characters substitutions may produce in all (the
+            expanded document is at most about this plus the files' text).
     """
 
     seconds: float = 10.0
@@ -230,6 +232,8 @@ class Budget:
     macro_calls: int = 10_000
     macro_depth: int = 50
     nodes: int = 2_000_000
+    characters: int = 32 << 20
+    used_characters: int = field(default=0, init=False)
     used_elements: int = field(default=0, init=False)
     used_macro_calls: int = field(default=0, init=False)
     used_nodes: int = field(default=0, init=False)
@@ -487,7 +491,14 @@ def restricted_xacro(
 
         def eval_text(text: Any, symbols: Any) -> Any:
             result = original_eval_text(text, symbols)
-            return _checked(result) if isinstance(result, str) else result
+            if isinstance(result, str) and isinstance(text, str) and "$" in text:
+                _checked(result)
+                budget.used_characters += len(result)
+                if budget.used_characters > budget.characters:
+                    raise XacroRefused(
+                        f"substitutions produce more than {budget.characters} characters (budget)"
+                    )
+            return result
 
         def eval_all(node: Any, macros: Any, symbols: Any) -> None:
             budget.used_elements = budget.count("elements", budget.used_elements, budget.elements)

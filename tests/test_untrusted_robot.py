@@ -209,6 +209,21 @@ def test_macro_fan_out_is_stopped_within_seconds(layout: Layout) -> None:
     accepted(["info", layout.task(small)])
 
 
+def test_doubling_strings_are_stopped(layout: Layout) -> None:
+    """Properties doubling a string, then many elements using it: refused, not built."""
+    chain = '<xacro:property name="p0" value="ab"/>' + "".join(
+        f'<xacro:property name="p{i}" value="${{p{i - 1}}}${{p{i - 1}}}"/>' for i in range(1, 19)
+    )
+    use = '<gazebo name="${p18}"/>'  # 512 KiB each
+    robot = layout.robot(head=chain + use * 2000)
+    refused(["info", layout.task(robot)], layout, str(robot), "characters (budget)")
+    quadruple = '<xacro:property name="q" value="${p18}${p18}${p18}${p18}"/><gazebo name="${q}"/>'
+    longer = layout.robot(head=chain + quadruple)
+    refused(["info", layout.task(longer)], layout, str(longer), "string longer than")
+    small = layout.robot(head=chain + use * 5)
+    assert expand_xacro(small).count("ab" * 2**18) == 5
+
+
 def test_deep_macro_nesting_is_refused(layout: Layout) -> None:
     chain = "".join(f'<xacro:macro name="c{i}"><xacro:c{i + 1}/></xacro:macro>' for i in range(200))
     robot = layout.robot(head=chain + '<xacro:macro name="c200"/><xacro:c0/>')
@@ -313,6 +328,16 @@ def test_package_dirs_of_the_task_are_known(source: str, layout: Layout) -> None
         found = layout.robot(geometry=mesh_geometry("$(find mypkg)/meshes/t.stl"))
         refused(["info", layout.task(found)], layout, "unknown package 'mypkg'")
         accepted(["info", layout.task(found, 'package_dirs = ["pkgs"]')])
+
+
+@pytest.mark.parametrize("source", ["urdf", "xacro"])
+def test_example_robot_data_is_a_known_package(source: str, layout: Layout) -> None:
+    mesh = "package://example-robot-data/robots/panda_description/meshes/collision/link0.stl"
+    robot = layout.robot(source, geometry=mesh_geometry(mesh))
+    accepted(["info", layout.task(robot)])
+    escape = "package://example-robot-data/robots/../.."  # its parent directory
+    robot = layout.robot(source, geometry=mesh_geometry(escape))
+    refused(["info", layout.task(robot)], layout, str(robot), "outside")
 
 
 def test_a_missing_package_dir_is_a_task_error(layout: Layout) -> None:
