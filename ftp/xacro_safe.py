@@ -22,8 +22,9 @@ installed ``xacro`` module for the duration of one expansion so that:
 - every included file is checked by the caller's ``check_include`` (inside
   the robot's folder or a known package, size) before xacro opens it;
 - the expansion runs within a :class:`Budget`: elements visited, macro
-  calls, macro nesting, expression nodes and a wall-time deadline, counted
-  inside the patched functions (no signals, so it works in any thread).
+  calls, macro nesting, expression nodes, characters substituted and a
+  wall-time deadline, counted inside the patched functions (no signals, so
+  it works in any thread).
 
 What is refused raises :class:`XacroRefused`; xacro wraps it in its own
 exception, which the loader turns into one :class:`~ftp.exceptions.RobotError`.
