@@ -234,6 +234,43 @@ def test_executor_tracks_the_path(
     assert 1.6 < error_150.max() / error_300.max() < 2.4
 
 
+def pull_only_run(plan: ftp.Plan, rate_hz: float) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. (8) as the paper writes it, pull alone in the null space: (times, postures)."""
+    problem = plan.problem
+    law, kmap, path = problem.resolution, problem.kmap, problem.task.path
+    reference = JointReference(plan.times, plan.trajectory)
+    times = np.arange(0.0, plan.times[-1] + 0.5 / rate_hz, 1.0 / rate_hz)
+    q = plan.trajectory[:1].copy()
+    out = [q[0].copy()]
+    for t0, t1 in zip(times[:-1], times[1:]):
+        err, jac = kmap.error_and_jacobian(q, path.position(t0))
+        pdot = (path.position(t1) - path.position(t0)) / (t1 - t0)
+        qdot = law.velocity(jac, err, task_velocity=pdot)
+        inverse = law.inverse(jac)
+        projector = np.eye(q.shape[1]) - inverse[0] @ jac[0]
+        qdot = qdot + law.nullspace_gain * (projector @ wrap(reference.at(t0) - q[0]))
+        q = q + (t1 - t0) * qdot
+        out.append(q[0].copy())
+    return times, np.array(out)
+
+
+def test_executor_follows_the_planned_trajectory(rmms_plan: ftp.Plan, nominal: Execution) -> None:
+    """Before a failure the arm is where the planner certified it, not behind.
+
+    With eq. (8)'s pull alone in the null space a first-order system lags a
+    moving reference by about :math:`\\dot\\theta_{ft} / \\beta`; the executor
+    feeds :math:`\\dot\\theta_{ft}` forward, so a joint locks at the angle the
+    planner certified. The pull-only law is re-implemented here (non-vacuity:
+    the bound below is one it does not meet).
+    """
+    reference = JointReference(rmms_plan.times, rmms_plan.trajectory)
+    lag = np.abs(wrap(nominal.postures[0] - reference.at(nominal.times))).max()
+    times, pulled = pull_only_run(rmms_plan, nominal.rate_hz)
+    pull_lag = np.abs(wrap(pulled - reference.at(times))).max()
+    assert pull_lag > 5e-3  # [rad] what the paper's law leaves
+    assert lag < 0.1 * pull_lag and lag < 1e-3, (lag, pull_lag)
+
+
 def test_joint_reference_interpolates_the_short_way() -> None:
     reference = JointReference(np.array([0.0, 1.0]), np.array([[np.pi - 0.1], [-np.pi + 0.1]]))
     mid = reference.at(0.5)[0]

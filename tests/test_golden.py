@@ -30,11 +30,11 @@ GOLDEN: dict[str, str] = {
     "planar3r_paredis": "certified",
     "planar4r": "certified",
     "rmms_circle": "certified",
-    # joint4 failing near t* = 4.5 s: sigma_min of the reduced arm dips to
-    # 0.0092 at t = 7.5 s in execution in every round (3553 of 3592 at best),
-    # and the best round's trajectory fails the plan's own self-check
-    # (Plan.check: the posture at step 82 is not located in A): open
-    "rmms_circle_repeated": "not certified",
+    # was "not certified" (3553 of 3592 at best, joint4 failing near t* = 4.5 s)
+    # while the executor lagged the plan by 0.9 deg before a failure (eq. (8)'s
+    # pull alone); with the plan's velocity fed forward it certifies in one
+    # round, 3592 of 3592 (test_control: the executor tracks the plan)
+    "rmms_circle_repeated": "certified",
     "rmms5_circle": "certified",
     "panda_pose": "certified",
     "xarm7_pose": "certified",
