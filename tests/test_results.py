@@ -285,12 +285,15 @@ def test_a_second_writer_is_refused_while_the_lock_is_held(copy: Path, tmp_path:
 
 # -- plan.npz and the JSON files are data: bounded before they are read ---------------------
 
+# the peak RSS since exec: VmHWM of /proc/self/status (getrusage's ru_maxrss
+# keeps the forking parent's size across exec, so it measures pytest too)
 MEMORY_SCRIPT = """
-import resource, sys, time
+import re, sys, time
 from ftp.cli import main
 clock = time.perf_counter()
 code = main(sys.argv[1:])
-print(f"maxrss_kib={resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}", file=sys.stderr)
+peak = re.search(r"VmHWM:\\s*(\\d+) kB", open("/proc/self/status").read()).group(1)
+print(f"maxrss_kib={peak}", file=sys.stderr)
 print(f"elapsed_s={time.perf_counter() - clock:.3f}", file=sys.stderr)
 sys.exit(code)
 """
