@@ -56,6 +56,7 @@ from .exceptions import FtpError, ResultFileError
 from .io import csv_bytes, dir_lock, json_bytes, npz_bytes, sha256_hex, write_files
 from .planner import Plan, PlanningProblem
 from .preimage.base import stack_plan_arrays
+from .robot import Robot
 from .task import Task, parse_task
 
 __all__ = [
@@ -502,12 +503,47 @@ def _trajectory_limit(joint_names: Sequence[str], steps: int) -> int:
     return header + steps * (len(joint_names) + 1) * 32 + 4096
 
 
+def _robot_from_directory(out: Path, doc: dict[str, Any], urdf_data: bytes | None) -> Any:
+    """``task.json``'s table with a URDF or xacro robot replaced by ``DIR/robot.urdf``.
+
+    A directory may come from someone else, and its ``task.json`` can name any
+    file as the robot: untrusted, the robot is rebuilt from the directory's
+    own ``robot.urdf`` (the exact URDF that was planned, checked against the
+    manifest; plain data, loaded with the safe mesh rules), so no file
+    outside the directory is opened. An example-robot-data model (by name)
+    and a malformed table (left for the parser to refuse) are kept.
+
+    Raises:
+        ResultFileError: If the robot is a file and ``robot.urdf`` is not listed.
+    """
+    robot = doc.get("robot") if isinstance(doc, dict) else None
+    if not isinstance(robot, dict) or not ({"urdf", "xacro"} & robot.keys()):
+        return doc
+    if urdf_data is None:
+        raise ResultFileError(out / "robot.urdf", f"missing (not listed in {MANIFEST})")
+    saved = {"urdf": str(out / "robot.urdf"), "tip": robot.get("tip")}
+    return {**doc, "robot": saved}
+
+
+def _check_robot_unchanged(out: Path, task: Task, robot: Robot, urdf_data: bytes | None) -> None:
+    """Trusted: the robot file ``task.json`` names must still give the URDF planned."""
+    if urdf_data is not None and task.robot.source != "model":
+        if robot.urdf_text != urdf_data.decode(errors="replace"):
+            raise FtpError(
+                f"{out}: the robot file {task.robot.location} changed since it was planned "
+                "(its URDF differs from robot.urdf here); plan again"
+            )
+
+
 def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> SavedPlan:
     """Read a result directory written by :func:`save_plan`, checked as a set.
 
-    The robot is rebuilt from its file with the safe rules unless
-    ``trust_robot_files``; a ``trusted`` recorded in ``task.json`` is ignored
-    (the directory may come from someone else).
+    Untrusted (the default), a URDF or xacro robot is rebuilt from the
+    directory's own ``robot.urdf`` with the safe rules and no file outside the
+    directory is opened; with ``trust_robot_files`` the robot file
+    ``task.json`` names is loaded again and must give the URDF planned. A
+    ``trusted`` recorded in ``task.json`` is ignored (the directory may come
+    from someone else).
 
     Every file ``manifest.json`` lists among ``plan.npz``, ``task.json``,
     ``robot.urdf`` and ``trajectory.csv`` must match its digest; the
@@ -551,15 +587,13 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         fault_tolerant = bool(arrays["fault_tolerant"])
         if not np.all(np.isfinite(times)):
             raise ResultFileError(npz_path, "member 'times.npy': not all finite")
+        if not trust_robot_files:
+            doc = _robot_from_directory(out, doc, urdf_data)
         task = parse_task(doc, str(out / "task.json"), out)
         task = replace(task, robot=replace(task.robot, trusted=trust_robot_files))
         robot = task.build_robot()
-        if urdf_data is not None and task.robot.source != "model":
-            if robot.urdf_text != urdf_data.decode(errors="replace"):
-                raise FtpError(
-                    f"{out}: the robot file {task.robot.location} changed since it was planned "
-                    "(its URDF differs from robot.urdf here); plan again"
-                )
+        if trust_robot_files:
+            _check_robot_unchanged(out, task, robot, urdf_data)
         names = list(robot.joint_names)
         csv_path = out / "trajectory.csv"
         trajectory = trajectory_digest = None

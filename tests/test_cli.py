@@ -272,7 +272,7 @@ def test_damaged_or_unwritable_results_give_one_line(tmp_path: Path, capsys, pla
     assert err.startswith("ftp: error:") and "Traceback" not in err and len(err.splitlines()) == 1
 
 
-def test_verify_refuses_a_robot_file_changed_since_planning(tmp_path: Path, capsys) -> None:
+def test_verify_reads_the_robot_from_the_directory_unless_trusted(tmp_path: Path, capsys) -> None:
     import shutil
     from dataclasses import replace
 
@@ -290,5 +290,14 @@ def test_verify_refuses_a_robot_file_changed_since_planning(tmp_path: Path, caps
     save_plan(plan, tmp_path / "plan", figures=False)
     assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
     urdf.write_text(urdf.read_text().replace('radius="0.01"', 'radius="0.02"'))
-    assert main(["verify", str(tmp_path / "plan"), "-q"]) == 2
+    # untrusted, the robot comes from the directory's own robot.urdf: the file
+    # task.json names is not read at all, so its change does not matter...
+    assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
+    urdf.unlink()
+    assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
+    capsys.readouterr()
+    # ...trusted, the robot file is loaded again and must still be the one planned
+    shutil.copy(URDF, urdf)
+    urdf.write_text(urdf.read_text().replace('radius="0.01"', 'radius="0.02"'))
+    assert main(["verify", str(tmp_path / "plan"), "-q", "--trust-robot-files"]) == 2
     assert "changed since it was planned" in capsys.readouterr().err

@@ -511,3 +511,19 @@ def test_a_file_larger_than_its_cap_is_refused_unread(copy: Path) -> None:
     assert f"{copy / 'robot.urdf'}: manifest.json lists {URDF_MAX_BYTES + 1} bytes" in one_error(
         err
     )
+
+
+def test_the_robot_file_task_json_names_is_not_read(copy: Path, tmp_path: Path) -> None:
+    """A hostile task.json may name any file as its robot: untrusted, none is opened."""
+    doc = json.loads((copy / "task.json").read_text())
+    (source,) = [k for k in doc["robot"] if k in ("urdf", "xacro")]
+    elsewhere = tmp_path / "secret.urdf"  # outside the directory
+    elsewhere.write_text("not a robot at all")
+    doc["robot"][source] = str(elsewhere)
+    rewrite_result_file(copy, "task.json", json.dumps(doc).encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 0, err  # the robot came from the directory's own robot.urdf
+    # non-vacuity: trusting the directory does open the named file, and it fails
+    code, _, err = run_captured(["verify", copy, *QUICK, "--trust-robot-files"])
+    notice, error = stderr_lines(err)
+    assert code == 2 and "(trusted)" in notice and "secret.urdf: The XML stream" in error

@@ -380,15 +380,22 @@ def planned(layout: Layout) -> tuple[Layout, Path, Path]:
 
 @pytest.mark.parametrize("name", ["python", "env", "huge_power"])
 @pytest.mark.parametrize("command", ["verify", "view"])
-def test_verify_and_view_reload_the_robot_safely(
+def test_verify_and_view_never_reload_the_robot_file(
     name: str, command: str, planned: tuple[Layout, Path, Path]
 ) -> None:
+    """Untrusted, a result directory's robot is its own robot.urdf: a robot file
+    swapped for a hostile one afterwards is not even read."""
     layout, result, robot = planned
     robot.write_text(ARM.format(head="", size=payload(name, layout), geometry=""))
+    refused(["info", layout.task(robot)], layout, str(robot))  # the file is hostile now
     page = layout.root / "page.html"
-    argv = [command, result, "-q"] if command == "verify" else [command, result, "--html", page]
-    refused(argv, layout, str(robot))
-    assert not (result / "verify.json").exists() and not page.exists()
+    argv = [command, result, "-q", "--no-figures"]
+    if command == "view":
+        argv = [command, result, "--html", page]
+    code, out, err = run_captured([str(a) for a in argv])
+    assert code == 0 and "Traceback" not in err, (code, out, err)
+    assert not layout.marker.exists()
+    assert (result / "verify.json").exists() if command == "verify" else page.exists()
 
 
 def test_trusted_in_task_json_does_not_unlock_trust(planned: tuple[Layout, Path, Path]) -> None:
@@ -404,10 +411,14 @@ def test_trusted_in_task_json_does_not_unlock_trust(planned: tuple[Layout, Path,
     assert code == 0 and "(trusted)" in err, err
     assert '"trusted": true' in (result / "task.json").read_text()
     assert 'size="0.5 0.1 0.1"' in (result / "robot.urdf").read_text()  # really expanded
-    line = refused(["verify", result, "-q"], layout, str(robot), "name 'len' is not defined")
-    assert "--trust-robot-files" in line
+    # reloading with the flag expands the robot file again, in full xacro...
     code, _, err = run_captured(["verify", result, "-q", "--no-figures", "--trust-robot-files"])
     assert code != 2 and "(trusted)" in err, err
+    # ...without it nothing is expanded (robot.urdf is read as data), and the
+    # trusted record of task.json does not make the robot file be read trusted
+    robot.write_text(ARM.format(head="", size=code_probe(layout.marker), geometry=""))
+    code, _, err = run_captured(["verify", result, "-q", "--no-figures"])
+    assert code != 2 and "(trusted)" not in err and not layout.marker.exists(), err
 
 
 def test_trusted_in_the_task_file_unlocks_full_xacro(layout: Layout) -> None:
