@@ -124,7 +124,7 @@ def _run_one(
     figures: bool,
     budget: Budget | None,
 ) -> BatchRow:
-    from .certification import certify
+    from .certification import certification_instants, certify
     from .io import dir_lock
     from .planner import PlanningProblem
     from .results import save_plan, save_verification
@@ -145,7 +145,7 @@ def _run_one(
                 reason = result.blocking.message if result.blocking is not None else ""
                 return BatchRow(task.name, str(path), False, plan_s=plan_s, error=_line(reason))
             clock = time.perf_counter()
-            check = verify(result)
+            check = verify(result, certification_instants(result.times))  # as ftp verify does
             verify_s = time.perf_counter() - clock
             save_verification(out / path.stem, check.summary())
         return BatchRow(

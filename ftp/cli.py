@@ -412,8 +412,9 @@ def _batch(args: argparse.Namespace) -> int:
     print(table_markdown(rows).decode(), end="")
     print(f"-> {args.out / 'batch.csv'}, {args.out / 'batch.md'}")
     for row in rows:
-        if row.error:
-            print(f"{row.file}: {row.error}", file=sys.stderr)
+        if row.error:  # a task file's error names the file already
+            named = row.error.startswith(str(row.file))
+            print(row.error if named else f"{row.file}: {row.error}", file=sys.stderr)
     if any(r.failed_verification for r in rows):
         return EXIT_NOT_TOLERATED
     if any(r.bad_input for r in rows):

@@ -266,7 +266,8 @@ def test_low_rate_does_not_pass_vacuously(
 def test_cli_verify_planned_dir(verified_dir: tuple[Path, int, str, str]) -> None:
     out, code, stdout, stderr = verified_dir
     assert code == 0, stderr
-    assert "400 of 400 injected failures tolerated" in stdout
+    # by default at the certification's instants: each step and two between
+    assert "1192 of 1192 injected failures tolerated (4 joints x 298 instants)" in stdout
     assert stderr == ""
     for name in VERIFY_FILES:
         assert (out / name).is_file(), name
@@ -277,7 +278,7 @@ def test_cli_verify_planned_dir(verified_dir: tuple[Path, int, str, str]) -> Non
     assert summary["not_tolerated"] == []
     assert summary["max_position_error_m"] < 1e-4
     assert {name: p["tolerated"] for name, p in summary["per_joint"].items()} == {
-        f"joint{j}": 100 for j in range(1, 5)
+        f"joint{j}": 298 for j in range(1, 5)
     }
 
 
@@ -349,7 +350,8 @@ def test_cli_verify_non_finite_option(
 def test_cli_verify_pseudo_inverse_dir(
     pinv_dir: Path, pinv_verification: Verification, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    assert run(["verify", pinv_dir, "--no-figures", "-q"]) == 4
+    # at the 100 planner steps (evenly spaced), the fixture's instants
+    assert run(["verify", pinv_dir, "--instants", "100", "--no-figures", "-q"]) == 4
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err
     failed = int((~pinv_verification.tolerated).sum())
@@ -400,5 +402,5 @@ def test_cli_plan_then_verify_end_to_end(
     assert "fault_tolerant = true" in capsys.readouterr().out
     assert run(["verify", out, "-q"]) == 0
     captured = capsys.readouterr()
-    assert "400 of 400 injected failures tolerated" in captured.out
+    assert "1192 of 1192 injected failures tolerated" in captured.out
     assert all((out / name).is_file() for name in VERIFY_FILES)
