@@ -174,6 +174,8 @@ def _info(args: argparse.Namespace) -> int:
         f"duration {task.duration:g} s, P = {task.steps} steps",
         f"obstacles   {len(task.obstacles)}"
         + "".join(f"\n  - {o.name}: {o.kind} {o.params}" for o in task.obstacles),
+        f"self-collision: {len(robot.world.self_collision_pairs)} pairs "
+        f"{robot.world.self_pairs_origin}",
     ]
     print("\n".join(lines))
     return EXIT_OK

@@ -7,10 +7,12 @@ from the obstacles. It is the only place that builds collision pairs and sets
 their margins; this state lives on this object, never on ``pin.Model``.
 
 Collision pairs are of two kinds. *Self pairs* (link against link of the arm)
-come with the collision model: an example-robot-data arm gets every pair of
-geometries on different joints minus the pairs its SRDF disables (adjacent
-links, pairs that never touch); a URDF or xacro arm has none (see
-:mod:`ftp.loaders`). *Obstacle pairs* (every robot geometry against every
+come with the collision model: an arm with an SRDF gets every pair of
+geometries on different links minus the pairs its SRDF disables (adjacent
+links, pairs that never touch); a URDF or xacro arm without one gets the
+pairs a setup assistant would keep (see :mod:`ftp.self_collision` and
+:mod:`ftp.loaders`, which records where they came from in
+:attr:`CollisionWorld.self_pairs_origin`). *Obstacle pairs* (every robot geometry against every
 obstacle) are added here. The security margin ``clearance`` applies to
 obstacle pairs only; self pairs use margin 0.
 
@@ -66,6 +68,8 @@ class CollisionWorld:
         collision_model: The arm's geometry, then the obstacles, then the
             vertex-set twins of the arm's meshes (when a half-space is present).
         collision_data: Its data, with the pairs' margins set.
+        self_pairs_origin: Where the self pairs came from, for ``ftp info``
+            (set by the loaders; "given with the collision model" otherwise).
     """
 
     def __init__(
@@ -92,6 +96,7 @@ class CollisionWorld:
         self.collision_data = self.collision_model.createData()
         self._set_margins(self.collision_data)
         self._pool: pin.GeometryPool | None = None
+        self.self_pairs_origin = "given with the collision model"
 
     @property
     def n(self) -> int:

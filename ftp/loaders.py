@@ -16,10 +16,14 @@ known package directory, within the size limits below. ``trusted=True``
 (``[robot] trusted = true``, ``--trust-robot-files``) lifts all of this and
 says so on standard error.
 
-Self-collision pairs are set here: an example-robot-data arm gets every pair
-of geometries on different joints minus the pairs its SRDF disables
-(adjacent links, pairs that never touch); a URDF or xacro arm has none. Its
-joints off the chain from the root to the tip (fingers) are locked.
+Self-collision pairs are set here (:mod:`ftp.self_collision`): an arm with
+an SRDF (``srdf=``, ``[robot] srdf``; example-robot-data's own otherwise)
+gets every pair of geometries on different, non-adjacent links minus the
+pairs its ``disable_collisions`` entries name; a URDF or xacro arm without
+one gets the pairs MoveIt's setup assistant would keep, computed over random
+postures once per robot and cached. Where they came from is
+``robot.world.self_pairs_origin``. An example-robot-data arm's joints off
+the chain from the root to the tip (fingers) are locked.
 """
 
 from __future__ import annotations
@@ -40,6 +44,17 @@ import pinocchio as pin
 
 from .exceptions import FrameNotFound, FtpError, RobotError, ShapeError, TaskFileError
 from .robot import Robot
+from .self_collision import (
+    MAX_SRDF_BYTES,
+    SelfPairs,
+    Srdf,
+    SrdfError,
+    apply_pairs,
+    cached_sampled_pairs,
+    pair_indices,
+    srdf_disabled_links,
+    srdf_pairs,
+)
 from .xacro_safe import Budget, XacroRefused, restricted_xacro, xacro_lock
 
 __all__ = [
@@ -55,6 +70,7 @@ __all__ = [
     "load_urdf",
     "load_urdf_string",
     "load_xacro",
+    "read_srdf",
 ]
 
 MAX_ROBOT_FILE_BYTES = 10 << 20  # a URDF or xacro file, and each file it includes
@@ -284,6 +300,7 @@ def load_urdf(
     tip: str,
     package_dirs: Sequence[str] = (),
     trusted: bool = False,
+    srdf: str | Path | Srdf | None = None,
     **kwargs: Any,
 ) -> Robot:
     """Load an arm from a URDF file.
@@ -299,11 +316,15 @@ def load_urdf(
         package_dirs: Directories to resolve ``package://`` mesh paths (the
             file's own directory is searched first).
         trusted: Skip the path and size checks (and say so on stderr).
+        srdf: The arm's SRDF (a file, checked as the URDF's meshes are, or
+            one already read); without it the self pairs are computed
+            (:func:`~ftp.self_collision.cached_sampled_pairs`).
         **kwargs: Passed to :class:`~ftp.robot.Robot`.
 
     Raises:
         RobotError: If the file is missing, too large, refers to a mesh
-            outside its place, or Pinocchio cannot parse it.
+            outside its place, Pinocchio cannot parse it, or the SRDF is
+            refused.
     """
     path = Path(path)
     if not path.is_file():
@@ -316,10 +337,11 @@ def load_urdf(
         text = kwargs.pop("urdf_text", None) or _read_robot_file(path, place, "URDF file")
         _check_meshes(text, place)
     model, collision, visual = _build_models(text, place.search_dirs, str(path))
+    pairs = _set_urdf_self_pairs(model, collision, text, _srdf_of(srdf, place, trusted))
     kwargs.setdefault("name", model.name or path.stem)
     kwargs["urdf_text"] = text
     kwargs.setdefault("visual_model", visual)
-    return Robot(model, collision, tip, **kwargs)
+    return _with_origin(Robot(model, collision, tip, **kwargs), pairs)
 
 
 def load_urdf_string(
@@ -327,6 +349,7 @@ def load_urdf_string(
     tip: str,
     package_dirs: Sequence[str] = (),
     trusted: bool = False,
+    srdf: str | Path | Srdf | None = None,
     **kwargs: Any,
 ) -> Robot:
     """Load an arm from URDF text (plain data, so a worker process can do it).
@@ -339,22 +362,91 @@ def load_urdf_string(
         tip: Tip frame name.
         package_dirs: Directories to resolve ``package://`` and relative mesh paths.
         trusted: Skip the path and size checks.
+        srdf: The arm's SRDF, as for :func:`load_urdf`.
         **kwargs: Passed to :class:`~ftp.robot.Robot`.
 
     Raises:
-        RobotError: If a mesh is refused or Pinocchio cannot parse the URDF.
+        RobotError: If a mesh or the SRDF is refused or Pinocchio cannot
+            parse the URDF.
     """
-    return _load_urdf_text(urdf_text, tip, _place(None, package_dirs), trusted, **kwargs)
+    place = _place(None, package_dirs)
+    return _load_urdf_text(urdf_text, tip, place, trusted, _srdf_of(srdf, place, trusted), **kwargs)
 
 
-def _load_urdf_text(urdf_text: str, tip: str, place: _Place, trusted: bool, **kwargs: Any) -> Robot:
+def _load_urdf_text(
+    urdf_text: str, tip: str, place: _Place, trusted: bool, srdf: Srdf | None, **kwargs: Any
+) -> Robot:
     if not trusted:
         _check_meshes(urdf_text, place)
     model, collision, visual = _build_models(urdf_text, place.search_dirs, place.robot_file)
+    pairs = _set_urdf_self_pairs(model, collision, urdf_text, srdf)
     kwargs.setdefault("name", model.name or "robot")
     kwargs["urdf_text"] = urdf_text
     kwargs.setdefault("visual_model", visual)
-    return Robot(model, collision, tip, **kwargs)
+    return _with_origin(Robot(model, collision, tip, **kwargs), pairs)
+
+
+def _with_origin(robot: Robot, pairs: SelfPairs) -> Robot:
+    """``robot`` with where its self pairs came from recorded on its collision world."""
+    robot.world.self_pairs_origin = pairs.origin
+    return robot
+
+
+class SrdfRefused(RobotError):
+    """An SRDF that is missing, too large, outside the robot's place or not an SRDF."""
+
+
+def read_srdf(path: str | Path, place_roots: Sequence[Path] = (), trusted: bool = False) -> Srdf:
+    """Read an SRDF as data: size-capped, inside ``place_roots`` unless ``trusted``.
+
+    Args:
+        path: The SRDF file.
+        place_roots: Directories it must lie in (resolved).
+        trusted: Skip the place and size checks.
+
+    Raises:
+        SrdfRefused: If it is missing, outside the roots, larger than
+            :data:`~ftp.self_collision.MAX_SRDF_BYTES`, or not an SRDF.
+    """
+    path = Path(path)
+    place = _Place(str(path), tuple(Path(r).resolve() for r in place_roots), (), {})
+    try:
+        if trusted:
+            _say_trusted(str(path), "read without path or size checks")
+        else:
+            _checked_file(place, "SRDF", str(path), path, MAX_SRDF_BYTES)
+        with path.open("rb") as fh:
+            data = fh.read(MAX_SRDF_BYTES + 1)
+        if len(data) > MAX_SRDF_BYTES and not trusted:
+            raise SrdfRefused(f"SRDF {path} is larger than {MAX_SRDF_BYTES >> 20} MB")
+        return Srdf(str(path), frozenset(srdf_disabled_links(data.decode())))
+    except SrdfRefused:
+        raise
+    except RobotError as exc:
+        raise SrdfRefused(str(exc)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SrdfRefused(f"cannot read SRDF {path}: {exc}") from None
+    except SrdfError as exc:
+        raise SrdfRefused(f"SRDF {path}: {exc}") from None
+
+
+def _srdf_of(srdf: str | Path | Srdf | None, place: _Place, trusted: bool) -> Srdf | None:
+    """The SRDF argument of a loader, read within the robot's place."""
+    if srdf is None or isinstance(srdf, Srdf):
+        return srdf
+    return read_srdf(srdf, place.roots, trusted)
+
+
+def _set_urdf_self_pairs(
+    model: pin.Model, collision: pin.GeometryModel, urdf_text: str, srdf: Srdf | None
+) -> SelfPairs:
+    """Set the self pairs of a URDF or xacro arm: from its SRDF, else computed (cached)."""
+    if srdf is not None:
+        pairs = srdf_pairs(model, collision, srdf)
+    else:
+        pairs = cached_sampled_pairs(model, collision, urdf_text)
+    apply_pairs(collision, pair_indices(collision, pairs))
+    return pairs
 
 
 def load_xacro(
@@ -363,6 +455,7 @@ def load_xacro(
     args: dict[str, str] | None = None,
     package_dirs: Sequence[str] = (),
     trusted: bool = False,
+    srdf: str | Path | Srdf | None = None,
     **kwargs: Any,
 ) -> Robot:
     """Load an arm from a xacro file, expanded with xacrodoc (no ROS needed).
@@ -378,6 +471,7 @@ def load_xacro(
         args: Values of the file's ``<xacro:arg>`` directives.
         package_dirs: Package directories (``$(find pkg)``, ``package://``).
         trusted: Full xacro (Python expressions, any file), said on stderr.
+        srdf: The arm's SRDF, as for :func:`load_urdf`.
         **kwargs: Passed to :class:`~ftp.robot.Robot`.
 
     Raises:
@@ -389,7 +483,8 @@ def load_xacro(
         raise RobotError(f"xacro file not found: {path}")
     text = expand_xacro(path, args, package_dirs, trusted)
     kwargs.setdefault("name", path.name.split(".")[0])
-    return _load_urdf_text(text, tip, _place(path, package_dirs), trusted, **kwargs)
+    place = _place(path, package_dirs)
+    return _load_urdf_text(text, tip, place, trusted, _srdf_of(srdf, place, trusted), **kwargs)
 
 
 @contextlib.contextmanager
@@ -516,21 +611,33 @@ def _lock_joints_off_chain(
 
 
 def _set_self_collision_pairs(
-    model: pin.Model, collision: pin.GeometryModel, srdf_path: str | None
-) -> None:
-    """Replace the pairs of ``collision`` by the arm's self-collision pairs.
+    model: pin.Model,
+    collision: pin.GeometryModel,
+    srdf_path: str | None,
+    srdf: Srdf | None = None,
+) -> str:
+    """Replace the pairs of ``collision`` by an example-robot-data arm's self pairs.
 
-    Every pair of geometries on different joints
-    (``GeometryModel.addAllCollisionPairs``), minus the pairs the SRDF's
-    ``disable_collisions`` entries name (adjacent links, pairs that never
-    touch). Without an SRDF the arm gets no self pairs: which links touch by
-    design is unknown then.
+    With ``srdf`` (the task's own), :func:`~ftp.self_collision.srdf_pairs`.
+    Else every pair of geometries on different joints
+    (``GeometryModel.addAllCollisionPairs``), minus the pairs the package's
+    SRDF (``srdf_path``, a trusted file of the installed package) disables
+    (adjacent links, pairs that never touch); without one the arm gets no
+    self pairs.
+
+    Returns:
+        Where the pairs came from (:attr:`~ftp.collision.CollisionWorld.self_pairs_origin`).
     """
+    if srdf is not None:
+        pairs = srdf_pairs(model, collision, srdf)
+        apply_pairs(collision, pair_indices(collision, pairs))
+        return pairs.origin
     collision.removeAllCollisionPairs()
     if srdf_path is None:
-        return
+        return "none (example-robot-data has no SRDF for it)"
     collision.addAllCollisionPairs()
     pin.removeCollisionPairs(model, collision, srdf_path, False)
+    return f"from example-robot-data's SRDF ({srdf_path})"
 
 
 @dataclass(frozen=True)
@@ -581,7 +688,7 @@ def example_robot_names() -> list[str]:
     return sorted(robots_loader.ROBOTS)
 
 
-def load_example_robot(name: str, tip: str, **kwargs: Any) -> Robot:
+def load_example_robot(name: str, tip: str, srdf: Srdf | None = None, **kwargs: Any) -> Robot:
     """Load an arm from example-robot-data by name.
 
     The arm keeps its own joint limits and collision geometry (meshes through
@@ -594,6 +701,7 @@ def load_example_robot(name: str, tip: str, **kwargs: Any) -> Robot:
     Args:
         name: Model name, one of :func:`example_robot_names` (e.g. ``"panda"``).
         tip: Tip frame name (e.g. ``"panda_hand_tcp"``).
+        srdf: An SRDF to use instead of the package's (:func:`read_srdf`).
         **kwargs: Passed to :class:`~ftp.robot.Robot`.
 
     Raises:
@@ -611,7 +719,7 @@ def load_example_robot(name: str, tip: str, **kwargs: Any) -> Robot:
     model, collision, visual = _lock_joints_off_chain(
         model, loaded.collision.copy(), loaded.visual.copy(), tip, loaded.reference
     )
-    _set_self_collision_pairs(model, collision, loaded.srdf_path)
+    origin = _set_self_collision_pairs(model, collision, loaded.srdf_path, srdf)
     reference = np.array(
         [
             loaded.reference[loaded.model.joints[loaded.model.getJointId(j)].idx_q]
@@ -621,7 +729,9 @@ def load_example_robot(name: str, tip: str, **kwargs: Any) -> Robot:
     kwargs.setdefault("name", name)
     kwargs.setdefault("visual_model", visual)
     kwargs.setdefault("reference_posture", reference)
-    return Robot(model, collision, tip, **kwargs)
+    robot = Robot(model, collision, tip, **kwargs)
+    robot.world.self_pairs_origin = origin
+    return robot
 
 
 class RobotSource(Protocol):
@@ -634,6 +744,7 @@ class RobotSource(Protocol):
         trusted: Load the robot file with full xacro and no path or size
             checks.
         package_dirs: Absolute package directories the robot file may use.
+        srdf: Absolute path of the arm's SRDF (``[robot] srdf``), or ``None``.
     """
 
     @property
@@ -661,6 +772,11 @@ class RobotSource(Protocol):
         """Absolute package directories the robot file may use."""
         ...
 
+    @property
+    def srdf(self) -> str | None:
+        """Absolute path of the arm's SRDF, or ``None``."""
+        ...
+
 
 def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) -> Robot:
     """Load a task's robot and check that it is redundant for its task space.
@@ -678,14 +794,24 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
             ``robot.<source>``), or has no more joints than task dimensions
             (``task.space``).
     """
+    dirs, trusted = tuple(spec.package_dirs), spec.trusted
+    srdf = None
+    if spec.srdf is not None:
+        robot_file = None if spec.source == "model" else Path(spec.location)
+        roots = list(_place(robot_file, dirs).roots)
+        if file is not None:
+            roots.append(Path(file).parent.resolve())
+        try:
+            srdf = read_srdf(spec.srdf, roots, trusted)
+        except SrdfRefused as exc:
+            raise TaskFileError(file, "robot.srdf", str(exc)) from None
     try:
-        dirs, trusted = tuple(spec.package_dirs), spec.trusted
         if spec.source == "urdf":
-            robot = load_urdf(spec.location, spec.tip, dirs, trusted, **robot_kwargs)
+            robot = load_urdf(spec.location, spec.tip, dirs, trusted, srdf, **robot_kwargs)
         elif spec.source == "xacro":
-            robot = load_xacro(spec.location, spec.tip, None, dirs, trusted, **robot_kwargs)
+            robot = load_xacro(spec.location, spec.tip, None, dirs, trusted, srdf, **robot_kwargs)
         else:
-            robot = load_example_robot(spec.location, spec.tip, **robot_kwargs)
+            robot = load_example_robot(spec.location, spec.tip, srdf, **robot_kwargs)
     except FrameNotFound as exc:
         raise TaskFileError(file, "robot.tip", str(exc), exc.frames) from None
     except ShapeError as exc:

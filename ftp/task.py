@@ -9,6 +9,7 @@ A task file is TOML. The keys below are a user-facing contract::
     tip = "tip"
     # trusted = true          # full xacro, files anywhere (see loaders)
     # package_dirs = ["..."]  # package directories, relative to the task file
+    # srdf = "robot.srdf"     # self-collision pairs (else computed, see self_collision)
     [task]
     space = "xy"        # "xy" | "xyz" | "pose"
     duration = 10.0     # [s]
@@ -86,6 +87,7 @@ class RobotSpec:
         tip: Tip frame name.
         trusted: ``[robot] trusted``: full xacro, no path or size checks.
         package_dirs: ``[robot] package_dirs``, absolute.
+        srdf: ``[robot] srdf``, absolute, or ``None``.
     """
 
     source: str
@@ -93,6 +95,7 @@ class RobotSpec:
     tip: str
     trusted: bool = False
     package_dirs: tuple[str, ...] = ()
+    srdf: str | None = None
 
 
 @dataclass(frozen=True)
@@ -305,7 +308,7 @@ def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
         if not path.is_file():
             raise r.error(source, f"file not found: {path}")
         location = str(path)
-    r.reject_unknown({*ROBOT_SOURCES, "tip", "trusted", "package_dirs"})
+    r.reject_unknown({*ROBOT_SOURCES, "tip", "trusted", "package_dirs", "srdf"})
     dirs = r.get("package_dirs", [])
     if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
         raise r.error("package_dirs", f"must be an array of strings, got {dirs!r}")
@@ -316,7 +319,13 @@ def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
             raise r.error("package_dirs", f"directory not found: {path}")
         package_dirs.append(str(path))
     trusted = r.boolean("trusted", False)
-    return RobotSpec(source, location, r.string("tip"), trusted, tuple(package_dirs))
+    srdf = None
+    if r.has("srdf"):
+        srdf_path = (base / r.string("srdf")).resolve()
+        if not srdf_path.is_file():
+            raise r.error("srdf", f"file not found: {srdf_path}")
+        srdf = str(srdf_path)
+    return RobotSpec(source, location, r.string("tip"), trusted, tuple(package_dirs), srdf)
 
 
 def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:

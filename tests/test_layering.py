@@ -25,7 +25,7 @@ LAYERS: list[set[str]] = [
     {"preimage"},
     {"task"},
     {"loaders", "robots"},
-    {"xacro_safe"},
+    {"xacro_safe", "self_collision"},
     {"robot"},
     {"collision"},
     {"kinematics", "obstacles", "resolution"},
