@@ -176,9 +176,23 @@ def _info(args: argparse.Namespace) -> int:
         + "".join(f"\n  - {o.name}: {o.kind} {o.params}" for o in task.obstacles),
         f"self-collision: {len(robot.world.self_collision_pairs)} pairs "
         f"{robot.world.self_pairs_origin}",
+        _structural_line(robot),
     ]
     print("\n".join(lines))
     return EXIT_OK
+
+
+def _structural_line(robot: Any) -> str:
+    """``ftp info``'s line on joints whose failure no path can tolerate."""
+    from .diagnosis import POSTURES, structural_losses, structural_message
+
+    losses = structural_losses(robot)
+    if not losses:
+        return (
+            f"structure   no joint's failure is structurally intolerable in {robot.space.name} "
+            f"(each reduced arm has full rank at some of {POSTURES} random postures)"
+        )
+    return "structure   " + structural_message(losses).replace("\n", "\n            ")
 
 
 def _plan(args: argparse.Namespace) -> int:
@@ -201,6 +215,16 @@ def _plan(args: argparse.Namespace) -> int:
         settings = settings.updated(spacing_deg=args.spacing)
     budget = _budget(args)
     problem = PlanningProblem.from_task(task, settings, budget=budget)  # the one robot build
+    from .diagnosis import structural_losses, structural_message
+
+    losses = structural_losses(problem.robot)  # a proof over all postures: no sweep needed
+    if losses:
+        print(
+            f"{task.name}: no fault-tolerant trajectory exists for this task: "
+            + structural_message(losses),
+            file=sys.stderr,
+        )
+        return EXIT_NO_SOLUTION
     viewer = None
     if args.view:
         from .viz.viewer import Viewer

@@ -24,7 +24,7 @@ LAYERS: list[set[str]] = [
     {"control", "planner"},
     {"preimage"},
     {"task"},
-    {"loaders", "robots"},
+    {"loaders", "robots", "diagnosis"},
     {"xacro_safe", "self_collision"},
     {"robot"},
     {"collision"},
