@@ -92,6 +92,7 @@ class CollisionWorld:
         self._robot_geometry_count = len(self.collision_model.geometryObjects)
         self._self_pair_count = len(self.collision_model.collisionPairs)
         self._twin_of: dict[int, int] = {}
+        self._obstacle_of: dict[int, int] = {}  # geometry index -> obstacle index
         self._add_obstacles()
         self.collision_data = self.collision_model.createData()
         self._set_margins(self.collision_data)
@@ -183,6 +184,44 @@ class CollisionWorld:
         q_cols = np.asfortranarray(q_batch.T)
         return np.asarray(pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool)
 
+    def collision_causes(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What each posture of a batch touches: itself, and which obstacles.
+
+        Slower than :meth:`collisions` (every pair of every posture is
+        checked, one posture per Pinocchio call): meant for the few postures
+        a diagnosis re-examines.
+
+        Returns:
+            ``(self_hits (N,), obstacle_hits (len(obstacles), N))``: whether
+            any self pair touches (margin 0), and per obstacle whether a link
+            comes closer to it than the ``clearance``.
+        """
+        q_batch = check_batch("Q", q_batch, self.n)
+        count = len(q_batch)
+        self_hits = np.zeros(count, dtype=bool)
+        obstacle_hits = np.zeros((len(self.obstacles), count), dtype=bool)
+        pairs = self.collision_model.collisionPairs
+        if not pairs:
+            return self_hits, obstacle_hits
+        owner = np.array(
+            [
+                self._obstacle_of.get(p.second, self._obstacle_of.get(p.first, -1))
+                if i >= self._self_pair_count
+                else -1
+                for i, p in enumerate(pairs)
+            ]
+        )
+        results = self.collision_data.collisionResults
+        for row, q in enumerate(q_batch):
+            pin.computeCollisions(
+                self.model, self.data, self.collision_model, self.collision_data, q, False
+            )
+            hit = np.fromiter((r.isCollision() for r in results), bool, len(pairs))
+            self_hits[row] = hit[owner < 0].any()
+            touched = np.unique(owner[hit & (owner >= 0)])
+            obstacle_hits[touched, row] = True
+        return self_hits, obstacle_hits
+
     # -- internals ------------------------------------------------------------
 
     def _add_obstacles(self) -> None:
@@ -201,6 +240,7 @@ class CollisionWorld:
             geometry, placement = obstacle.collision_geometry()
             obj = pin.GeometryObject(f"obstacle_{index}", 0, placement, geometry)
             gid = self.collision_model.addGeometryObject(obj)
+            self._obstacle_of[gid] = index
             partners = robot_ids
             if obstacle.pairs_with_vertices:
                 if vertex_ids is None:

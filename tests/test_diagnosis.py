@@ -11,6 +11,7 @@ could help.
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -144,3 +145,92 @@ def test_a_near_singular_arm_is_not_flagged() -> None:
     robot = ftp.load_urdf_string(text, "tip", space="pose")
     assert structural_losses(robot) == []
     assert np.isfinite(robot.n)
+
+
+PLANAR = """\
+name = "{name}"
+[robot]
+urdf = "{urdf}"
+tip = "tip"
+[task]
+space = "xy"
+duration = 2.0
+steps = 20
+[path]
+kind = "polyline"
+points = [[1.9, -0.5], [1.9, 0.5]]
+{extra}
+[planner]
+spacing_deg = 2.0
+"""
+#: A post on the path's midpoint: every posture there puts a link through it.
+POST = """[[obstacles]]
+name = "post"
+kind = "cylinder"
+center = [1.9, 0.0, 0.0]
+radius = 0.1
+axis = [0.0, 0.0, 1.0]
+length = 1.0"""
+#: joint1 within [-30, -10] deg: most of the first steps' preimages lie outside.
+NARROW = """[limits]
+lower = [-30, -150, -150]
+upper = [-10, 150, 150]"""
+
+
+def planar_task(tmp_path: Path, name: str, extra: str) -> Path:
+    path = tmp_path / f"{name}.toml"
+    urdf = (TASKS.parent / "robots" / "planar3r.urdf").as_posix()
+    path.write_text(PLANAR.format(name=name, urdf=urdf, extra=extra))
+    return path
+
+
+def totals(causes: list, joint: str) -> dict[str, float]:
+    """Shares of one joint's causes over its examined steps."""
+    mine = [c for c in causes if c.joint == joint]
+    samples = sum(c.samples for c in mine)
+    out = {
+        key: sum(getattr(c, key) for c in mine) / samples
+        for key in ("limits", "self_collision", "singular", "landed_intolerant")
+    }
+    for c in mine:
+        for name, count in c.obstacles.items():
+            out[f"obstacle {name}"] = out.get(f"obstacle {name}", 0.0) + count / samples
+    return out
+
+
+def test_an_obstacle_that_blocks_is_named_with_its_share(tmp_path: Path) -> None:
+    task = planar_task(tmp_path, "post", POST)
+    out = tmp_path / "out"
+    code, _, err = run_captured(["plan", task, "--out", out, "-q", "--no-figures"])
+    assert code == 3, err
+    assert "obstacle 'post' " in err and "Could help: move or shrink obstacle 'post'" in err
+    assert "widen the limits" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    causes = summary["blocking"]["causes"]
+    assert causes and {c["joint"] for c in causes} == {"joint1", "joint2", "joint3"}
+    plan = ftp.solve(ftp.PlanningProblem.from_task(ftp.load_task(task)), refine=False)
+    assert plan.blocking is not None
+    shares = totals(plan.blocking.causes, "joint1")
+    assert shares["obstacle post"] > 0.4 and shares["limits"] == 0.0
+    # at the post itself (the last empty step), every sample touches it
+    last = max(plan.blocking.empty_steps)
+    at_post = [c for c in plan.blocking.causes if c.step == last]
+    assert at_post and all(c.obstacles["post"] == c.samples for c in at_post)
+    # before it, the failure is tolerated locally but lands where the post blocks
+    assert shares["landed_intolerant"] > 0.3
+
+
+def test_limits_that_block_are_named_with_the_joint(tmp_path: Path) -> None:
+    task = planar_task(tmp_path, "narrow", NARROW)
+    code, _, err = run_captured(["plan", task, "--out", tmp_path / "out", "-q", "--no-figures"])
+    assert code == 3, err
+    assert "Could help: widen the limits of joint1" in err and "obstacle" not in err
+    plan = ftp.solve(ftp.PlanningProblem.from_task(ftp.load_task(task)), refine=False)
+    assert plan.blocking is not None
+    for joint in plan.blocking.blocking_joints:
+        shares = totals(plan.blocking.causes, joint)
+        assert shares["limits"] > 0.8
+    c = plan.blocking.causes[0]
+    assert max(c.limits_by_joint, key=c.limits_by_joint.get) == "joint1"
+    # the counts are those of the sweep: a sample in F_j has none of the causes
+    assert all(c.tolerant <= c.samples - c.limits for c in plan.blocking.causes)

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import networkx as nx
 import numpy as np
 
 from .regions import Region
+
+if TYPE_CHECKING:
+    from .causes import StepCauses
 
 __all__ = ["build_graph", "search", "Blocking", "Closest", "closest_intersection", "diagnose"]
 
@@ -65,6 +69,8 @@ class Blocking:
         message: One paragraph for the user.
         closest: How near the tolerant sets came to intersecting at the
             blocking steps (:func:`closest_intersection`), or ``None``.
+        causes: Per blocking joint and step, the preimage samples lost to
+            each cause (:func:`ftp.planner.causes.explain`).
     """
 
     empty_steps: list[int] = field(default_factory=list)
@@ -73,6 +79,7 @@ class Blocking:
     furthest_step: int = -1
     message: str = ""
     closest: Closest | None = None
+    causes: list[StepCauses] = field(default_factory=list)
 
 
 def _ranges(steps: list[int], times: np.ndarray) -> str:

@@ -17,6 +17,7 @@ from ..angles import wrap
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
+from .causes import causes_text, explain
 from .certificate import Certificate
 from .graph import Blocking, build_graph, closest_intersection, diagnose, search
 from .problem import PlanningProblem
@@ -162,6 +163,7 @@ class Plan:
             }
             if self.blocking.closest is not None:
                 out["blocking"]["closest"] = self.blocking.closest.as_dict()
+            out["blocking"]["causes"] = [c.as_dict() for c in self.blocking.causes]
         if self.refinements:
             out["refinements"] = list(self.refinements)
         return out
@@ -306,6 +308,9 @@ def solve(
         )
         blocking.closest = closest_intersection([s.tolerant for s in sets], blocking, names)
         blocking.message += "\n  " + blocking.closest.text(problem.times)
+        blocking.causes = explain(problem, sets, blocking)
+        if blocking.causes:
+            blocking.message += "\n" + causes_text(blocking.causes, problem.settings.sigma_min)
     else:
         trajectory = select_trajectory(
             [regions[k][i] for k, i in sequence],

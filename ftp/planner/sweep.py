@@ -40,10 +40,12 @@ __all__ = [
     "StepSets",
     "SweepResult",
     "AlternateEnds",
+    "AlternateCauses",
     "compute_preimages",
     "sweep_tolerant_sets",
     "feasibility",
     "trace_alternate",
+    "trace_alternate_causes",
     "LANDING_TOLERANCE",
     "MIN_CORRECTORS",
 ]
@@ -119,6 +121,23 @@ class AlternateEnds(NamedTuple):
 
     postures: np.ndarray
     ok: np.ndarray
+
+
+class AlternateCauses(NamedTuple):
+    """Result of :func:`trace_alternate_causes`: :class:`AlternateEnds` with its causes apart.
+
+    Attributes:
+        postures: End postures (K, n) [rad] at :math:`t_{k+1}`.
+        in_limits: Whether the limits held at every sub-step and corrector step (K,).
+        above_floor: Whether the singularity margin held at every one (K,).
+        landed: Whether the end posture reached the path point to
+            ``LANDING_TOLERANCE`` (K,).
+    """
+
+    postures: np.ndarray
+    in_limits: np.ndarray
+    above_floor: np.ndarray
+    landed: np.ndarray
 
 
 def compute_preimages(
@@ -235,6 +254,19 @@ def trace_alternate(
         corrector step and the end posture reached the path to
         ``LANDING_TOLERANCE``.
     """
+    ends = trace_alternate_causes(problem, postures, locked, k)
+    return AlternateEnds(ends.postures, ends.in_limits & ends.above_floor & ends.landed)
+
+
+def trace_alternate_causes(
+    problem: PlanningProblem, postures: np.ndarray, locked: np.ndarray, k: int
+) -> AlternateCauses:
+    """:func:`trace_alternate` with what went wrong kept apart (limits, floor, landing).
+
+    A trajectory stops being corrected once the limits or the singularity
+    margin fail, as in :func:`trace_alternate`; its ``landed`` is then what
+    its last posture reached.
+    """
     settings = problem.settings
     robot = problem.robot
     law = problem.resolution
@@ -244,18 +276,19 @@ def trace_alternate(
     goal = problem.targets[k + 1]
     sub_times = np.linspace(t0, t1, settings.substeps + 1)[1:]
     q = postures.copy()
-    ok = np.ones(len(q), dtype=bool)
+    limits = np.ones(len(q), dtype=bool)
+    floor = np.ones(len(q), dtype=bool)
     first = min(MIN_CORRECTORS[robot.r], settings.correctors)
     for target in [*path.position(sub_times), *([goal] * first)]:
         err, jac = kmap.error_and_jacobian(q, target)
         dq, sigma = law.step(jac, err, locked)
-        ok &= sigma >= problem.sigma_floor
+        floor &= sigma >= problem.sigma_floor
         q = q + dq
-        ok &= problem.in_limits(q)
+        limits &= problem.in_limits(q)
     err, _ = kmap.error_and_jacobian(q, goal, jacobian=False)
     landed = np.linalg.norm(err, axis=1) < LANDING_TOLERANCE
     # correct until converged: only the rows still off the path step again
-    active = np.flatnonzero(ok & ~landed)
+    active = np.flatnonzero(limits & floor & ~landed)
     if active.size:
         err, jac = kmap.error_and_jacobian(q[active], goal)
     for _ in range(settings.correctors - first):
@@ -264,12 +297,13 @@ def trace_alternate(
         dq, sigma = law.step(jac, err, locked[active])
         q_active = q[active] + dq
         q[active] = q_active
-        ok[active] &= (sigma >= problem.sigma_floor) & problem.in_limits(q_active)
+        floor[active] &= sigma >= problem.sigma_floor
+        limits[active] &= problem.in_limits(q_active)
         err, jac = kmap.error_and_jacobian(q_active, goal)
         landed[active] = np.linalg.norm(err, axis=1) < LANDING_TOLERANCE
-        keep = ok[active] & ~landed[active]
+        keep = limits[active] & floor[active] & ~landed[active]
         active, err, jac = active[keep], err[keep], jac[keep]
-    return AlternateEnds(q, ok & landed)
+    return AlternateCauses(q, limits, floor, landed)
 
 
 def sweep_tolerant_sets(
