@@ -247,11 +247,14 @@ def test_batched_collisions_match_single_and_mesh_pairs(panda_task: ftp.Task) ->
     np.testing.assert_array_equal(batch, expected)
 
 
-def test_urdf_arms_have_no_self_pairs(planar_robot: ftp.Robot, rmms_task: ftp.Task) -> None:
+def test_urdf_arms_get_computed_self_pairs(planar_robot: ftp.Robot, rmms_task: ftp.Task) -> None:
+    """Without an SRDF a URDF or xacro arm gets computed pairs (tests/test_self_collision.py)."""
     for robot in (planar_robot, rmms_task.build_robot()):
         world = robot.world
-        assert world.self_collision_pairs == []
-        assert len(world.obstacle_collision_pairs) == len(world.collision_model.collisionPairs)
+        assert world.self_collision_pairs
+        assert world.self_pairs_origin.startswith("computed from 3000 random postures")
+        total = len(world.collision_model.collisionPairs)
+        assert len(world.obstacle_collision_pairs) == total - len(world.self_collision_pairs)
         np.testing.assert_array_equal(robot.reference_posture, np.zeros(robot.n))
 
 
@@ -316,7 +319,7 @@ def test_user_urdf_arm_plans_through_a_task_file(tmp_path: Path) -> None:
     task = ftp.load_task(tmp_path / "my_arm.toml")
     robot = task.build_robot()
     assert (robot.n, robot.m, robot.r, robot.name) == (4, 3, 1, "my_arm")
-    assert robot.world.self_collision_pairs == []
+    assert robot.world.self_pairs_origin.startswith("computed from 3000 random postures")
     plan = ftp.plan(task)
     if plan.fault_tolerant:
         assert plan.check() == []
