@@ -798,11 +798,8 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
     srdf = None
     if spec.srdf is not None:
         robot_file = None if spec.source == "model" else Path(spec.location)
-        roots = list(_place(robot_file, dirs).roots)
-        if file is not None:
-            roots.append(Path(file).parent.resolve())
-        try:
-            srdf = read_srdf(spec.srdf, roots, trusted)
+        try:  # where the robot file's meshes may be: its folder tree, the package dirs
+            srdf = read_srdf(spec.srdf, _place(robot_file, dirs).roots, trusted)
         except SrdfRefused as exc:
             raise TaskFileError(file, "robot.srdf", str(exc)) from None
     try:

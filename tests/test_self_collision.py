@@ -218,12 +218,8 @@ def test_bad_srdf_is_refused_naming_the_field(
     # non-vacuity: a good SRDF in the same place is accepted
     target = (folder / "robot.srdf") if where == "inside" else (tmp_path / "elsewhere/robot.srdf")
     target.write_text(SRDF.format(more=""))
-    if where == "outside":
-        # the task's folder is allowed too: move the task next to the SRDF
-        (tmp_path / "elsewhere" / "task.toml").write_text(
-            TASK.format(urdf="../robot/planar4r.urdf", extra='srdf = "robot.srdf"')
-        )
-        task = tmp_path / "elsewhere" / "task.toml"
+    if where == "outside":  # its folder listed as a package directory
+        write_task(folder, extra + '\npackage_dirs = ["../elsewhere"]')
     assert run_captured(["info", task])[0] == 0
 
 
@@ -281,3 +277,30 @@ def test_example_robot_data_pairs_say_so() -> None:
     robot = ftp.load_example_robot("panda", "panda_hand_tcp")
     assert robot.world.self_pairs_origin.startswith("from example-robot-data's SRDF")
     assert isinstance(robot.model, pin.Model)
+
+
+def test_a_plan_with_an_srdf_verifies_with_the_same_pairs(tmp_path: Path) -> None:
+    """``task.json`` records the SRDF: ``ftp verify`` rebuilds the same self pairs."""
+    folder = tmp_path / "robot"
+    folder.mkdir()
+    shutil.copy(ROBOTS / "planar3r.urdf", folder / "planar3r.urdf")
+    (folder / "p3.srdf").write_text(
+        '<robot name="planar3r"><disable_collisions link1="link1" link2="link3"/></robot>'
+    )
+    task = folder / "task.toml"
+    task.write_text(
+        TASK.format(urdf="planar3r.urdf", extra='srdf = "p3.srdf"').replace(
+            'kind = "circle"\ncenter = [1.6, 0.0]\nradius = 0.5\n',
+            'kind = "polyline"\npoints = [[1.9, -0.3], [1.9, 0.3]]\n',
+        )
+        + "[planner]\nspacing_deg = 2.0\n"
+    )
+    out = tmp_path / "out"
+    code, _, err = run_captured(["plan", task, "--out", out, "-q", "--no-figures"])
+    assert code == 0, err
+    assert json.loads((out / "task.json").read_text())["robot"]["srdf"] == str(folder / "p3.srdf")
+    from ftp.results import load_saved_plan
+
+    saved = load_saved_plan(out)
+    assert saved.problem.robot.world.self_pairs_origin == f"from {folder / 'p3.srdf'}"
+    assert run_captured(["verify", out, "-q", "--no-figures"])[0] == 0
