@@ -304,3 +304,20 @@ def test_a_plan_with_an_srdf_verifies_with_the_same_pairs(tmp_path: Path) -> Non
     saved = load_saved_plan(out)
     assert saved.problem.robot.world.self_pairs_origin == f"from {folder / 'p3.srdf'}"
     assert run_captured(["verify", out, "-q", "--no-figures"])[0] == 0
+
+
+@pytest.mark.parametrize(("name", "tip"), [("panda", "panda_hand_tcp"), ("xarm7", "link_eef")])
+def test_srdf_reading_agrees_with_pinocchios(name: str, tip: str) -> None:
+    """The package's SRDF read as data gives the pairs Pinocchio's own SRDF parser leaves."""
+    import example_robot_data as erd
+
+    from ftp.loaders import read_srdf
+
+    srdf_path = Path(erd.robots_loader.loader(name).srdf_path)
+    srdf = read_srdf(srdf_path, [srdf_path.parent])
+    assert len(srdf.disabled) > 10
+    ours = ftp.load_example_robot(name, tip, srdf)
+    theirs = ftp.load_example_robot(name, tip)
+    assert ours.world.self_collision_pairs
+    assert set(ours.world.self_collision_pairs) == set(theirs.world.self_collision_pairs)
+    assert ours.world.self_pairs_origin == f"from {srdf_path}"
