@@ -7,10 +7,12 @@ from the obstacles. It is the only place that builds collision pairs and sets
 their margins; this state lives on this object, never on ``pin.Model``.
 
 Collision pairs are of two kinds. *Self pairs* (link against link of the arm)
-come with the collision model: an example-robot-data arm gets every pair of
-geometries on different joints minus the pairs its SRDF disables (adjacent
-links, pairs that never touch); a URDF or xacro arm has none (see
-:mod:`ftp.loaders`). *Obstacle pairs* (every robot geometry against every
+come with the collision model: an arm with an SRDF gets every pair of
+geometries on different links minus the pairs its SRDF disables (adjacent
+links, pairs that never touch); a URDF or xacro arm without one gets the
+pairs a setup assistant would keep (see :mod:`ftp.self_collision` and
+:mod:`ftp.loaders`, which records where they came from in
+:attr:`CollisionWorld.self_pairs_origin`). *Obstacle pairs* (every robot geometry against every
 obstacle) are added here. The security margin ``clearance`` applies to
 obstacle pairs only; self pairs use margin 0.
 
@@ -66,6 +68,8 @@ class CollisionWorld:
         collision_model: The arm's geometry, then the obstacles, then the
             vertex-set twins of the arm's meshes (when a half-space is present).
         collision_data: Its data, with the pairs' margins set.
+        self_pairs_origin: Where the self pairs came from, for ``ftp info``
+            (set by the loaders; "given with the collision model" otherwise).
     """
 
     def __init__(
@@ -88,10 +92,12 @@ class CollisionWorld:
         self._robot_geometry_count = len(self.collision_model.geometryObjects)
         self._self_pair_count = len(self.collision_model.collisionPairs)
         self._twin_of: dict[int, int] = {}
+        self._obstacle_of: dict[int, int] = {}  # geometry index -> obstacle index
         self._add_obstacles()
         self.collision_data = self.collision_model.createData()
         self._set_margins(self.collision_data)
         self._pool: pin.GeometryPool | None = None
+        self.self_pairs_origin = "given with the collision model"
 
     @property
     def n(self) -> int:
@@ -178,6 +184,44 @@ class CollisionWorld:
         q_cols = np.asfortranarray(q_batch.T)
         return np.asarray(pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool)
 
+    def collision_causes(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What each posture of a batch touches: itself, and which obstacles.
+
+        Slower than :meth:`collisions` (every pair of every posture is
+        checked, one posture per Pinocchio call): meant for the few postures
+        a diagnosis re-examines.
+
+        Returns:
+            ``(self_hits (N,), obstacle_hits (len(obstacles), N))``: whether
+            any self pair touches (margin 0), and per obstacle whether a link
+            comes closer to it than the ``clearance``.
+        """
+        q_batch = check_batch("Q", q_batch, self.n)
+        count = len(q_batch)
+        self_hits = np.zeros(count, dtype=bool)
+        obstacle_hits = np.zeros((len(self.obstacles), count), dtype=bool)
+        pairs = self.collision_model.collisionPairs
+        if not pairs:
+            return self_hits, obstacle_hits
+        owner = np.array(
+            [
+                self._obstacle_of.get(p.second, self._obstacle_of.get(p.first, -1))
+                if i >= self._self_pair_count
+                else -1
+                for i, p in enumerate(pairs)
+            ]
+        )
+        results = self.collision_data.collisionResults
+        for row, q in enumerate(q_batch):
+            pin.computeCollisions(
+                self.model, self.data, self.collision_model, self.collision_data, q, False
+            )
+            hit = np.fromiter((r.isCollision() for r in results), bool, len(pairs))
+            self_hits[row] = hit[owner < 0].any()
+            touched = np.unique(owner[hit & (owner >= 0)])
+            obstacle_hits[touched, row] = True
+        return self_hits, obstacle_hits
+
     # -- internals ------------------------------------------------------------
 
     def _add_obstacles(self) -> None:
@@ -196,6 +240,7 @@ class CollisionWorld:
             geometry, placement = obstacle.collision_geometry()
             obj = pin.GeometryObject(f"obstacle_{index}", 0, placement, geometry)
             gid = self.collision_model.addGeometryObject(obj)
+            self._obstacle_of[gid] = index
             partners = robot_ids
             if obstacle.pairs_with_vertices:
                 if vertex_ids is None:
