@@ -57,6 +57,7 @@ from .io import csv_bytes, dir_lock, json_bytes, npz_bytes, sha256_hex, write_fi
 from .planner import Plan, PlanningProblem
 from .preimage.base import stack_plan_arrays
 from .robot import Robot
+from .self_collision import MAX_SRDF_BYTES
 from .task import Task, parse_task
 
 __all__ = [
@@ -83,7 +84,14 @@ URDF_MAX_BYTES = 64 << 20  # robot.urdf
 VERIFY_MAX_BYTES = 64 << 20  # verify.json and each verification figure
 MAX_TASK_SPACE_COLUMNS = 16  # targets (P, m)
 MAX_JOINT_NAME_CHARS = 256
-PLAN_FILES = ("trajectory.csv", "plan.npz", "task.json", "robot.urdf", "summary.json")
+PLAN_FILES = (
+    "trajectory.csv",
+    "plan.npz",
+    "task.json",
+    "robot.urdf",
+    "robot.srdf",
+    "summary.json",
+)
 
 
 VERIFY_FILES = (
@@ -194,6 +202,8 @@ def save_plan(plan: Plan, out_dir: str | Path, figures: bool = True) -> list[Pat
         urdf_text = plan.problem.robot.urdf_text
         if urdf_text:
             files["robot.urdf"] = urdf_text.encode()
+        if plan.task.robot.srdf:  # the self pairs' source travels with the URDF
+            files["robot.srdf"] = read_bounded(plan.task.robot.srdf, MAX_SRDF_BYTES, "an SRDF")
     files["summary.json"] = json_bytes(plan.summary())
     files[MANIFEST] = manifest_bytes(files)
     with dir_lock(out_dir) as out:
@@ -505,18 +515,22 @@ def _trajectory_limit(joint_names: Sequence[str], steps: int) -> int:
     return header + steps * (len(joint_names) + 1) * 32 + 4096
 
 
-def _robot_from_directory(out: Path, doc: dict[str, Any], urdf_data: bytes | None) -> Any:
+def _robot_from_directory(
+    out: Path, doc: dict[str, Any], urdf_data: bytes | None, srdf_data: bytes | None
+) -> Any:
     """``task.json``'s table with a URDF or xacro robot replaced by ``DIR/robot.urdf``.
 
     A directory may come from someone else, and its ``task.json`` can name any
     file as the robot: untrusted, the robot is rebuilt from the directory's
     own ``robot.urdf`` (the exact URDF that was planned, checked against the
     manifest; plain data, loaded with the safe mesh rules), so no file
-    outside the directory is opened. An example-robot-data model (by name)
+    outside the directory is opened; its SRDF, if it had one, is
+    ``DIR/robot.srdf``. An example-robot-data model (by name)
     and a malformed table (left for the parser to refuse) are kept.
 
     Raises:
-        ResultFileError: If the robot is a file and ``robot.urdf`` is not listed.
+        ResultFileError: If the robot is a file and ``robot.urdf`` (or its
+            SRDF, ``robot.srdf``) is not listed.
     """
     robot = doc.get("robot") if isinstance(doc, dict) else None
     if not isinstance(robot, dict) or not ({"urdf", "xacro"} & robot.keys()):
@@ -524,6 +538,10 @@ def _robot_from_directory(out: Path, doc: dict[str, Any], urdf_data: bytes | Non
     if urdf_data is None:
         raise ResultFileError(out / "robot.urdf", f"missing (not listed in {MANIFEST})")
     saved = {"urdf": str(out / "robot.urdf"), "tip": robot.get("tip")}
+    if "srdf" in robot:
+        if srdf_data is None:
+            raise ResultFileError(out / "robot.srdf", f"missing (not listed in {MANIFEST})")
+        saved["srdf"] = str(out / "robot.srdf")
     return {**doc, "robot": saved}
 
 
@@ -576,6 +594,7 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         )
         npz_data = _read_listed(out, "plan.npz", listed, size.npz_limit())
         urdf_data = _read_listed(out, "robot.urdf", listed, URDF_MAX_BYTES)
+        srdf_data = _read_listed(out, "robot.srdf", listed, MAX_SRDF_BYTES)
         assert npz_data is not None
         npz_path = out / "plan.npz"
         arrays = read_npz(
@@ -590,7 +609,7 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         if not np.all(np.isfinite(times)):
             raise ResultFileError(npz_path, "member 'times.npy': not all finite")
         if not trust_robot_files:
-            doc = _robot_from_directory(out, doc, urdf_data)
+            doc = _robot_from_directory(out, doc, urdf_data, srdf_data)
         task = parse_task(doc, str(out / "task.json"), out)
         task = replace(task, robot=replace(task.robot, trusted=trust_robot_files))
         robot = task.build_robot()

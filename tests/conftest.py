@@ -10,6 +10,8 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -23,6 +25,10 @@ ROOT = Path(__file__).resolve().parent.parent
 TASKS = ROOT / "tasks"
 ROBOTS = ROOT / "robots"
 SHIPPED = TASKS / "planar3r_paredis.toml"
+
+# computed self-collision pairs are cached per robot: the suite's go to a
+# temporary folder of its own (inherited by subprocesses), never ~/.cache
+os.environ.setdefault("FTP_CACHE_DIR", tempfile.mkdtemp(prefix="ftp-test-cache-"))
 
 
 def run(argv: Sequence[str]) -> int:

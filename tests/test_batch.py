@@ -47,11 +47,12 @@ def test_batch_exit_code_gates_on_verification(
     # plans is certified (and then passes its verification), or it says none
     assert code in (0, 3) and not failed and not uncertified, (failed, uncertified)
     assert all(r["certified"] == "" for r in no_plan)
-    for row in planned:  # every planned trajectory was verified at every step
+    for row in planned:  # every planned trajectory was verified
         assert int(row["injected"]) > 0
         assert 0.0 <= float(row["tolerated_fraction"]) <= 1.0
     (rmms,) = [r for r in rows if r["task"] == "rmms-circle"]
-    assert rmms["fault_tolerant"] == "True" and rmms["tolerated"] == rmms["injected"] == "80"
+    # verified at the certification's instants: 4 joints x (19 x 3 + 1) for 20 steps
+    assert rmms["fault_tolerant"] == "True" and rmms["tolerated"] == rmms["injected"] == "232"
 
 
 def test_batch_reports_a_bad_task_file_as_a_row(tmp_path: Path) -> None:

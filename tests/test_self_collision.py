@@ -301,8 +301,13 @@ def test_a_plan_with_an_srdf_verifies_with_the_same_pairs(tmp_path: Path) -> Non
     assert json.loads((out / "task.json").read_text())["robot"]["srdf"] == str(folder / "p3.srdf")
     from ftp.results import load_saved_plan
 
+    planned_pairs = set(ftp.load_task(task).build_robot().world.self_collision_pairs)
+    # the SRDF travels with the plan: reloading reads DIR/robot.srdf, not the original
+    assert (out / "robot.srdf").read_bytes() == (folder / "p3.srdf").read_bytes()
+    (folder / "p3.srdf").unlink()
     saved = load_saved_plan(out)
-    assert saved.problem.robot.world.self_pairs_origin == f"from {folder / 'p3.srdf'}"
+    assert saved.problem.robot.world.self_pairs_origin == f"from {out / 'robot.srdf'}"
+    assert set(saved.problem.robot.world.self_collision_pairs) == planned_pairs
     assert run_captured(["verify", out, "-q", "--no-figures"])[0] == 0
 
 
