@@ -30,6 +30,7 @@ __all__ = ["BatchRow", "expand_task_paths", "run_batch", "table_csv", "table_mar
 COLUMNS = (
     "task",
     "file",
+    "dir",
     "fault_tolerant",
     "certified",
     "tolerated",
@@ -48,7 +49,9 @@ class BatchRow:
 
     Attributes:
         task: Task name (the file stem when the file could not be read).
-        file: The task file.
+        file: The task file; its results are in ``OUT/<file stem>/`` (the
+            table's ``dir`` column), named by the file, not by the task name
+            a file may set to anything.
         fault_tolerant: The planner's verdict (``None`` after an error).
         certified: Whether the trajectory passed the plan's certification
             (failure injection between the steps too, with repair rounds).
@@ -89,6 +92,7 @@ class BatchRow:
         return [
             self.task,
             self.file,
+            Path(self.file).stem,
             self.fault_tolerant,
             self.certified if self.fault_tolerant else None,
             self.tolerated,
@@ -212,13 +216,19 @@ def _cell(value: object) -> str:
     return str(value)
 
 
+def _csv_cell(value: object) -> object:
+    if value is None:
+        return ""
+    return str(value).lower() if isinstance(value, bool) else value
+
+
 def table_csv(rows: Sequence[BatchRow]) -> bytes:
     """The table as CSV (header :data:`COLUMNS`)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(COLUMNS)
-    for row in rows:
-        writer.writerow(["" if v is None else v for v in row.values()])
+    for row in rows:  # booleans as in batch.md and JSON: true / false
+        writer.writerow([_csv_cell(v) for v in row.values()])
     return buf.getvalue().encode()
 
 

@@ -57,7 +57,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     parser = _Parser(prog="ftp", description="Fault-tolerant trajectory planning.")
+    parser.add_argument("--version", action="version", version=f"ftp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     info = sub.add_parser("info", help="describe a task: robot, n, m, r, path, obstacles")
     info.add_argument("task", type=Path)

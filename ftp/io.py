@@ -261,6 +261,13 @@ def dir_lock(out_dir: str | Path, create: bool = True) -> Iterator[Path]:
                 out.rmdir()  # only if nothing was written
 
 
+def _umask() -> int:
+    """The process's file-creation mask (read by setting it and putting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_file(path: str | Path, content: bytes) -> Path:
     """Write one file atomically (a temporary file beside it, then ``os.replace``).
 
@@ -275,6 +282,7 @@ def write_file(path: str | Path, content: bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(content)
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a written file is as open() makes
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

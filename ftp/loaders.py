@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -290,9 +291,34 @@ def _build_models(
         else:
             error = None
     if error is not None:
-        detail = " ".join((str(error) + " " + native.text).split())
-        raise RobotError(f"cannot parse URDF {where}: {detail}") from None
+        detail = _urdfdom_detail(error, native.text, urdf_text)
+        raise RobotError(f"cannot parse URDF {where}: {detail}")
     return model, collision, visual
+
+
+#: urdfdom's own source locations ("at line 243 in .../model.cpp"): not the user's file.
+_NATIVE_LOCATION = re.compile(r"\s*at line \d+ in \S+\.(?:cpp|hpp|h)\b")
+_NATIVE_NOISE = re.compile(r"The XML stream does not contain a valid URDF model\.\s*|Error:\s*")
+_NAMED_ELEMENT = re.compile(r"\b(Joint|Link|Material)\s+\[([^\]]+)\]", re.IGNORECASE)
+
+
+def _urdfdom_detail(error: Exception, native: str, urdf_text: str) -> str:
+    """What urdfdom and Pinocchio said, without their C++ source locations.
+
+    When the message names a joint or link, the line of its element in the
+    URDF text is added (urdfdom reports only its own source lines).
+    """
+    text = _NATIVE_LOCATION.sub("", " ".join((native + " " + str(error)).split()))
+    parts = [" ".join(p.split()) for p in _NATIVE_NOISE.split(text)]
+    text = "; ".join(p for p in parts if p) or "not a valid URDF model"
+    named = _NAMED_ELEMENT.search(text)
+    if named:
+        kind, name = named.group(1).lower(), named.group(2)
+        element = re.search(rf"<{kind}\b[^>]*\bname\s*=\s*[\"']{re.escape(name)}[\"']", urdf_text)
+        if element:
+            line = urdf_text.count("\n", 0, element.start()) + 1
+            text += f" (the {kind} {name!r} at line {line})"
+    return text
 
 
 def load_urdf(
@@ -810,7 +836,7 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
         else:
             robot = load_example_robot(spec.location, spec.tip, srdf, **robot_kwargs)
     except FrameNotFound as exc:
-        raise TaskFileError(file, "robot.tip", str(exc), exc.frames) from None
+        raise TaskFileError(file, "robot.tip", f"unknown frame {exc.frame!r}", exc.frames) from None
     except ShapeError as exc:
         field_name = exc.name if exc.name.startswith("limits.") else f"robot.{spec.source}"
         raise TaskFileError(file, field_name, str(exc)) from None

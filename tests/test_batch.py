@@ -31,17 +31,20 @@ def test_batch_covers_every_shipped_task(shipped_batch: tuple[int, list[dict[str
     _, rows = shipped_batch
     assert [Path(r["file"]).name for r in rows] == [p.name for p in SHIPPED]
     assert list(rows[0]) == list(COLUMNS)
-    assert all((r["error"] == "") == (r["fault_tolerant"] != "False") for r in rows)
+    for row in rows:  # each row names its result folder; CSV booleans as in Markdown
+        assert row["dir"] == Path(row["file"]).stem
+        assert row["fault_tolerant"] in ("true", "false", "")
+    assert all((r["error"] == "") == (r["fault_tolerant"] != "false") for r in rows)
 
 
 def test_batch_exit_code_gates_on_verification(
     shipped_batch: tuple[int, list[dict[str, str]]],
 ) -> None:
     code, rows = shipped_batch
-    planned = [r for r in rows if r["fault_tolerant"] == "True"]
+    planned = [r for r in rows if r["fault_tolerant"] == "true"]
     failed = [r for r in planned if int(r["tolerated"]) < int(r["injected"])]
-    uncertified = [r for r in planned if r["certified"] != "True"]
-    no_plan = [r for r in rows if r["fault_tolerant"] == "False"]
+    uncertified = [r for r in planned if r["certified"] != "true"]
+    no_plan = [r for r in rows if r["fault_tolerant"] == "false"]
     assert code == (4 if failed or uncertified else 3 if no_plan else 0)
     # a quick, coarse CI run never reports a false claim: every trajectory it
     # plans is certified (and then passes its verification), or it says none
@@ -52,7 +55,7 @@ def test_batch_exit_code_gates_on_verification(
         assert 0.0 <= float(row["tolerated_fraction"]) <= 1.0
     (rmms,) = [r for r in rows if r["task"] == "rmms-circle"]
     # verified at the certification's instants: 4 joints x (19 x 3 + 1) for 20 steps
-    assert rmms["fault_tolerant"] == "True" and rmms["tolerated"] == rmms["injected"] == "232"
+    assert rmms["fault_tolerant"] == "true" and rmms["tolerated"] == rmms["injected"] == "232"
 
 
 def test_batch_reports_a_bad_task_file_as_a_row(tmp_path: Path) -> None:

@@ -309,3 +309,30 @@ def test_malformed_urdf_field_is_the_robot_source(tmp_path: Path, urdf_name: str
     with pytest.raises(ftp.TaskFileError) as info:
         ftp.load_task(path).build_robot()  # the robot file is read here
     assert info.value.field == "robot.urdf", str(info.value)
+
+
+def test_an_unknown_tip_frame_lists_the_frames_once(tmp_path: Path) -> None:
+    text = SHIPPED.read_text().replace('"../robots/', f'"{ROOT}/robots/')
+    task = write_task(tmp_path, "tip.toml", text.replace('tip = "tip"', 'tip = "nope"'))
+    with pytest.raises(ftp.TaskFileError) as info:
+        ftp.PlanningProblem.from_task(ftp.load_task(task))
+    message = str(info.value)
+    assert "[robot.tip] unknown frame 'nope' (valid: " in message
+    assert message.count("(valid:") == 1 and "tip" in info.value.choices
+
+
+def test_an_invalid_urdf_is_reported_at_its_own_line(tmp_path: Path) -> None:
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text(
+        '<robot name="x">\n<link name="a"/>\n<link name="b"/>\n'
+        '<joint name="j" type="revolute"><parent link="a"/><child link="b"/>'
+        '<axis xyz="0 0 1"/></joint>\n</robot>\n'
+    )
+    text = SHIPPED.read_text()
+    text = text.replace(text.split("urdf = ", 1)[1].split("\n", 1)[0], f'"{urdf}"')
+    task = write_task(tmp_path, "bad.toml", text)
+    with pytest.raises(ftp.TaskFileError) as info:
+        ftp.PlanningProblem.from_task(ftp.load_task(task))
+    message = str(info.value)
+    assert "does not specify limits" in message and "(the joint 'j' at line 4)" in message
+    assert ".cpp" not in message  # urdfdom's own source lines are not the user's

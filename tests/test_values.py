@@ -155,5 +155,5 @@ def test_batch_goes_on_past_hostile_files(tmp_path: Path) -> None:
     assert [r["file"] for r in rows] == [str(p) for p in (bad, deep, huge, good)]
     assert "task.duration" in rows[0]["error"] and "nested" in rows[1]["error"]
     assert rows[2]["error"] == ""  # --steps 12 caps it under the budget
-    assert rows[3]["error"] == "" and rows[3]["fault_tolerant"] in ("True", "False")
-    assert code == (4 if any(r["certified"] == "False" for r in rows) else 2), err
+    assert rows[3]["error"] == "" and rows[3]["fault_tolerant"] in ("true", "false")
+    assert code == (4 if any(r["certified"] == "false" for r in rows) else 2), err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import os
 import re
 import shutil
 import signal
@@ -166,6 +167,11 @@ def test_cli_view_writes_html(tmp_path: Path, planar_plan: ftp.Plan) -> None:
     commands = scene_commands(html.read_text())
     objects = {c["path"] for c in commands if c["type"] == "set_object"}
     assert any(p.startswith("/meshcat/ghost/visuals/") for p in objects)
+    # readable as every other output is (0644 under the usual umask), not 0600
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert html.stat().st_mode & 0o777 == 0o666 & ~mask
+    assert (tmp_path / "plan" / "task.json").stat().st_mode & 0o777 == 0o666 & ~mask
     assert main(["view", str(tmp_path / "plan"), "--html", str(html), "--fail", "7@4.0"]) == 2
     assert main(["view", str(tmp_path / "nothing"), "--html", str(html)]) == 2
 
