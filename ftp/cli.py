@@ -159,17 +159,19 @@ def _trusting(task: Any, args: argparse.Namespace) -> Any:
 
 
 def _info(args: argparse.Namespace) -> int:
+    from .planner.problem import check_redundancy
     from .task import load_task
 
     task = _trusting(load_task(args.task), args)
     robot = task.build_robot()
+    check_redundancy(task, robot)  # as ftp plan: r outside {1, 2} is refused, exit 2
     lines = [
         f"task        {task.name}  ({task.file})",
         f"robot       {robot.name}  [{task.robot.source}: {task.robot.location}]",
         f"tip frame   {robot.tip}",
         f"joints      n = {robot.n}: {', '.join(robot.joint_names)}",
-        f"task space  {robot.space.name}  (m = {robot.m})",
-        f"redundancy  r = {robot.r}",
+        f"task space  {robot.space.describe()}",
+        f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
         f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
         f"duration {task.duration:g} s, P = {task.steps} steps",
         f"obstacles   {len(task.obstacles)}"

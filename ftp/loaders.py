@@ -40,6 +40,7 @@ import pinocchio as pin
 
 from .exceptions import FrameNotFound, FtpError, RobotError, ShapeError, TaskFileError
 from .robot import Robot
+from .task_space import redundancy_hint
 from .xacro_safe import Budget, XacroRefused, restricted_xacro, xacro_lock
 
 __all__ = [
@@ -699,6 +700,6 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
             "task.space",
             f"space {robot.space.name!r} has dimension {robot.m} but the arm has "
             f"only {robot.n} joints: it needs at least {robot.m + 1} for "
-            "redundancy",
+            f"redundancy; {redundancy_hint(robot.n)}",
         )
     return robot

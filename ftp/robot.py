@@ -19,10 +19,10 @@ import numpy as np
 import pinocchio as pin
 
 from .collision import CollisionWorld
-from .exceptions import FrameNotFound, RobotError, ShapeError
+from .exceptions import FrameNotFound, FtpError, RobotError, ShapeError
 from .kinematics import SerialChain, check_batch
 from .obstacles import Obstacle
-from .task_space import TASK_SPACES, TaskSpace
+from .task_space import TaskSpace, make_task_space
 
 __all__ = ["Robot"]
 
@@ -34,8 +34,11 @@ class Robot:
         model: Pinocchio kinematic model (revolute joints only).
         collision_model: Its collision geometry (coal through Pinocchio).
         tip: Name of the tip frame.
-        space: Task space name, one of ``"xy"``, ``"xyz"``, ``"pose"``.
-        rotation_tool_world: Tool orientation for ``space = "pose"``.
+        space: The task space (:class:`~ftp.task_space.TaskSpace`), or its
+            name, one of :data:`~ftp.task_space.TASK_SPACES` (with its default
+            parameters).
+        rotation_tool_world: Tool orientation for ``space = "pose"`` given
+            by name (identity when ``None``).
         lower: Lower joint limits [rad]; the model's when ``None``.
         upper: Upper joint limits [rad]; the model's when ``None``.
         obstacles: Obstacles the links must not touch.
@@ -71,7 +74,7 @@ class Robot:
         model: pin.Model,
         collision_model: pin.GeometryModel,
         tip: str,
-        space: str = "xyz",
+        space: str | TaskSpace = "xyz",
         rotation_tool_world: np.ndarray | None = None,
         lower: Sequence[float] | None = None,
         upper: Sequence[float] | None = None,
@@ -82,8 +85,11 @@ class Robot:
         visual_model: pin.GeometryModel | None = None,
         reference_posture: Sequence[float] | None = None,
     ) -> None:
-        if space not in TASK_SPACES:
-            raise RobotError(f"unknown task space {space!r} (valid: xy, xyz, pose)")
+        if not isinstance(space, TaskSpace):
+            try:
+                space = make_task_space(space, rotation_tool_world)
+            except FtpError as exc:
+                raise RobotError(str(exc)) from None
         frames = [f.name for f in model.frames]
         if tip not in frames or not model.existFrame(tip):
             raise FrameNotFound(tip, frames[1:])
@@ -94,9 +100,7 @@ class Robot:
         self.tip = tip
         self.tip_frame_id = model.getFrameId(tip)
         self.chain = SerialChain(model, self.tip_frame_id)
-        if space == "pose" and rotation_tool_world is None:
-            rotation_tool_world = np.eye(3)
-        self.space = TaskSpace(space, rotation_tool_world)
+        self.space = space
         self.joint_names = [model.names[j] for j in range(1, model.njoints)]
         self.lower = np.array(model.lowerPositionLimit if lower is None else lower)
         self.upper = np.array(model.upperPositionLimit if upper is None else upper)
@@ -155,7 +159,8 @@ class Robot:
         jac = pin.getFrameJacobian(
             self.model, self.data, self.tip_frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return self.space.jacobian(jac[None])[0]
+        rotation = np.array(self.data.oMf[self.tip_frame_id].rotation)
+        return self.space.jacobian(jac[None], rotation[None])[0]
 
     # -- batches --------------------------------------------------------------
 

@@ -10,10 +10,12 @@ A task file is TOML. The keys below are a user-facing contract::
     # trusted = true          # full xacro, files anywhere (see loaders)
     # package_dirs = ["..."]  # package directories, relative to the task file
     [task]
-    space = "xy"        # "xy" | "xyz" | "pose"
+    space = "xy"        # "xy" | "xyz" | "axis" | "pose" (see ftp.task_space)
     duration = 10.0     # [s]
     steps = 200         # path discretisation P (optional)
     rpy_deg = [0, 0, 0] # tool orientation for space = "pose" (optional)
+    tool_axis = [0, 0, 1]   # for space = "axis": tool axis in the tip frame
+    direction = [0, 0, -1]  # and the world direction it must point to
     [path]
     kind = "polyline"   # "polyline" (points, closed) | "circle"
     points = [[...], ...]
@@ -41,7 +43,6 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .collision import MAX_OBSTACLES
 from .exceptions import InvalidSetting, TaskFileError
@@ -50,7 +51,7 @@ from .obstacles import OBSTACLE_KINDS, Obstacle
 from .path import CartesianPath, CirclePath, PolylinePath
 from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
-from .task_space import TASK_SPACES
+from .task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -103,8 +104,8 @@ class Task:
         name: Task name.
         file: The task file, or ``None``.
         robot: Robot source and tip frame.
-        space: Task space name.
-        rotation_tool_world: Tool orientation for ``"pose"`` tasks.
+        task_space: The task space and its parameters (``[task] space`` and
+            the space's own keys).
         path: The Cartesian path.
         steps: Number of path samples ``P``.
         obstacles: Obstacles.
@@ -120,17 +121,27 @@ class Task:
     name: str
     file: str | None
     robot: RobotSpec
-    space: str
+    task_space: TaskSpace
     path: CartesianPath
     steps: int
     obstacles: tuple[Obstacle, ...] = ()
-    rotation_tool_world: np.ndarray | None = None
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
     clearance: float = 0.0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     document: dict[str, Any] | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def space(self) -> str:
+        """Task space name, one of :data:`~ftp.task_space.TASK_SPACES`."""
+        return self.task_space.name
+
+    @property
+    def rotation_tool_world(self) -> np.ndarray | None:
+        """Tool orientation (3, 3) of a ``"pose"`` task, else ``None``."""
+        rotation = getattr(self.task_space, "rotation_tool_world", None)
+        return None if rotation is None else np.asarray(rotation)
 
     @property
     def duration(self) -> float:
@@ -150,8 +161,7 @@ class Task:
         return load_robot(
             self.robot,
             self.file,
-            space=self.space,
-            rotation_tool_world=self.rotation_tool_world,
+            space=self.task_space,
             lower=self.lower,
             upper=self.upper,
             obstacles=self.obstacles,
@@ -386,21 +396,21 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise TaskFileError(file, "robot", f"the robot file cannot be read: {reason}") from None
     t = top.subtable("task")
-    t.reject_unknown({"space", "duration", "steps", "rpy_deg", "clearance"})
-    space = t.string("space", choices=TASK_SPACES)
+    space_keys = {key for kind in TASK_SPACE_KINDS.values() for key in kind.keys}
+    t.reject_unknown({"space", "duration", "steps", "clearance", *space_keys})
+    space_kind = TASK_SPACE_KINDS[t.string("space", choices=TASK_SPACES)]
+    for key in sorted(space_keys - set(space_kind.keys)):
+        if t.has(key):
+            owners = [n for n, kind in TASK_SPACE_KINDS.items() if key in kind.keys]
+            where = " or ".join(f'space = "{n}"' for n in owners)
+            raise t.error(key, f"only applies to {where}, not to space = {space_kind.name!r}")
+    task_space = space_kind.from_table(t)
     duration = t.number("duration", positive=True)
     steps = t.integer("steps", 200, minimum=3)
     clearance = t.number("clearance", 0.0)
     if clearance < 0:
         raise t.error("clearance", "must not be negative")
-    rotation = None
-    if space == "pose":
-        rpy = t.array("rpy_deg", (3,), [0.0, 0.0, 0.0])
-        rotation = Rotation.from_euler("xyz", rpy, degrees=True).as_matrix()
-    elif t.has("rpy_deg"):
-        raise t.error("rpy_deg", 'only applies to space = "pose"')
-    dim = 2 if space == "xy" else 3
-    path = _parse_path(top.subtable("path"), dim, duration)
+    path = _parse_path(top.subtable("path"), task_space.position_dim, duration)
     raw_obstacles = top.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
         raise top.error("obstacles", "must be an array of tables ([[obstacles]])")
@@ -429,11 +439,10 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         name=name,
         file=file,
         robot=robot,
-        space=space,
+        task_space=task_space,
         path=path,
         steps=steps,
         obstacles=tuple(obstacles),
-        rotation_tool_world=rotation,
         lower=lower,
         upper=upper,
         clearance=clearance,

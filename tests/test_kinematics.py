@@ -162,7 +162,7 @@ def test_pose_jacobian_against_finite_differences(tmp_path, seed):
     it at phi = 0, which is where the planner evaluates it (on the preimage).
     """
     from ftp.preimage import KinematicMap
-    from ftp.task_space import TaskSpace
+    from ftp.task_space import Pose
 
     rng = np.random.default_rng(10 + seed)
     urdf = tmp_path / "random.urdf"
@@ -174,12 +174,12 @@ def test_pose_jacobian_against_finite_differences(tmp_path, seed):
         rotation = state.tip_rotation_world[0]
         target = state.tip_position_world[0] + rng.normal(scale=0.05, size=3)
         # on the preimage's orientation: the Jacobian is exact
-        kmap = KinematicMap(chain, TaskSpace("pose", rotation))
+        kmap = KinematicMap(chain, Pose(rotation))
         _, jac = kmap.error_and_jacobian(q[None], target)
         np.testing.assert_allclose(jac[0], pose_error_jacobian_numeric(kmap, q, target), atol=1e-7)
         # away from it: the closed form with Jlog3, and not the task Jacobian
         offset = pin.exp3(rng.normal(size=3) * 0.4)
-        kmap_off = KinematicMap(chain, TaskSpace("pose", offset @ rotation))
+        kmap_off = KinematicMap(chain, Pose(offset @ rotation))
         _, jac_off = kmap_off.error_and_jacobian(q[None], target)
         numeric = pose_error_jacobian_numeric(kmap_off, q, target)
         jr_inv = pin.Jlog3(offset @ rotation @ rotation.T)

@@ -15,7 +15,7 @@ import ftp
 URDF = ROOT / "robots" / "planar3r.urdf"
 
 ROBOT_SOURCES = ["urdf", "xacro", "model"]
-TASK_SPACES = ["xy", "xyz", "pose"]
+TASK_SPACES = ["xy", "xyz", "axis", "pose"]
 PATH_KINDS = ["polyline", "circle"]
 OBSTACLE_KINDS = ["sphere", "cylinder", "box", "halfspace"]
 TOP_KEYS = sorted(["name", "robot", "task", "path", "obstacles", "limits", "planner", "controller"])

@@ -11,16 +11,35 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..exceptions import FtpError
+from ..exceptions import FtpError, TaskFileError
 from ..path import CartesianPath
 from ..preimage import KinematicMap
 from ..resolution import DampedLeastSquares
 from ..robot import Robot
 from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
+from ..task_space import redundancy_hint
 from .budget import Budget, check_budget, estimate
 
-__all__ = ["Margins", "PlanningProblem"]
+__all__ = ["Margins", "PlanningProblem", "check_redundancy"]
+
+
+def check_redundancy(task: Task, robot: Robot) -> None:
+    """Refuse a task whose redundancy is not 1 or 2, naming the spaces that would do.
+
+    Raises:
+        TaskFileError: Field ``task.space``, with the task spaces that give
+            this arm r = 1 or 2.
+    """
+    if robot.r in (1, 2):
+        return
+    raise TaskFileError(
+        task.file or task.name,
+        "task.space",
+        f"the planner handles redundancy r = 1 or 2; this task has n = {robot.n}, "
+        f"m = {robot.m}, r = {robot.r} (space {robot.space.name}); "
+        f"{redundancy_hint(robot.n)}",
+    )
 
 
 @dataclass(frozen=True)
@@ -99,7 +118,8 @@ class PlanningProblem:
 
         Raises:
             FtpError: If the robot cannot be loaded, or the redundancy is not 1
-                or 2 (the degrees this planner handles).
+                or 2 (the degrees this planner handles; a
+                :class:`~ftp.exceptions.TaskFileError` naming ``task.space``).
             BudgetExceeded: If the estimated size is over the budget (before
                 the path is sampled).
         """
@@ -107,12 +127,7 @@ class PlanningProblem:
         settings = settings or task.settings
         task = replace(task, settings=settings)
         robot = task.build_robot() if robot is None else robot
-        if robot.r not in (1, 2):
-            raise FtpError(
-                f"{task.file or task.name}: the planner handles redundancy r = 1 or 2; "
-                f"this task has n = {robot.n}, m = {robot.m}, r = {robot.r} "
-                "(valid: tasks with n - m = 1 or 2)"
-            )
+        check_redundancy(task, robot)
         size = estimate(
             robot.n, robot.m, task.steps, task.duration, settings, task.controller
         )

@@ -100,9 +100,12 @@ class KinematicMap:
         self, q_batch: np.ndarray, target: np.ndarray, jacobian: bool = True
     ) -> ErrorJacobian:
         """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
-        state = self.chain.evaluate(q_batch, jacobian=jacobian, rotation=self.space.name == "pose")
-        err = self.space.error(state.tip_rotation_world, state.tip_position_world, target)
-        return ErrorJacobian(err, self.space.jacobian(state.jacobian_world))
+        space = self.space
+        state = self.chain.evaluate(q_batch, jacobian=jacobian, rotation=space.needs_rotation)
+        err = space.error(state.tip_rotation_world, state.tip_position_world, target)
+        if not jacobian:
+            return ErrorJacobian(err, np.zeros((len(err), space.dim, self.chain.n)))
+        return ErrorJacobian(err, space.jacobian(state.jacobian_world, state.tip_rotation_world))
 
 
 def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) -> np.ndarray:
