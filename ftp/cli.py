@@ -59,7 +59,10 @@ class _Parser(argparse.ArgumentParser):
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ftp", description="Fault-tolerant trajectory planning.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    info = sub.add_parser("info", help="describe a task: robot, n, m, r, path, obstacles")
+    info = sub.add_parser(
+        "info",
+        help="describe a task: robot, n, m, r, path, obstacles (exit 2 unless r = 1 or 2)",
+    )
     info.add_argument("task", type=Path)
     plan = sub.add_parser("plan", help="plan a fault-tolerant trajectory")
     plan.add_argument("task", type=Path)
