@@ -39,9 +39,8 @@ GOLDEN: dict[str, str] = {
     "panda_pose": "certified",
     "xarm7_pose": "certified",
     "ur5_axis": "certified",
-    # its failures reduce to panda_pose's systems (fault tolerant at 10 steps), yet
-    # the r = 2 planner finds no posture tolerant to an elbow failure (440 s); open
-    "panda_axis": "none",
+    # r = 2 with meshes: ~900 s, the slowest of the table
+    "panda_axis": "certified",
 }
 
 
