@@ -62,7 +62,10 @@ def _parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="ftp", description="Fault-tolerant trajectory planning.")
     parser.add_argument("--version", action="version", version=f"ftp {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    info = sub.add_parser("info", help="describe a task: robot, n, m, r, path, obstacles")
+    info = sub.add_parser(
+        "info",
+        help="describe a task: robot, n, m, r, path, obstacles (exit 2 unless r = 1 or 2)",
+    )
     info.add_argument("task", type=Path)
     plan = sub.add_parser("plan", help="plan a fault-tolerant trajectory")
     plan.add_argument("task", type=Path)
@@ -162,17 +165,19 @@ def _trusting(task: Any, args: argparse.Namespace) -> Any:
 
 
 def _info(args: argparse.Namespace) -> int:
+    from .planner.problem import check_redundancy
     from .task import load_task
 
     task = _trusting(load_task(args.task), args)
     robot = task.build_robot()
+    check_redundancy(task, robot)  # as ftp plan: r outside {1, 2} is refused, exit 2
     lines = [
         f"task        {task.name}  ({task.file})",
         f"robot       {robot.name}  [{task.robot.source}: {task.robot.location}]",
         f"tip frame   {robot.tip}",
         f"joints      n = {robot.n}: {', '.join(robot.joint_names)}",
-        f"task space  {robot.space.name}  (m = {robot.m})",
-        f"redundancy  r = {robot.r}",
+        f"task space  {robot.space.describe()}",
+        f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
         f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
         f"duration {task.duration:g} s, P = {task.steps} steps",
         f"obstacles   {len(task.obstacles)}"

@@ -56,6 +56,7 @@ from .self_collision import (
     srdf_disabled_links,
     srdf_pairs,
 )
+from .task_space import redundancy_hint
 from .xacro_safe import Budget, XacroRefused, restricted_xacro, xacro_lock
 
 __all__ = [
@@ -848,6 +849,6 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
             "task.space",
             f"space {robot.space.name!r} has dimension {robot.m} but the arm has "
             f"only {robot.n} joints: it needs at least {robot.m + 1} for "
-            "redundancy",
+            f"redundancy; {redundancy_hint(robot.n)}",
         )
     return robot

@@ -38,6 +38,8 @@ GOLDEN: dict[str, str] = {
     "rmms5_circle": "certified",
     "panda_pose": "certified",
     "xarm7_pose": "certified",
+    "ur5_axis": "certified",
+    # r = 2 with meshes: ~900 s, the slowest of the table
 }
 
 
