@@ -57,10 +57,10 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from importlib.metadata import version
 
     parser = _Parser(prog="ftp", description="Fault-tolerant trajectory planning.")
-    parser.add_argument("--version", action="version", version=f"ftp {__version__}")
+    parser.add_argument("--version", action="version", version=f"ftp {version('ftp')}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     info = sub.add_parser(
         "info",

@@ -90,7 +90,7 @@ def structural_losses(
     rng = np.random.default_rng(seed)
     q_batch = rng.uniform(lower, upper, size=(postures, robot.n))
     state = robot.chain.evaluate(q_batch, jacobian=True)
-    jac = robot.space.jacobian(state.jacobian_world)
+    jac = robot.space.jacobian(state.jacobian_world, state.tip_rotation_world)
     m = jac.shape[1]
     out = []
     for j, name in enumerate(robot.joint_names):

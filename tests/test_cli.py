@@ -301,3 +301,10 @@ def test_verify_reads_the_robot_from_the_directory_unless_trusted(tmp_path: Path
     urdf.write_text(urdf.read_text().replace('radius="0.01"', 'radius="0.02"'))
     assert main(["verify", str(tmp_path / "plan"), "-q", "--trust-robot-files"]) == 2
     assert "changed since it was planned" in capsys.readouterr().err
+
+
+def test_version_is_the_package_version(capsys: pytest.CaptureFixture[str]) -> None:
+    import ftp
+
+    assert run(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"ftp {ftp.__version__}"
