@@ -129,6 +129,7 @@ def _run_one(
     budget: Budget | None,
 ) -> BatchRow:
     from .certification import certification_instants, certify
+    from .diagnosis import structural_losses, structural_message
     from .io import dir_lock
     from .planner import PlanningProblem
     from .results import save_plan, save_verification
@@ -141,7 +142,13 @@ def _run_one(
             task = replace(task, steps=min(task.steps, steps))
         settings = task.settings.updated(spacing_deg=task.settings.spacing_deg * spacing_scale)
         clock = time.perf_counter()
-        result = certify(PlanningProblem.from_task(task, settings, budget=budget))
+        problem = PlanningProblem.from_task(task, settings, budget=budget)
+        losses = structural_losses(problem.robot)  # as ftp plan: a proof, no sweep needed
+        if losses:
+            reason = "no fault-tolerant trajectory exists: " + structural_message(losses)
+            plan_s = time.perf_counter() - clock
+            return BatchRow(task.name, str(path), False, plan_s=plan_s, error=_line(reason))
+        result = certify(problem)
         plan_s = time.perf_counter() - clock
         with dir_lock(out / path.stem):  # the plan and its verification as one writer
             save_plan(result, out / path.stem, figures=figures)

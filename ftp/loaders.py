@@ -839,8 +839,10 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
     except FrameNotFound as exc:
         raise TaskFileError(file, "robot.tip", f"unknown frame {exc.frame!r}", exc.frames) from None
     except ShapeError as exc:
-        field_name = exc.name if exc.name.startswith("limits.") else f"robot.{spec.source}"
-        raise TaskFileError(file, field_name, str(exc)) from None
+        if exc.name.startswith("limits."):  # the field is named once, in brackets
+            reason = f"must have shape {exc.expected} (one per joint), got {exc.got}"
+            raise TaskFileError(file, exc.name, reason) from None
+        raise TaskFileError(file, f"robot.{spec.source}", str(exc)) from None
     except FtpError as exc:
         raise TaskFileError(file, f"robot.{spec.source}", str(exc)) from None
     if robot.m >= robot.n:

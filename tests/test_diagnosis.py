@@ -102,7 +102,9 @@ def test_locking_the_iiwa_elbow_is_structurally_intolerable(iiwa_task: Path) -> 
     task = ftp.load_task(iiwa_task)
     from dataclasses import replace
 
-    position = replace(task, space="xyz", rotation_tool_world=None).build_robot()
+    from ftp.task_space import Position
+
+    position = replace(task, task_space=Position()).build_robot()
     assert structural_losses(position) == []
 
 
@@ -234,3 +236,15 @@ def test_limits_that_block_are_named_with_the_joint(tmp_path: Path) -> None:
     assert max(c.limits_by_joint, key=c.limits_by_joint.get) == "joint1"
     # the counts are those of the sweep: a sample in F_j has none of the causes
     assert all(c.tolerant <= c.samples - c.limits for c in plan.blocking.causes)
+
+
+def test_batch_reports_it_as_none_without_a_sweep(iiwa_task: Path, tmp_path: Path) -> None:
+    import csv
+
+    clock = time.perf_counter()
+    code, _, err = run_captured(["batch", iiwa_task, "--out", tmp_path / "out", "-q"])
+    assert code == 3, err
+    (row,) = list(csv.DictReader(open(tmp_path / "out" / "batch.csv")))
+    assert row["fault_tolerant"] == "false"
+    assert "locking a4 leaves this arm unable to move in 1 task direction" in row["error"]
+    assert time.perf_counter() - clock < 20

@@ -336,3 +336,16 @@ def test_an_invalid_urdf_is_reported_at_its_own_line(tmp_path: Path) -> None:
     message = str(info.value)
     assert "does not specify limits" in message and "(the joint 'j' at line 4)" in message
     assert ".cpp" not in message  # urdfdom's own source lines are not the user's
+
+
+def test_limits_of_the_wrong_length_name_the_field_once(tmp_path: Path) -> None:
+    text = SHIPPED.read_text().replace('"../robots/', f'"{ROOT}/robots/')
+    lower = [line for line in text.splitlines() if line.startswith("lower")][0]
+    upper = [line for line in text.splitlines() if line.startswith("upper")][0]
+    text = text.replace(lower, "lower = [-90, -90]").replace(upper, "upper = [90, 90]")
+    task = write_task(tmp_path, "limits.toml", text)
+    with pytest.raises(ftp.TaskFileError) as info:
+        ftp.PlanningProblem.from_task(ftp.load_task(task))
+    message = str(info.value)
+    assert "[limits.lower] must have shape (3,) (one per joint), got (2,)" in message
+    assert message.count("limits.lower") == 1
