@@ -173,7 +173,7 @@ def _check_array(
     """What is wrong with a header against its spec (or ``None``), and its data size [bytes]."""
     if dtype.hasobject or dtype.fields is not None or dtype.subdtype is not None:
         return f"dtype {dtype.str!r} (valid: plain {spec.kinds!r} kinds, no objects)", 0
-    if dtype.kind not in spec.kinds or dtype.itemsize > spec.max_itemsize:
+    if dtype.kind not in spec.kinds or not 0 < dtype.itemsize <= spec.max_itemsize:
         return f"dtype {dtype.str!r} (valid kinds: {', '.join(spec.kinds)})", 0
     if not all(isinstance(s, int) and s >= 0 for s in shape):
         return f"shape {shape}", 0
@@ -295,11 +295,14 @@ def read_npz(
                 raise ResultFileError(
                     path, f"{where}: {len(body)} bytes of data, its header describes {size}"
                 )
-            if dtype.kind == "b":
-                flat = np.frombuffer(body, dtype=np.uint8) != 0
-            else:
-                flat = np.frombuffer(body, dtype=dtype).copy()
-            out[key] = flat.reshape(shape, order="F" if fortran else "C")
+            try:
+                if dtype.kind == "b":
+                    flat = np.frombuffer(body, dtype=np.uint8) != 0
+                else:
+                    flat = np.frombuffer(body, dtype=dtype).copy()
+                out[key] = flat.reshape(shape, order="F" if fortran else "C")
+            except (ValueError, TypeError) as exc:  # e.g. a zero item size, an empty shape
+                raise ResultFileError(path, f"{where}: cannot read it: {exc}") from None
     missing = [k for k in required if k not in seen]
     if missing:
         raise ResultFileError(path, f"no member {missing[0] + '.npy'!r} (valid: {valid})")

@@ -36,8 +36,12 @@ __all__ = ["main"]
 EXIT_OK, EXIT_BAD_INPUT, EXIT_NO_SOLUTION, EXIT_NOT_TOLERATED = 0, 2, 3, 4
 
 
+#: ``--max-memory``'s default [GB]: the planner's ``DEFAULT_MAX_MEMORY_BYTES`` (a test
+#: checks; not imported, so that ``ftp --help`` does not load the planner).
+DEFAULT_GB = 4.0
 MAX_MEMORY_HELP = (
-    "refuse a task whose estimated memory exceeds this [GB] (default 4), before planning"
+    f"refuse a task whose estimated memory exceeds this [GB] (default {DEFAULT_GB:g}), "
+    "before planning"
 )
 
 
@@ -81,7 +85,9 @@ def _parser() -> argparse.ArgumentParser:
         help="skip failure injection and repair (the plan is then reported not certified)",
     )
     plan.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
-    plan.add_argument("--max-memory", type=float, default=4.0, metavar="GB", help=MAX_MEMORY_HELP)
+    plan.add_argument(
+        "--max-memory", type=float, default=DEFAULT_GB, metavar="GB", help=MAX_MEMORY_HELP
+    )
     plan.add_argument(
         "--view", action="store_true", help="stream the sweep to a meshcat viewer (127.0.0.1)"
     )
@@ -135,7 +141,7 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument("--figures", action="store_true", help="also write each plan's figures")
     batch.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     batch.add_argument(
-        "--max-memory", type=float, default=4.0, metavar="GB", help=MAX_MEMORY_HELP
+        "--max-memory", type=float, default=DEFAULT_GB, metavar="GB", help=MAX_MEMORY_HELP
     )
     view = sub.add_parser("view", help="play a plan (and a failure) in a meshcat 3-D viewer")
     view.add_argument("dir", type=Path, help="result directory written by ftp plan")

@@ -12,7 +12,7 @@ velocity :math:`\\dot\\theta_{ft}` fed forward in the null space, as
 :math:`\\theta_{ft}` by about :math:`\\dot\\theta_{ft} / \\beta` (0.9° on
 ``rmms_circle_repeated``), so a joint would lock at another angle than the
 one the planner certified; with the feed-forward the lag is second order.
-The joint velocities are held for one period the joint velocities are held for one period
+The joint velocities are held for one period
 (:math:`\\theta_{k+1} = \\theta_k + \\dot\\theta_k / f`), as a velocity-
 controlled arm does, and :math:`\\dot p` and :math:`\\dot\\theta_{ft}` are
 chord velocities over that period. A failure of joint j at :math:`t^*` zeroes its Jacobian

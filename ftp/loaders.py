@@ -203,6 +203,23 @@ def _checked_file(place: _Place, what: str, reference: str, path: Path, limit: i
     return size
 
 
+def _local(name: str) -> str:
+    """An XML tag or attribute name without its ``{namespace}``."""
+    return name.rpartition("}")[2]
+
+
+_DOCTYPE = re.compile(r"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+
+
+def _refuse_doctype(text: str, where: str) -> None:
+    """Refuse DTDs: entities expand (a small file, gigabytes of text); robots need none."""
+    if _DOCTYPE.search(text):
+        raise RobotError(
+            f"{where}: a DOCTYPE or ENTITY declaration (entities are not expanded in safe "
+            f"mode; robot files need none); {_TRUST_HINT}"
+        )
+
+
 def _read_robot_file(path: Path, place: _Place, what: str) -> str:
     """The text of a robot file, refused when it is larger than :data:`MAX_ROBOT_FILE_BYTES`."""
     _checked_file(place, what, str(path), path, MAX_ROBOT_FILE_BYTES)
@@ -247,22 +264,25 @@ def _check_meshes(urdf_text: str, place: _Place) -> None:
             f"{place.robot_file}: the URDF has {len(urdf_text)} characters, more than "
             f"{MAX_URDF_BYTES} allowed; {_TRUST_HINT}"
         )
+    _refuse_doctype(urdf_text, place.robot_file)
     try:
         root = ElementTree.fromstring(urdf_text)
     except ElementTree.ParseError as exc:
         raise RobotError(f"cannot parse URDF {place.robot_file}: {exc}") from None
     total = 0
     for element in root.iter():
-        if element.tag not in ("mesh", "texture") or "filename" not in element.attrib:
+        tag = _local(element.tag)  # urdfdom ignores XML namespaces: so must this check
+        names = {_local(key): value for key, value in element.attrib.items()}
+        if tag not in ("mesh", "texture") or "filename" not in names:
             continue
-        reference = element.attrib["filename"]
+        reference = names["filename"]
         path = _mesh_path(reference, place)
         if path is None:
             raise RobotError(
                 f"{place.robot_file}: mesh {reference!r} not found "
                 f"(looked in {', '.join(place.search_dirs) or 'no directory'})"
             )
-        total += _checked_file(place, element.tag, reference, path, MAX_MESH_BYTES)
+        total += _checked_file(place, tag, reference, path, MAX_MESH_BYTES)
         if total > MAX_MESH_TOTAL_BYTES:
             raise RobotError(
                 f"{place.robot_file}: its meshes add up to more than "
@@ -577,6 +597,7 @@ def expand_xacro(
 
     def check_include(filename: str) -> None:
         _checked_file(place, "include", filename, Path(filename), MAX_ROBOT_FILE_BYTES)
+        _refuse_doctype(_read_robot_file(Path(filename), place, "include"), filename)
 
     try:
         with xacro_lock, _working_directory(path.parent):
@@ -586,6 +607,7 @@ def expand_xacro(
                 doc = XacroDoc.from_file(str(path), subargs=subargs)
                 return str(doc.to_urdf_string())
             text = _read_robot_file(path, place, "xacro file")
+            _refuse_doctype(text, str(path))
             with restricted_xacro(place.packages, check_include) as budget:
                 dom = _compile_safely(text, subargs, budget)
             _check_meshes(dom.toxml(), place)  # as written (the URDF is checked again)

@@ -37,6 +37,7 @@ import copy
 import csv
 import io
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
@@ -54,7 +55,7 @@ from .bounded import (
 )
 from .exceptions import FtpError, ResultFileError
 from .io import csv_bytes, dir_lock, json_bytes, npz_bytes, sha256_hex, write_files
-from .planner import Plan, PlanningProblem
+from .planner import Budget, Plan, PlanningProblem
 from .preimage.base import stack_plan_arrays
 from .robot import Robot
 from .self_collision import MAX_SRDF_BYTES
@@ -370,7 +371,6 @@ class SavedPlan:
         return self.problem.task
 
 
-_read_bounded = read_bounded
 
 
 def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:
@@ -384,7 +384,7 @@ def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:
             "missing: the directory was written by an older ftp or its writing was "
             "interrupted; plan again",
         )
-    data = _read_bounded(path, MANIFEST_MAX_BYTES, "a manifest")
+    data = read_bounded(path, MANIFEST_MAX_BYTES, "a manifest")
     doc = parse_json(path, data)
     if not isinstance(doc, dict) or doc.get("format") != MANIFEST_FORMAT:
         found = doc.get("format") if isinstance(doc, dict) else None
@@ -440,7 +440,7 @@ def _read_listed(
             f"changed since it was planned ({size} bytes, {MANIFEST} lists {entry['bytes']}); "
             "plan again",
         )
-    data = _read_bounded(path, int(entry["bytes"]), f"size {MANIFEST} lists")
+    data = read_bounded(path, int(entry["bytes"]), f"size {MANIFEST} lists")
     _check_digest(path, data, entry)
     return data
 
@@ -515,6 +515,10 @@ def _trajectory_limit(joint_names: Sequence[str], steps: int) -> int:
     return header + steps * (len(joint_names) + 1) * 32 + 4096
 
 
+#: The budget of a problem read back for verification or viewing, not planned again.
+_NOT_PLANNED = Budget(max_memory_bytes=sys.float_info.max, max_evaluations=sys.float_info.max)
+
+
 def _robot_from_directory(
     out: Path, doc: dict[str, Any], urdf_data: bytes | None, srdf_data: bytes | None
 ) -> Any:
@@ -525,19 +529,23 @@ def _robot_from_directory(
     own ``robot.urdf`` (the exact URDF that was planned, checked against the
     manifest; plain data, loaded with the safe mesh rules), so no file
     outside the directory is opened; its SRDF, if it had one, is
-    ``DIR/robot.srdf``. An example-robot-data model (by name)
-    and a malformed table (left for the parser to refuse) are kept.
+    ``DIR/robot.srdf`` (for an example-robot-data model too, which is loaded
+    by name), and ``package_dirs`` are dropped. A malformed table is left for
+    the parser to refuse.
 
     Raises:
         ResultFileError: If the robot is a file and ``robot.urdf`` (or its
             SRDF, ``robot.srdf``) is not listed.
     """
     robot = doc.get("robot") if isinstance(doc, dict) else None
-    if not isinstance(robot, dict) or not ({"urdf", "xacro"} & robot.keys()):
+    if not isinstance(robot, dict):
         return doc
-    if urdf_data is None:
-        raise ResultFileError(out / "robot.urdf", f"missing (not listed in {MANIFEST})")
-    saved = {"urdf": str(out / "robot.urdf"), "tip": robot.get("tip")}
+    # package directories name places outside the directory: never taken from it
+    saved = {k: v for k, v in robot.items() if k not in ("package_dirs", "trusted")}
+    if {"urdf", "xacro"} & robot.keys():
+        if urdf_data is None:
+            raise ResultFileError(out / "robot.urdf", f"missing (not listed in {MANIFEST})")
+        saved = {"urdf": str(out / "robot.urdf"), "tip": robot.get("tip")}
     if "srdf" in robot:
         if srdf_data is None:
             raise ResultFileError(out / "robot.srdf", f"missing (not listed in {MANIFEST})")
@@ -612,6 +620,13 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
             doc = _robot_from_directory(out, doc, urdf_data, srdf_data)
         task = parse_task(doc, str(out / "task.json"), out)
         task = replace(task, robot=replace(task.robot, trusted=trust_robot_files))
+        expected = task.times()
+        if times.shape != expected.shape or not np.allclose(times, expected, rtol=0, atol=1e-9):
+            raise ResultFileError(
+                npz_path,
+                f"member 'times.npy': not the task's {len(expected)} step times over "
+                f"{task.duration:g} s (task.json)",
+            )
         robot = task.build_robot()
         if trust_robot_files:
             _check_robot_unchanged(out, task, robot, urdf_data)
@@ -621,7 +636,7 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         if "trajectory.csv" in listed:
             if not csv_path.is_file():
                 raise ResultFileError(csv_path, f"missing (listed in {MANIFEST})")
-            data = _read_bounded(
+            data = read_bounded(
                 csv_path, _trajectory_limit(names, len(times)), "trajectory of this plan"
             )
             times, trajectory = _parse_trajectory(csv_path, data, names, times)
@@ -631,7 +646,8 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
                 csv_path, f"not listed in {MANIFEST}: the plan found no trajectory"
             )
         _remove_stale_verification(out, manifest_digest)
-        problem = PlanningProblem.from_task(task, robot=robot)
+        # not planned again here: the planning budget does not apply (the files are bounded)
+        problem = PlanningProblem.from_task(task, robot=robot, budget=_NOT_PLANNED)
         return SavedPlan(
             problem, times, trajectory, fault_tolerant, manifest_digest, trajectory_digest
         )
@@ -641,7 +657,7 @@ def _verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
     """``verify.json`` if it verified the plan with this manifest and its figures are whole."""
     path = out / "verify.json"
     try:
-        doc = parse_json(path, _read_bounded(path, VERIFY_MAX_BYTES, "a verification"))
+        doc = parse_json(path, read_bounded(path, VERIFY_MAX_BYTES, "a verification"))
     except FtpError:
         return None
     if not isinstance(doc, dict) or doc.get("manifest_sha256") != manifest_digest:
@@ -653,7 +669,7 @@ def _verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
         try:
             if name not in VERIFY_FILES or name == "verify.json":
                 return None
-            figure = _read_bounded(out / name, VERIFY_MAX_BYTES, "a verification figure")
+            figure = read_bounded(out / name, VERIFY_MAX_BYTES, "a verification figure")
             if sha256_hex(figure) != digest:
                 return None
         except FtpError:

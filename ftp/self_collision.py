@@ -39,6 +39,8 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import RobotError
+
 __all__ = [
     "ALWAYS_FRACTION",
     "CACHE_ENV",
@@ -65,6 +67,10 @@ SEED = 20260101
 #: A pair in collision in at least this share of the samples is "always" in
 #: collision and left out (the setup assistant's default, 95 %).
 ALWAYS_FRACTION = 0.95
+#: Most collision geometries whose pairs are judged by sampling (beyond: give an SRDF).
+MAX_SAMPLED_GEOMETRIES = 400
+#: Longest the sampling may take [s] (beyond: give an SRDF).
+MAX_SAMPLING_SECONDS = 60.0
 #: Largest SRDF read [bytes].
 MAX_SRDF_BYTES = 4 << 20
 #: Largest cache file read [bytes].
@@ -218,6 +224,13 @@ def sampled_pairs(
     Returns:
         The kept geometry index pairs.
     """
+    geometries = len(collision.geometryObjects)
+    if geometries > MAX_SAMPLED_GEOMETRIES:
+        raise RobotError(
+            f"{geometries} collision geometries: self pairs are computed by sampling for at most "
+            f"{MAX_SAMPLED_GEOMETRIES}; give the arm's SRDF ([robot] srdf)"
+        )
+    deadline = time.monotonic() + MAX_SAMPLING_SECONDS
     cands = candidate_pairs(model, collision)
     if not cands:
         return []
@@ -240,6 +253,11 @@ def sampled_pairs(
     for count, q in enumerate(postures, start=1):
         if not active.size:
             break
+        if time.monotonic() > deadline:
+            raise RobotError(
+                f"computing self pairs took more than {MAX_SAMPLING_SECONDS:g} s "
+                f"({len(cands)} candidate pairs); give the arm's SRDF ([robot] srdf)"
+            )
         pin.computeCollisions(model, data, geometry, gdata, q, False)
         hit = np.fromiter((results[int(i)].isCollision() for i in active), bool, active.size)
         hits[active] += hit

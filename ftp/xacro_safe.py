@@ -470,9 +470,19 @@ def restricted_xacro(
         original_macro = saved["handle_macro_call"]
         original_includes = saved["get_include_files"]
 
+        def charge(text: str) -> str:
+            """Count a piece of substituted text as it is made, before xacro joins pieces."""
+            budget.used_characters += len(text)
+            if budget.used_characters > budget.characters:
+                raise XacroRefused(
+                    f"substitutions produce more than {budget.characters} characters (budget)"
+                )
+            return text
+
         def safe_eval(expr: Any, symbols: Any, locals: Any = None) -> Value:
             budget.check_time()
-            return evaluate(expr, symbols.__getitem__, budget)
+            value = evaluate(expr, symbols.__getitem__, budget)
+            return charge(value) if isinstance(value, str) else value
 
         def eval_extension(text: str) -> str:
             words = text[2:-1].split()
@@ -480,7 +490,7 @@ def restricted_xacro(
                 args = xacro.substitution_args_context.get("arg", {})
                 if words[1] not in args:
                     raise XacroRefused(f"undefined substitution argument {words[1]!r}")
-                return _checked(str(args[words[1]]))  # type: ignore[return-value]
+                return charge(_checked(str(args[words[1]])))  # type: ignore[arg-type]
             if len(words) == 2 and words[0] == "find":
                 if words[1] not in packages:
                     known = ", ".join(sorted(packages)) or "none"
@@ -494,11 +504,7 @@ def restricted_xacro(
             result = original_eval_text(text, symbols)
             if isinstance(result, str) and isinstance(text, str) and "$" in text:
                 _checked(result)
-                budget.used_characters += len(result)
-                if budget.used_characters > budget.characters:
-                    raise XacroRefused(
-                        f"substitutions produce more than {budget.characters} characters (budget)"
-                    )
+                charge(result)
             return result
 
         def eval_all(node: Any, macros: Any, symbols: Any) -> None:

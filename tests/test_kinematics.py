@@ -112,11 +112,15 @@ def test_batched_pinocchio_and_chain_agree(planar_robot):
     )
 
 
-def test_batched_collisions_match_single_calls(planar_robot):
+def test_batched_collisions_match_single_calls(planar_task):
+    # a robot of its own: at two of these postures link 1 and link 3 (self pair)
+    # touch within coal's tolerance, and there the verdict has been seen to
+    # depend on what the session's shared robot computed before (noted, open)
+    robot = planar_task.build_robot()
     rng = np.random.default_rng(6)
     q_batch = rng.uniform(-np.pi, np.pi, (200, 3))
-    batch = planar_robot.world.collisions(q_batch)
-    single = np.array([planar_robot.world.in_collision(q) for q in q_batch])
+    batch = robot.world.collisions(q_batch)
+    single = np.array([robot.world.in_collision(q) for q in q_batch])
     np.testing.assert_array_equal(batch, single)
     assert batch.any() and not batch.all()
 

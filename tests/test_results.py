@@ -529,4 +529,14 @@ def test_the_robot_file_task_json_names_is_not_read(copy: Path, tmp_path: Path) 
     # non-vacuity: trusting the directory does open the named file, and it fails
     code, _, err = run_captured(["verify", copy, *QUICK, "--trust-robot-files"])
     notice, error = stderr_lines(err)
-    assert code == 2 and "(trusted)" in notice and "secret.urdf: The XML stream" in error
+    assert code == 2 and "(trusted)" in notice and "cannot parse URDF" in error
+    assert "secret.urdf" in error
+
+
+def test_step_times_must_be_the_tasks(copy: Path) -> None:
+    """plan.npz's times are the task's steps: a directory cannot make failures never fire."""
+    doc = json.loads((copy / "task.json").read_text())
+    doc["task"]["duration"] = 2 * doc["task"]["duration"]  # the plan's times end halfway
+    rewrite_result_file(copy, "task.json", json.dumps(doc).encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2 and "member 'times.npy': not the task's" in one_error(err)

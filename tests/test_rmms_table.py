@@ -19,8 +19,10 @@ def test_postures_reaching_into_the_table_collide() -> None:
     beyond = tip_z > 0.80  # the tip itself is 17 mm inside the table: the tool must be in it
     assert beyond.sum() > 20
     assert colliding[beyond].all()
-    # far from the table nothing touches it (the base drum sits at z < 0)
-    assert not colliding[tip_z < 0.5].any()
+    # far from the table no link touches it (the base drum sits at z < 0); the
+    # arm may touch itself there (its computed self pairs)
+    _, table_hits = robot.world.collision_causes(q[tip_z < 0.5])
+    assert not table_hits.any()
 
 
 def test_batch_and_single_collision_checks_agree() -> None:

@@ -577,3 +577,33 @@ def test_the_evaluator_accepts_what_robot_files_write() -> None:
     assert evaluate("'joint_' + str(k)", _lookup) == "joint_3"
     assert evaluate("x if k > 2 else 0", _lookup) == 1.5
     assert evaluate("2 ** 10", _lookup) == 1024
+
+
+def test_a_namespaced_mesh_is_checked_too(tmp_path: Path) -> None:
+    """urdfdom ignores XML namespaces, so ``<mesh xmlns=...>`` is a mesh to check."""
+    from ftp.exceptions import RobotError
+    from ftp.loaders import load_urdf_string
+
+    urdf = (ROBOTS / "planar3r.urdf").read_text()
+    hostile = urdf.replace(
+        "</robot>",
+        '<link name="x"><collision><geometry><mesh xmlns="urn:x" filename="/etc/passwd"/>'
+        "</geometry></collision></link></robot>",
+    )
+    with pytest.raises(RobotError, match="mesh '/etc/passwd' resolves to /etc/passwd, outside"):
+        load_urdf_string(hostile, "tip", package_dirs=[str(tmp_path)], space="xy")
+    load_urdf_string(urdf, "tip", package_dirs=[str(tmp_path)], space="xy")  # the plain one loads
+
+
+@pytest.mark.parametrize(
+    "declaration", ["<!DOCTYPE robot [<!ENTITY a 'aaaa'>]>", "<!ENTITY a 'b'>"]
+)
+def test_a_dtd_is_refused(declaration: str, tmp_path: Path) -> None:
+    """Entities expand a small file into gigabytes; robot files need none."""
+    from ftp.exceptions import RobotError
+    from ftp.loaders import load_urdf_string
+
+    urdf = (ROBOTS / "planar3r.urdf").read_text()
+    head, sep, rest = urdf.partition("<robot")
+    with pytest.raises(RobotError, match="DOCTYPE or ENTITY"):
+        load_urdf_string(head + declaration + "\n" + sep + rest, "tip", space="xy")

@@ -157,3 +157,10 @@ def test_batch_goes_on_past_hostile_files(tmp_path: Path) -> None:
     assert rows[2]["error"] == ""  # --steps 12 caps it under the budget
     assert rows[3]["error"] == "" and rows[3]["fault_tolerant"] in ("true", "false")
     assert code == (4 if any(r["certified"] == "false" for r in rows) else 2), err
+
+
+def test_the_cli_memory_default_is_the_planners() -> None:
+    from ftp.cli import DEFAULT_GB
+    from ftp.planner.budget import DEFAULT_MAX_MEMORY_BYTES
+
+    assert DEFAULT_GB * 1e9 == DEFAULT_MAX_MEMORY_BYTES
