@@ -540,6 +540,7 @@ def _robot_from_directory(
     robot = doc.get("robot") if isinstance(doc, dict) else None
     if not isinstance(robot, dict):
         return doc
+    out = out.resolve()  # task.json's paths resolve against DIR itself: name them absolutely
     # package directories name places outside the directory: never taken from it
     saved = {k: v for k, v in robot.items() if k not in ("package_dirs", "trusted")}
     if {"urdf", "xacro"} & robot.keys():

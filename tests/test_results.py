@@ -540,3 +540,12 @@ def test_step_times_must_be_the_tasks(copy: Path) -> None:
     rewrite_result_file(copy, "task.json", json.dumps(doc).encode())
     code, _, err = run_captured(["verify", copy, *QUICK])
     assert code == 2 and "member 'times.npy': not the task's" in one_error(err)
+
+
+def test_a_relative_result_directory_verifies(
+    copy: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``make demo``'s form, ``ftp verify out/NAME``: the saved robot is found from there."""
+    monkeypatch.chdir(copy.parent)
+    code, _, err = run_captured(["verify", copy.name, *QUICK])
+    assert code == 0, err
