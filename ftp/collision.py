@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import FtpError
+from .kernels import PARALLEL_ROWS, thread_count
 from .kinematics import check_batch
 from .obstacles import Obstacle
 
@@ -172,17 +173,21 @@ class CollisionWorld:
 
         A posture collides when any self pair touches (margin 0) or any
         robot-obstacle pair comes closer than the ``clearance``. Uses
-        ``pin.computeCollisionsInParallel`` with a ``GeometryPool``.
+        ``pin.computeCollisionsInParallel`` with a ``GeometryPool``, on
+        :func:`~ftp.kernels.thread_count` threads for large batches.
         """
         q_batch = check_batch("Q", q_batch, self.n)
         if not self.collision_model.collisionPairs or len(q_batch) == 0:
             return np.zeros(len(q_batch), dtype=bool)
-        if self._pool is None:
-            self._pool = pin.GeometryPool(self.model, self.collision_model, 1)
+        threads = min(thread_count(), max(1, len(q_batch) // PARALLEL_ROWS))
+        if self._pool is None or self._pool.size() < threads:
+            self._pool = pin.GeometryPool(self.model, self.collision_model, threads)
             for gdata in self._pool.getGeometryDatas():
                 self._set_margins(gdata)
         q_cols = np.asfortranarray(q_batch.T)
-        return np.asarray(pin.computeCollisionsInParallel(1, self._pool, q_cols, True), dtype=bool)
+        return np.asarray(
+            pin.computeCollisionsInParallel(threads, self._pool, q_cols, True), dtype=bool
+        )
 
     def collision_causes(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What each posture of a batch touches: itself, and which obstacles.

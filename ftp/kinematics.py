@@ -3,7 +3,8 @@
 Pinocchio evaluates one posture per call. The planner evaluates thousands of
 postures per path step, so its hot loops use this evaluator instead: it is built
 from the joint placements, joint axes and tip-frame placement of the Pinocchio
-model and evaluates a whole batch ``Q`` of shape ``(N, n)`` with numpy. Pinocchio
+model and evaluates a whole batch ``Q`` of shape ``(N, n)`` in a compiled loop
+(:func:`ftp.kernels.chain_kernel`, large batches over threads). Pinocchio
 stays the reference: ``tests/test_kinematics.py`` checks both against each other
 to 1e-12.
 
@@ -23,13 +24,15 @@ columns are :math:`J^{lin}_i = z_i \\times (o_{tip} - o_i)`,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from . import kernels
 from .exceptions import RobotError, ShapeError
 
-__all__ = ["SerialChain", "ChainState", "check_batch"]
+__all__ = ["SerialChain", "ChainState", "ChainArrays", "check_batch"]
 
 _AXES = {
     "JointModelRX": np.array([1.0, 0.0, 0.0]),
@@ -66,6 +69,22 @@ class ChainState:
     tip_rotation_world: np.ndarray
     tip_position_world: np.ndarray
     jacobian_world: np.ndarray
+
+
+class ChainArrays(NamedTuple):
+    """A chain as the compiled kernels read it (every joint re-based to turn about z).
+
+    Attributes:
+        rot0: Joint placement rotations (n, 3, 3).
+        trans0: Joint placement translations (n, 3) [m].
+        tip_rot: Tip placement rotation in the last joint's frame (3, 3).
+        tip_trans: Tip placement translation (3,) [m].
+    """
+
+    rot0: np.ndarray
+    trans0: np.ndarray
+    tip_rot: np.ndarray
+    tip_trans: np.ndarray
 
 
 class SerialChain:
@@ -127,6 +146,11 @@ class SerialChain:
         self._tip_rot = carry @ np.array(frame.placement.rotation)
         self._tip_trans = carry @ np.array(frame.placement.translation)
 
+    @property
+    def kernel_arrays(self) -> ChainArrays:
+        """The re-based joint placements and tip placement the kernels read."""
+        return ChainArrays(self._rot0, self._trans0, self._tip_rot, self._tip_trans)
+
     def evaluate(
         self, q_batch: np.ndarray, jacobian: bool = True, rotation: bool = True
     ) -> ChainState:
@@ -141,66 +165,30 @@ class SerialChain:
         Returns:
             The batched :class:`ChainState`.
         """
-        q_batch = np.atleast_2d(q_batch)
+        q_batch = np.ascontiguousarray(np.atleast_2d(q_batch), dtype=np.float64)
         batch = q_batch.shape[0]
-        # The rotation is kept as its three columns, each stored (3, N) so that
-        # every operation runs over contiguous rows; products with the constant
-        # placements skip zero coefficients (placements are often axis-aligned).
-        cols: list[np.ndarray | None] = [None, None, None]  # None: unit column
-        pos = np.zeros((3, batch))
-        origins = np.empty((self.n, 3, batch))
-        z_axes = np.empty((self.n, 3, batch))
-        sin, cos = np.sin(q_batch.T), np.cos(q_batch.T)
-        for i in range(self.n):
-            pos = pos + _combine(cols, self._trans0[i], batch)
-            cols = [_combine(cols, self._rot0[i][:, k], batch) for k in range(3)]
-            origins[i] = pos
-            z_axes[i] = cols[2]
-            c, s = cos[i], sin[i]
-            x, y = cols[0], cols[1]
-            assert x is not None and y is not None
-            cols = [c * x + s * y, c * y - s * x, cols[2]]
-        tip_pos = pos + _combine(cols, self._tip_trans, batch)
-        if rotation:
-            full = [_combine(cols, self._tip_rot[:, k], batch) for k in range(3)]
-            tip_rot = np.stack(full, axis=1).transpose(2, 0, 1)
-        else:
-            tip_rot = np.broadcast_to(np.eye(3), (batch, 3, 3))
+        tip_rot = np.empty((batch, 3, 3)) if rotation else np.broadcast_to(np.eye(3), (batch, 3, 3))
+        tip_pos = np.empty((batch, 3))
         jac = np.zeros((batch, 6, self.n))
-        if jacobian:
-            lever = tip_pos[None] - origins  # (n, 3, N)
-            z = z_axes
-            jac[:, 0, :] = (z[:, 1] * lever[:, 2] - z[:, 2] * lever[:, 1]).T
-            jac[:, 1, :] = (z[:, 2] * lever[:, 0] - z[:, 0] * lever[:, 2]).T
-            jac[:, 2, :] = (z[:, 0] * lever[:, 1] - z[:, 1] * lever[:, 0]).T
-            if rotation:
-                jac[:, 3:, :] = z.transpose(2, 1, 0)
-        return ChainState(tip_rot, tip_pos.T, jac)
+        kernels.run_rows(
+            kernels.chain_kernel,
+            batch,
+            q_batch,
+            self._rot0,
+            self._trans0,
+            self._tip_rot,
+            self._tip_trans,
+            jacobian,
+            rotation,
+            tip_rot if rotation else _NO_ROTATION,
+            tip_pos,
+            jac,
+        )
+        return ChainState(tip_rot, tip_pos, jac)
 
 
-def _combine(cols: list[np.ndarray | None], coef: np.ndarray, batch: int) -> np.ndarray:
-    """:math:`\\sum_j c_j \\, col_j` for batched columns (3, N), skipping zeros.
-
-    A column given as ``None`` is the unit vector :math:`e_j` (identity
-    rotation so far), which keeps the first products free of work.
-    """
-    constant = np.zeros((3, 1))
-    out: np.ndarray | None = None
-    nonzero = np.flatnonzero(np.abs(coef) >= 1e-15)
-    if len(nonzero) == 1 and coef[nonzero[0]] == 1.0:
-        single = cols[nonzero[0]]
-        if single is not None:
-            return single  # unit coefficient: no work (arrays are never mutated)
-    for j, (col, c) in enumerate(zip(cols, coef)):
-        if abs(c) < 1e-15:
-            continue
-        if col is None:
-            constant[j, 0] += c
-        else:
-            out = c * col if out is None else out + c * col
-    if out is None:
-        return np.repeat(constant, batch, axis=1)
-    return out + constant if constant.any() else out
+#: Placeholder output of the chain kernel when no orientation is wanted.
+_NO_ROTATION = np.empty((1, 3, 3))
 
 
 def _basis_z_to(axis: np.ndarray) -> np.ndarray:

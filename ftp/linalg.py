@@ -1,52 +1,140 @@
 """Batched small dense linear algebra for the hot loops.
 
-The task Jacobians have ``m <= 6`` rows, so the Gram matrices
-:math:`G = J J^T` are tiny. numpy's batched ``eigvalsh`` and ``solve`` carry a
-large per-matrix overhead for them; for ``m <= 2`` these functions use closed
-forms and fall back to numpy otherwise.
+The task Jacobians have ``m <= 6`` rows and ``n <= 7`` columns, so every
+matrix here is tiny and the batch is large. The loops run compiled, one
+matrix at a time (:mod:`ftp.kernels`), large batches split over threads.
+
+For a Jacobian :math:`J` (m, n), ``m <= n``, with some columns zeroed by a
+mask (locked joints), :math:`G = J J^T` and
+
+- :func:`damped_least_squares` is :math:`J^T (G + \\lambda^2 I)^{-1} b`, the
+  singularity-robust inverse applied to :math:`b`, with
+  :math:`\\lambda^2 = c + \\lambda_{max}^2 (1 - \\sigma_{min}^2/\\epsilon^2)`
+  when :math:`\\sigma_{min} < \\epsilon` (else :math:`c`), solved by Cholesky;
+- :func:`smallest_singular_values` is :math:`\\sigma_{min}(J) =
+  \\sqrt{\\lambda_{min}(G)}`, the eigenvalue by closed form for m <= 2 and
+  cyclic Jacobi otherwise;
+- :func:`reduced_smallest_singular_values` is :math:`\\sigma_{min}` of
+  :math:`J` without column ``j``, for every ``j`` (the reduced arms).
+
+``tests/test_linalg.py`` checks them against numpy's SVD and solver.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-__all__ = ["gram", "min_eigenvalue", "solve_spd"]
+from . import kernels
+
+__all__ = [
+    "DampedSolution",
+    "damped_least_squares",
+    "smallest_singular_values",
+    "reduced_smallest_singular_values",
+]
 
 
-def gram(jacobians: np.ndarray) -> np.ndarray:
-    """:math:`J J^T` for a batch (N, m, n) -> (N, m, m)."""
-    return jacobians @ np.transpose(jacobians, (0, 2, 1))
+class DampedSolution(NamedTuple):
+    """Result of :func:`damped_least_squares`.
+
+    Attributes:
+        x: :math:`J^T (G + \\lambda^2 I)^{-1} b` (N, n), zero in masked columns.
+        sigma: :math:`\\sigma_{min}` of the masked :math:`J` (N,); zeros when
+            it was neither requested nor needed.
+    """
+
+    x: np.ndarray
+    sigma: np.ndarray
 
 
-def min_eigenvalue(g: np.ndarray) -> np.ndarray:
-    """Smallest eigenvalue of each symmetric (m, m) matrix of a batch -> (N,)."""
-    m = g.shape[1]
-    if m == 1:
-        return g[:, 0, 0].copy()
-    if m == 2:
-        a, b, c = g[:, 0, 0], g[:, 0, 1], g[:, 1, 1]
-        half = 0.5 * (a - c)
-        return 0.5 * (a + c) - np.sqrt(half * half + b * b)
-    return np.linalg.eigvalsh(g)[:, 0]
+def _keep_mask(locked: np.ndarray | None, count: int, n: int) -> np.ndarray:
+    """The kept-columns mask (N, n) from a locked mask (N, n), (n,) or ``None``."""
+    if locked is None:
+        return np.ones((count, n), dtype=np.bool_)
+    return np.ascontiguousarray(~np.broadcast_to(np.asarray(locked, dtype=bool), (count, n)))
 
 
-def solve_spd(g: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """Solve :math:`G x = b` for a batch of small SPD matrices.
+def _batch(jacobians: np.ndarray) -> np.ndarray:
+    """A C-contiguous float64 batch (N, m, n)."""
+    jac = np.ascontiguousarray(jacobians, dtype=np.float64)
+    if jac.ndim != 3:
+        raise ValueError(f"expected a batch of matrices (N, m, n), got shape {jac.shape}")
+    return jac
+
+
+def damped_least_squares(
+    jacobians: np.ndarray,
+    rhs: np.ndarray,
+    locked: np.ndarray | None = None,
+    damping: float = 0.0,
+    threshold: float = 0.0,
+    constant: float = 0.0,
+    sigma: bool = False,
+) -> DampedSolution:
+    """:math:`J^T (J J^T + \\lambda^2 I)^{-1} b` for a batch, locked columns zeroed.
 
     Args:
-        g: Matrices (N, m, m).
-        rhs: Right-hand sides (N, m).
+        jacobians: Matrices (N, m, n), ``m <= n``.
+        rhs: Right-hand sides :math:`b` (N, m).
+        locked: Columns to zero, (N, n) or (n,) booleans, or ``None``.
+        damping: :math:`\\lambda_{max}` (reached at :math:`\\sigma_{min} = 0`).
+        threshold: :math:`\\epsilon`, the singular value below which the
+            damping starts (0: never).
+        constant: :math:`c`, damping :math:`\\lambda^2` always added.
+        sigma: Whether to return :math:`\\sigma_{min}` (computed anyway when
+            ``threshold > 0``).
 
     Returns:
-        Solutions (N, m).
+        The :class:`DampedSolution` ``(x (N, n), sigma (N,))``.
     """
-    m = g.shape[1]
-    if m == 1:
-        return rhs / g[:, 0, :]
-    if m == 2:
-        a, b, c = g[:, 0, 0], g[:, 0, 1], g[:, 1, 1]
-        det = a * c - b * b
-        x0 = (c * rhs[:, 0] - b * rhs[:, 1]) / det
-        x1 = (a * rhs[:, 1] - b * rhs[:, 0]) / det
-        return np.stack([x0, x1], axis=1)
-    return np.linalg.solve(g, rhs[..., None])[..., 0]
+    jac = _batch(jacobians)
+    count, m, n = jac.shape
+    b = np.ascontiguousarray(np.broadcast_to(rhs, (count, m)), dtype=np.float64)
+    keep = _keep_mask(locked, count, n)
+    x = np.empty((count, n))
+    sig = np.zeros(count)
+    kernels.run_rows(
+        kernels.dls_kernel,
+        count,
+        jac,
+        b,
+        keep,
+        float(damping) ** 2,
+        float(threshold) ** 2,
+        float(constant),
+        bool(sigma),
+        x,
+        sig,
+    )
+    return DampedSolution(x, sig)
+
+
+def smallest_singular_values(
+    jacobians: np.ndarray, locked: np.ndarray | None = None
+) -> np.ndarray:
+    """:math:`\\sigma_{min}` of each (m, n) matrix of a batch (N, m, n), m <= n.
+
+    Args:
+        jacobians: The matrices.
+        locked: Columns to leave out, (N, n) or (n,) booleans, or ``None``.
+    """
+    jac = _batch(jacobians)
+    count, _, n = jac.shape
+    out = np.empty(count)
+    kernels.run_rows(kernels.gram_sigma_kernel, count, jac, _keep_mask(locked, count, n), out)
+    return out
+
+
+def reduced_smallest_singular_values(jacobians: np.ndarray) -> np.ndarray:
+    """:math:`\\sigma_{min}` of each matrix with column ``j`` removed, (n, N).
+
+    Row ``j`` is the reduced arm's for a failure of joint ``j``; needs
+    ``m <= n - 1``.
+    """
+    jac = _batch(jacobians)
+    count, _, n = jac.shape
+    out = np.empty((n, count))
+    kernels.run_rows(kernels.reduced_sigma_kernel, count, jac, out)
+    return out

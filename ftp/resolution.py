@@ -24,15 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linalg import gram, min_eigenvalue, solve_spd
+from .linalg import damped_least_squares, smallest_singular_values
 from .settings import ControllerSettings, PlannerSettings
 
 __all__ = ["DampedLeastSquares", "smallest_singular_values"]
-
-
-def smallest_singular_values(jacobians: np.ndarray) -> np.ndarray:
-    """Smallest singular value of each (m, k) matrix in a batch (N, m, k), m <= k."""
-    return np.sqrt(np.clip(min_eigenvalue(gram(jacobians)), 0.0, None))
 
 
 @dataclass(frozen=True)
@@ -70,36 +65,36 @@ class DampedLeastSquares:
             nullspace_gain=controller.nullspace_gain,
         )
 
-    def _damping(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Damping :math:`\\lambda^2` (N,) and :math:`\\sigma_{min}` (N,) from Gram matrices."""
-        sigma2 = np.clip(min_eigenvalue(g), 0.0, None)
-        eps2 = self.threshold**2
-        lam2 = np.where(sigma2 < eps2, self.damping**2 * (1.0 - sigma2 / eps2), 0.0)
-        return lam2, np.sqrt(sigma2)
-
     def apply_inverse(
-        self, jacobians: np.ndarray, command: np.ndarray
+        self, jacobians: np.ndarray, command: np.ndarray, locked: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """:math:`J^* c` for a batch, and :math:`\\sigma_{min}(J)`.
 
         Args:
-            jacobians: Task Jacobians (N, m, n) (locked columns already zeroed).
+            jacobians: Task Jacobians (N, m, n).
             command: Task-space commands (N, m).
+            locked: Locked-joint mask (N, n) or (n,) whose columns count as
+                zero, or ``None``.
 
         Returns:
             ``(J^* c (N, n), smallest singular values (N,))``.
         """
-        g = gram(jacobians)
-        lam2, sigma = self._damping(g)
-        g = g + lam2[:, None, None] * np.eye(g.shape[1])
-        return np.einsum("nji,nj->ni", jacobians, solve_spd(g, command)), sigma
+        solution = damped_least_squares(
+            jacobians, command, locked, self.damping, self.threshold, sigma=True
+        )
+        return solution.x, solution.sigma
 
     def inverse(self, jacobians: np.ndarray) -> np.ndarray:
-        """Singularity-robust inverses (N, n, m) of task Jacobians (N, m, n)."""
-        g = gram(jacobians)
-        lam2, _ = self._damping(g)
-        damped = g + lam2[:, None, None] * np.eye(g.shape[1])
-        return np.transpose(np.linalg.solve(damped, jacobians), (0, 2, 1))
+        """Singularity-robust inverses (N, n, m) of task Jacobians (N, m, n).
+
+        Column ``a`` of :math:`J^*` is :math:`J^* e_a`.
+        """
+        count, m, _ = jacobians.shape
+        columns = [
+            self.apply_inverse(jacobians, np.broadcast_to(np.eye(m)[a], (count, m)))[0]
+            for a in range(m)
+        ]
+        return np.stack(columns, axis=2)
 
     @staticmethod
     def lock(jacobians: np.ndarray, locked: np.ndarray | None) -> np.ndarray:
@@ -132,8 +127,7 @@ class DampedLeastSquares:
         Returns:
             ``(joint steps (N, n) [rad], sigma_min of the locked Jacobian (N,))``.
         """
-        jac = self.lock(jacobians, locked)
-        return self.apply_inverse(jac, task_error)
+        return self.apply_inverse(jacobians, task_error, locked)
 
     def _nullspace(self, jac: np.ndarray, q: np.ndarray, q_reference: np.ndarray) -> np.ndarray:
         """:math:`\\beta (I - J^* J)(\\theta_{ref} - \\theta)` for a batch (N, n)."""

@@ -52,6 +52,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from . import kernels
 from .exceptions import FtpError
 
 __all__ = [
@@ -100,6 +101,10 @@ class TaskSpace:
         needs_rotation: Whether the error or the Jacobian use the tip
             orientation and the angular Jacobian rows (class attribute).
         keys: The kind's task-file keys under ``[task]`` (class attribute).
+        kernel_kind: How the compiled alternate-trajectory kernel evaluates
+            this space (:data:`ftp.kernels.KIND_POSITION`,
+            :data:`~ftp.kernels.KIND_POSE`), or ``None`` when it does not
+            (the planner then runs the numpy path) (class attribute).
     """
 
     name: ClassVar[str]
@@ -107,6 +112,12 @@ class TaskSpace:
     position_dim: ClassVar[int] = 3
     needs_rotation: ClassVar[bool] = False
     keys: ClassVar[tuple[str, ...]] = ()
+    kernel_kind: ClassVar[int | None] = kernels.KIND_POSITION
+
+    @property
+    def kernel_rotation(self) -> np.ndarray:
+        """The goal orientation the kernel reads (identity unless a pose)."""
+        return np.eye(3)
 
     @classmethod
     def from_table(cls, table: SpaceReader) -> TaskSpace:
@@ -234,6 +245,7 @@ class ToolAxis(TaskSpace):
     dim: ClassVar[int] = 5
     needs_rotation: ClassVar[bool] = True
     keys: ClassVar[tuple[str, ...]] = ("tool_axis", "direction")
+    kernel_kind: ClassVar[int | None] = None
     tool_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
     basis: np.ndarray = field(init=False, repr=False)
@@ -357,7 +369,13 @@ class Pose(TaskSpace):
     dim: ClassVar[int] = 6
     needs_rotation: ClassVar[bool] = True
     keys: ClassVar[tuple[str, ...]] = ("rpy_deg",)
+    kernel_kind: ClassVar[int | None] = kernels.KIND_POSE
     rotation_tool_world: np.ndarray = field(default_factory=lambda: np.eye(3))
+
+    @property
+    def kernel_rotation(self) -> np.ndarray:
+        """The goal orientation :math:`R_d`."""
+        return np.ascontiguousarray(self.rotation_tool_world, dtype=np.float64)
 
     @classmethod
     def from_table(cls, table: SpaceReader) -> Pose:
@@ -366,8 +384,12 @@ class Pose(TaskSpace):
         return cls(Rotation.from_euler("xyz", rpy, degrees=True).as_matrix())
 
     def _orientation_error(self, tip_rotation_world: np.ndarray) -> np.ndarray:
-        rel = self.rotation_tool_world @ np.transpose(tip_rotation_world, (0, 2, 1))
-        return np.asarray(Rotation.from_matrix(rel).as_rotvec())
+        rel = np.ascontiguousarray(
+            self.rotation_tool_world @ np.transpose(tip_rotation_world, (0, 2, 1))
+        )
+        rotvec = np.empty((len(rel), 3))
+        kernels.run_rows(kernels.rotvec_kernel, len(rel), rel, rotvec)
+        return rotvec
 
     def _orientation_jacobian(
         self, angular: np.ndarray, tip_rotation_world: np.ndarray | None

@@ -18,9 +18,9 @@ from dataclasses import replace
 import numpy as np
 
 from ..control import Executor, JointReference
+from ..linalg import reduced_smallest_singular_values
 from ..planner.problem import PlanningProblem
 from ..preimage import KinematicMap
-from ..resolution import smallest_singular_values
 
 __all__ = ["kfm", "kfm_gradient", "kfm_ascent"]
 
@@ -28,8 +28,7 @@ __all__ = ["kfm", "kfm_gradient", "kfm_ascent"]
 def kfm(kmap: KinematicMap, q_batch: np.ndarray, target: np.ndarray) -> np.ndarray:
     """:math:`k_{fm}` of each posture (N,) [m/rad]."""
     _, jac = kmap.error_and_jacobian(np.atleast_2d(q_batch), target)
-    reduced = [smallest_singular_values(np.delete(jac, f, axis=2)) for f in range(kmap.n)]
-    return np.asarray(np.min(reduced, axis=0))
+    return np.asarray(reduced_smallest_singular_values(jac).min(axis=0))
 
 
 def kfm_gradient(

@@ -24,7 +24,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import kernels
 from ..exceptions import UnreachablePath
+from ..linalg import reduced_smallest_singular_values
 from ..preimage import (
     Preimage,
     PreimagePolyline,
@@ -33,7 +35,6 @@ from ..preimage import (
     find_preimage_mesh,
 )
 from ..progress import Progress
-from ..resolution import smallest_singular_values
 from .problem import PlanningProblem
 
 __all__ = [
@@ -46,6 +47,7 @@ __all__ = [
     "feasibility",
     "trace_alternate",
     "trace_alternate_causes",
+    "trace_alternate_reference",
     "LANDING_TOLERANCE",
     "MIN_CORRECTORS",
 ]
@@ -202,12 +204,9 @@ def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarr
     problem's margin factor) for the reduced arm.
     """
     robot = problem.robot
-    n = robot.n
     ok = problem.in_limits(postures) & ~robot.world.collisions(postures)
     _, jac = problem.kmap.error_and_jacobian(postures, target)
-    sig = np.empty((n, len(postures)))
-    for j in range(n):
-        sig[j] = smallest_singular_values(np.delete(jac, j, axis=2))
+    sig = reduced_smallest_singular_values(jac)
     return ok[None, :] & (sig >= problem.sigma_floor)
 
 
@@ -266,6 +265,62 @@ def trace_alternate_causes(
     A trajectory stops being corrected once the limits or the singularity
     margin fail, as in :func:`trace_alternate`; its ``landed`` is then what
     its last posture reached.
+
+    Each trajectory runs start to end in the compiled
+    :func:`ftp.kernels.alternate_kernel` (large batches over threads) when
+    the task space has a ``kernel_kind``; :func:`trace_alternate_reference`
+    otherwise.
+    """
+    space = problem.kmap.space
+    if space.kernel_kind is None:
+        return trace_alternate_reference(problem, postures, locked, k)
+    settings = problem.settings
+    law = problem.resolution
+    robot = problem.robot
+    chain = problem.kmap.chain.kernel_arrays
+    sub_times = np.linspace(problem.times[k], problem.times[k + 1], settings.substeps + 1)[1:]
+    targets = np.vstack([problem.task.path.position(sub_times), problem.targets[k + 1]])
+    count = len(postures)
+    out_q = np.empty((count, robot.n))
+    flags = np.empty((count, 3), dtype=np.bool_)
+    margin = problem.margins.limit_rad
+    first = min(MIN_CORRECTORS[robot.r], settings.correctors)
+    kernels.run_rows(
+        kernels.alternate_kernel,
+        count,
+        np.ascontiguousarray(postures, dtype=np.float64),
+        np.ascontiguousarray(~np.asarray(locked, dtype=bool)),
+        np.ascontiguousarray(targets, dtype=np.float64),
+        first,
+        settings.correctors - first,
+        chain.rot0,
+        chain.trans0,
+        chain.tip_rot,
+        chain.tip_trans,
+        space.kernel_kind,
+        space.position_dim,
+        space.dim,
+        space.kernel_rotation,
+        law.damping**2,
+        law.threshold**2,
+        problem.sigma_floor,
+        np.asarray(robot.lower, dtype=np.float64) + margin,
+        np.asarray(robot.upper, dtype=np.float64) - margin,
+        LANDING_TOLERANCE,
+        out_q,
+        flags,
+    )
+    return AlternateCauses(out_q, flags[:, 0].copy(), flags[:, 1].copy(), flags[:, 2].copy())
+
+
+def trace_alternate_reference(
+    problem: PlanningProblem, postures: np.ndarray, locked: np.ndarray, k: int
+) -> AlternateCauses:
+    """:func:`trace_alternate_causes` in numpy, batch-wise (no compiled kernel).
+
+    The path for task spaces the kernel does not evaluate (``kernel_kind``
+    ``None``), and the independent implementation the kernel is tested
+    against (``tests/test_sweep_kernel.py``).
     """
     settings = problem.settings
     robot = problem.robot

@@ -25,6 +25,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..angles import TWO_PI
+from ..kernels import PARALLEL_ROWS, thread_count
 
 __all__ = [
     "Preimage",
@@ -170,7 +171,9 @@ class Preimage(ABC):
         Returns:
             Distances [rad] and indices, (K,) for ``k = 1``, else (K, k).
         """
-        dist, idx = self._tree.query(_box(np.atleast_2d(np.asarray(q_batch, dtype=float))), k=k)
+        boxed = _box(np.atleast_2d(np.asarray(q_batch, dtype=float)))
+        workers = thread_count() if len(boxed) >= PARALLEL_ROWS else 1
+        dist, idx = self._tree.query(boxed, k=k, workers=workers)
         return Nearest(np.asarray(dist), np.asarray(idx))
 
     @abstractmethod

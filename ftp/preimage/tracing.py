@@ -22,7 +22,7 @@ import numpy as np
 
 from ..angles import wrap
 from ..kinematics import SerialChain
-from ..linalg import gram, solve_spd
+from ..linalg import damped_least_squares
 from ..task_space import TaskSpace
 from .polyline import PreimagePolyline, resample
 
@@ -110,8 +110,7 @@ class KinematicMap:
 
 def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) -> np.ndarray:
     """:math:`J^T (J J^T + \\mu I)^{-1} e` for a batch."""
-    g = gram(jac) + damping * np.eye(jac.shape[1])
-    return np.einsum("nji,nj->ni", jac, solve_spd(g, err))
+    return damped_least_squares(jac, err, constant=damping).x
 
 
 def project(
