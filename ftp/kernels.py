@@ -73,7 +73,7 @@ def thread_count() -> int:
     except ValueError:
         value = 0
     if value < 1:
-        raise InvalidSetting("FTP_THREADS", text, "a positive integer (1: no threads)")
+        raise InvalidSetting("FTP_THREADS", text, "must be a positive integer (1: no threads)")
     return value
 
 

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import ftp
@@ -118,3 +119,19 @@ def rmms_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
 def rmms_plan(rmms_task: ftp.Task) -> ftp.Plan:
     """The RMMS plan at the task's resolution (P = 100); about 7 s, planned once."""
     return ftp.plan(rmms_task)
+
+
+def pin_reference(
+    model: pin.Model, frame: str, q_batch: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tip positions (N, 3), rotations (N, 3, 3), world-aligned Jacobians (N, 6, n): Pinocchio."""
+    data = model.createData()
+    fid = model.getFrameId(frame)
+    pos, rot, jac = [], [], []
+    for q in q_batch:
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        pos.append(data.oMf[fid].translation.copy())
+        rot.append(data.oMf[fid].rotation.copy())
+        jac.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
+    return np.array(pos), np.array(rot), np.array(jac)

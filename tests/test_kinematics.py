@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROBOTS
+from conftest import ROBOTS, pin_reference
 
 from ftp import load_urdf_string
 from ftp.kinematics import SerialChain
@@ -33,19 +33,6 @@ def random_chain_urdf(rng: np.random.Generator, n: int) -> str:
         '<origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 0.1"/></joint>'
     )
     return f'<robot name="random">{links}{"".join(joints)}</robot>'
-
-
-def pin_reference(model: pin.Model, frame: str, q_batch: np.ndarray):
-    data = model.createData()
-    fid = model.getFrameId(frame)
-    pos, rot, jac = [], [], []
-    for q in q_batch:
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        pos.append(data.oMf[fid].translation.copy())
-        rot.append(data.oMf[fid].rotation.copy())
-        jac.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
-    return np.array(pos), np.array(rot), np.array(jac)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -1,0 +1,243 @@
+"""The compiled kernels against independent answers.
+
+- the chain's FK + Jacobian against Pinocchio to 1e-12 on every shipped arm;
+- damped least squares and smallest singular values against numpy's SVD and
+  solver (hypothesis over sizes, masks and conditioning);
+- the pose log map against scipy;
+- whole alternate trajectories against a re-implementation here with
+  Pinocchio and numpy, one posture at a time;
+- threads: the same answers on one thread and on two.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import TASKS, pin_reference
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.spatial.transform import Rotation
+
+import ftp
+from ftp import kernels
+from ftp.exceptions import InvalidSetting
+from ftp.linalg import (
+    damped_least_squares,
+    reduced_smallest_singular_values,
+    smallest_singular_values,
+)
+from ftp.planner import PlanningProblem
+from ftp.planner.sweep import (
+    LANDING_TOLERANCE,
+    MIN_CORRECTORS,
+    trace_alternate_causes,
+    trace_alternate_reference,
+)
+from ftp.preimage.tracing import project
+
+SHIPPED_TASKS = sorted(TASKS.glob("*.toml"))
+
+
+@pytest.fixture(scope="module", params=[p.stem for p in SHIPPED_TASKS])
+def shipped_robot(request) -> ftp.Robot:
+    return ftp.load_task(TASKS / f"{request.param}.toml").build_robot()
+
+
+def test_chain_matches_pinocchio_on_every_shipped_arm(shipped_robot):
+    robot = shipped_robot
+    rng = np.random.default_rng(7)
+    q_batch = rng.uniform(-np.pi, np.pi, (600, robot.n))  # above PARALLEL_ROWS: threads too
+    state = robot.chain.evaluate(q_batch)
+    frame = robot.model.frames[robot.tip_frame_id].name
+    pos, rot, jac = pin_reference(robot.model, frame, q_batch)
+    np.testing.assert_allclose(state.tip_position_world, pos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(state.tip_rotation_world, rot, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(state.jacobian_world, jac, rtol=0, atol=1e-12)
+    # non-vacuity: the comparison sees a one-joint offset
+    moved = robot.chain.evaluate(q_batch + 1e-9 * np.eye(robot.n)[0])
+    assert np.abs(moved.tip_position_world - pos).max() > 1e-12 or robot.n == 0
+
+
+def _numpy_dls(jac, rhs, keep, damping, threshold, constant):
+    """The damped least-squares step by SVD and numpy's solver, one matrix at a time."""
+    x = np.zeros((len(jac), jac.shape[2]))
+    sigma = np.zeros(len(jac))
+    for p, (j, b, k) in enumerate(zip(jac, rhs, keep)):
+        jk = j * k[None, :]
+        sigma[p] = np.linalg.svd(jk, compute_uv=False)[-1] if jk.shape[0] <= jk.shape[1] else 0.0
+        lam2 = constant
+        if threshold > 0 and sigma[p] < threshold:
+            lam2 += damping**2 * (1.0 - (sigma[p] / threshold) ** 2)
+        x[p] = jk.T @ np.linalg.solve(jk @ jk.T + lam2 * np.eye(len(jk)), b)
+    return x, sigma
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    m=st.integers(1, 6),
+    extra=st.integers(1, 2),
+    seed=st.integers(0, 2**31 - 1),
+    squash=st.floats(1e-4, 1.0),
+)
+def test_damped_least_squares_matches_numpy(m, extra, seed, squash):
+    rng = np.random.default_rng(seed)
+    n = m + extra
+    jac = rng.normal(size=(40, m, n))
+    jac[:, -1, :] *= squash  # near-singular rows exercise the damping
+    rhs = rng.normal(size=(40, m))
+    locked = np.zeros((40, n), dtype=bool)
+    locked[np.arange(40), rng.integers(0, n, 40)] = rng.random(40) < 0.7
+    damping, threshold = 0.01, 0.05
+    got = damped_least_squares(jac, rhs, locked, damping, threshold, sigma=True)
+    want_x, want_sigma = _numpy_dls(jac, rhs, ~locked, damping, threshold, 0.0)
+    np.testing.assert_allclose(got.sigma, want_sigma, rtol=1e-9, atol=1e-12)
+    scale = 1.0 + np.abs(want_x).max()
+    np.testing.assert_allclose(got.x, want_x, rtol=0, atol=1e-8 * scale)
+    assert np.all(got.x[locked] == 0.0)
+    # the constant damping alone (the projections' Newton step)
+    plain = damped_least_squares(jac, rhs, constant=1e-9)
+    want_plain, _ = _numpy_dls(jac, rhs, np.ones((40, n), bool), 0.0, 0.0, 1e-9)
+    tolerance = 1e-6 * (1 + np.abs(want_plain).max())
+    np.testing.assert_allclose(plain.x, want_plain, rtol=0, atol=tolerance)
+
+
+@settings(max_examples=40, deadline=None)
+@given(m=st.integers(1, 6), seed=st.integers(0, 2**31 - 1))
+def test_smallest_singular_values_match_svd(m, seed):
+    rng = np.random.default_rng(seed)
+    n = m + 1
+    jac = rng.normal(size=(30, m, n)) * rng.uniform(1e-3, 2.0, (30, 1, 1))
+    want = np.linalg.svd(jac, compute_uv=False)[:, -1]
+    np.testing.assert_allclose(smallest_singular_values(jac), want, rtol=1e-9, atol=1e-13)
+    reduced = reduced_smallest_singular_values(jac)
+    for j in range(n):
+        want_j = np.linalg.svd(np.delete(jac, j, axis=2), compute_uv=False)[:, -1]
+        np.testing.assert_allclose(reduced[j], want_j, rtol=1e-8, atol=1e-12)
+
+
+def test_min_eigenvalue_of_a_known_matrix():
+    # eigenvalues 1, 2, ..., 6 in a random orthonormal basis
+    rng = np.random.default_rng(3)
+    basis, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    g = basis @ np.diag(np.arange(1.0, 7.0)) @ basis.T
+    assert kernels.min_eig_sym(g, np.empty((6, 6))) == pytest.approx(1.0, abs=1e-13)
+    assert kernels.min_eig_sym(np.diag([3.0, 0.5, 2.0]), np.empty((3, 3))) == 0.5
+
+
+def test_rotation_vectors_match_scipy():
+    rng = np.random.default_rng(11)
+    rotations = list(Rotation.random(400, random_state=12).as_matrix())
+    for angle in (0.0, 1e-9, 1e-4, 1e-3, 2e-3, np.pi - 1e-6, np.pi):  # series and edges
+        axis = rng.normal(size=3)
+        rotations.append(Rotation.from_rotvec(angle * axis / np.linalg.norm(axis)).as_matrix())
+    rel = np.ascontiguousarray(rotations)
+    got = np.empty((len(rel), 3))
+    kernels.rotvec_kernel(0, len(rel), rel, got)
+    want = Rotation.from_matrix(rel).as_rotvec()
+    near_pi = np.linalg.norm(want, axis=1) > np.pi - 1e-5  # +-phi are the same rotation there
+    np.testing.assert_allclose(got[~near_pi], want[~near_pi], rtol=0, atol=1e-12)
+    same = np.minimum(
+        np.abs(got[near_pi] - want[near_pi]).max(axis=1),
+        np.abs(got[near_pi] + want[near_pi]).max(axis=1),
+    )
+    assert same.max() < 1e-6
+
+
+def _independent_alternate(problem, q0, keep, k):
+    """One alternate trajectory, here: Pinocchio FK + J, scipy's log, numpy's solver."""
+    robot, settings_, law = problem.robot, problem.settings, problem.resolution
+    space = robot.space
+    model, data, fid = robot.model, robot.model.createData(), robot.tip_frame_id
+    sub = np.linspace(problem.times[k], problem.times[k + 1], settings_.substeps + 1)[1:]
+    goal = problem.targets[k + 1]
+    lower = robot.lower + problem.margins.limit_rad
+    upper = robot.upper - problem.margins.limit_rad
+
+    def error_jacobian(q, target):
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        pose = data.oMf[fid]
+        j6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+        d = space.position_dim
+        err = [target - pose.translation[:d]]
+        rows = [j6[:d]]
+        if space.dim > d:
+            rel = space.rotation_tool_world @ pose.rotation.T
+            err.append(Rotation.from_matrix(rel).as_rotvec())
+            rows.append(j6[3:])
+        return np.concatenate(err), np.vstack(rows)
+
+    def step(q, target):
+        err, jac = error_jacobian(q, target)
+        x, sigma = _numpy_dls(jac[None], err[None], keep[None], law.damping, law.threshold, 0.0)
+        return q + x[0], sigma[0]
+
+    q = q0.copy()
+    in_limits = above = True
+    first = min(MIN_CORRECTORS[robot.r], settings_.correctors)
+    for target in [*problem.task.path.position(sub), *([goal] * first)]:
+        q, sigma = step(q, target)
+        above &= sigma >= problem.sigma_floor
+        in_limits &= bool(np.all((q >= lower) & (q <= upper)))
+    landed = np.linalg.norm(error_jacobian(q, goal)[0]) < LANDING_TOLERANCE
+    for _ in range(settings_.correctors - first):
+        if not (in_limits and above and not landed):
+            break
+        q, sigma = step(q, goal)
+        above &= sigma >= problem.sigma_floor
+        in_limits &= bool(np.all((q >= lower) & (q <= upper)))
+        landed = np.linalg.norm(error_jacobian(q, goal)[0]) < LANDING_TOLERANCE
+    return q, in_limits, above, landed
+
+
+@pytest.mark.parametrize("name", ["planar3r_paredis", "rmms_circle", "panda_pose"])
+def test_alternate_kernel_matches_an_independent_implementation(name):
+    problem = PlanningProblem.from_task(ftp.load_task(TASKS / f"{name}.toml"))
+    robot = problem.robot
+    rng = np.random.default_rng(5)
+    k = 2
+    lower = np.where(np.isfinite(robot.lower), robot.lower, -np.pi)
+    upper = np.where(np.isfinite(robot.upper), robot.upper, np.pi)
+    q, ok = project(problem.kmap, rng.uniform(lower, upper, (400, robot.n)), problem.targets[k], 40)
+    q = q[ok][:60]
+    locked = np.zeros(q.shape, dtype=bool)
+    locked[np.arange(len(q)), np.arange(len(q)) % robot.n] = True
+    got = trace_alternate_causes(problem, q, locked, k)
+    outcomes = set()
+    for p in range(len(q)):
+        end, in_limits, above, landed = _independent_alternate(problem, q[p], ~locked[p], k)
+        np.testing.assert_allclose(got.postures[p], end, rtol=0, atol=1e-9)
+        assert (got.in_limits[p], got.above_floor[p], got.landed[p]) == (in_limits, above, landed)
+        outcomes.add((in_limits, above, landed))
+    assert (True, True, True) in outcomes  # some land: the comparison is not of failures only
+    # the batch-wise numpy path agrees bit for bit (same kernels underneath)
+    ref = trace_alternate_reference(problem, q, locked, k)
+    np.testing.assert_array_equal(ref.postures, got.postures)
+    np.testing.assert_array_equal(ref.landed, got.landed)
+
+
+def test_threads_give_the_same_answers(monkeypatch, planar_problem):
+    q = np.random.default_rng(2).uniform(-np.pi, np.pi, (3000, planar_problem.robot.n))
+    monkeypatch.setenv("FTP_THREADS", "1")
+    one = planar_problem.robot.chain.evaluate(q)
+    sig_one = reduced_smallest_singular_values(one.jacobian_world[:, :2])
+    monkeypatch.setenv("FTP_THREADS", "2")
+    two = planar_problem.robot.chain.evaluate(q)
+    sig_two = reduced_smallest_singular_values(two.jacobian_world[:, :2])
+    np.testing.assert_array_equal(one.jacobian_world, two.jacobian_world)
+    np.testing.assert_array_equal(sig_one, sig_two)
+
+
+@pytest.mark.parametrize("text", ["0", "-1", "two", "1.5"])
+def test_bad_thread_counts_are_refused(monkeypatch, text):
+    monkeypatch.setenv("FTP_THREADS", text)
+    with pytest.raises(InvalidSetting, match="FTP_THREADS"):
+        kernels.thread_count()
+
+
+def test_thread_count_defaults_to_the_usable_cores(monkeypatch):
+    monkeypatch.delenv("FTP_THREADS", raising=False)
+    assert kernels.thread_count() >= 1
+    monkeypatch.setenv("FTP_THREADS", "3")
+    assert kernels.thread_count() == 3
