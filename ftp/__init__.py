@@ -9,28 +9,65 @@ Trajectory Planning" (1996)::
     plan.fault_tolerant, plan.trajectory
     result = ftp.verify(plan)   # every single-joint failure, injected
     result.all_tolerated, result.max_error
+
+The public names are resolved lazily (PEP 562): ``import ftp`` (and so the
+``ftp`` command's ``--help``) loads neither the planner nor Pinocchio, SciPy,
+NetworkX or matplotlib; the first use of, e.g., ``ftp.plan`` does.
 """
 
+import typing as _typing
+from importlib import import_module as _import_module
 from importlib import metadata as _metadata
 
-from .certification import certify, plan
-from .exceptions import (
-    FrameNotFound,
-    FtpError,
-    InvalidSetting,
-    RobotError,
-    ShapeError,
-    TaskFileError,
-    UnreachablePath,
-)
-from .loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
-from .planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
-from .robot import Robot
-from .settings import ControllerSettings, PlannerSettings
-from .task import Task, load_task, parse_task
-from .verification import Verification, verify
+if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`` below
+    from .certification import certify, plan
+    from .exceptions import (
+        FrameNotFound,
+        FtpError,
+        InvalidSetting,
+        RobotError,
+        ShapeError,
+        TaskFileError,
+        UnreachablePath,
+    )
+    from .loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
+    from .planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
+    from .robot import Robot
+    from .settings import ControllerSettings, PlannerSettings
+    from .task import Task, load_task, parse_task
+    from .verification import Verification, verify
 
 __version__ = _metadata.version("ftp")  # one version number: pyproject.toml's
+
+#: Each public name -> the submodule that defines it (relative to the package).
+_LAZY: dict[str, str] = {
+    "certify": ".certification",
+    "plan": ".certification",
+    "FrameNotFound": ".exceptions",
+    "FtpError": ".exceptions",
+    "InvalidSetting": ".exceptions",
+    "RobotError": ".exceptions",
+    "ShapeError": ".exceptions",
+    "TaskFileError": ".exceptions",
+    "UnreachablePath": ".exceptions",
+    "load_example_robot": ".loaders",
+    "load_urdf": ".loaders",
+    "load_urdf_string": ".loaders",
+    "load_xacro": ".loaders",
+    "Budget": ".planner",
+    "BudgetExceeded": ".planner",
+    "Plan": ".planner",
+    "PlanningProblem": ".planner",
+    "solve": ".planner",
+    "Robot": ".robot",
+    "ControllerSettings": ".settings",
+    "PlannerSettings": ".settings",
+    "Task": ".task",
+    "load_task": ".task",
+    "parse_task": ".task",
+    "Verification": ".verification",
+    "verify": ".verification",
+}
 
 __all__ = [
     "__version__",
@@ -61,3 +98,29 @@ __all__ = [
     "verify",
     "Verification",
 ]
+
+
+def __getattr__(name: str) -> _typing.Any:
+    """A public name, imported from its submodule on first use and then cached.
+
+    Args:
+        name: The attribute asked for.
+
+    Returns:
+        The object ``ftp.<submodule>.<name>``.
+
+    Raises:
+        AttributeError: ``name`` is not a public name (a submodule not yet
+            imported is then found by the import system, as for any package).
+    """
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(_import_module(module, __name__), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    """The module's names, the lazy public ones included."""
+    return sorted(set(globals()) | set(__all__))
