@@ -350,10 +350,13 @@ class Executor:
             feed_forward = (reference.at(t + period) - now) / period
             command = feed_forward + law.nullspace_gain * wrap(now - q)
         # while a joint is locked there is no null-space term (the planner's assumption)
-        command = np.where(np.any(locked, axis=1, keepdims=True), 0.0, command)
-        projector = np.eye(q.shape[1]) - law.inverse(locked_jac) @ locked_jac
-        term = np.einsum("nij,nj->ni", projector, command)
-        return np.asarray(np.where(locked, 0.0, term))
+        free = ~np.any(locked, axis=1)
+        term = np.zeros_like(q)
+        if free.any():
+            jac = locked_jac[free]
+            projector = np.eye(q.shape[1]) - law.inverse(jac) @ jac
+            term[free] = np.einsum("nij,nj->ni", projector, command[free])
+        return term
 
     def _task_velocity(self, t: float, period: float) -> np.ndarray:
         """Feed-forward :math:`\\dot p` over the coming period, in task coordinates.

@@ -91,7 +91,9 @@ def test_damped_least_squares_matches_numpy(m, extra, seed, squash):
     damping, threshold = 0.01, 0.05
     got = damped_least_squares(jac, rhs, locked, damping, threshold, sigma=True)
     want_x, want_sigma = _numpy_dls(jac, rhs, ~locked, damping, threshold, 0.0)
-    np.testing.assert_allclose(got.sigma, want_sigma, rtol=1e-9, atol=1e-12)
+    # sigma = sqrt(lambda_min(J J^T)): sigma^2 is exact to rounding of |J|^2
+    norm2 = (jac**2).sum(axis=(1, 2))
+    np.testing.assert_allclose(got.sigma**2, want_sigma**2, rtol=1e-9, atol=1e-14 * norm2.max())
     scale = 1.0 + np.abs(want_x).max()
     np.testing.assert_allclose(got.x, want_x, rtol=0, atol=1e-8 * scale)
     assert np.all(got.x[locked] == 0.0)
@@ -109,11 +111,12 @@ def test_smallest_singular_values_match_svd(m, seed):
     n = m + 1
     jac = rng.normal(size=(30, m, n)) * rng.uniform(1e-3, 2.0, (30, 1, 1))
     want = np.linalg.svd(jac, compute_uv=False)[:, -1]
-    np.testing.assert_allclose(smallest_singular_values(jac), want, rtol=1e-9, atol=1e-13)
+    atol = 1e-14 * (jac**2).sum(axis=(1, 2)).max()  # on sigma^2, as above
+    np.testing.assert_allclose(smallest_singular_values(jac) ** 2, want**2, rtol=1e-9, atol=atol)
     reduced = reduced_smallest_singular_values(jac)
     for j in range(n):
         want_j = np.linalg.svd(np.delete(jac, j, axis=2), compute_uv=False)[:, -1]
-        np.testing.assert_allclose(reduced[j], want_j, rtol=1e-8, atol=1e-12)
+        np.testing.assert_allclose(reduced[j] ** 2, want_j**2, rtol=1e-9, atol=atol)
 
 
 def test_min_eigenvalue_of_a_known_matrix():
