@@ -697,3 +697,57 @@ def alternate_kernel(
         out_flags[p, 0] = in_limits
         out_flags[p, 1] = above
         out_flags[p, 2] = landed
+
+
+@_jit
+def newton_kernel(
+    start: int,
+    stop: int,
+    q: np.ndarray,
+    keep: np.ndarray,
+    target: np.ndarray,
+    rot0: np.ndarray,
+    trans0: np.ndarray,
+    tip_rot: np.ndarray,
+    tip_trans: np.ndarray,
+    kind: int,
+    position_dim: int,
+    dim: int,
+    rotation_goal: np.ndarray,
+    constant2: float,
+    want_step: bool,
+    out_step: np.ndarray,
+    out_residual: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Residual :math:`|p - f(\\theta)|` and least-norm Newton step of rows ``start:stop``.
+
+    The step is :math:`J^T (J J^T + c I)^{-1} (p - f)` over the joints with
+    ``keep`` true (the others get 0), the projections' step
+    (:func:`ftp.preimage.tracing.project`); only the residual when not
+    ``want_step``.
+    """
+    n = q.shape[1]
+    rot = np.empty((3, 3))
+    nxt = np.empty((3, 3))
+    origins = np.empty((n, 3))
+    axes = np.empty((n, 3))
+    tip_r = np.empty((3, 3))
+    tip_p = np.empty(3)
+    jac6 = np.zeros((6, n))
+    rel = np.empty((3, 3))
+    err = np.empty(dim)
+    task_jac = np.empty((dim, n))
+    g = np.empty((dim, dim))
+    work = np.empty((dim, dim))
+    y = np.empty(dim)
+    rotation = kind == KIND_POSE
+    for p in range(start, stop):
+        _chain_one(
+            q[p], rot0, trans0, tip_rot, tip_trans, want_step, rotation,
+            rot, nxt, origins, axes, tip_r, tip_p, jac6,
+        )  # fmt: skip
+        out_residual[p] = _task_one(
+            kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
+        )
+        if want_step:
+            _dls_one(task_jac, err, keep, 0.0, 0.0, constant2, False, g, work, y, out_step[p])

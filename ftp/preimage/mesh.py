@@ -32,7 +32,13 @@ from scipy.spatial import cKDTree
 from ..angles import TWO_PI, wrap
 from .base import Landing, Location, Nearest, Preimage, RegionSamples, _box
 from .polyline import PreimagePolyline, segment_point
-from .tracing import ErrorJacobian, ForwardMap, continue_preimage, find_preimage
+from .tracing import (
+    ErrorJacobian,
+    KinematicMap,
+    Newton,
+    continue_preimage,
+    find_preimage,
+)
 
 __all__ = [
     "FixedJointMap",
@@ -49,7 +55,7 @@ __all__ = [
 class FixedJointMap:
     """The forward map of an arm with one joint held at a value (n - 1 joints)."""
 
-    kmap: ForwardMap
+    kmap: KinematicMap
     joint: int
     value: float
 
@@ -69,6 +75,11 @@ class FixedJointMap:
         """Task error (N, m) and the Jacobian of the free joints (N, m, n - 1)."""
         err, jac = self.kmap.error_and_jacobian(self.full(q_batch), target, jacobian)
         return ErrorJacobian(err, np.delete(jac, self.joint, axis=2) if jacobian else jac)
+
+    def newton_steps(self, q_batch: np.ndarray, target: np.ndarray, step: bool = True) -> Newton:
+        """Residuals and Newton steps of the free joints (N, n - 1)."""
+        full = self.kmap.newton_steps(self.full(q_batch), target, step, fixed=self.joint)
+        return Newton(full.residual, np.delete(full.step, self.joint, axis=1))
 
 
 def slice_values(spacing: float) -> np.ndarray:
@@ -373,9 +384,7 @@ class LevelPoint(NamedTuple):
     angle_error: np.ndarray
 
 
-def level_segment(
-    postures: np.ndarray, tri: np.ndarray, x: np.ndarray, joint: int
-) -> LevelPoint:
+def level_segment(postures: np.ndarray, tri: np.ndarray, x: np.ndarray, joint: int) -> LevelPoint:
     """Closest point to ``x`` of each triangle's part nearest ``x``'s angle of ``joint``.
 
     For the triangle :math:`\\theta(u, v) = \\theta_0 + u e_1 + v e_2`
@@ -567,7 +576,7 @@ class SlicedMesh(NamedTuple):
 
 
 def find_preimage_mesh(
-    kmap: ForwardMap,
+    kmap: KinematicMap,
     target: np.ndarray,
     spacing: float,
     rng: np.random.Generator,
@@ -606,7 +615,7 @@ def find_preimage_mesh(
 
 
 def _assemble(
-    kmap: ForwardMap,
+    kmap: KinematicMap,
     slices: list[PreimagePolyline | None],
     values: np.ndarray,
     slice_joint: int,

@@ -20,6 +20,7 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
+from .. import kernels
 from ..angles import wrap
 from ..kinematics import SerialChain
 from ..linalg import damped_least_squares
@@ -30,6 +31,8 @@ __all__ = [
     "ErrorJacobian",
     "ForwardMap",
     "KinematicMap",
+    "Newton",
+    "NEWTON_DAMPING",
     "Projection",
     "project",
     "find_preimage",
@@ -71,6 +74,27 @@ class ForwardMap(Protocol):
         """Task error :math:`p - f(\\theta)` (N, m) and task Jacobian (N, m, n)."""
         ...
 
+    def newton_steps(self, q_batch: np.ndarray, target: np.ndarray, step: bool = True) -> Newton:
+        """Residuals and least-norm Newton steps toward ``target`` (see :class:`Newton`)."""
+        ...
+
+
+class Newton(NamedTuple):
+    """Residuals and least-norm Newton steps of a batch (:meth:`ForwardMap.newton_steps`).
+
+    Attributes:
+        residual: :math:`|p - f(\\theta)|` (N,).
+        step: :math:`J^T (J J^T + \\mu I)^{-1} (p - f(\\theta))` (N, n),
+            :math:`\\mu` = ``NEWTON_DAMPING``; zeros when not requested.
+    """
+
+    residual: np.ndarray
+    step: np.ndarray
+
+
+#: The tiny damping :math:`\\mu` of the projections' Newton steps.
+NEWTON_DAMPING = 1e-9
+
 
 class Projection(NamedTuple):
     """Result of :func:`project`.
@@ -107,10 +131,55 @@ class KinematicMap:
             return ErrorJacobian(err, np.zeros((len(err), space.dim, self.chain.n)))
         return ErrorJacobian(err, space.jacobian(state.jacobian_world, state.tip_rotation_world))
 
+    def newton_steps(
+        self,
+        q_batch: np.ndarray,
+        target: np.ndarray,
+        step: bool = True,
+        fixed: int | None = None,
+    ) -> Newton:
+        """Residuals and least-norm Newton steps, joint ``fixed`` (if any) held.
 
-def _least_norm_step(jac: np.ndarray, err: np.ndarray, damping: float = 1e-9) -> np.ndarray:
-    """:math:`J^T (J J^T + \\mu I)^{-1} e` for a batch."""
-    return damped_least_squares(jac, err, constant=damping).x
+        Compiled (:func:`ftp.kernels.newton_kernel`) when the task space has a
+        ``kernel_kind``; otherwise from :meth:`error_and_jacobian`.
+        """
+        q_batch = np.ascontiguousarray(np.atleast_2d(q_batch), dtype=np.float64)
+        count, n = q_batch.shape
+        keep = np.ones(n, dtype=np.bool_)
+        if fixed is not None:
+            keep[fixed] = False
+        space = self.space
+        if space.kernel_kind is None:
+            err, jac = self.error_and_jacobian(q_batch, target, jacobian=step)
+            residual = np.linalg.norm(err, axis=1)
+            if not step:
+                return Newton(residual, np.zeros_like(q_batch))
+            return Newton(
+                residual, damped_least_squares(jac, err, ~keep, constant=NEWTON_DAMPING).x
+            )
+        chain = self.chain.kernel_arrays
+        steps = np.zeros((count, n))
+        residual = np.empty(count)
+        kernels.run_rows(
+            kernels.newton_kernel,
+            count,
+            q_batch,
+            keep,
+            np.ascontiguousarray(target, dtype=np.float64),
+            chain.rot0,
+            chain.trans0,
+            chain.tip_rot,
+            chain.tip_trans,
+            space.kernel_kind,
+            space.position_dim,
+            space.dim,
+            space.kernel_rotation,
+            NEWTON_DAMPING,
+            step,
+            steps,
+            residual,
+        )
+        return Newton(residual, steps)
 
 
 def project(
@@ -131,15 +200,13 @@ def project(
     """
     q = np.array(q_batch, dtype=float)
     for _ in range(iterations):
-        err, jac = kmap.error_and_jacobian(q, target)
-        residual = np.linalg.norm(err, axis=1)
+        residual, step = kmap.newton_steps(q, target)
         if np.all(residual < tol):
             return Projection(wrap(q), residual < tol)
-        step = _least_norm_step(jac, err)
         norm = np.linalg.norm(step, axis=1, keepdims=True)
         q = q + step * np.minimum(1.0, max_step / np.maximum(norm, 1e-300))
-    err, _ = kmap.error_and_jacobian(q, target, jacobian=False)
-    return Projection(wrap(q), np.linalg.norm(err, axis=1) < tol)
+    residual, _ = kmap.newton_steps(q, target, step=False)
+    return Projection(wrap(q), residual < tol)
 
 
 def _null_vector(jac: np.ndarray) -> np.ndarray:
