@@ -47,7 +47,13 @@ notebooks: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[dev,notebooks]"
 	$(BIN)/jupyter lab notebooks/
 
+# The speed issue's table (every shipped task against its target; ~10 min on the
+# pure-Python planner), the scaling sweeps (~6 min, plot to out/bench/), then the
+# two detailed single-task benchmarks. Medians; the machine may be shared.
 bench: $(STAMP)
+	mkdir -p out/bench
+	$(BIN)/python bench/speed.py --json out/bench/speed.json
+	$(BIN)/python bench/scaling.py --plot out/bench/scaling.png --json out/bench/scaling.json
 	$(BIN)/python bench/plan_planar.py
 	$(BIN)/python bench/plan_rmms.py --baseline
 
