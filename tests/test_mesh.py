@@ -291,3 +291,63 @@ def test_level_segment_is_the_closest_point_keeping_the_angle(seed: int, joint: 
     level = postures[0] + uv @ (postures[1:] - postures[0])
     best = np.linalg.norm(level - x[0], axis=1).min()
     assert best - 1e-4 <= dist[0] <= best + 1e-12
+
+
+def _numpy_level_segment(postures, tri, x, joint):
+    """The numpy transcription of level_segment's formulas (the kernel's reference)."""
+    from ftp.preimage.polyline import segment_point
+
+    count = len(tri)
+    rows = np.arange(count)
+    q0 = postures[tri[:, 0]]
+    e1 = wrap(postures[tri[:, 1]] - q0)
+    e2 = wrap(postures[tri[:, 2]] - q0)
+    g0 = wrap(q0[:, joint] - x[:, joint])
+    g = np.column_stack([g0, g0 + e1[:, joint], g0 + e2[:, joint]])
+    level = np.clip(0.0, g.min(axis=1), g.max(axis=1))
+    g = g - level[:, None]
+    order = np.argsort(g, axis=1, kind="stable")
+    lo, mid, hi = order[:, 0], order[:, 1], order[:, 2]
+    gl, gm, gh = g[rows, lo], g[rows, mid], g[rows, hi]
+    corner = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    cl, cm, ch = corner[lo], corner[mid], corner[hi]
+
+    def fraction(ga: np.ndarray, gb: np.ndarray) -> np.ndarray:
+        """Where g crosses 0 from ga to gb, in [0, 1] (0 when they are equal)."""
+        span = gb - ga
+        return np.clip(np.where(span > 0, -ga / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
+
+    p_uv = cl + fraction(gl, gh)[:, None] * (ch - cl)
+    on_low = (gm >= 0.0)[:, None]
+    q_low = cl + fraction(gl, gm)[:, None] * (cm - cl)
+    q_high = cm + fraction(gm, gh)[:, None] * (ch - cm)
+    q_uv = np.where(on_low, np.where((gm > gl)[:, None], q_low, cm), q_high)
+    flat = (gh <= gl)[:, None]  # g constant: the side (l, h)
+    p_uv, q_uv = np.where(flat, cl, p_uv), np.where(flat, ch, q_uv)
+    p_pt = p_uv[:, :1] * e1 + p_uv[:, 1:] * e2
+    q_pt = q_uv[:, :1] * e1 + q_uv[:, 1:] * e2
+    s, dist = segment_point(wrap(x - q0), p_pt, q_pt)
+    point_uv = p_uv + s[:, None] * (q_uv - p_uv)
+    weights = np.column_stack([1.0 - point_uv.sum(axis=1), point_uv])
+    return weights, dist, np.abs(level)
+
+
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(0, 3))
+def test_level_kernel_matches_the_numpy_formulas(seed: int, joint: int) -> None:
+    """Random triangles across the +-pi seam, degenerate ones (a, b, b) and
+    ties in the joint's angle: the compiled cut agrees with numpy's to 1e-12."""
+    from ftp.preimage.mesh import level_segment
+
+    rng = np.random.default_rng(seed)
+    postures = rng.uniform(-np.pi, np.pi, (60, 4))
+    postures[50:, joint] = postures[0, joint]  # ties in g
+    tri = rng.integers(0, 60, (400, 3))
+    tri[:40, 2] = tri[:40, 1]  # bare edges
+    x = wrap(postures[tri[:, 0]] + rng.normal(scale=0.3, size=(400, 4)))
+    got = level_segment(postures, tri, x, joint)
+    want = _numpy_level_segment(postures, tri, x, joint)
+    for a, b in zip(got, want):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)

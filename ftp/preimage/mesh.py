@@ -29,6 +29,7 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
+from .. import kernels
 from ..angles import TWO_PI, wrap
 from .base import Landing, Location, Nearest, Preimage, RegionSamples, _box
 from .polyline import PreimagePolyline, segment_point
@@ -401,7 +402,9 @@ def level_segment(postures: np.ndarray, tri: np.ndarray, x: np.ndarray, joint: i
     :math:`(m, h)` (marching triangles); a constant :math:`g` gives the side
     :math:`(l, h)`. ``x`` is projected onto :math:`PQ`
     (:func:`~ftp.preimage.polyline.segment_point`). A degenerate triangle
-    ``(a, b, b)`` is the edge ``ab``.
+    ``(a, b, b)`` is the edge ``ab``. Compiled, one triangle at a time
+    (:func:`ftp.kernels.level_kernel`); ``tests/test_mesh.py`` checks it
+    against a numpy transcription of these formulas.
 
     Args:
         postures: Vertices (N, n) [rad].
@@ -413,38 +416,19 @@ def level_segment(postures: np.ndarray, tri: np.ndarray, x: np.ndarray, joint: i
         The :class:`LevelPoint` ``(weights, distance, angle_error)``.
     """
     count = len(tri)
-    rows = np.arange(count)
-    q0 = postures[tri[:, 0]]
-    e1 = wrap(postures[tri[:, 1]] - q0)
-    e2 = wrap(postures[tri[:, 2]] - q0)
-    g0 = wrap(q0[:, joint] - x[:, joint])
-    g = np.column_stack([g0, g0 + e1[:, joint], g0 + e2[:, joint]])
-    level = np.clip(0.0, g.min(axis=1), g.max(axis=1))
-    g = g - level[:, None]
-    order = np.argsort(g, axis=1, kind="stable")
-    lo, mid, hi = order[:, 0], order[:, 1], order[:, 2]
-    gl, gm, gh = g[rows, lo], g[rows, mid], g[rows, hi]
-    corner = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
-    cl, cm, ch = corner[lo], corner[mid], corner[hi]
-
-    def fraction(ga: np.ndarray, gb: np.ndarray) -> np.ndarray:
-        """Where g crosses 0 from ga to gb, in [0, 1] (0 when they are equal)."""
-        span = gb - ga
-        return np.clip(np.where(span > 0, -ga / np.where(span > 0, span, 1.0), 0.0), 0.0, 1.0)
-
-    p_uv = cl + fraction(gl, gh)[:, None] * (ch - cl)
-    on_low = (gm >= 0.0)[:, None]
-    q_low = cl + fraction(gl, gm)[:, None] * (cm - cl)
-    q_high = cm + fraction(gm, gh)[:, None] * (ch - cm)
-    q_uv = np.where(on_low, np.where((gm > gl)[:, None], q_low, cm), q_high)
-    flat = (gh <= gl)[:, None]  # g constant: the side (l, h)
-    p_uv, q_uv = np.where(flat, cl, p_uv), np.where(flat, ch, q_uv)
-    p_pt = p_uv[:, :1] * e1 + p_uv[:, 1:] * e2
-    q_pt = q_uv[:, :1] * e1 + q_uv[:, 1:] * e2
-    s, dist = segment_point(wrap(x - q0), p_pt, q_pt)
-    point_uv = p_uv + s[:, None] * (q_uv - p_uv)
-    weights = np.column_stack([1.0 - point_uv.sum(axis=1), point_uv])
-    return LevelPoint(weights, dist, np.abs(level))
+    weights, distance, angle = np.empty((count, 3)), np.empty(count), np.empty(count)
+    kernels.run_rows(
+        kernels.level_kernel,
+        count,
+        np.ascontiguousarray(postures, dtype=np.float64),
+        np.ascontiguousarray(tri, dtype=np.int64),
+        np.ascontiguousarray(x, dtype=np.float64),
+        int(joint),
+        weights,
+        distance,
+        angle,
+    )
+    return LevelPoint(weights, distance, angle)
 
 
 def _loop_edges(start: int, count: int, closed: bool) -> np.ndarray:
