@@ -52,7 +52,7 @@ PARALLEL_ROWS = 256
 
 _jit = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 #: Helpers of the kernels, inlined into them (no array views built per call).
-_inline = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
+_inline = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 _pool: ThreadPoolExecutor | None = None
 
 
@@ -855,3 +855,20 @@ def level_kernel(
         out_weights[p, 2] = v
         out_distance[p] = math.sqrt(dist2)
         out_angle[p] = abs(level)
+
+
+@_jit
+def group_argmin(
+    groups: np.ndarray, values: np.ndarray, count: int
+) -> np.ndarray:  # pragma: no cover
+    """Per group ``g < count``, the index of its smallest value (the first on ties), or -1.
+
+    The head of each group in ``np.lexsort((values, groups))`` order.
+    """
+    best = np.full(count, -1, dtype=np.int64)
+    for i in range(groups.shape[0]):
+        g = groups[i]
+        b = best[g]
+        if b < 0 or values[i] < values[b]:
+            best[g] = i
+    return best

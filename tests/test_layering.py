@@ -30,7 +30,6 @@ LAYERS: list[set[str]] = [
     {"collision"},
     {"kinematics", "obstacles", "resolution"},
     {
-        "exceptions",
         "bounded",
         "io",
         "linalg",
@@ -40,6 +39,8 @@ LAYERS: list[set[str]] = [
         "task_space",
         "angles",
     },
+    {"kernels"},
+    {"exceptions"},
 ]
 
 

@@ -224,9 +224,10 @@ class PreimageMesh(Preimage):
     def _vertex_elements(self) -> csr_matrix:
         """Incidence (N, M): which elements each vertex belongs to."""
         el = self.elements
-        pairs = np.unique(np.column_stack([el.ravel(), np.repeat(np.arange(len(el)), 3)]), axis=0)
-        data = np.ones(len(pairs), dtype=bool)
-        return csr_matrix((data, (pairs[:, 0], pairs[:, 1])), shape=(self.size, len(el)))
+        codes = np.unique(el.ravel().astype(np.int64) * len(el) + np.repeat(np.arange(len(el)), 3))
+        vertex, element = np.divmod(codes, len(el))
+        data = np.ones(len(codes), dtype=bool)
+        return csr_matrix((data, (vertex, element)), shape=(self.size, len(el)))
 
     def landing_value(
         self, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
@@ -311,8 +312,8 @@ class PreimageMesh(Preimage):
         tri = self.elements[elems]
         weights, dist, angle_error = level_segment(self.postures, tri, ends[rows], joint)
         dist = np.where(angle_error < self.LOCKED_ANGLE_TOL * spacing, dist, np.inf)
-        order = np.lexsort((dist, rows))  # by landing, then distance
-        head = order[np.r_[True, rows[order][1:] != rows[order][:-1]]]
+        head = kernels.group_argmin(rows, dist, count)  # each landing's nearest element
+        head = head[head >= 0]
         who, best_dist, best_tri = rows[head], dist[head], tri[head]
         component = self.component_of[best_tri[:, 0]]
         others = self.component_of[near_idx[who]] != component[:, None]
