@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Generic, TypeVar
+from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -296,15 +296,31 @@ class Executor:
         names = self.robot.joint_names
         joints = np.array([-1 if f is None else resolve_joint(f.joint, names) for f in failures])
         record = _Recorder(batch, len(times), n, self.robot.space.position_dim)
+        windows = _LockWindows.of(failures, joints)
+        # Runs share a start and every row is computed on its own, so until
+        # its joint locks a run is the nominal run, bit for bit: it is copied
+        # from the nominal row (when there is one) instead of simulated.
+        nominal = next((b for b, f in enumerate(failures) if f is None), None)
+        share = nominal is not None and first.ndim == 1
+        every = np.arange(batch)
         for tick, t in enumerate(times):
-            locked = self._locked_mask(failures, joints, float(t), n)
+            if share:
+                waiting = windows.start > t
+                waiting[nominal] = False
+                rows = every[~waiting]
+                followers = every[waiting]
+            else:
+                rows, followers = every, every[:0]
+            locked = self._locked_mask(windows, float(t), n)[rows]
+            q_live = q[rows]
             target = self.path.position(t)
-            err, jac = self.kmap.error_and_jacobian(q, target)
+            err, jac = self.kmap.error_and_jacobian(q_live, target)
             locked_jac = self.resolution.lock(jac, locked)
-            record.store(tick, q, err, smallest_singular_values(locked_jac), locked)
-            record.within_limits[:, tick] = self.robot.within_limits(q)
+            record.store(tick, rows, q_live, err, smallest_singular_values(locked_jac), locked)
+            record.within_limits[rows, tick] = self.robot.within_limits(q_live)
             if self.check_collisions:
-                record.collision[:, tick] = self.robot.world.collisions(q)
+                record.collision[rows, tick] = self.robot.world.collisions(q_live)
+            record.follow(tick, followers, nominal)
             if progress is not None and (tick % 25 == 0 or tick + 1 == len(times)):
                 progress(tick + 1, len(times))
             if tick + 1 == len(times):
@@ -314,9 +330,11 @@ class Executor:
                 jac, err, task_velocity=self._task_velocity(float(t), period), locked=locked
             )
             qdot = qdot + self._nullspace(
-                locked_jac, q, locked, float(t), period, reference, drive
+                locked_jac, q_live, locked, float(t), period, reference, drive
             )
-            q = q + period * qdot
+            q[rows] = q_live + period * qdot
+            if len(followers):
+                q[followers] = q[nominal]
         return record.finish(times, self.rate_hz)
 
     def _nullspace(
@@ -372,14 +390,29 @@ class Executor:
         return velocity
 
     @staticmethod
-    def _locked_mask(
-        failures: Sequence[Failure | None], joints: np.ndarray, t: float, n: int
-    ) -> np.ndarray:
-        active = np.array([f is not None and f.locked(t) for f in failures])
-        mask = np.zeros((len(failures), n), dtype=bool)
+    def _locked_mask(windows: _LockWindows, t: float, n: int) -> np.ndarray:
+        """Locked joints (B, n) at time ``t``: :meth:`Failure.locked` for every run."""
+        active = (t >= windows.start) & (t < windows.end)
+        mask = np.zeros((len(active), n), dtype=bool)
         rows = np.nonzero(active)[0]
-        mask[rows, joints[rows]] = True
+        mask[rows, windows.joints[rows]] = True
         return mask
+
+
+class _LockWindows(NamedTuple):
+    """When each run's joint is locked: ``start <= t < end`` (inf: never / for good)."""
+
+    joints: np.ndarray
+    start: np.ndarray
+    end: np.ndarray
+
+    @classmethod
+    def of(cls, failures: Sequence[Failure | None], joints: np.ndarray) -> _LockWindows:
+        start = np.array([np.inf if f is None else f.time for f in failures])
+        end = np.array(
+            [np.inf if f is None or f.recovery_time is None else f.recovery_time for f in failures]
+        )
+        return cls(joints, start, end)
 
 
 class _Recorder:
@@ -395,12 +428,28 @@ class _Recorder:
         self.locked = np.zeros((batch, ticks, n), dtype=bool)
 
     def store(
-        self, tick: int, q: np.ndarray, err: np.ndarray, sigma: np.ndarray, locked: np.ndarray
+        self,
+        tick: int,
+        rows: np.ndarray,
+        q: np.ndarray,
+        err: np.ndarray,
+        sigma: np.ndarray,
+        locked: np.ndarray,
     ) -> None:
-        self.postures[:, tick] = q
-        self.position_error[:, tick] = np.linalg.norm(err[:, : self.position_dim], axis=1)
-        self.sigma_min[:, tick] = sigma
-        self.locked[:, tick] = locked
+        """Record the simulated ``rows`` at ``tick``."""
+        self.postures[rows, tick] = q
+        self.position_error[rows, tick] = np.linalg.norm(err[:, : self.position_dim], axis=1)
+        self.sigma_min[rows, tick] = sigma
+        self.locked[rows, tick] = locked
+
+    def follow(self, tick: int, followers: np.ndarray, nominal: int | None) -> None:
+        """Record ``followers`` at ``tick`` as the ``nominal`` row (they are it until they fail)."""
+        if nominal is None or len(followers) == 0:
+            return
+        for field in (self.postures, self.position_error, self.sigma_min, self.within_limits):
+            field[followers, tick] = field[nominal, tick]
+        self.collision[followers, tick] = self.collision[nominal, tick]
+        self.locked[followers, tick] = False
 
     def finish(self, times: np.ndarray, rate_hz: float) -> Execution:
         return Execution(

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -48,12 +49,12 @@ class PolylinePath(CartesianPath):
     duration: float
     closed: bool = False
 
-    @property
+    @cached_property
     def _vertices(self) -> np.ndarray:
         pts = np.asarray(self.points, dtype=float)
         return np.vstack([pts, pts[:1]]) if self.closed else pts
 
-    @property
+    @cached_property
     def _cumulative(self) -> np.ndarray:
         seg = np.linalg.norm(np.diff(self._vertices, axis=0), axis=1)
         return np.concatenate([[0.0], np.cumsum(seg)])

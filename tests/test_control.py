@@ -538,3 +538,22 @@ def test_controller_settings_reach_the_executor(rmms_task: ftp.Task, rmms_plan: 
     run = execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, slow)
     assert run.rate_hz == 20.0
     assert len(run.times) == int(rmms_task.duration * 20.0) + 1
+
+
+def test_runs_follow_the_nominal_run_until_they_fail(rmms_plan):
+    """Until its joint locks, a run is the nominal run: copying it (what the
+    executor does when the runs share a start) gives the arrays simulating
+    every run in full gives, exactly; and a run that has failed is simulated."""
+    problem = rmms_plan.problem
+    law = DampedLeastSquares.from_settings(problem.task.settings, problem.task.controller)
+    executor = Executor(problem.robot, problem.task.path, law, problem.task.controller.rate_hz)
+    reference = JointReference(problem.times, rmms_plan.trajectory)
+    failures = [None, *(Failure(j, t) for j in range(problem.robot.n) for t in (1.0, 4.0, 7.5))]
+    shared = executor.run(reference, failures, duration=9.0)
+    starts = np.tile(reference.at(0.0), (len(failures), 1))  # one start per run: all simulated
+    full = executor.run(reference, failures, duration=9.0, start=starts)
+    for name in ("postures", "position_error", "sigma_min", "within_limits", "collision", "locked"):
+        np.testing.assert_array_equal(getattr(shared, name), getattr(full, name), err_msg=name)
+    # non-vacuity: the failed runs leave the nominal run
+    late = shared.times > 8.0
+    assert np.abs(shared.postures[1][late] - shared.postures[0][late]).max() > 1e-3
