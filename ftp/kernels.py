@@ -389,6 +389,30 @@ def _cholesky_solve(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # p
 
 
 @_inline
+def _above(g: np.ndarray, shift2: float, work: np.ndarray) -> bool:  # pragma: no cover
+    """Whether :math:`G - s^2 I` is positive definite, i.e. :math:`\\lambda_{min}(G) > s^2`.
+
+    By a Cholesky factorisation into ``work`` (every pivot positive): far
+    cheaper than the eigenvalue, and what a test against a floor needs.
+    """
+    m = g.shape[0]
+    for j in range(m):
+        acc = g[j, j] - shift2
+        for k in range(j):
+            acc -= work[j, k] * work[j, k]
+        if not acc > 0.0:
+            return False
+        d = math.sqrt(acc)
+        work[j, j] = d
+        for i in range(j + 1, m):
+            acc = g[i, j]
+            for k in range(j):
+                acc -= work[i, k] * work[j, k]
+            work[i, j] = acc / d
+    return True
+
+
+@_inline
 def _dls_one(
     jac: np.ndarray,
     rhs: np.ndarray,
@@ -404,13 +428,17 @@ def _dls_one(
 ) -> float:  # pragma: no cover - compiled
     """:math:`J^T (J J^T + \\lambda^2 I)^{-1} b` of one matrix (see :func:`dls_kernel`).
 
-    Returns :math:`\\sigma_{min}` (0 when neither wanted nor needed).
+    Returns :math:`\\sigma_{min}`; 0 when neither wanted nor needed, and
+    ``inf`` when not wanted and :math:`\\sigma_{min}^2 >` ``threshold2``
+    (no damping then: a Cholesky test stands in for the eigenvalue).
     """
     m, n = jac.shape
     _gram(jac, keep, g)
     lam2 = constant2
     sigma = 0.0
-    if want_sigma or threshold2 > 0.0:
+    if not want_sigma and threshold2 > 0.0 and _above(g, threshold2, work):
+        sigma = math.inf
+    elif want_sigma or threshold2 > 0.0:
         sigma2 = min_eig_sym(g, work)
         if sigma2 < 0.0:
             sigma2 = 0.0
@@ -608,6 +636,9 @@ def alternate_kernel(
     dq = np.empty(n)
     rotation = kind == KIND_POSE
     goal = targets[steps]
+    # sigma_min itself only where the floor is above the damping threshold
+    # (else sigma^2 > threshold^2, a Cholesky test, settles both)
+    exact = sigma_floor * sigma_floor > threshold2
     for p in range(start, stop):
         q = out_q[p]
         for k in range(n):
@@ -636,7 +667,7 @@ def alternate_kernel(
                 kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
             )
             sigma = _dls_one(
-                task_jac, err, keep[p], damping2, threshold2, 0.0, True, g, work, y, dq
+                task_jac, err, keep[p], damping2, threshold2, 0.0, exact, g, work, y, dq
             )
             above = above and sigma >= sigma_floor
             for k in range(n):
@@ -666,7 +697,7 @@ def alternate_kernel(
         done = 0
         while in_limits and above and not landed and done < extra:
             sigma = _dls_one(
-                task_jac, err, keep[p], damping2, threshold2, 0.0, True, g, work, y, dq
+                task_jac, err, keep[p], damping2, threshold2, 0.0, exact, g, work, y, dq
             )
             above = sigma >= sigma_floor
             for k in range(n):
@@ -872,3 +903,27 @@ def group_argmin(
         if b < 0 or values[i] < values[b]:
             best[g] = i
     return best
+
+
+@_jit
+def reduced_above_kernel(
+    start: int, stop: int, jac: np.ndarray, floor2: float, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """Whether :math:`\\sigma_{min}^2 >` ``floor2`` with column ``j`` removed, into ``out[j, p]``.
+
+    The Cholesky test of :func:`_above`, not the eigenvalue.
+    """
+    m, n = jac.shape[1], jac.shape[2]
+    gj = np.empty((m, m))
+    work = np.empty((m, m))
+    for p in range(start, stop):
+        for j in range(n):
+            for a in range(m):
+                for b in range(a, m):
+                    acc = 0.0
+                    for k in range(n):
+                        if k != j:
+                            acc += jac[p, a, k] * jac[p, b, k]
+                    gj[a, b] = acc
+                    gj[b, a] = acc
+            out[j, p] = _above(gj, floor2, work)

@@ -15,7 +15,9 @@ mask (locked joints), :math:`G = J J^T` and
   \\sqrt{\\lambda_{min}(G)}`, the eigenvalue by closed form for m <= 2 and
   cyclic Jacobi otherwise;
 - :func:`reduced_smallest_singular_values` is :math:`\\sigma_{min}` of
-  :math:`J` without column ``j``, for every ``j`` (the reduced arms).
+  :math:`J` without column ``j``, for every ``j`` (the reduced arms), and
+  :func:`reduced_above_floor` whether it exceeds a floor (a Cholesky test
+  of :math:`G - \\text{floor}^2 I`, far cheaper than the eigenvalue).
 
 ``tests/test_linalg.py`` checks them against numpy's SVD and solver.
 """
@@ -33,6 +35,7 @@ __all__ = [
     "damped_least_squares",
     "smallest_singular_values",
     "reduced_smallest_singular_values",
+    "reduced_above_floor",
 ]
 
 
@@ -137,4 +140,19 @@ def reduced_smallest_singular_values(jacobians: np.ndarray) -> np.ndarray:
     count, _, n = jac.shape
     out = np.empty((n, count))
     kernels.run_rows(kernels.reduced_sigma_kernel, count, jac, out)
+    return out
+
+
+def reduced_above_floor(jacobians: np.ndarray, floor: float) -> np.ndarray:
+    """Whether :math:`\\sigma_{min} >` ``floor`` with column ``j`` removed, (n, N).
+
+    :func:`reduced_smallest_singular_values` compared with the floor, by a
+    Cholesky test of :math:`G_{\\bar j} - \\text{floor}^2 I` (positive
+    definite exactly when the reduced arm's :math:`\\sigma_{min}` is above
+    the floor), without the eigenvalues.
+    """
+    jac = _batch(jacobians)
+    count, _, n = jac.shape
+    out = np.empty((n, count), dtype=np.bool_)
+    kernels.run_rows(kernels.reduced_above_kernel, count, jac, float(floor) ** 2, out)
     return out

@@ -24,6 +24,7 @@ from ftp import kernels
 from ftp.exceptions import InvalidSetting
 from ftp.linalg import (
     damped_least_squares,
+    reduced_above_floor,
     reduced_smallest_singular_values,
     smallest_singular_values,
 )
@@ -117,6 +118,21 @@ def test_smallest_singular_values_match_svd(m, seed):
     for j in range(n):
         want_j = np.linalg.svd(np.delete(jac, j, axis=2), compute_uv=False)[:, -1]
         np.testing.assert_allclose(reduced[j] ** 2, want_j**2, rtol=1e-9, atol=atol)
+
+
+@settings(max_examples=40, deadline=None)
+@given(m=st.integers(1, 6), seed=st.integers(0, 2**31 - 1), floor=st.floats(1e-3, 1.0))
+def test_the_floor_test_agrees_with_the_singular_values(m, seed, floor):
+    rng = np.random.default_rng(seed)
+    n = m + 1
+    jac = rng.normal(size=(50, m, n)) * rng.uniform(1e-3, 2.0, (50, 1, 1))
+    want = np.stack(
+        [np.linalg.svd(np.delete(jac, j, axis=2), compute_uv=False)[:, -1] for j in range(n)]
+    )
+    got = reduced_above_floor(jac, floor)
+    clear = np.abs(want - floor) > 1e-9 * (1 + floor)  # away from the boundary itself
+    np.testing.assert_array_equal(got[clear], want[clear] > floor)
+    assert got.any() or not (want > floor).any()
 
 
 def test_min_eigenvalue_of_a_known_matrix():

@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import kernels
 from ..exceptions import UnreachablePath
-from ..linalg import reduced_smallest_singular_values
+from ..linalg import reduced_above_floor
 from ..preimage import (
     Preimage,
     PreimagePolyline,
@@ -206,8 +206,7 @@ def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarr
     robot = problem.robot
     ok = problem.in_limits(postures) & ~robot.world.collisions(postures)
     _, jac = problem.kmap.error_and_jacobian(postures, target)
-    sig = reduced_smallest_singular_values(jac)
-    return ok[None, :] & (sig >= problem.sigma_floor)
+    return ok[None, :] & reduced_above_floor(jac, problem.sigma_floor)
 
 
 def trace_alternate(
