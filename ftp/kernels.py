@@ -927,3 +927,82 @@ def reduced_above_kernel(
                     gj[a, b] = acc
                     gj[b, a] = acc
             out[j, p] = _above(gj, floor2, work)
+
+
+@_jit
+def project_kernel(
+    start: int,
+    stop: int,
+    q: np.ndarray,
+    keep: np.ndarray,
+    target: np.ndarray,
+    iterations: int,
+    max_step: float,
+    tol: float,
+    rot0: np.ndarray,
+    trans0: np.ndarray,
+    tip_rot: np.ndarray,
+    tip_trans: np.ndarray,
+    kind: int,
+    position_dim: int,
+    dim: int,
+    rotation_goal: np.ndarray,
+    constant2: float,
+    out_ok: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Newton projection of rows ``start:stop`` of ``q`` onto :math:`f = p`, in place, each alone.
+
+    Per row what :func:`ftp.preimage.tracing.project` does to a batch of one:
+    up to ``iterations`` least-norm steps (clipped to ``max_step``) until the
+    residual is below ``tol``; the row is then wrapped and ``out_ok`` says
+    whether it converged.
+    """
+    n = q.shape[1]
+    rot = np.empty((3, 3))
+    nxt = np.empty((3, 3))
+    origins = np.empty((n, 3))
+    axes = np.empty((n, 3))
+    tip_r = np.empty((3, 3))
+    tip_p = np.empty(3)
+    jac6 = np.zeros((6, n))
+    rel = np.empty((3, 3))
+    err = np.empty(dim)
+    task_jac = np.empty((dim, n))
+    g = np.empty((dim, dim))
+    work = np.empty((dim, dim))
+    y = np.empty(dim)
+    step = np.empty(n)
+    rotation = kind == KIND_POSE
+    for p in range(start, stop):
+        row = q[p]
+        converged = False
+        for _ in range(iterations):
+            _chain_one(
+                row, rot0, trans0, tip_rot, tip_trans, True, rotation,
+                rot, nxt, origins, axes, tip_r, tip_p, jac6,
+            )  # fmt: skip
+            residual = _task_one(
+                kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
+            )
+            if residual < tol:
+                converged = True
+                break
+            _dls_one(task_jac, err, keep, 0.0, 0.0, constant2, False, g, work, y, step)
+            norm2 = 0.0
+            for k in range(n):
+                norm2 += step[k] * step[k]
+            scale = min(1.0, max_step / max(math.sqrt(norm2), 1e-300))
+            for k in range(n):
+                row[k] = row[k] + step[k] * scale
+        if not converged:
+            _chain_one(
+                row, rot0, trans0, tip_rot, tip_trans, False, rotation,
+                rot, nxt, origins, axes, tip_r, tip_p, jac6,
+            )  # fmt: skip
+            residual = _task_one(
+                kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
+            )
+            converged = residual < tol
+        for k in range(n):
+            row[k] = _wrap(row[k])
+        out_ok[p] = converged

@@ -260,3 +260,38 @@ def test_thread_count_defaults_to_the_usable_cores(monkeypatch):
     assert kernels.thread_count() >= 1
     monkeypatch.setenv("FTP_THREADS", "3")
     assert kernels.thread_count() == 3
+
+
+class _BatchPathOnly:
+    """A forward map that offers no compiled projection (project's numpy loop runs)."""
+
+    def __init__(self, kmap):
+        self.kmap, self.n = kmap, kmap.n
+
+    def newton_steps(self, *args, **kwargs):
+        return self.kmap.newton_steps(*args, **kwargs)
+
+    def project_each(self, *args, **kwargs):
+        return None
+
+
+@pytest.mark.parametrize("name", ["planar3r_paredis", "panda_pose", "planar4r"])
+def test_compiled_projection_of_one_posture_is_the_batch_loop(name):
+    """project() of a single posture runs compiled; it takes the very same
+    steps as the numpy loop (bit for bit), on the arm and with a joint held."""
+    from ftp.preimage.mesh import FixedJointMap
+
+    problem = PlanningProblem.from_task(ftp.load_task(TASKS / f"{name}.toml"))
+    rng = np.random.default_rng(0)
+    starts = rng.uniform(-3.0, 3.0, (40, problem.robot.n))
+    converged = 0
+    for kmap, cut in ((problem.kmap, 0), (FixedJointMap(problem.kmap, 1, 0.3), 1)):
+        for q in starts:
+            one = q[None, cut:] if cut == 0 else np.delete(q, 1)[None]
+            for iterations in (8, 60):
+                got = project(kmap, one, problem.targets[0], iterations=iterations)
+                want = project(_BatchPathOnly(kmap), one, problem.targets[0], iterations)
+                np.testing.assert_array_equal(got.postures, want.postures)
+                assert got.converged[0] == want.converged[0]
+                converged += int(got.converged[0])
+    assert 0 < converged < 2 * 2 * len(starts)  # both outcomes were compared

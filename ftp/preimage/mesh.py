@@ -37,6 +37,7 @@ from .tracing import (
     ErrorJacobian,
     KinematicMap,
     Newton,
+    Projection,
     continue_preimage,
     find_preimage,
 )
@@ -81,6 +82,17 @@ class FixedJointMap:
         """Residuals and Newton steps of the free joints (N, n - 1)."""
         full = self.kmap.newton_steps(self.full(q_batch), target, step, fixed=self.joint)
         return Newton(full.residual, np.delete(full.step, self.joint, axis=1))
+
+    def project_each(
+        self, q_batch: np.ndarray, target: np.ndarray, iterations: int, max_step: float, tol: float
+    ) -> Projection | None:
+        """Each posture of the free joints projected on its own (the arm's, joint held)."""
+        full = self.kmap.project_each(
+            self.full(q_batch), target, iterations, max_step, tol, fixed=self.joint
+        )
+        if full is None:
+            return None
+        return Projection(np.delete(full.postures, self.joint, axis=1), full.converged)
 
 
 def slice_values(spacing: float) -> np.ndarray:

@@ -78,6 +78,12 @@ class ForwardMap(Protocol):
         """Residuals and least-norm Newton steps toward ``target`` (see :class:`Newton`)."""
         ...
 
+    def project_each(
+        self, q_batch: np.ndarray, target: np.ndarray, iterations: int, max_step: float, tol: float
+    ) -> Projection | None:
+        """:func:`project` of each posture on its own, compiled; ``None`` where not compiled."""
+        ...
+
 
 class Newton(NamedTuple):
     """Residuals and least-norm Newton steps of a batch (:meth:`ForwardMap.newton_steps`).
@@ -181,6 +187,52 @@ class KinematicMap:
         )
         return Newton(residual, steps)
 
+    def project_each(
+        self,
+        q_batch: np.ndarray,
+        target: np.ndarray,
+        iterations: int,
+        max_step: float,
+        tol: float,
+        fixed: int | None = None,
+    ) -> Projection | None:
+        """:func:`project` of each posture on its own (:func:`ftp.kernels.project_kernel`).
+
+        For a batch of one this is :func:`project` exactly, in one compiled
+        call (the tracer's predictor-corrector steps). ``None`` when the task
+        space has no ``kernel_kind``.
+        """
+        space = self.space
+        if space.kernel_kind is None:
+            return None
+        q = np.array(np.atleast_2d(q_batch), dtype=np.float64, order="C")
+        keep = np.ones(q.shape[1], dtype=np.bool_)
+        if fixed is not None:
+            keep[fixed] = False
+        chain = self.chain.kernel_arrays
+        ok = np.empty(len(q), dtype=np.bool_)
+        kernels.run_rows(
+            kernels.project_kernel,
+            len(q),
+            q,
+            keep,
+            np.ascontiguousarray(target, dtype=np.float64),
+            int(iterations),
+            float(max_step),
+            float(tol),
+            chain.rot0,
+            chain.trans0,
+            chain.tip_rot,
+            chain.tip_trans,
+            space.kernel_kind,
+            space.position_dim,
+            space.dim,
+            space.kernel_rotation,
+            NEWTON_DAMPING,
+            ok,
+        )
+        return Projection(q, ok)
+
 
 def project(
     kmap: ForwardMap,
@@ -199,6 +251,10 @@ def project(
         The :class:`Projection` ``(postures (N, n), converged (N,))``.
     """
     q = np.array(q_batch, dtype=float)
+    if len(q) == 1:  # one posture: the compiled loop does the same steps
+        alone = kmap.project_each(q, target, iterations, max_step, tol)
+        if alone is not None:
+            return alone
     for _ in range(iterations):
         residual, step = kmap.newton_steps(q, target)
         if np.all(residual < tol):
