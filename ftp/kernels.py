@@ -1006,3 +1006,45 @@ def project_kernel(
         for k in range(n):
             row[k] = _wrap(row[k])
         out_ok[p] = converged
+
+
+@_inline
+def _torus_distance(x: np.ndarray, y: np.ndarray) -> float:  # pragma: no cover - compiled
+    """:math:`\\lVert \\mathrm{wrap}(x - y) \\rVert` of two postures."""
+    acc = 0.0
+    for k in range(x.shape[0]):
+        d = _wrap(x[k] - y[k])
+        acc += d * d
+    return math.sqrt(acc)
+
+
+@_jit
+def ladder_kernel(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:  # pragma: no cover - compiled
+    """The marching choices of :func:`ftp.preimage.mesh._ladder` between two loops.
+
+    Walking both loops once, entry ``t`` is true when the t-th triangle
+    advances on loop a (its new vertex is ``a[i + 1]``), false when on b: a
+    advances while it is behind, or while its next vertex is no farther from
+    b's current one than b's next is from a's current one.
+    """
+    m, p = qa.shape[0], qb.shape[0]
+    out = np.empty(m + p, dtype=np.bool_)
+    i = 0
+    j = 0
+    t = 0
+    while i < m or j < p:
+        if j >= p:
+            advance = True
+        elif i >= m:
+            advance = False
+        else:
+            advance = _torus_distance(qa[(i + 1) % m], qb[j % p]) <= _torus_distance(
+                qb[(j + 1) % p], qa[i % m]
+            )
+        out[t] = advance
+        t += 1
+        if advance:
+            i += 1
+        else:
+            j += 1
+    return out

@@ -462,21 +462,13 @@ def _ladder(a: np.ndarray, b: np.ndarray, qa: np.ndarray, qb: np.ndarray) -> lis
     order = (start + order) % len(b) if forward <= backward else (start - order) % len(b)
     b, qb = b[order], qb[order]
     m, p = len(a), len(b)
-    i = j = 0
-    triangles = []
-    while i < m or j < p:
-        ai, an = i % m, (i + 1) % m
-        bj, bn = j % p, (j + 1) % p
-        advance_a = j >= p or (
-            i < m and np.linalg.norm(wrap(qa[an] - qb[bj])) <= np.linalg.norm(wrap(qb[bn] - qa[ai]))
-        )
-        if advance_a:
-            triangles.append([a[ai], b[bj], a[an]])
-            i += 1
-        else:
-            triangles.append([a[ai], b[bj], b[bn]])
-            j += 1
-    return triangles
+    advance = kernels.ladder_kernel(
+        np.ascontiguousarray(qa, dtype=np.float64), np.ascontiguousarray(qb, dtype=np.float64)
+    )
+    i = np.cumsum(advance) - advance  # steps taken on each loop before each triangle
+    j = np.arange(m + p) - i
+    third = np.where(advance, a[(i + 1) % m], b[(j + 1) % p])
+    return np.column_stack([a[i % m], b[j % p], third]).tolist()
 
 
 def _bridges(
