@@ -51,9 +51,11 @@ __all__ = [
 PARALLEL_ROWS = 256
 
 _jit = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
-#: Helpers of the kernels, inlined into them (no array views built per call).
-_inline = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+#: Helpers of the kernels, inlined into them: half the time of a call (arrays passed
+#: as arguments cost more than the arithmetic here), at twice the first compile.
+_inline = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")
 _pool: ThreadPoolExecutor | None = None
+_pool_pid = -1
 
 
 def thread_count() -> int:
@@ -88,9 +90,11 @@ def run_rows(kernel: Callable[..., None], rows: int, *arrays: Any) -> None:
     if threads <= 1:
         kernel(0, rows, *arrays)
         return
-    global _pool
-    if _pool is None or _pool._max_workers < threads:  # noqa: SLF001 - sized once
+    global _pool, _pool_pid
+    # a forked child inherits the pool but not its threads: it makes its own
+    if _pool is None or _pool_pid != os.getpid() or _pool._max_workers < threads:  # noqa: SLF001
         _pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="ftp-kernel")
+        _pool_pid = os.getpid()
     bounds = np.linspace(0, rows, threads + 1).astype(int)
     futures = [
         _pool.submit(kernel, int(a), int(b), *arrays) for a, b in zip(bounds[:-1], bounds[1:])
