@@ -33,7 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import FtpError
-from .kernels import PARALLEL_ROWS, thread_count
+from .kernels import thread_count
 from .kinematics import check_batch
 from .obstacles import Obstacle
 
@@ -41,6 +41,11 @@ __all__ = ["CollisionWorld", "MAX_OBSTACLES"]
 
 #: Most obstacles a collision world takes (their loading is cubic, see above).
 MAX_OBSTACLES = 1000
+
+
+#: Postures per thread below which a batch's collisions stay on one thread
+#: (a posture costs microseconds in coal: far more than a kernel row).
+COLLISION_ROWS = 64
 
 
 class CollisionWorld:
@@ -179,7 +184,7 @@ class CollisionWorld:
         q_batch = check_batch("Q", q_batch, self.n)
         if not self.collision_model.collisionPairs or len(q_batch) == 0:
             return np.zeros(len(q_batch), dtype=bool)
-        threads = min(thread_count(), max(1, len(q_batch) // PARALLEL_ROWS))
+        threads = min(thread_count(), max(1, len(q_batch) // COLLISION_ROWS))
         if self._pool is None or self._pool.size() < threads:
             self._pool = pin.GeometryPool(self.model, self.collision_model, threads)
             for gdata in self._pool.getGeometryDatas():

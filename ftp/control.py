@@ -301,7 +301,8 @@ class Executor:
         # its joint locks a run is the nominal run, bit for bit: it is copied
         # from the nominal row (when there is one) instead of simulated.
         nominal = next((b for b, f in enumerate(failures) if f is None), None)
-        share = nominal is not None and first.ndim == 1
+        # (not with a drive: it is called with the rows simulated, and may be per run)
+        share = nominal is not None and first.ndim == 1 and drive is None
         every = np.arange(batch)
         for tick, t in enumerate(times):
             if share:

@@ -12,12 +12,15 @@ Every kernel writes into arrays its caller allocates; the callers are
 :class:`ftp.kinematics.SerialChain` and the functions of :mod:`ftp.linalg`,
 which keep the numpy-facing API. Pinocchio stays the reference:
 ``tests/test_kinematics.py`` checks the chain kernel against it to 1e-12 on
-every shipped arm, and ``tests/test_linalg.py`` checks the linear algebra
-against numpy's LAPACK routines.
+every shipped arm; ``tests/test_kernels.py`` checks the linear algebra
+against numpy's SVD and solver, the log map against scipy, whole alternate
+trajectories against a re-implementation with Pinocchio and numpy, and the
+mesh kernels against the numpy code they replace.
 
 Compiled code is cached on disk (``cache=True``, numba's ``__pycache__``
-beside this file or ``NUMBA_CACHE_DIR``): the first run on a machine compiles
-the kernels once (a few seconds), later processes load them.
+beside this file or ``NUMBA_CACHE_DIR``): the first run on a machine (or
+after this file changes) compiles the kernels once, about 25 s on a 2-core
+machine; later processes load them in well under a second.
 
 The number of threads is ``FTP_THREADS`` when set (``1`` runs everything on
 the calling thread), else the cores this process may use.
@@ -37,14 +40,24 @@ import numpy as np
 from .exceptions import InvalidSetting
 
 __all__ = [
+    "PARALLEL_ROWS",
+    "KIND_POSITION",
+    "KIND_POSE",
     "thread_count",
     "run_rows",
     "chain_kernel",
+    "rotvec_kernel",
     "min_eig_sym",
     "dls_kernel",
     "gram_sigma_kernel",
     "reduced_sigma_kernel",
-    "rotvec_kernel",
+    "reduced_above_kernel",
+    "alternate_kernel",
+    "newton_kernel",
+    "project_kernel",
+    "level_kernel",
+    "group_argmin",
+    "ladder_kernel",
 ]
 
 #: Rows below which a batch stays on the calling thread.
@@ -86,7 +99,7 @@ def run_rows(kernel: Callable[..., None], rows: int, *arrays: Any) -> None:
     :data:`PARALLEL_ROWS` rows, else one call on this thread. The kernels
     write disjoint rows of their outputs, so the blocks do not interact.
     """
-    threads = min(thread_count(), max(1, rows // PARALLEL_ROWS))
+    threads = 1 if rows < 2 * PARALLEL_ROWS else min(thread_count(), rows // PARALLEL_ROWS)
     if threads <= 1:
         kernel(0, rows, *arrays)
         return
@@ -481,7 +494,9 @@ def dls_kernel(
     :math:`\\lambda^2 = c + \\lambda_{max}^2 (1 - \\sigma^2/\\epsilon^2)` below the
     threshold :math:`\\epsilon` (``threshold2`` = :math:`\\epsilon^2`), else
     :math:`c` (``constant2``). ``out_sigma`` gets :math:`\\sigma_{min}` when
-    ``want_sigma`` or a threshold is set (the eigenvalue is needed then).
+    ``want_sigma``; otherwise, with a threshold, ``inf`` where
+    :math:`\\sigma_{min} > \\epsilon` (no damping: a Cholesky test) and
+    :math:`\\sigma_{min}` below it; 0 without a threshold.
     """
     m = jac.shape[1]
     g = np.empty((m, m))
@@ -514,7 +529,7 @@ def gram_sigma_kernel(
     for p in range(start, stop):
         _gram(jac[p], keep[p], g)
         sigma2 = min_eig_sym(g, work)
-        out[p] = math.sqrt(sigma2) if sigma2 > 0.0 else 0.0
+        out[p] = 0.0 if sigma2 < 0.0 else math.sqrt(sigma2)  # NaN stays NaN
 
 
 @_jit
@@ -536,7 +551,7 @@ def reduced_sigma_kernel(
                     gj[a, b] = acc
                     gj[b, a] = acc
             sigma2 = min_eig_sym(gj, work)
-            out[j, p] = math.sqrt(sigma2) if sigma2 > 0.0 else 0.0
+            out[j, p] = 0.0 if sigma2 < 0.0 else math.sqrt(sigma2)  # NaN stays NaN
 
 
 # -- alternate trajectories ---------------------------------------------------

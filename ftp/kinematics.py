@@ -164,8 +164,11 @@ class SerialChain:
 
         Returns:
             The batched :class:`ChainState`.
+
+        Raises:
+            ShapeError: If the batch is not (N, n) (the kernel reads n columns).
         """
-        q_batch = np.ascontiguousarray(np.atleast_2d(q_batch), dtype=np.float64)
+        q_batch = np.ascontiguousarray(check_batch("Q", q_batch, self.n), dtype=np.float64)
         batch = q_batch.shape[0]
         tip_rot = np.empty((batch, 3, 3)) if rotation else np.broadcast_to(np.eye(3), (batch, 3, 3))
         tip_pos = np.empty((batch, 3))

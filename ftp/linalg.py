@@ -19,7 +19,7 @@ mask (locked joints), :math:`G = J J^T` and
   :func:`reduced_above_floor` whether it exceeds a floor (a Cholesky test
   of :math:`G - \\text{floor}^2 I`, far cheaper than the eigenvalue).
 
-``tests/test_linalg.py`` checks them against numpy's SVD and solver.
+``tests/test_kernels.py`` checks them against numpy's SVD and solver.
 """
 
 from __future__ import annotations
@@ -44,8 +44,10 @@ class DampedSolution(NamedTuple):
 
     Attributes:
         x: :math:`J^T (G + \\lambda^2 I)^{-1} b` (N, n), zero in masked columns.
-        sigma: :math:`\\sigma_{min}` of the masked :math:`J` (N,); zeros when
-            it was neither requested nor needed.
+        sigma: :math:`\\sigma_{min}` of the masked :math:`J` (N,) when
+            requested; otherwise ``inf`` where it is above the threshold
+            (not computed: no damping there), its value below, and zeros
+            without a threshold.
     """
 
     x: np.ndarray
@@ -86,8 +88,8 @@ def damped_least_squares(
         threshold: :math:`\\epsilon`, the singular value below which the
             damping starts (0: never).
         constant: :math:`c`, damping :math:`\\lambda^2` always added.
-        sigma: Whether to return :math:`\\sigma_{min}` (computed anyway when
-            ``threshold > 0``).
+        sigma: Whether to return :math:`\\sigma_{min}` for every row (see
+            :class:`DampedSolution` otherwise).
 
     Returns:
         The :class:`DampedSolution` ``(x (N, n), sigma (N,))``.

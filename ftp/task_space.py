@@ -104,7 +104,8 @@ class TaskSpace:
         kernel_kind: How the compiled alternate-trajectory kernel evaluates
             this space (:data:`ftp.kernels.KIND_POSITION`,
             :data:`~ftp.kernels.KIND_POSE`), or ``None`` when it does not
-            (the planner then runs the numpy path) (class attribute).
+            (the planner then runs the numpy path; the default, so that a new
+            kind is never evaluated as another) (class attribute).
     """
 
     name: ClassVar[str]
@@ -112,7 +113,7 @@ class TaskSpace:
     position_dim: ClassVar[int] = 3
     needs_rotation: ClassVar[bool] = False
     keys: ClassVar[tuple[str, ...]] = ()
-    kernel_kind: ClassVar[int | None] = kernels.KIND_POSITION
+    kernel_kind: ClassVar[int | None] = None
 
     @property
     def kernel_rotation(self) -> np.ndarray:
@@ -190,6 +191,7 @@ class PlanarPosition(TaskSpace):
     name: ClassVar[str] = "xy"
     dim: ClassVar[int] = 2
     position_dim: ClassVar[int] = 2
+    kernel_kind: ClassVar[int | None] = kernels.KIND_POSITION
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,6 +200,7 @@ class Position(TaskSpace):
 
     name: ClassVar[str] = "xyz"
     dim: ClassVar[int] = 3
+    kernel_kind: ClassVar[int | None] = kernels.KIND_POSITION
 
 
 def _unit_vector(value: Any, label: str) -> np.ndarray:

@@ -29,6 +29,7 @@ from ftp.linalg import (
     smallest_singular_values,
 )
 from ftp.planner import PlanningProblem
+from ftp.planner.problem import Margins
 from ftp.planner.sweep import (
     LANDING_TOLERANCE,
     MIN_CORRECTORS,
@@ -210,9 +211,22 @@ def _independent_alternate(problem, q0, keep, k):
     return q, in_limits, above, landed
 
 
-@pytest.mark.parametrize("name", ["planar3r_paredis", "rmms_circle", "panda_pose"])
-def test_alternate_kernel_matches_an_independent_implementation(name):
+@pytest.mark.parametrize(
+    ("name", "margins"),
+    [
+        ("planar3r_paredis", None),
+        ("rmms_circle", None),
+        ("panda_pose", None),
+        # a floor above the damping threshold (the kernel's exact sigma) and a limit margin
+        ("rmms_circle", Margins(sigma_factor=2.5, limit_rad=0.05)),
+        ("panda_pose", Margins(sigma_factor=2.5, limit_rad=0.05)),
+    ],
+)
+def test_alternate_kernel_matches_an_independent_implementation(name, margins):
     problem = PlanningProblem.from_task(ftp.load_task(TASKS / f"{name}.toml"))
+    if margins is not None:
+        problem = problem.refined(margins=margins)
+        assert problem.sigma_floor > problem.resolution.threshold
     robot = problem.robot
     rng = np.random.default_rng(5)
     k = 2
@@ -233,7 +247,8 @@ def test_alternate_kernel_matches_an_independent_implementation(name):
     # the batch-wise numpy path agrees bit for bit (same kernels underneath)
     ref = trace_alternate_reference(problem, q, locked, k)
     np.testing.assert_array_equal(ref.postures, got.postures)
-    np.testing.assert_array_equal(ref.landed, got.landed)
+    for flag in ("in_limits", "above_floor", "landed"):
+        np.testing.assert_array_equal(getattr(ref, flag), getattr(got, flag), err_msg=flag)
 
 
 def test_threads_give_the_same_answers(monkeypatch, planar_problem):
@@ -295,3 +310,63 @@ def test_compiled_projection_of_one_posture_is_the_batch_loop(name):
                 assert got.converged[0] == want.converged[0]
                 converged += int(got.converged[0])
     assert 0 < converged < 2 * 2 * len(starts)  # both outcomes were compared
+
+
+def _lexsort_heads(groups, values, count):
+    """The old selection: the head of each group in lexsort((values, groups)) order."""
+    order = np.lexsort((values, groups))
+    head = order[np.r_[True, groups[order][1:] != groups[order][:-1]]]
+    best = np.full(count, -1)
+    best[groups[head]] = head
+    return best
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), size=st.integers(1, 300))
+def test_group_argmin_is_the_lexsort_head(seed, size):
+    rng = np.random.default_rng(seed)
+    groups = rng.integers(0, 40, size)
+    values = np.round(rng.uniform(0, 3, size), 1)  # ties within groups
+    values[rng.random(size) < 0.1] = np.inf  # landings on no element
+    got = kernels.group_argmin(groups, values, 40)
+    np.testing.assert_array_equal(got, _lexsort_heads(groups, values, 40))
+
+
+def _old_ladder_choices(qa, qb):
+    """The marching choices of the old Python loop in mesh._ladder (numpy norms)."""
+    from ftp.angles import wrap
+
+    m, p = len(qa), len(qb)
+    i = j = 0
+    out = []
+    while i < m or j < p:
+        ai, an, bj, bn = i % m, (i + 1) % m, j % p, (j + 1) % p
+        advance = j >= p or (
+            i < m and np.linalg.norm(wrap(qa[an] - qb[bj])) <= np.linalg.norm(wrap(qb[bn] - qa[ai]))
+        )
+        out.append(advance)
+        i, j = (i + 1, j) if advance else (i, j + 1)
+    return np.array(out)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), m=st.integers(3, 40), p=st.integers(3, 40))
+def test_ladder_choices_are_the_old_loops(seed, m, p):
+    """Two loops around the torus, one shifted: the compiled marching makes the
+    choices the Python loop made (random reals: no exact ties)."""
+    rng = np.random.default_rng(seed)
+    angles_a = np.sort(rng.uniform(-np.pi, np.pi, m))
+    angles_b = np.sort(rng.uniform(-np.pi, np.pi, p))
+    qa = np.column_stack([angles_a, np.sin(angles_a), 0.1 * np.ones(m), rng.normal(0, 0.01, m)])
+    noise = rng.normal(0, 0.01, p)
+    qb = np.column_stack([angles_b, np.sin(angles_b) + 0.05, 0.2 * np.ones(p), noise])
+    got = kernels.ladder_kernel(np.ascontiguousarray(qa), np.ascontiguousarray(qb))
+    np.testing.assert_array_equal(got, _old_ladder_choices(qa, qb))
+    assert got.sum() == m and (~got).sum() == p  # each loop walked once
+
+
+def test_a_batch_of_the_wrong_width_is_refused(planar_robot):
+    from ftp.exceptions import ShapeError
+
+    with pytest.raises(ShapeError):
+        planar_robot.chain.evaluate(np.zeros((4, planar_robot.n + 1)))

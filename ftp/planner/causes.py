@@ -190,7 +190,7 @@ def explain(problem: PlanningProblem, sets: list[StepSets], blocking: Blocking) 
                         n: int(obstacle_hits[i].sum()) for i, n in enumerate(obstacle_names)
                     },
                     self_collision=int(self_hits.sum()),
-                    singular=int((sigma < problem.sigma_floor).sum()),
+                    singular=int((sigma <= problem.sigma_floor).sum()),  # S needs sigma > floor
                     **counts,
                 )
             )

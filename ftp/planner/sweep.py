@@ -200,8 +200,9 @@ def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarr
     """Membership in S for a failure of each joint, (n, N).
 
     S: joint limits (less the problem's limit margin), no collision (coal),
-    and :math:`\\sigma_{min}(J_{\\bar j}) \\ge` ``sigma_min`` (times the
-    problem's margin factor) for the reduced arm.
+    and :math:`\\sigma_{min}(J_{\\bar j}) >` ``sigma_min`` (times the
+    problem's margin factor) for the reduced arm (a Cholesky test,
+    :func:`~ftp.linalg.reduced_above_floor`).
     """
     robot = problem.robot
     ok = problem.in_limits(postures) & ~robot.world.collisions(postures)

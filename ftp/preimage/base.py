@@ -25,7 +25,6 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..angles import TWO_PI
-from ..kernels import PARALLEL_ROWS, thread_count
 
 __all__ = [
     "Preimage",
@@ -172,8 +171,7 @@ class Preimage(ABC):
             Distances [rad] and indices, (K,) for ``k = 1``, else (K, k).
         """
         boxed = _box(np.atleast_2d(np.asarray(q_batch, dtype=float)))
-        workers = thread_count() if len(boxed) >= PARALLEL_ROWS else 1
-        dist, idx = self._tree.query(boxed, k=k, workers=workers)
+        dist, idx = self._tree.query(boxed, k=k)
         return Nearest(np.asarray(dist), np.asarray(idx))
 
     @abstractmethod
