@@ -43,6 +43,7 @@ __all__ = [
     "PARALLEL_ROWS",
     "KIND_POSITION",
     "KIND_POSE",
+    "KIND_AXIS",
     "thread_count",
     "run_rows",
     "chain_kernel",
@@ -560,6 +561,25 @@ def reduced_sigma_kernel(
 #: (:attr:`ftp.task_space.TaskSpace.kernel_kind`).
 KIND_POSITION = 0  # the first position_dim coordinates of the tip position
 KIND_POSE = 1  # position, then log(R_d R^T) with the angular Jacobian rows
+KIND_AXIS = 2  # position, then the tool axis's direction error (ftp.task_space.ToolAxis)
+
+
+@_inline
+def _angle_over_sine(s: float, c: float) -> float:  # pragma: no cover - compiled
+    """:math:`\\operatorname{atan2}(s, c) / s`, by its series near s = 0, c > 0 (ToolAxis)."""
+    if s < 1e-4 and c > 0.0:
+        q = (s / c) ** 2
+        return (1.0 - q / 3.0 + q * q / 5.0) / c
+    return math.atan2(s, c) / max(s, 1e-300)
+
+
+@_inline
+def _gain_slope(s: float, c: float) -> float:  # pragma: no cover - compiled
+    """:math:`(c s / (s^2 + c^2) - \\vartheta) / s^3`, by its series near s = 0, c > 0."""
+    if s < 1e-4 and c > 0.0:
+        return -2.0 / (3.0 * c**3) + 0.8 * s * s / c**5
+    s_safe = max(s, 1e-100)
+    return (c * s_safe / (s_safe * s_safe + c * c) - math.atan2(s_safe, c)) / s_safe**3
 
 
 @_inline
@@ -597,6 +617,48 @@ def _task_one(
             norm2 += e * e
             for k in range(n):
                 task_jac[position_dim + a, k] = jac6[3 + a, k]
+    elif kind == KIND_AXIS:
+        # rotation_goal rows: the tool axis t (tip frame), u, v, d (world; u x v = d)
+        ax = tip_rot[0, 0] * rotation_goal[0, 0] + tip_rot[0, 1] * rotation_goal[0, 1]
+        ax += tip_rot[0, 2] * rotation_goal[0, 2]
+        ay = tip_rot[1, 0] * rotation_goal[0, 0] + tip_rot[1, 1] * rotation_goal[0, 1]
+        ay += tip_rot[1, 2] * rotation_goal[0, 2]
+        az = tip_rot[2, 0] * rotation_goal[0, 0] + tip_rot[2, 1] * rotation_goal[0, 1]
+        az += tip_rot[2, 2] * rotation_goal[0, 2]
+        ux, uy, uz = rotation_goal[1, 0], rotation_goal[1, 1], rotation_goal[1, 2]
+        vx, vy, vz = rotation_goal[2, 0], rotation_goal[2, 1], rotation_goal[2, 2]
+        dx, dy, dz = rotation_goal[3, 0], rotation_goal[3, 1], rotation_goal[3, 2]
+        along_u = ax * ux + ay * uy + az * uz
+        along_v = ax * vx + ay * vy + az * vz
+        w0, w1 = along_v, -along_u  # (u, v) components of a x d
+        sine = math.hypot(along_u, along_v)
+        cosine = ax * dx + ay * dy + az * dz
+        flipped = sine < 1e-300 and cosine <= 0.0
+        gain = _angle_over_sine(sine, cosine)
+        if flipped:
+            err[position_dim], err[position_dim + 1] = math.pi, 0.0
+        else:
+            err[position_dim], err[position_dim + 1] = gain * w0, gain * w1
+        norm2 += err[position_dim] ** 2 + err[position_dim + 1] ** 2
+        curvature = _gain_slope(sine, cosine)
+        radius2 = sine * sine + cosine * cosine
+        for k in range(n):
+            if flipped:
+                task_jac[position_dim, k] = 0.0
+                task_jac[position_dim + 1, k] = 0.0
+                continue
+            ox, oy, oz = jac6[3, k], jac6[4, k], jac6[5, k]
+            # a' = omega_k x a
+            bx = oy * az - oz * ay
+            by = oz * ax - ox * az
+            bz = ox * ay - oy * ax
+            wd0 = vx * bx + vy * by + vz * bz
+            wd1 = -(ux * bx + uy * by + uz * bz)
+            cd = dx * bx + dy * by + dz * bz
+            wwd = w0 * wd0 + w1 * wd1
+            common = curvature * wwd - cd / radius2
+            task_jac[position_dim, k] = -(gain * wd0 + w0 * common)
+            task_jac[position_dim + 1, k] = -(gain * wd1 + w1 * common)
     return math.sqrt(norm2)
 
 
@@ -653,7 +715,7 @@ def alternate_kernel(
     work = np.empty((dim, dim))
     y = np.empty(dim)
     dq = np.empty(n)
-    rotation = kind == KIND_POSE
+    rotation = kind != KIND_POSITION
     goal = targets[steps]
     # sigma_min itself only where the floor is above the damping threshold
     # (else sigma^2 > threshold^2, a Cholesky test, settles both)
@@ -790,7 +852,7 @@ def newton_kernel(
     g = np.empty((dim, dim))
     work = np.empty((dim, dim))
     y = np.empty(dim)
-    rotation = kind == KIND_POSE
+    rotation = kind != KIND_POSITION
     for p in range(start, stop):
         _chain_one(
             q[p], rot0, trans0, tip_rot, tip_trans, want_step, rotation,
@@ -991,7 +1053,7 @@ def project_kernel(
     work = np.empty((dim, dim))
     y = np.empty(dim)
     step = np.empty(n)
-    rotation = kind == KIND_POSE
+    rotation = kind != KIND_POSITION
     for p in range(start, stop):
         row = q[p]
         converged = False

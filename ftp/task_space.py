@@ -117,7 +117,8 @@ class TaskSpace:
 
     @property
     def kernel_rotation(self) -> np.ndarray:
-        """The goal orientation the kernel reads (identity unless a pose)."""
+        """The space's parameters as the kernel reads them (a pose's :math:`R_d`,
+        the axis's vectors; the identity for the positions)."""
         return np.eye(3)
 
     @classmethod
@@ -248,7 +249,7 @@ class ToolAxis(TaskSpace):
     dim: ClassVar[int] = 5
     needs_rotation: ClassVar[bool] = True
     keys: ClassVar[tuple[str, ...]] = ("tool_axis", "direction")
-    kernel_kind: ClassVar[int | None] = None
+    kernel_kind: ClassVar[int | None] = kernels.KIND_AXIS
     tool_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     direction: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
     basis: np.ndarray = field(init=False, repr=False)
@@ -283,6 +284,13 @@ class ToolAxis(TaskSpace):
         return (
             f"{self.name}  (m = {self.dim}): tool axis {shown(self.tool_axis)} (tip frame) "
             f"along {shown(self.direction)} (world)"
+        )
+
+    @property
+    def kernel_rotation(self) -> np.ndarray:
+        """The kernel's parameters (4, 3): the tool axis, then u, v and the direction."""
+        return np.ascontiguousarray(
+            np.vstack([self.tool_axis, self.basis, self.direction]), dtype=np.float64
         )
 
     def world_axis(self, tip_rotation_world: np.ndarray) -> np.ndarray:
