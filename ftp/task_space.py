@@ -117,8 +117,10 @@ class TaskSpace:
 
     @property
     def kernel_rotation(self) -> np.ndarray:
-        """The space's parameters as the kernel reads them (a pose's :math:`R_d`,
-        the axis's vectors; the identity for the positions)."""
+        """The space's parameters as the kernel reads them (identity here).
+
+        A pose's :math:`R_d`, the axis's vectors; the identity for positions.
+        """
         return np.eye(3)
 
     @classmethod

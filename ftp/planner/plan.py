@@ -14,6 +14,7 @@ import networkx as nx
 import numpy as np
 
 from ..angles import wrap
+from ..diagnosis import StructuralLoss, structural_losses, structural_message
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
@@ -247,6 +248,30 @@ def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None) -
     return coarse
 
 
+def _structurally_intolerable(
+    problem: PlanningProblem, losses: list[StructuralLoss], timings: dict[str, float]
+) -> Plan:
+    """The plan of a task some joint's failure can never be tolerated in (no sets, no path)."""
+    message = "no fault-tolerant trajectory exists for this task: " + structural_message(losses)
+    return Plan(
+        task_name=problem.task.name,
+        joint_names=problem.robot.joint_names,
+        times=problem.times,
+        targets=problem.targets,
+        fault_tolerant=False,
+        trajectory=None,
+        sets=[],
+        regions=[],
+        graph=nx.DiGraph(),
+        region_path=None,
+        blocking=Blocking(blocking_joints=[loss.joint for loss in losses], message=message),
+        problem=problem,
+        timings=timings,
+        alternate_steps=0,
+        settings=problem.settings,
+    )
+
+
 def solve(
     problem: PlanningProblem,
     progress: Progress | None = None,
@@ -255,6 +280,11 @@ def solve(
     refine: bool = True,
 ) -> Plan:
     """Run both parts of the algorithm on a built problem.
+
+    First the structural check (:func:`ftp.diagnosis.structural_losses`): when
+    some joint's failure leaves the arm unable to move in a task direction at
+    every posture, no path can tolerate it, and the plan says so at once
+    (``fault_tolerant`` false, no sets, the reason in ``blocking.message``).
 
     When no fault-tolerant trajectory is found, and ``refine`` is set, the
     verdict is re-checked by planning again at :func:`refined_settings`:
@@ -272,6 +302,11 @@ def solve(
     """
     on_step: StepCallback | None = None if viewer is None else viewer.show_step
     timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    losses = structural_losses(problem.robot)
+    if losses:  # a proof over all postures: no sweep, no refinement
+        timings["structure"] = time.perf_counter() - clock
+        return _structurally_intolerable(problem, losses, timings)
     clock = time.perf_counter()
     preimages = compute_preimages(problem, progress)
     timings["preimages"] = time.perf_counter() - clock
