@@ -39,6 +39,7 @@ GOLDEN: dict[str, str] = {
     "panda_pose": "certified",
     "xarm7_pose": "certified",
     "ur5_axis": "certified",
+    "panda_axis": "certified",  # 7 joints on an axis task (r = 2); ~3 min
     # r = 2 with meshes: ~900 s, the slowest of the table
 }
 

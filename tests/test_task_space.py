@@ -230,13 +230,9 @@ def test_info_and_plan_refuse_r_zero_with_the_hint(tmp_path: Path) -> None:
         assert "[task.space]" in lines[0] and "axis (r = 1)" in lines[0]
 
 
-DATA = Path(__file__).resolve().parent / "data"
-
-
 def test_shipped_axis_tasks_are_plannable() -> None:
-    # panda_axis (r = 2) is certified but takes 900 s to plan: kept out of tasks/
-    # (and the golden suite) until planning is faster, checked here for r
-    for file, r in ((TASKS / "ur5_axis.toml", 1), (DATA / "panda_axis.toml", 2)):
+    # a 6-joint arm (r = 1) and a 7-joint arm (r = 2); their verdicts: the golden suite
+    for file, r in ((TASKS / "ur5_axis.toml", 1), (TASKS / "panda_axis.toml", 2)):
         task = ftp.load_task(file)
         assert task.space == "axis"
         assert task.build_robot().r == r
