@@ -42,10 +42,13 @@ def rotation_z_to(axis: np.ndarray) -> np.ndarray:
     z = np.array([0.0, 0.0, 1.0])
     v = np.cross(z, axis)
     c = float(np.dot(z, axis))
-    if np.linalg.norm(v) < 1e-12:
+    sine = float(np.linalg.norm(v))
+    if sine < 1e-12:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    k = pin.skew(v)
-    return np.eye(3) + k + k @ k / (1.0 + c)
+    # Rodrigues about v / |v| by atan2(|v|, c): stable also when nearly antiparallel
+    # (the form I + K + K^2 / (1 + c) divides by 1 + c -> 0 there)
+    k = pin.skew(v / sine)
+    return np.eye(3) + sine * k + (1.0 - c) * (k @ k)
 
 
 class TableReader(Protocol):
