@@ -662,6 +662,62 @@ def _task_one(
     return math.sqrt(norm2)
 
 
+@_inline
+def _scratch(n: int, dim: int) -> tuple[np.ndarray, ...]:  # pragma: no cover - compiled
+    """Work arrays of :func:`_evaluate` and :func:`_dls_one` for n joints, task dimension dim.
+
+    ``(rot, nxt, origins, axes, tip_rot, tip_pos, jac6, rel, err, task_jac, g, work, y)``.
+    """
+    return (
+        np.empty((3, 3)),
+        np.empty((3, 3)),
+        np.empty((n, 3)),
+        np.empty((n, 3)),
+        np.empty((3, 3)),
+        np.empty(3),
+        np.zeros((6, n)),
+        np.empty((3, 3)),
+        np.empty(dim),
+        np.empty((dim, n)),
+        np.empty((dim, dim)),
+        np.empty((dim, dim)),
+        np.empty(dim),
+    )
+
+
+@_inline
+def _evaluate(
+    q: np.ndarray,
+    target: np.ndarray,
+    want_jacobian: bool,
+    chain: tuple[np.ndarray, ...],
+    kind: int,
+    position_dim: int,
+    rotation_goal: np.ndarray,
+    s: tuple[np.ndarray, ...],
+) -> float:  # pragma: no cover - compiled
+    """Task error ``s[8]`` and Jacobian ``s[9]`` of one posture; returns |e|.
+
+    ``chain`` is ``(rot0, trans0, tip_rot, tip_trans)``, ``s`` from :func:`_scratch`.
+    """
+    _chain_one(
+        q, chain[0], chain[1], chain[2], chain[3], want_jacobian, kind != KIND_POSITION,
+        s[0], s[1], s[2], s[3], s[4], s[5], s[6],
+    )  # fmt: skip
+    return _task_one(kind, position_dim, rotation_goal, target, s[4], s[5], s[6], s[7], s[8], s[9])
+
+
+@_inline
+def _advance(q: np.ndarray, dq: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """``q += dq``; whether every joint is then within ``[lower, upper]`` (NaN is not)."""
+    inside = True
+    for k in range(q.shape[0]):
+        q[k] += dq[k]
+        if not (q[k] >= lower[k] and q[k] <= upper[k]):
+            inside = False
+    return inside
+
+
 @_jit
 def alternate_kernel(
     start: int,
@@ -701,22 +757,11 @@ def alternate_kernel(
     """
     n = q_start.shape[1]
     steps = targets.shape[0] - 1
-    rot = np.empty((3, 3))
-    nxt = np.empty((3, 3))
-    origins = np.empty((n, 3))
-    axes = np.empty((n, 3))
-    tip_r = np.empty((3, 3))
-    tip_p = np.empty(3)
-    jac6 = np.zeros((6, n))
-    rel = np.empty((3, 3))
-    err = np.empty(dim)
-    task_jac = np.empty((dim, n))
-    g = np.empty((dim, dim))
-    work = np.empty((dim, dim))
-    y = np.empty(dim)
+    w = _scratch(n, dim)
+    err, task_jac, g, work, y = w[8], w[9], w[10], w[11], w[12]
     dq = np.empty(n)
-    rotation = kind != KIND_POSITION
     goal = targets[steps]
+    chain = (rot0, trans0, tip_rot, tip_trans)
     # sigma_min itself only where the floor is above the damping threshold
     # (else sigma^2 > threshold^2, a Cholesky test, settles both)
     exact = sigma_floor * sigma_floor > threshold2
@@ -728,52 +773,13 @@ def alternate_kernel(
         above = True
         for s in range(steps + first):
             target = targets[s] if s < steps else goal
-            _chain_one(
-                q,
-                rot0,
-                trans0,
-                tip_rot,
-                tip_trans,
-                True,
-                rotation,
-                rot,
-                nxt,
-                origins,
-                axes,
-                tip_r,
-                tip_p,
-                jac6,
-            )
-            _task_one(
-                kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
-            )
+            _evaluate(q, target, True, chain, kind, position_dim, rotation_goal, w)
             sigma = _dls_one(
                 task_jac, err, keep[p], damping2, threshold2, 0.0, exact, g, work, y, dq
             )
             above = above and sigma >= sigma_floor
-            for k in range(n):
-                q[k] += dq[k]
-                if not (q[k] >= lower[k] and q[k] <= upper[k]):
-                    in_limits = False
-        _chain_one(
-            q,
-            rot0,
-            trans0,
-            tip_rot,
-            tip_trans,
-            True,
-            rotation,
-            rot,
-            nxt,
-            origins,
-            axes,
-            tip_r,
-            tip_p,
-            jac6,
-        )
-        distance = _task_one(
-            kind, position_dim, rotation_goal, goal, tip_r, tip_p, jac6, rel, err, task_jac
-        )
+            in_limits = _advance(q, dq, lower, upper) and in_limits
+        distance = _evaluate(q, goal, True, chain, kind, position_dim, rotation_goal, w)
         landed = distance < landing_tolerance
         done = 0
         while in_limits and above and not landed and done < extra:
@@ -781,29 +787,8 @@ def alternate_kernel(
                 task_jac, err, keep[p], damping2, threshold2, 0.0, exact, g, work, y, dq
             )
             above = sigma >= sigma_floor
-            for k in range(n):
-                q[k] += dq[k]
-                if not (q[k] >= lower[k] and q[k] <= upper[k]):
-                    in_limits = False
-            _chain_one(
-                q,
-                rot0,
-                trans0,
-                tip_rot,
-                tip_trans,
-                True,
-                rotation,
-                rot,
-                nxt,
-                origins,
-                axes,
-                tip_r,
-                tip_p,
-                jac6,
-            )
-            distance = _task_one(
-                kind, position_dim, rotation_goal, goal, tip_r, tip_p, jac6, rel, err, task_jac
-            )
+            in_limits = _advance(q, dq, lower, upper) and in_limits
+            distance = _evaluate(q, goal, True, chain, kind, position_dim, rotation_goal, w)
             landed = distance < landing_tolerance
             done += 1
         out_flags[p, 0] = in_limits
@@ -838,28 +823,12 @@ def newton_kernel(
     (:func:`ftp.preimage.tracing.project`); only the residual when not
     ``want_step``.
     """
-    n = q.shape[1]
-    rot = np.empty((3, 3))
-    nxt = np.empty((3, 3))
-    origins = np.empty((n, 3))
-    axes = np.empty((n, 3))
-    tip_r = np.empty((3, 3))
-    tip_p = np.empty(3)
-    jac6 = np.zeros((6, n))
-    rel = np.empty((3, 3))
-    err = np.empty(dim)
-    task_jac = np.empty((dim, n))
-    g = np.empty((dim, dim))
-    work = np.empty((dim, dim))
-    y = np.empty(dim)
-    rotation = kind != KIND_POSITION
+    w = _scratch(q.shape[1], dim)
+    err, task_jac, g, work, y = w[8], w[9], w[10], w[11], w[12]
+    chain = (rot0, trans0, tip_rot, tip_trans)
     for p in range(start, stop):
-        _chain_one(
-            q[p], rot0, trans0, tip_rot, tip_trans, want_step, rotation,
-            rot, nxt, origins, axes, tip_r, tip_p, jac6,
-        )  # fmt: skip
-        out_residual[p] = _task_one(
-            kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
+        out_residual[p] = _evaluate(
+            q[p], target, want_step, chain, kind, position_dim, rotation_goal, w
         )
         if want_step:
             _dls_one(task_jac, err, keep, 0.0, 0.0, constant2, False, g, work, y, out_step[p])
@@ -1039,32 +1008,15 @@ def project_kernel(
     whether it converged.
     """
     n = q.shape[1]
-    rot = np.empty((3, 3))
-    nxt = np.empty((3, 3))
-    origins = np.empty((n, 3))
-    axes = np.empty((n, 3))
-    tip_r = np.empty((3, 3))
-    tip_p = np.empty(3)
-    jac6 = np.zeros((6, n))
-    rel = np.empty((3, 3))
-    err = np.empty(dim)
-    task_jac = np.empty((dim, n))
-    g = np.empty((dim, dim))
-    work = np.empty((dim, dim))
-    y = np.empty(dim)
+    w = _scratch(n, dim)
+    err, task_jac, g, work, y = w[8], w[9], w[10], w[11], w[12]
     step = np.empty(n)
-    rotation = kind != KIND_POSITION
+    chain = (rot0, trans0, tip_rot, tip_trans)
     for p in range(start, stop):
         row = q[p]
         converged = False
         for _ in range(iterations):
-            _chain_one(
-                row, rot0, trans0, tip_rot, tip_trans, True, rotation,
-                rot, nxt, origins, axes, tip_r, tip_p, jac6,
-            )  # fmt: skip
-            residual = _task_one(
-                kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
-            )
+            residual = _evaluate(row, target, True, chain, kind, position_dim, rotation_goal, w)
             if residual < tol:
                 converged = True
                 break
@@ -1076,13 +1028,7 @@ def project_kernel(
             for k in range(n):
                 row[k] = row[k] + step[k] * scale
         if not converged:
-            _chain_one(
-                row, rot0, trans0, tip_rot, tip_trans, False, rotation,
-                rot, nxt, origins, axes, tip_r, tip_p, jac6,
-            )  # fmt: skip
-            residual = _task_one(
-                kind, position_dim, rotation_goal, target, tip_r, tip_p, jac6, rel, err, task_jac
-            )
+            residual = _evaluate(row, target, False, chain, kind, position_dim, rotation_goal, w)
             converged = residual < tol
         for k in range(n):
             row[k] = _wrap(row[k])

@@ -277,7 +277,6 @@ def trace_alternate_causes(
     settings = problem.settings
     law = problem.resolution
     robot = problem.robot
-    chain = problem.kmap.chain.kernel_arrays
     sub_times = np.linspace(problem.times[k], problem.times[k + 1], settings.substeps + 1)[1:]
     targets = np.vstack([problem.task.path.position(sub_times), problem.targets[k + 1]])
     count = len(postures)
@@ -293,14 +292,7 @@ def trace_alternate_causes(
         np.ascontiguousarray(targets, dtype=np.float64),
         first,
         settings.correctors - first,
-        chain.rot0,
-        chain.trans0,
-        chain.tip_rot,
-        chain.tip_trans,
-        space.kernel_kind,
-        space.position_dim,
-        space.dim,
-        space.kernel_rotation,
+        *problem.kmap.kernel_arguments,
         law.damping**2,
         law.threshold**2,
         problem.sigma_floor,

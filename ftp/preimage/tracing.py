@@ -16,7 +16,7 @@ or when a random seed lands on no known component.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -137,6 +137,23 @@ class KinematicMap:
             return ErrorJacobian(err, np.zeros((len(err), space.dim, self.chain.n)))
         return ErrorJacobian(err, space.jacobian(state.jacobian_world, state.tip_rotation_world))
 
+    @property
+    def kernel_arguments(self) -> tuple[Any, ...]:
+        """The chain and the task space as the compiled kernels take them.
+
+        ``(rot0, trans0, tip_rot, tip_trans, kind, position_dim, dim,
+        parameters)``: :attr:`SerialChain.kernel_arrays` then the space's
+        ``kernel_kind``, dimensions and ``kernel_rotation``.
+        """
+        space = self.space
+        return (
+            *self.chain.kernel_arrays,
+            space.kernel_kind,
+            space.position_dim,
+            space.dim,
+            space.kernel_rotation,
+        )
+
     def newton_steps(
         self,
         q_batch: np.ndarray,
@@ -151,11 +168,8 @@ class KinematicMap:
         """
         q_batch = np.ascontiguousarray(np.atleast_2d(q_batch), dtype=np.float64)
         count, n = q_batch.shape
-        keep = np.ones(n, dtype=np.bool_)
-        if fixed is not None:
-            keep[fixed] = False
-        space = self.space
-        if space.kernel_kind is None:
+        keep = _kept(n, fixed)
+        if self.space.kernel_kind is None:
             err, jac = self.error_and_jacobian(q_batch, target, jacobian=step)
             residual = np.linalg.norm(err, axis=1)
             if not step:
@@ -163,7 +177,6 @@ class KinematicMap:
             return Newton(
                 residual, damped_least_squares(jac, err, ~keep, constant=NEWTON_DAMPING).x
             )
-        chain = self.chain.kernel_arrays
         steps = np.zeros((count, n))
         residual = np.empty(count)
         kernels.run_rows(
@@ -172,14 +185,7 @@ class KinematicMap:
             q_batch,
             keep,
             np.ascontiguousarray(target, dtype=np.float64),
-            chain.rot0,
-            chain.trans0,
-            chain.tip_rot,
-            chain.tip_trans,
-            space.kernel_kind,
-            space.position_dim,
-            space.dim,
-            space.kernel_rotation,
+            *self.kernel_arguments,
             NEWTON_DAMPING,
             step,
             steps,
@@ -202,36 +208,32 @@ class KinematicMap:
         call (the tracer's predictor-corrector steps). ``None`` when the task
         space has no ``kernel_kind``.
         """
-        space = self.space
-        if space.kernel_kind is None:
+        if self.space.kernel_kind is None:
             return None
         q = np.array(np.atleast_2d(q_batch), dtype=np.float64, order="C")
-        keep = np.ones(q.shape[1], dtype=np.bool_)
-        if fixed is not None:
-            keep[fixed] = False
-        chain = self.chain.kernel_arrays
         ok = np.empty(len(q), dtype=np.bool_)
         kernels.run_rows(
             kernels.project_kernel,
             len(q),
             q,
-            keep,
+            _kept(q.shape[1], fixed),
             np.ascontiguousarray(target, dtype=np.float64),
             int(iterations),
             float(max_step),
             float(tol),
-            chain.rot0,
-            chain.trans0,
-            chain.tip_rot,
-            chain.tip_trans,
-            space.kernel_kind,
-            space.position_dim,
-            space.dim,
-            space.kernel_rotation,
+            *self.kernel_arguments,
             NEWTON_DAMPING,
             ok,
         )
         return Projection(q, ok)
+
+
+def _kept(n: int, fixed: int | None) -> np.ndarray:
+    """The joints a step may move (n,): all but ``fixed``."""
+    keep = np.ones(n, dtype=np.bool_)
+    if fixed is not None:
+        keep[fixed] = False
+    return keep
 
 
 def project(
