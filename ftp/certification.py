@@ -71,9 +71,7 @@ def certification_instants(times: np.ndarray, per_step: int = INSTANTS_PER_STEP)
     return np.append(inner, times[-1])
 
 
-def _repaired(
-    problem: PlanningProblem, kinds: tuple[str, ...], repeated: bool
-) -> PlanningProblem:
+def _repaired(problem: PlanningProblem, kinds: tuple[str, ...], repeated: bool) -> PlanningProblem:
     """The next round's problem: stricter margins or a finer resolution, by what failed.
 
     Args:
@@ -101,6 +99,7 @@ def certify(
     viewer: PlanObserver | None = None,
     max_rounds: int = MAX_ROUNDS,
     instants_per_step: int = INSTANTS_PER_STEP,
+    best_effort: bool = False,
 ) -> Plan:
     """Plan, inject every single-joint failure, and repair until the trajectory passes.
 
@@ -114,11 +113,15 @@ def certify(
         viewer: Shown the first round's sweep, then the plan kept.
         max_rounds: Rounds at most (>= 1).
         instants_per_step: Failure instants per planner step interval.
+        best_effort: When no fault-tolerant trajectory exists, return the
+            most tolerant one (:func:`~ftp.planner.solve`'s ``best_effort``;
+            it is not certified: there is nothing to certify it for).
 
     Returns:
         The plan with its :class:`~ftp.planner.Certificate`: the first
         passing round's, else the round that tolerated the most failures,
-        else (no trajectory in the first round) the planner's verdict.
+        else (no fault-tolerant trajectory in the first round) the planner's
+        verdict.
 
     Raises:
         FtpError: If ``max_rounds`` or ``instants_per_step`` is below 1.
@@ -135,10 +138,16 @@ def certify(
     for index in range(max_rounds):
         clock = time.perf_counter()
         first = index == 0  # a later round that finds nothing ends the rounds: no re-check
-        result = solve(current, progress, viewer if first else None, refine=first)
+        result = solve(
+            current,
+            progress,
+            viewer if first else None,
+            refine=first,
+            best_effort=best_effort and first,
+        )
         current = result.problem  # a refined re-check may have made the plan at finer settings
         spacing, substeps = current.settings.spacing_deg, current.settings.substeps
-        if result.trajectory is None:
+        if not result.fault_tolerant:
             elapsed = time.perf_counter() - clock
             rounds.append(
                 CertificationRound(current.margins, spacing, substeps, False, elapsed_s=elapsed)
@@ -148,6 +157,7 @@ def certify(
                 return replace(result, certificate=certificate)
             break
         trajectory = result.trajectory
+        assert trajectory is not None  # a fault-tolerant plan has one
         check = verify_trajectory(problem, result.times, trajectory, instants, None, progress)
         kinds = check.event_kinds
         rounds.append(
@@ -201,6 +211,7 @@ def plan(
     progress: Progress | None = None,
     viewer: PlanObserver | None = None,
     certified: bool = True,
+    best_effort: bool = False,
 ) -> Plan:
     """Plan a fault-tolerant trajectory for a task, and certify it.
 
@@ -215,6 +226,11 @@ def plan(
         viewer: A :class:`ftp.viz.viewer.Viewer` to stream the sweep and then
             the chosen trajectory to, or ``None``.
         certified: Run failure injection and repair rounds (default).
+        best_effort: When no fault-tolerant trajectory exists, plan the one
+            tolerating the largest share of failures, weighted by the task's
+            ``[failures] rate`` (``plan.trajectory`` is then set,
+            ``plan.fault_tolerant`` stays false, ``plan.best_effort`` gives
+            the predicted share; :func:`ftp.verify` measures it).
 
     Returns:
         The :class:`~ftp.Plan`: ``plan.fault_tolerant`` says whether a
@@ -223,5 +239,5 @@ def plan(
     """
     problem = PlanningProblem.from_task(task, settings)
     if not certified:
-        return solve(problem, progress, viewer)
-    return certify(problem, progress, viewer)
+        return solve(problem, progress, viewer, best_effort=best_effort)
+    return certify(problem, progress, viewer, best_effort=best_effort)

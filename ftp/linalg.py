@@ -116,9 +116,7 @@ def damped_least_squares(
     return DampedSolution(x, sig)
 
 
-def smallest_singular_values(
-    jacobians: np.ndarray, locked: np.ndarray | None = None
-) -> np.ndarray:
+def smallest_singular_values(jacobians: np.ndarray, locked: np.ndarray | None = None) -> np.ndarray:
     """:math:`\\sigma_{min}` of each (m, n) matrix of a batch (N, m, n), m <= n.
 
     Args:

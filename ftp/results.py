@@ -124,6 +124,9 @@ def task_document(task: Task) -> dict[str, Any]:
     doc.setdefault("task", {})["steps"] = task.steps
     doc["planner"] = asdict(task.settings)
     doc["controller"] = asdict(task.controller)
+    doc.pop("failures", None)
+    if task.failure_rates is not None:
+        doc["failures"] = {"rate": list(task.failure_rates)}
     return doc
 
 
@@ -369,8 +372,6 @@ class SavedPlan:
     def task(self) -> Task:
         """The task as planned."""
         return self.problem.task
-
-
 
 
 def _read_manifest(out: Path) -> tuple[dict[str, dict[str, Any]], str]:

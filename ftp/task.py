@@ -31,6 +31,8 @@ A task file is TOML. The keys below are a user-facing contract::
     spacing_deg = 0.5
     [controller]        # optional, see ControllerSettings (eq. 8 executor)
     rate_hz = 150.0
+    [failures]          # optional: how often each joint fails (best effort)
+    rate = [1, 1, 2]    # one per joint, any unit (only the ratios count); equal by default
 
 Every problem found while reading raises :class:`~ftp.exceptions.TaskFileError`
 naming the file and the dotted field.
@@ -117,6 +119,9 @@ class Task:
         clearance: Margin between links and obstacles [m].
         settings: Planner settings.
         controller: Settings of the eq. (8) executor.
+        failure_rates: ``[failures] rate``, one per joint in model order
+            (checked against the robot when the problem is built), or
+            ``None``: every joint equally likely to fail.
         document: The table the task was parsed from (plain data), used to
             save a self-contained copy next to the results.
     """
@@ -133,6 +138,7 @@ class Task:
     clearance: float = 0.0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
+    failure_rates: tuple[float, ...] | None = None
     document: dict[str, Any] | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -382,6 +388,17 @@ def _parse_settings(s: _Reader, kind: type[SettingsT]) -> SettingsT:
         raise s.error(exc.name, f"{exc.reason}, got {exc.value!r}") from None
 
 
+def _parse_failures(f: _Reader) -> tuple[float, ...] | None:
+    """``[failures] rate``: non-negative, not all zero (the count is checked on the robot)."""
+    f.reject_unknown({"rate"})
+    if not f.has("rate"):
+        return None
+    rates = f.array("rate", (None,))
+    if len(rates) == 0 or np.any(rates < 0) or not rates.sum() > 0:
+        raise f.error("rate", "must be non-negative numbers, one per joint, not all zero")
+    return tuple(float(r) for r in rates)
+
+
 def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None = None) -> Task:
     """Validate a task given as a dictionary (the parsed TOML).
 
@@ -396,7 +413,17 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
     base = base or Path.cwd()
     top = _Reader(file, data, "")
     top.reject_unknown(
-        {"name", "robot", "task", "path", "obstacles", "limits", "planner", "controller"}
+        {
+            "name",
+            "robot",
+            "task",
+            "path",
+            "obstacles",
+            "limits",
+            "planner",
+            "controller",
+            "failures",
+        }
     )
     name = top.string("name", Path(file).stem if file else "task")
     try:  # the robot file's name is checked on disk: the one file access of parsing
@@ -444,6 +471,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
             raise lim.error("upper", "every upper limit must exceed its lower limit")
     settings = _parse_settings(top.subtable("planner", required=False), PlannerSettings)
     controller = _parse_settings(top.subtable("controller", required=False), ControllerSettings)
+    failure_rates = _parse_failures(top.subtable("failures", required=False))
     task = Task(
         name=name,
         file=file,
@@ -457,6 +485,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         clearance=clearance,
         settings=settings,
         controller=controller,
+        failure_rates=failure_rates,
         document=data,
     )
     return task

@@ -18,6 +18,7 @@ from ..diagnosis import StructuralLoss, structural_losses, structural_message
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
+from .best_effort import BestEffort, most_tolerant
 from .causes import causes_text, explain
 from .certificate import Certificate
 from .graph import Blocking, build_graph, closest_intersection, diagnose, search
@@ -39,7 +40,10 @@ class Plan:
         times: Step times ``t_k`` (P,) [s].
         targets: Path points ``p_k`` (P, d) [m].
         fault_tolerant: Whether a fault-tolerant trajectory was found.
-        trajectory: The trajectory (P, n) [rad], or ``None``.
+        trajectory: The trajectory (P, n) [rad], or ``None``: the
+            fault-tolerant one, or, when there is none and a best effort was
+            asked for, the most tolerant one (``best_effort`` says what it
+            tolerates).
         sets: Preimage, S and F_j per step (Part 1).
         regions: Regions of A per step.
         graph: Region connectivity graph (nodes ``(k, i)``).
@@ -61,6 +65,10 @@ class Plan:
             ``correctors``), ``fault_tolerant``, ``elapsed_s`` and, where it
             found none, ``closest`` (:class:`~ftp.planner.graph.Closest` as a
             dict). Empty when the first attempt found one.
+        best_effort: When no fault-tolerant trajectory exists and
+            :func:`solve` was asked for one, which failures the most tolerant
+            trajectory (``trajectory``) is predicted to tolerate
+            (:mod:`ftp.planner.best_effort`); else ``None``.
     """
 
     task_name: str
@@ -80,6 +88,7 @@ class Plan:
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     certificate: Certificate | None = None
     refinements: list[dict[str, Any]] = field(default_factory=list)
+    best_effort: BestEffort | None = None
 
     @property
     def certified(self) -> bool:
@@ -106,23 +115,35 @@ class Plan:
 
         Checks that the trajectory has one posture per step, lies in A at every
         step (located on the step's preimage) and that consecutive regions of
-        the sequence are linked in the graph. With ``problem`` it also checks
-        that every posture maps onto its path point to 1e-6 m.
+        the sequence are linked in the graph; for a best effort, that every
+        posture lies in the tolerant sets of the joints it is predicted to
+        tolerate. With ``problem`` it also checks that every posture maps
+        onto its path point to 1e-6 m.
         """
         problems: list[str] = []
-        if not self.fault_tolerant:
-            return problems if self.trajectory is None else ["trajectory without a plan"]
         traj = self.trajectory
-        assert traj is not None and self.region_path is not None
+        if traj is None:
+            return [] if not self.fault_tolerant else ["a plan without a trajectory"]
+        if not self.fault_tolerant and self.best_effort is None:
+            return ["trajectory without a plan"]
         if traj.shape[0] != len(self.times):
             problems.append(f"trajectory has {traj.shape[0]} rows, expected {len(self.times)}")
-        for before, after in zip(self.region_path[:-1], self.region_path[1:]):
-            if not self.graph.has_edge(before, after):
-                problems.append(f"regions {before} and {after} are not linked")
+            return problems
         spacing = float(np.deg2rad(self.settings.spacing_deg))
-        for k, sets in enumerate(self.sets):
-            if not sets.preimage.in_set(wrap(traj[k : k + 1]), sets.acceptable, spacing)[0]:
-                problems.append(f"step {k}: posture not in A")
+        if self.best_effort is not None:
+            for k, sets in enumerate(self.sets):
+                posture = wrap(traj[k : k + 1])
+                for j in np.flatnonzero(self.best_effort.tolerated[:, k]):
+                    if not sets.preimage.in_set(posture, sets.tolerant[j], spacing)[0]:
+                        problems.append(f"step {k}: posture not in F_j of {self.joint_names[j]}")
+        else:
+            assert self.region_path is not None
+            for before, after in zip(self.region_path[:-1], self.region_path[1:]):
+                if not self.graph.has_edge(before, after):
+                    problems.append(f"regions {before} and {after} are not linked")
+            for k, sets in enumerate(self.sets):
+                if not sets.preimage.in_set(wrap(traj[k : k + 1]), sets.acceptable, spacing)[0]:
+                    problems.append(f"step {k}: posture not in A")
         if problem is not None:
             for k in range(len(traj)):
                 e, _ = problem.kmap.error_and_jacobian(
@@ -167,6 +188,9 @@ class Plan:
             out["blocking"]["causes"] = [c.as_dict() for c in self.blocking.causes]
         if self.refinements:
             out["refinements"] = list(self.refinements)
+        if self.best_effort is not None:
+            out["best_effort"] = True
+            out.update(self.best_effort.summary())
         return out
 
 
@@ -217,13 +241,15 @@ def _attempt(plan: Plan) -> dict[str, Any]:
     return entry
 
 
-def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None) -> Plan:
+def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None, best: bool) -> Plan:
     """Re-plan ``problem`` at :func:`refined_settings` after ``coarse`` found nothing.
 
     Returns the refined plan when it is fault tolerant (its problem carries
     the refined settings, so executing and verifying it uses them), else
     ``coarse`` with the refinement's agreement and closest miss added to its
-    blocking message. Either way :attr:`Plan.refinements` lists both attempts.
+    blocking message; with ``best``, the refined plan with that message and
+    its best effort (:func:`_with_best_effort`: its sets are the finer ones).
+    Either way :attr:`Plan.refinements` lists both attempts.
     """
     settings = refined_settings(problem.settings)
     finer = problem.refined(settings)  # the same robot and margins
@@ -237,22 +263,55 @@ def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None) -
         refined.refinements = attempts
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return refined
-    coarse.refinements = attempts
     assert coarse.blocking is not None and refined.blocking is not None
     tried = ", ".join(f"{name} = {getattr(settings, name):g}" for name in ACCURACY)
     lines = [coarse.blocking.message, f"Re-checked at a refined resolution ({tried}): also none."]
     if refined.blocking.closest is not None:
         lines.append("  Refined: " + refined.blocking.closest.text(finer.times))
-    coarse.blocking.message = "\n".join(lines)
+    message = "\n".join(lines)
+    if best:
+        refined.refinements = attempts
+        refined.blocking.message = message
+        refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
+        return _with_best_effort(refined)
+    coarse.refinements = attempts
+    coarse.blocking.message = message
     coarse.timings["refined attempt"] = refined.elapsed_s
     return coarse
+
+
+def _with_best_effort(plan: Plan) -> Plan:
+    """``plan`` (which found no fault-tolerant trajectory) with the most tolerant one.
+
+    Leaves the plan without a trajectory when not even a failure-free one
+    spans the path (:func:`~ftp.planner.best_effort.most_tolerant`), and says so
+    in the blocking message.
+    """
+    clock = time.perf_counter()
+    found = most_tolerant(plan.problem, plan.sets)
+    plan.timings["best effort"] = time.perf_counter() - clock
+    assert plan.blocking is not None
+    if found is None:
+        plan.blocking.message += (
+            "\nNo best-effort trajectory either: no sequence of postures within the limits, "
+            "collision free and away from singularities links the path's steps."
+        )
+        return plan
+    plan.trajectory = found.trajectory
+    plan.best_effort = found.prediction
+    return plan
+
+
+def _structural_blocking(losses: list[StructuralLoss]) -> Blocking:
+    """Why no path tolerates the joints of ``losses`` (a proof over all postures)."""
+    message = "no fault-tolerant trajectory exists for this task: " + structural_message(losses)
+    return Blocking(blocking_joints=[loss.joint for loss in losses], message=message)
 
 
 def _structurally_intolerable(
     problem: PlanningProblem, losses: list[StructuralLoss], timings: dict[str, float]
 ) -> Plan:
     """The plan of a task some joint's failure can never be tolerated in (no sets, no path)."""
-    message = "no fault-tolerant trajectory exists for this task: " + structural_message(losses)
     return Plan(
         task_name=problem.task.name,
         joint_names=problem.robot.joint_names,
@@ -264,7 +323,7 @@ def _structurally_intolerable(
         regions=[],
         graph=nx.DiGraph(),
         region_path=None,
-        blocking=Blocking(blocking_joints=[loss.joint for loss in losses], message=message),
+        blocking=_structural_blocking(losses),
         problem=problem,
         timings=timings,
         alternate_steps=0,
@@ -278,13 +337,15 @@ def solve(
     viewer: PlanObserver | None = None,
     *,
     refine: bool = True,
+    best_effort: bool = False,
 ) -> Plan:
     """Run both parts of the algorithm on a built problem.
 
     First the structural check (:func:`ftp.diagnosis.structural_losses`): when
     some joint's failure leaves the arm unable to move in a task direction at
     every posture, no path can tolerate it, and the plan says so at once
-    (``fault_tolerant`` false, no sets, the reason in ``blocking.message``).
+    (``fault_tolerant`` false, no sets, the reason in ``blocking.message``);
+    with ``best_effort`` the sets are swept all the same, for the best effort.
 
     When no fault-tolerant trajectory is found, and ``refine`` is set, the
     verdict is re-checked by planning again at :func:`refined_settings`:
@@ -299,13 +360,18 @@ def solve(
         viewer: Shown each swept step, then the plan (a
             :class:`ftp.viz.viewer.Viewer`, say), or ``None``.
         refine: Re-check a "none" verdict at a refined resolution.
+        best_effort: When no fault-tolerant trajectory exists, plan the one that
+            tolerates the largest share of failures, weighted by the task's
+            failure rates (:mod:`ftp.planner.best_effort`): ``trajectory``
+            is then set, ``fault_tolerant`` stays false and ``best_effort``
+            says what it tolerates.
     """
     on_step: StepCallback | None = None if viewer is None else viewer.show_step
     timings: dict[str, float] = {}
     clock = time.perf_counter()
     losses = structural_losses(problem.robot)
-    if losses:  # a proof over all postures: no sweep, no refinement
-        timings["structure"] = time.perf_counter() - clock
+    timings["structure"] = time.perf_counter() - clock
+    if losses and not best_effort:  # a proof over all postures: no sweep, no refinement
         return _structurally_intolerable(problem, losses, timings)
     clock = time.perf_counter()
     preimages = compute_preimages(problem, progress)
@@ -332,7 +398,9 @@ def solve(
     trajectory = None
     blocking = None
     names = problem.robot.joint_names
-    if sequence is None:
+    if sequence is None and losses:
+        blocking = _structural_blocking(losses)
+    elif sequence is None:
         blocking = diagnose(
             graph,
             np.array([s.acceptable.sum() for s in sets]),
@@ -374,8 +442,10 @@ def solve(
         alternate_steps=evaluated,
         settings=problem.settings,
     )
-    if sequence is None and refine:
-        result = _refine(problem, result, progress)
+    if sequence is None and refine and not losses:
+        result = _refine(problem, result, progress, best_effort)
+    elif sequence is None and best_effort:
+        result = _with_best_effort(result)
     if viewer is not None:
         viewer.show_plan(result)
     return result

@@ -21,7 +21,7 @@ from ..task import Task
 from ..task_space import redundancy_hint
 from .budget import Budget, check_budget, estimate
 
-__all__ = ["Margins", "PlanningProblem", "check_redundancy"]
+__all__ = ["Margins", "PlanningProblem", "check_failure_rates", "check_redundancy"]
 
 
 def check_redundancy(task: Task, robot: Robot) -> None:
@@ -39,6 +39,22 @@ def check_redundancy(task: Task, robot: Robot) -> None:
         f"the planner handles redundancy r = 1 or 2; this task has n = {robot.n}, "
         f"m = {robot.m}, r = {robot.r} (space {robot.space.name}); "
         f"{redundancy_hint(robot.n)}",
+    )
+
+
+def check_failure_rates(task: Task, robot: Robot) -> None:
+    """Refuse ``[failures] rate`` unless it gives one rate per joint of the robot.
+
+    Raises:
+        TaskFileError: Field ``failures.rate``, with the joints' names.
+    """
+    rates = task.failure_rates
+    if rates is None or len(rates) == robot.n:
+        return
+    raise TaskFileError(
+        task.file or task.name,
+        "failures.rate",
+        f"needs one rate per joint, {robot.n} ({', '.join(robot.joint_names)}), got {len(rates)}",
     )
 
 
@@ -128,9 +144,8 @@ class PlanningProblem:
         task = replace(task, settings=settings)
         robot = task.build_robot() if robot is None else robot
         check_redundancy(task, robot)
-        size = estimate(
-            robot.n, robot.m, task.steps, task.duration, settings, task.controller
-        )
+        check_failure_rates(task, robot)
+        size = estimate(robot.n, robot.m, task.steps, task.duration, settings, task.controller)
         check_budget(task.file or task.name, size, budget)
         times = task.times()
         resolution = DampedLeastSquares.from_settings(settings, task.controller)
@@ -158,6 +173,13 @@ class PlanningProblem:
             self.task, settings or self.settings, self.robot, self.budget
         )
         return replace(problem, margins=self.margins if margins is None else margins)
+
+    @property
+    def failure_rates(self) -> np.ndarray:
+        """Each joint's failure rate (n,), normalised to sum to one (equal by default)."""
+        n = self.robot.n
+        rates = np.ones(n) if self.task.failure_rates is None else np.array(self.task.failure_rates)
+        return np.asarray(rates / rates.sum())
 
     @property
     def sigma_floor(self) -> float:

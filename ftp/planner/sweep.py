@@ -26,7 +26,7 @@ import numpy as np
 
 from .. import kernels
 from ..exceptions import UnreachablePath
-from ..linalg import reduced_above_floor
+from ..linalg import reduced_above_floor, smallest_singular_values
 from ..preimage import (
     Preimage,
     PreimagePolyline,
@@ -44,6 +44,8 @@ __all__ = [
     "AlternateCauses",
     "compute_preimages",
     "sweep_tolerant_sets",
+    "Feasible",
+    "feasible",
     "feasibility",
     "trace_alternate",
     "trace_alternate_causes",
@@ -72,11 +74,23 @@ class StepSets:
             within limits, collision free and the reduced arm's smallest
             singular value above the floor.
         tolerance: Membership value of :math:`F_j` (n, N) in [0, 1].
+        passable: Whether the arm may pass through each sample without a
+            failure (N,): within limits, collision free and the whole arm's
+            smallest singular value above the floor; ``None``: where it is
+            in S for some joint (which implies it).
     """
 
     preimage: Preimage
     in_s: np.ndarray
     tolerance: np.ndarray
+    passable: np.ndarray | None = None
+
+    @property
+    def nominal(self) -> np.ndarray:
+        """Samples the arm may pass through without a failure (N,) (see ``passable``)."""
+        if self.passable is not None:
+            return self.passable
+        return np.asarray(self.in_s.any(axis=0))
 
     @property
     def tolerant(self) -> np.ndarray:
@@ -142,9 +156,7 @@ class AlternateCauses(NamedTuple):
     landed: np.ndarray
 
 
-def compute_preimages(
-    problem: PlanningProblem, progress: Progress | None = None
-) -> list[Preimage]:
+def compute_preimages(problem: PlanningProblem, progress: Progress | None = None) -> list[Preimage]:
     """:math:`\\Sigma(p_k)` for every path point, by continuation along the path.
 
     Polylines for r = 1, meshes (:class:`~ftp.preimage.PreimageMesh`) for r = 2.
@@ -196,18 +208,41 @@ def _compute_meshes(problem: PlanningProblem, progress: Progress | None) -> list
     return result
 
 
-def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Membership in S for a failure of each joint, (n, N).
+class Feasible(NamedTuple):
+    """Result of :func:`feasible`.
+
+    Attributes:
+        in_s: Membership in S for a failure of each joint (n, N).
+        passable: Whether the arm may pass through each posture without a
+            failure (N,).
+    """
+
+    in_s: np.ndarray
+    passable: np.ndarray
+
+
+def feasible(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray) -> Feasible:
+    """Membership in S for a failure of each joint, and where the unfailed arm may pass.
 
     S: joint limits (less the problem's limit margin), no collision (coal),
     and :math:`\\sigma_{min}(J_{\\bar j}) >` ``sigma_min`` (times the
     problem's margin factor) for the reduced arm (a Cholesky test,
-    :func:`~ftp.linalg.reduced_above_floor`).
+    :func:`~ftp.linalg.reduced_above_floor`); passable: the limits, no
+    collision and :math:`\\sigma_{min}(J)` of the whole arm above the floor.
     """
     robot = problem.robot
     ok = problem.in_limits(postures) & ~robot.world.collisions(postures)
     _, jac = problem.kmap.error_and_jacobian(postures, target)
-    return ok[None, :] & reduced_above_floor(jac, problem.sigma_floor)
+    floor = problem.sigma_floor
+    return Feasible(
+        ok[None, :] & reduced_above_floor(jac, floor),
+        ok & (smallest_singular_values(jac) > floor),
+    )
+
+
+def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """Membership in S for a failure of each joint, (n, N) (:func:`feasible`'s ``in_s``)."""
+    return feasible(problem, postures, target).in_s
 
 
 def trace_alternate(
@@ -379,7 +414,7 @@ def sweep_tolerant_sets(
     eye = np.eye(n, dtype=bool)
     for k in range(last, -1, -1):
         pre = preimages[k]
-        in_s = feasibility(problem, pre.postures, problem.targets[k])
+        in_s, passable = feasible(problem, pre.postures, problem.targets[k])
         if k == last:
             tolerance = in_s.astype(float)
         else:
@@ -400,7 +435,7 @@ def sweep_tolerant_sets(
             landed &= ok
             tolerance = in_s * np.where(landed, value, 0.0).reshape(n, count)
             evaluated += n * count
-        swept = sets[k] = StepSets(pre, in_s, tolerance)
+        swept = sets[k] = StepSets(pre, in_s, tolerance, passable)
         if on_step is not None:
             on_step(k, swept)
         if progress:

@@ -83,21 +83,37 @@ def smooth_on_mesh(
     problem: PlanningProblem,
     trajectory: np.ndarray,
     sets: list[StepSets],
+    inside: list[np.ndarray] | None = None,
+    needed: list[np.ndarray] | None = None,
     iterations: int = 30,
 ) -> np.ndarray:
-    """Smooth a trajectory picked from mesh vertices (r = 2), staying in A.
+    """Smooth a trajectory picked from mesh vertices (r = 2), staying in its regions.
 
     Each iteration moves every inner posture halfway toward the mean of its
     neighbours in time and projects it back onto :math:`f(\\theta) = p_k`;
-    a move is kept only when the new posture is in S itself and its four
-    nearest vertices are acceptable (the nearest within one spacing), so the
-    trajectory stays in A and off its edge.
+    a move is kept only when the new posture is in S itself (for every joint
+    of ``needed[k]``, and for some joint) and its four nearest vertices are
+    in ``inside[k]`` (the nearest within one spacing), so the trajectory
+    stays in its set and off its edge.
     The vertices' slicing makes raw picks step in the sliced joint; this
     removes those steps.
+
+    Args:
+        problem: The planning problem.
+        trajectory: Postures (P, n) [rad] on the vertices.
+        sets: The sets of every step.
+        inside: Per step, the vertices (N_k,) the posture must stay among;
+            A by default.
+        needed: Per step, the joints (n,) whose S the posture must be in;
+            all by default.
+        iterations: Smoothing passes.
 
     Returns:
         The smoothed postures (P, n) [rad], unwrapped.
     """
+    inside = [s.acceptable for s in sets] if inside is None else inside
+    every = np.ones(problem.robot.n, dtype=bool)
+    needed = [every] * len(sets) if needed is None else needed
     q = np.array(trajectory, dtype=float)
     for _ in range(iterations):
         target = q.copy()
@@ -105,8 +121,9 @@ def smooth_on_mesh(
         for k in range(1, len(q) - 1):
             moved, ok = project(problem.kmap, target[k : k + 1], problem.targets[k])
             dist, idx = sets[k].preimage.nearest(wrap(moved), k=4)
-            inside = bool(np.all(sets[k].acceptable[idx[0]]))  # not at A's edge
-            if ok[0] and dist[0, 0] < problem.spacing and inside:
-                if feasibility(problem, moved, problem.targets[k]).all():  # and in S itself
+            within = bool(np.all(inside[k][idx[0]]))  # not at the set's edge
+            if ok[0] and dist[0, 0] < problem.spacing and within:
+                in_s = feasibility(problem, moved, problem.targets[k])[:, 0]
+                if in_s[needed[k]].all() and in_s.any():  # and in S itself
                     q[k] = moved[0]
     return np.unwrap(q, axis=0)

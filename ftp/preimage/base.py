@@ -36,7 +36,6 @@ __all__ = [
 ]
 
 
-
 def _box(angles: np.ndarray) -> np.ndarray:
     """Angles mapped into the periodic box [0, 2 pi) of the k-d tree."""
     out = np.mod(angles, TWO_PI)
