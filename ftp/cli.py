@@ -84,6 +84,12 @@ def _parser() -> argparse.ArgumentParser:
         action="store_true",
         help="skip failure injection and repair (the plan is then reported not certified)",
     )
+    plan.add_argument(
+        "--best-effort",
+        action="store_true",
+        help="when no fault-tolerant trajectory exists, write the one tolerating the largest "
+        "share of failures (weighted by the task's [failures] rate; still exit 3)",
+    )
     plan.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     plan.add_argument(
         "--max-memory", type=float, default=DEFAULT_GB, metavar="GB", help=MAX_MEMORY_HELP
@@ -232,7 +238,7 @@ def _plan(args: argparse.Namespace) -> int:
     from .diagnosis import structural_losses, structural_message
 
     losses = structural_losses(problem.robot)  # a proof over all postures: no sweep needed
-    if losses:
+    if losses and not args.best_effort:
         print(
             f"{task.name}: no fault-tolerant trajectory exists for this task: "
             + structural_message(losses),
@@ -267,9 +273,9 @@ def _plan_and_report(
         clock = time.perf_counter()
         try:
             if args.no_certify:
-                result = solve(problem, progress, viewer)
+                result = solve(problem, progress, viewer, best_effort=args.best_effort)
             else:
-                result = certify(problem, progress, viewer)
+                result = certify(problem, progress, viewer, best_effort=args.best_effort)
         finally:
             close()
         elapsed = time.perf_counter() - clock
@@ -293,6 +299,8 @@ def _plan_and_report(
     )
     if viewer is not None:
         _wait_for_interrupt(viewer.url())
+    if result.best_effort is not None:
+        print(_prediction_line(result.best_effort, result.joint_names))
     if not result.fault_tolerant:
         assert result.blocking is not None
         print(result.blocking.message, file=sys.stderr)
@@ -308,6 +316,18 @@ def _plan_and_report(
             print(line, file=sys.stderr)
         return EXIT_NOT_TOLERATED
     return EXIT_OK
+
+
+def _prediction_line(best: Any, joint_names: list[str]) -> str:
+    """``ftp plan --best-effort``'s line: the predicted share, overall and per joint."""
+    shares = ", ".join(
+        f"{name} {100 * share:.0f}%" for name, share in zip(joint_names, best.per_joint)
+    )
+    return (
+        f"best effort: trajectory.csv is predicted to tolerate "
+        f"{100 * best.predicted_tolerated:.1f}% of failures ({shares}; weighted by the "
+        "failure rates, instants uniform in time); ftp verify measures it"
+    )
 
 
 def _parse_show(
@@ -379,7 +399,21 @@ def _verify_locked(args: argparse.Namespace) -> int:
         failure = Failure(*show)
         run = execute_failure(saved.problem, saved.times, saved.trajectory, failure, controller)
         figures = verification_figures(result, (run, failure))
-    save_verification(args.dir, result.summary(), figures, saved.manifest_sha256)
+    summary = result.summary()
+    rates = saved.problem.failure_rates
+    measured = result.tolerated.mean(axis=1)
+    summary["tolerated_share"] = {
+        "overall": round(float(rates @ measured), 6),
+        "per_joint": {name: round(float(x), 6) for name, x in zip(names, measured)},
+        "failure_rates": {name: round(float(x), 6) for name, x in zip(names, rates)},
+    }
+    predicted = saved.predicted_tolerated
+    if predicted is not None:
+        summary["predicted_tolerated"] = {
+            "overall": predicted.overall,
+            "per_joint": dict(zip(names, predicted.per_joint)),
+        }
+    save_verification(args.dir, summary, figures, saved.manifest_sha256)
     ok = int(result.tolerated.sum())
     print(
         f"{task.name}: {ok} of {result.tolerated.size} injected failures tolerated "
@@ -387,6 +421,11 @@ def _verify_locked(args: argparse.Namespace) -> int:
         f"max position error {result.max_error:.3e} m at {result.rate_hz:g} Hz, "
         f"{result.elapsed_s:.2f} s -> {args.dir / 'verify.json'}"
     )
+    if predicted is not None:
+        print(
+            f"best effort: {100 * float(rates @ measured):.1f}% of failures tolerated "
+            f"(weighted by the failure rates), {100 * predicted.overall:.1f}% predicted"
+        )
     if not result.all_tolerated:
         lines = result.event_lines()
         for line in lines[:10]:

@@ -41,7 +41,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
-from typing import Any, cast
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 
@@ -65,6 +65,7 @@ __all__ = [
     "MANIFEST",
     "MANIFEST_FORMAT",
     "VERIFY_FILES",
+    "Prediction",
     "SavedPlan",
     "plan_arrays",
     "save_plan",
@@ -92,6 +93,7 @@ PLAN_FILES = (
     "robot.urdf",
     "robot.srdf",
     "summary.json",
+    "best_effort.png",
 )
 
 
@@ -345,6 +347,43 @@ def load_plan_arrays(out_dir: str | Path) -> dict[str, np.ndarray]:
     return read_npz(path, data, size.specs())
 
 
+class Prediction(NamedTuple):
+    """What the planner predicted a best-effort trajectory tolerates (``summary.json``).
+
+    Attributes:
+        overall: Rate-weighted share of (joint, instant) failures, in [0, 1].
+        per_joint: Share of each joint's failure instants (n,), in [0, 1].
+    """
+
+    overall: float
+    per_joint: tuple[float, ...]
+
+
+def _prediction(path: Path, doc: Any, joint_names: list[str]) -> Prediction | None:
+    """``predicted_tolerated`` of a (parsed) ``summary.json``, checked, or ``None``."""
+    value = doc.get("predicted_tolerated") if isinstance(doc, dict) else None
+    if value is None:
+        return None
+
+    def share(x: Any) -> bool:
+        return isinstance(x, (int, float)) and not isinstance(x, bool) and 0 <= x <= 1
+
+    per_joint = value.get("per_joint") if isinstance(value, dict) else None
+    if not (
+        isinstance(value, dict)
+        and share(value.get("overall"))
+        and isinstance(per_joint, dict)
+        and list(per_joint) == joint_names
+        and all(share(x) for x in per_joint.values())
+    ):
+        raise ResultFileError(
+            path,
+            "[predicted_tolerated] must be {overall: share, per_joint: {joint: share}} "
+            f"with shares in [0, 1] and the joints {', '.join(joint_names)}",
+        )
+    return Prediction(float(value["overall"]), tuple(float(x) for x in per_joint.values()))
+
+
 @dataclass(frozen=True)
 class SavedPlan:
     """What a result directory holds for execution and verification.
@@ -359,6 +398,9 @@ class SavedPlan:
         manifest_sha256: SHA-256 of the ``manifest.json`` the files were
             checked against.
         trajectory_sha256: SHA-256 of ``trajectory.csv``, or ``None``.
+        predicted_tolerated: For a best-effort trajectory, the share of
+            failures the planner predicted it tolerates (rate-weighted) and
+            per joint, from ``summary.json``; ``None`` otherwise.
     """
 
     problem: PlanningProblem
@@ -367,6 +409,7 @@ class SavedPlan:
     fault_tolerant: bool
     manifest_sha256: str = ""
     trajectory_sha256: str | None = None
+    predicted_tolerated: Prediction | None = None
 
     @property
     def task(self) -> Task:
@@ -597,11 +640,8 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         summary_data = _read_listed(out, "summary.json", listed, SUMMARY_MAX_BYTES)
         assert task_data is not None and summary_data is not None
         doc = parse_json(out / "task.json", task_data)
-        size = _plan_size(
-            out / "summary.json",
-            parse_json(out / "summary.json", summary_data),
-            _steps_of(out / "task.json", doc),
-        )
+        summary = parse_json(out / "summary.json", summary_data)
+        size = _plan_size(out / "summary.json", summary, _steps_of(out / "task.json", doc))
         npz_data = _read_listed(out, "plan.npz", listed, size.npz_limit())
         urdf_data = _read_listed(out, "robot.urdf", listed, URDF_MAX_BYTES)
         srdf_data = _read_listed(out, "robot.srdf", listed, MAX_SRDF_BYTES)
@@ -633,6 +673,7 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         if trust_robot_files:
             _check_robot_unchanged(out, task, robot, urdf_data)
         names = list(robot.joint_names)
+        predicted = _prediction(out / "summary.json", summary, names)
         csv_path = out / "trajectory.csv"
         trajectory = trajectory_digest = None
         if "trajectory.csv" in listed:
@@ -651,7 +692,13 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         # not planned again here: the planning budget does not apply (the files are bounded)
         problem = PlanningProblem.from_task(task, robot=robot, budget=_NOT_PLANNED)
         return SavedPlan(
-            problem, times, trajectory, fault_tolerant, manifest_digest, trajectory_digest
+            problem,
+            times,
+            trajectory,
+            fault_tolerant,
+            manifest_digest,
+            trajectory_digest,
+            predicted,
         )
 
 

@@ -32,6 +32,7 @@ __all__ = [
     "figure_joint_trajectories",
     "figure_preimage_mesh",
     "figure_set_sizes",
+    "figure_best_effort",
     "plan_figures",
 ]
 
@@ -188,7 +189,7 @@ def figure_acceptable_set(plan: Plan) -> Figure:
             _trajectory_alpha(plan),
             "k--",
             lw=1.5,
-            label="fault-tolerant trajectory",
+            label="fault-tolerant trajectory" if plan.fault_tolerant else "best-effort trajectory",
         )
         ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
@@ -238,7 +239,8 @@ def figure_joint_trajectories(plan: Plan) -> Figure:
         ax.text(0.5, 0.5, "no fault-tolerant trajectory", ha="center", transform=ax.transAxes)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"$\theta_j$ [deg]")
-    ax.set_title("fault-tolerant joint trajectories", fontsize=10)
+    kind = "fault-tolerant" if plan.fault_tolerant or plan.trajectory is None else "best-effort"
+    ax.set_title(f"{kind} joint trajectories", fontsize=10)
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return fig
@@ -304,18 +306,48 @@ def figure_set_sizes(plan: Plan) -> Figure:
     return fig
 
 
+def figure_best_effort(plan: Plan) -> Figure:
+    """Which failures the best-effort trajectory is predicted to tolerate, joint by time.
+
+    One row per joint (by URDF name, its predicted share in the label): green
+    where a failure of that joint at that step is tolerated, red where not.
+    """
+    best = plan.best_effort
+    assert best is not None, "a plan with a best effort"
+    n = len(plan.joint_names)
+    fig, ax = plt.subplots(figsize=(8, 0.5 * n + 1.4))
+    colours = ListedColormap(["#d62728", "#2ca02c"])
+    times = plan.times
+    edges = np.concatenate([[times[0]], (times[1:] + times[:-1]) / 2, [times[-1]]])
+    ax.pcolormesh(
+        edges, np.arange(n + 1), best.tolerated.astype(float), cmap=colours, vmin=0, vmax=1
+    )
+    ax.set_yticks(np.arange(n) + 0.5)
+    ax.set_yticklabels(
+        [f"{name} ({100 * share:.0f}%)" for name, share in zip(plan.joint_names, best.per_joint)]
+    )
+    ax.invert_yaxis()
+    ax.set_xlabel("failure instant t [s]")
+    ax.set_title(
+        f"best effort: {100 * best.predicted_tolerated:.1f}% of failures predicted tolerated "
+        "(green: tolerated, red: not)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return fig
+
+
 def plan_figures(plan: Plan) -> dict[str, bytes]:
     """All figures of a plan as PNG bytes, by file name."""
+    figures: dict[str, bytes] = {}
     if plan.sets and plan.sets[0].preimage.parameter is None:  # r = 2: no (t, alpha) plane
-        return {
-            "preimage_mesh.png": _png(figure_preimage_mesh(plan)),
-            "set_sizes.png": _png(figure_set_sizes(plan)),
-            "graph.png": _png(figure_graph(plan)),
-            "joints.png": _png(figure_joint_trajectories(plan)),
-        }
-    return {
-        "tolerant_sets.png": _png(figure_tolerant_sets(plan)),
-        "acceptable_set.png": _png(figure_acceptable_set(plan)),
-        "graph.png": _png(figure_graph(plan)),
-        "joints.png": _png(figure_joint_trajectories(plan)),
-    }
+        figures["preimage_mesh.png"] = _png(figure_preimage_mesh(plan))
+        figures["set_sizes.png"] = _png(figure_set_sizes(plan))
+    else:
+        figures["tolerant_sets.png"] = _png(figure_tolerant_sets(plan))
+        figures["acceptable_set.png"] = _png(figure_acceptable_set(plan))
+    figures["graph.png"] = _png(figure_graph(plan))
+    figures["joints.png"] = _png(figure_joint_trajectories(plan))
+    if plan.best_effort is not None:
+        figures["best_effort.png"] = _png(figure_best_effort(plan))
+    return figures
