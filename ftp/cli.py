@@ -177,12 +177,13 @@ def _trusting(task: Any, args: argparse.Namespace) -> Any:
 
 
 def _info(args: argparse.Namespace) -> int:
-    from .planner.problem import check_redundancy
+    from .planner.problem import check_failure_rates, check_redundancy
     from .task import load_task
 
     task = _trusting(load_task(args.task), args)
     robot = task.build_robot()
     check_redundancy(task, robot)  # as ftp plan: r outside {1, 2} is refused, exit 2
+    check_failure_rates(task, robot)
     lines = [
         f"task        {task.name}  ({task.file})",
         f"robot       {robot.name}  [{task.robot.source}: {task.robot.location}]",
