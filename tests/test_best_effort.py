@@ -217,7 +217,7 @@ def test_no_other_trajectory_is_predicted_to_do_better(edge_plan: ftp.Plan) -> N
     assert predicted_score(edge_plan, least_norm, best.rates) <= own + 1e-9
     # non-vacuity: a trajectory of intolerant postures scores below it
     worst = []
-    for k, sets in enumerate(edge_plan.sets):
+    for sets in edge_plan.sets:
         count = sets.tolerant.sum(axis=0).astype(float)
         count[~sets.nominal] = np.inf
         worst.append(sets.preimage.postures[int(np.argmin(count))])
