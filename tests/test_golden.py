@@ -4,8 +4,10 @@ A verdict is a promise: a task the table calls ``certified`` must plan a
 trajectory that passes failure injection at every planner step and between
 the steps, and ``ftp verify`` must then exit 0 on the saved result directory;
 a task the table calls ``none`` must have no fault-tolerant trajectory even at
-the refined resolution. A change that flips a verdict fails here, and needs
-a test showing which verdict is right before the table changes.
+the refined resolution, and its best-effort trajectory must tolerate, by
+failure injection, the share the planner predicted (within 5 points). A
+change that flips a verdict fails here, and needs a test showing which
+verdict is right before the table changes.
 
 Marked ``golden``: ``make golden`` (and ``.ci/run``) runs it, the default
 ``make test`` does not.
@@ -40,7 +42,9 @@ GOLDEN: dict[str, str] = {
     "xarm7_pose": "certified",
     "ur5_axis": "certified",
     "panda_axis": "certified",  # 7 joints on an axis task (r = 2); ~3 min
-    # r = 2 with meshes: ~900 s, the slowest of the table
+    # a radial line: no posture tolerates an elbow (panda_joint4) failure over
+    # its first 11.5 cm (the task file says why); the best effort is checked
+    "panda_radial": "none",
 }
 
 
@@ -52,7 +56,7 @@ def test_the_table_covers_every_shipped_task() -> None:
 @pytest.mark.parametrize("name", sorted(GOLDEN))
 def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
     clock = time.perf_counter()
-    plan = ftp.plan(ftp.load_task(TASKS / f"{name}.toml"))
+    plan = ftp.plan(ftp.load_task(TASKS / f"{name}.toml"), best_effort=True)
     verdict = (
         "certified" if plan.certified else "none" if not plan.fault_tolerant else "not certified"
     )
@@ -68,3 +72,13 @@ def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
         assert code == 0, err
         summary = json.loads((tmp_path / name / "verify.json").read_text())
         assert summary["all_tolerated"] is True
+    if verdict == "none":
+        best = plan.best_effort
+        assert best is not None and plan.check(plan.problem) == []
+        save_plan(plan, tmp_path / name, figures=False)
+        code, _, err = run_captured(["verify", tmp_path / name, "-q", "--no-figures"])
+        assert code == 4, err  # some failure is not tolerated: there is no fault-tolerant one
+        measured = json.loads((tmp_path / name / "verify.json").read_text())["tolerated_share"]
+        predicted = best.predicted_tolerated
+        print(f"{name}: best effort {measured['overall']:.3f} measured, {predicted:.3f} predicted")
+        assert abs(measured["overall"] - best.predicted_tolerated) < 0.05
