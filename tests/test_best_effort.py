@@ -219,7 +219,7 @@ def test_no_other_trajectory_is_predicted_to_do_better(edge_plan: ftp.Plan) -> N
     worst = []
     for sets in edge_plan.sets:
         count = sets.tolerant.sum(axis=0).astype(float)
-        count[~sets.nominal] = np.inf
+        count[~sets.passable] = np.inf
         worst.append(sets.preimage.postures[int(np.argmin(count))])
     assert predicted_score(edge_plan, np.array(worst), best.rates) < own - 0.1
 
@@ -317,3 +317,21 @@ def test_failure_rates_travel_with_the_result(edge_file: Path, tmp_path: Path) -
     from ftp.results import task_document
 
     assert task_document(task)["failures"] == {"rate": [1.0, 1.0, 2.0]}
+
+
+def test_best_effort_on_a_mesh(tmp_path: Path) -> None:
+    """r = 2: the planar 4R on a line to its edge (reach 3 m); smoothing keeps the signature."""
+    from ftp.path import PolylinePath
+
+    task = ftp.load_task(ROBOTS.parent / "tasks" / "planar4r.toml")
+    path = PolylinePath(np.array([[2.0, 0.8], [2.85, 0.8]]), 4.0, False)
+    task = replace(task, path=path, steps=10, obstacles=())
+    problem = ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=10.0))
+    plan = ftp.solve(problem, refine=False, best_effort=True)
+    best = plan.best_effort
+    assert not plan.fault_tolerant and best is not None
+    assert plan.check(problem) == []
+    # joint4 (the last) only at the end, the others everywhere
+    assert best.per_joint[:3].tolist() == [1.0, 1.0, 1.0] and best.per_joint[3] < 0.2
+    check = ftp.verify(plan, certification_instants(plan.times))
+    assert abs(float(best.rates @ check.tolerated.mean(axis=1)) - best.predicted_tolerated) < 0.05

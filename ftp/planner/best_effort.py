@@ -188,7 +188,7 @@ def signature_regions(step: int, sets: StepSets) -> tuple[list[Region], np.ndarr
     """Regions of equal tolerated joints among the postures the arm may pass through.
 
     A sample's signature is :math:`\\sum_{j \\in T_k} 2^j`; samples the arm
-    may not pass through without a failure (:attr:`StepSets.nominal`: outside
+    may not pass through without a failure (:attr:`StepSets.passable`: outside
     the limits, in collision, the whole arm singular) are in no region.
 
     Returns:
@@ -196,7 +196,7 @@ def signature_regions(step: int, sets: StepSets) -> tuple[list[Region], np.ndarr
     """
     bits = 1 << np.arange(sets.tolerant.shape[0], dtype=np.int64)
     signature = bits @ sets.tolerant.astype(np.int64)
-    passable = sets.nominal
+    passable = sets.passable
     regions: list[Region] = []
     signatures: list[int] = []
     for value in np.unique(signature[passable]):

@@ -76,21 +76,18 @@ class StepSets:
         tolerance: Membership value of :math:`F_j` (n, N) in [0, 1].
         passable: Whether the arm may pass through each sample without a
             failure (N,): within limits, collision free and the whole arm's
-            smallest singular value above the floor; ``None``: where it is
-            in S for some joint (which implies it).
+            smallest singular value above the floor. Given ``None``, it is
+            set to where the sample is in S for some joint (which implies it).
     """
 
     preimage: Preimage
     in_s: np.ndarray
     tolerance: np.ndarray
-    passable: np.ndarray | None = None
+    passable: np.ndarray = None  # type: ignore[assignment]  # set in __post_init__
 
-    @property
-    def nominal(self) -> np.ndarray:
-        """Samples the arm may pass through without a failure (N,) (see ``passable``)."""
-        if self.passable is not None:
-            return self.passable
-        return np.asarray(self.in_s.any(axis=0))
+    def __post_init__(self) -> None:
+        if self.passable is None:
+            self.passable = np.asarray(self.in_s.any(axis=0))
 
     @property
     def tolerant(self) -> np.ndarray:
