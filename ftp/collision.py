@@ -103,6 +103,7 @@ class CollisionWorld:
         self.collision_data = self.collision_model.createData()
         self._set_margins(self.collision_data)
         self._pool: pin.GeometryPool | None = None
+        self._distance_data: pin.GeometryData | None = None  # self pairs off
         self.self_pairs_origin = "given with the collision model"
 
     @property
@@ -172,6 +173,34 @@ class CollisionWorld:
         )
 
     # -- batches --------------------------------------------------------------
+
+    def obstacle_distances(self, q_batch: np.ndarray) -> np.ndarray:
+        """Smallest link-obstacle distance (N,) of each posture of a batch [m].
+
+        The same number as :meth:`obstacle_distance` (robot-obstacle pairs
+        only, the ``clearance`` not subtracted, negative in penetration,
+        ``inf`` without obstacles), but one ``pin.computeDistances`` call per
+        posture, on a geometry data of its own whose self pairs are
+        deactivated: coal does the loop over the pairs and returns the
+        closest, so the cost is coal's distance queries only (no Python loop
+        over pairs).
+        """
+        q_batch = check_batch("Q", q_batch, self.n)
+        out = np.full(len(q_batch), np.inf)
+        pairs = self.collision_model.collisionPairs
+        if len(pairs) == self._self_pair_count or len(q_batch) == 0:
+            return out
+        if self._distance_data is None:
+            gdata = self.collision_model.createData()
+            for index in range(self._self_pair_count):
+                gdata.deactivateCollisionPair(index)
+            self._distance_data = gdata
+        gdata = self._distance_data
+        results = gdata.distanceResults
+        for row, q in enumerate(q_batch):
+            closest = pin.computeDistances(self.model, self.data, self.collision_model, gdata, q)
+            out[row] = results[closest].min_distance
+        return out
 
     def collisions(self, q_batch: np.ndarray) -> np.ndarray:
         """Collision status (N,) of a batch, in one Pinocchio call.
