@@ -5,6 +5,12 @@ Methods: the global planner of this project and the baselines of
 preimage posture of the first path point that is within the limits and
 nearest the zero posture (a typical start without planning); the
 bounding-box method picks its own start inside the box.
+
+Besides the shares tolerated, the table gives what the failures cost, over
+all runs of each method (:class:`~ftp.verification.AfterFailure`): the
+largest joint-velocity jump at the failure instant, the median extra
+joint-space path length after it, and the smallest singular value, obstacle
+clearance and joint-limit distance met after it.
 """
 
 from __future__ import annotations
@@ -92,6 +98,25 @@ def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[
     return results
 
 
+def _after_failure_cells(v: Verification | None) -> list[str]:
+    """The after-failure columns of one method (see :func:`_header`), over all its runs.
+
+    Largest velocity jump [rad/s], median extra path length [rad], and the
+    smallest sigma_min [m/rad], clearance [m] and joint-limit distance [deg]
+    after the failure; ``-`` without a verification, ``inf`` without obstacles.
+    """
+    a = None if v is None else v.after_failure
+    if a is None or a.velocity_jump.size == 0:
+        return ["-"] * 5
+    return [
+        f"{a.velocity_jump.max():.3g}",
+        f"{np.median(a.extra_path):.3g}",
+        f"{a.sigma_min.min():.3g}",
+        f"{a.clearance.min():.3g}",
+        f"{np.rad2deg(a.limit_distance.min()):.3g}",
+    ]
+
+
 def _rows(results: list[MethodResult], joint_names: list[str]) -> list[list[str]]:
     rows = []
     for r in results:
@@ -103,6 +128,7 @@ def _rows(results: list[MethodResult], joint_names: list[str]) -> list[list[str]
                 *(f"{100 * x:.0f}" for x in (r.per_joint() or [0.0] * len(joint_names))),
                 "-" if v is None else f"{v.max_error:.2e}",
                 "-" if v is None else ("yes" if v.nominal_event is None else v.nominal_event.kind),
+                *_after_failure_cells(v),
                 f"{r.elapsed_s:.2f}",
             ]
         )
@@ -116,6 +142,11 @@ def _header(joint_names: list[str]) -> list[str]:
         *(f"{name} [%]" for name in joint_names),
         "max position error [m]",
         "limits and obstacles hold without failure",
+        "max velocity jump [rad/s]",
+        "median extra path [rad]",
+        "min sigma_min after failure [m/rad]",
+        "min clearance after failure [m]",
+        "min limit distance after failure [deg]",
         "time to make [s]",
     ]
 

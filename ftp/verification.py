@@ -58,8 +58,9 @@ class Event:
 
 #: Most planner step instants along the trajectory at which the obstacle
 #: clearance of the runs is measured (coal's distance of every robot-obstacle
-#: pair costs about 0.6 ms per Panda posture; the other numbers use every tick).
-CLEARANCE_INSTANTS = 20
+#: pair costs about 0.6 ms per Panda posture: 16 instants add ~10% to ``ftp verify`` on
+#: tasks/panda_pose.toml; the other numbers use every tick).
+CLEARANCE_INSTANTS = 16
 
 
 @dataclass(frozen=True)

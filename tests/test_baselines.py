@@ -170,6 +170,19 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
     assert len(rows) == 5 and rows[0].startswith("method,tolerated [%]")
     shares = [float(r.split(",")[1]) for r in rows[1:]]
     assert shares[0] == 100.0 and min(shares[1:]) < 100.0
+    header = rows[0].split(",")
+    jumps = header.index("max velocity jump [rad/s]")
+    assert header[jumps : jumps + 5] == [
+        "max velocity jump [rad/s]",
+        "median extra path [rad]",
+        "min sigma_min after failure [m/rad]",
+        "min clearance after failure [m]",
+        "min limit distance after failure [deg]",
+    ]
+    for row in rows[1:]:
+        cells = row.split(",")
+        assert len(cells) == len(header)
+        assert float(cells[jumps]) > 0  # every method's failures make the arm jump
     assert (out / "compare.png").stat().st_size > 10_000
     assert main(["compare", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
 
