@@ -478,6 +478,7 @@ def verify_trajectory(
     failure_times: np.ndarray | None = None,
     controller: ControllerSettings | None = None,
     progress: Progress | None = None,
+    clearance_instants: int = CLEARANCE_INSTANTS,
 ) -> Verification:
     """Inject every single-joint failure into the execution of a trajectory.
 
@@ -488,6 +489,9 @@ def verify_trajectory(
         failure_times: Failure instants [s]; ``times`` by default.
         controller: Executor settings; the task's by default.
         progress: Called as ``progress("verify", done, total)``.
+        clearance_instants: Most planner step instants at which
+            :class:`AfterFailure` measures the obstacle clearance (``len(times)``:
+            every step).
 
     Returns:
         The :class:`Verification`.
@@ -533,7 +537,9 @@ def verify_trajectory(
         if event is not None:
             events[(j, f)] = event
             tolerated[j, f] = False
-    after = AfterFailure.of(run, robot, np.asarray(times, dtype=float), (robot.n, len(instants)))
+    after = AfterFailure.of(
+        run, robot, np.asarray(times, dtype=float), (robot.n, len(instants)), clearance_instants
+    )
     nominal = replace(
         run,
         postures=run.postures[:1],

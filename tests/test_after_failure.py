@@ -203,6 +203,12 @@ def test_real_runs_match_plain_loops(
         )
         assert after.velocity_jump[j, f] >= nominal_speed - 1e-9
     assert after.velocity_jump.min() > 0  # a failure of a moving joint is felt
+    # every planner step: a superset of the ticks, so no larger a minimum, the rest unchanged
+    every = AfterFailure.of(run, robot, planar_plan.times, (3, len(instants)), len(run.times))
+    assert set(after.clearance_ticks) < set(every.clearance_ticks)
+    assert np.all(every.clearance <= after.clearance + 5e-6)  # GJK: ~1e-6 m
+    assert np.any(every.clearance < after.clearance - 1e-3)  # and it finds lower ones
+    np.testing.assert_array_equal(every.velocity_jump, after.velocity_jump)
 
 
 def test_perturbed_runs_change_the_numbers(
