@@ -156,14 +156,16 @@ class AfterFailure:
         locked = np.any(run.locked, axis=2)
         lock_tick = np.where(locked.any(axis=1), np.argmax(locked, axis=1), count)
         rows = np.arange(batch)
-        steps = np.diff(q, axis=1)
-        velocity = np.zeros_like(q)  # held over the period from each tick; 0 at the last
-        velocity[:, :-1] = steps / np.diff(run.times)[None, :, None]
-        at = np.minimum(lock_tick, count - 1)
-        jump = np.linalg.norm(velocity[rows, at] - velocity[0, at], axis=1)
+        # the velocity held over the period from tick k (0 at the last tick), at k = k*
+        at = np.clip(lock_tick, 0, max(count - 2, 0))
+        rate = 1.0 / np.diff(run.times)[at, None]
+        jump = np.linalg.norm((q[rows, at + 1] - q[rows, at]) - (q[0, at + 1] - q[0, at]), axis=1)
+        jump = jump * rate[:, 0]
+        jump[(lock_tick == count - 1) | (count < 2)] = 0.0  # both runs stop at the end
         # joint-space path length from tick k to the end: tail[b, k] = sum_{k' >= k}
         tail = np.zeros((batch, count + 1))
-        tail[:, : count - 1] = np.cumsum(np.linalg.norm(steps, axis=2)[:, ::-1], axis=1)[:, ::-1]
+        lengths = np.linalg.norm(np.diff(q, axis=1), axis=2)
+        tail[:, : count - 1] = np.cumsum(lengths[:, ::-1], axis=1)[:, ::-1]
         extra = tail[rows, lock_tick] - tail[0, lock_tick]
         never = lock_tick >= count
         jump[never] = 0.0

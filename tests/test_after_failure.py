@@ -134,6 +134,14 @@ def test_never_locked_run_costs_nothing(planar_robot: ftp.Robot) -> None:
     assert np.isinf(
         [after.sigma_min[0, 0], after.clearance[0, 0], after.limit_distance[0, 0]]
     ).all()
+    # locked at the very last tick: nothing moves after it, one posture is left to measure
+    run.locked[2, : COUNT - 1] = False
+    run.postures[2, COUNT - 1] = run.postures[0, COUNT - 1]
+    last = AfterFailure.of(run, planar_robot, run.times, (3, 1))
+    assert last.lock_tick[1, 0] == COUNT - 1
+    assert last.velocity_jump[1, 0] == 0.0 and last.extra_path[1, 0] == 0.0
+    assert last.sigma_min[1, 0] == run.sigma_min[2, COUNT - 1]
+    assert last.clearance[1, 0] == pytest.approx(hand_clearance(run.postures[0, -1]), abs=5e-6)
 
 
 def test_clearance_ticks_are_bounded_and_keep_both_ends() -> None:
