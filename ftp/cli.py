@@ -402,12 +402,7 @@ def _verify_locked(args: argparse.Namespace) -> int:
         figures = verification_figures(result, (run, failure))
     summary = result.summary()
     rates = saved.problem.failure_rates
-    measured = result.tolerated.mean(axis=1)
-    summary["tolerated_share"] = {
-        "overall": round(float(rates @ measured), 6),
-        "per_joint": {name: round(float(x), 6) for name, x in zip(names, measured)},
-        "failure_rates": {name: round(float(x), 6) for name, x in zip(names, rates)},
-    }
+    summary["tolerated_share"] = result.share_summary(rates)
     predicted = saved.predicted_tolerated
     if predicted is not None:
         summary["predicted_tolerated"] = {
@@ -424,7 +419,7 @@ def _verify_locked(args: argparse.Namespace) -> int:
     )
     if predicted is not None:
         print(
-            f"best effort: {100 * float(rates @ measured):.1f}% of failures tolerated "
+            f"best effort: {100 * result.tolerated_share(rates):.1f}% of failures tolerated "
             f"(weighted by the failure rates), {100 * predicted.overall:.1f}% predicted"
         )
     if not result.all_tolerated:

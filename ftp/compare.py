@@ -1,7 +1,9 @@
 """``ftp compare``: every method on one task, judged by the same failure injection.
 
-Methods: the global planner of this project and the baselines of
-:mod:`ftp.baselines`. The pseudo-inverse and kfm baselines start from the
+Methods: the global planner of this project, its best effort when no
+fault-tolerant trajectory exists (:mod:`ftp.planner.best_effort`), and the
+baselines of :mod:`ftp.baselines`. The shares tolerated are weighted by the
+task's failure rates (equal by default). The pseudo-inverse and kfm baselines start from the
 preimage posture of the first path point that is within the limits and
 nearest the zero posture (a typical start without planning); the
 bounding-box method picks its own start inside the box.
@@ -29,7 +31,18 @@ from .planner import Plan, PlanningProblem, solve
 from .progress import Progress
 from .verification import Verification, verify_trajectory
 
-__all__ = ["MethodResult", "compare", "comparison_csv", "comparison_markdown", "typical_start"]
+__all__ = [
+    "BEST_EFFORT",
+    "PLANNER",
+    "MethodResult",
+    "compare",
+    "comparison_csv",
+    "comparison_markdown",
+    "typical_start",
+]
+
+#: The rows of this project's planner and of its best effort.
+PLANNER, BEST_EFFORT = "global planner (ftp)", "best effort (ftp)"
 
 
 @dataclass
@@ -41,18 +54,23 @@ class MethodResult:
         trajectory: Joint trajectory (P, n) [rad], or ``None`` (no plan).
         verification: Its failure-injection result, or ``None``.
         elapsed_s: Time to make the trajectory [s].
+        rates: The joints' failure rates (n,), or ``None`` for equal ones.
     """
 
     method: str
     trajectory: np.ndarray | None
     verification: Verification | None
     elapsed_s: float
+    rates: np.ndarray | None = None
 
     @property
     def tolerated_fraction(self) -> float:
-        """Share of (joint, instant) failures tolerated (0 without a trajectory)."""
+        """Share of failures tolerated, rate-weighted (0 without a trajectory).
+
+        :meth:`~ftp.verification.Verification.tolerated_share`.
+        """
         v = self.verification
-        return float(v.tolerated.mean()) if v is not None else 0.0
+        return v.tolerated_share(self.rates) if v is not None else 0.0
 
     def per_joint(self) -> list[float]:
         """Share tolerated per joint."""
@@ -69,11 +87,25 @@ def typical_start(result: Plan) -> np.ndarray:
     return np.asarray(postures[int(np.argmin(distance))])
 
 
-def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[MethodResult]:
-    """Run and verify every method on one problem."""
-    results = []
+def compare(
+    problem: PlanningProblem, progress: Progress | None = None, planned: Plan | None = None
+) -> list[MethodResult]:
+    """Run and verify every method on one problem.
+
+    Args:
+        problem: The task and its robot.
+        progress: Called as ``progress("methods", done, total)``.
+        planned: The planner's plan of ``problem`` (with its best effort),
+            or ``None`` to plan it here (``solve(problem, best_effort=True)``).
+
+    Returns:
+        The planner's row, then, when it found no fault-tolerant trajectory,
+        its best effort's, then each baseline's.
+    """
+    rates = problem.failure_rates
     clock = time.perf_counter()
-    planned = solve(problem)
+    if planned is None:
+        planned = solve(problem, best_effort=True)
     elapsed = time.perf_counter() - clock
     start = typical_start(planned)
     makers: list[tuple[str, Callable[[], np.ndarray]]] = [
@@ -81,10 +113,16 @@ def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[
         ("kfm ascent", lambda: kfm_ascent(problem, start)),
         ("bounding boxes", lambda: bounding_box(problem).trajectory),
     ]
-    check = None
-    if planned.trajectory is not None:
+    results = []
+    if planned.fault_tolerant:
+        assert planned.trajectory is not None
         check = verify_trajectory(problem, planned.times, planned.trajectory)
-    results.append(MethodResult("global planner (ftp)", planned.trajectory, check, elapsed))
+        results.append(MethodResult(PLANNER, planned.trajectory, check, elapsed, rates))
+    else:
+        results.append(MethodResult(PLANNER, None, None, elapsed, rates))
+        if planned.trajectory is not None:  # the best effort
+            check = verify_trajectory(problem, planned.times, planned.trajectory)
+            results.append(MethodResult(BEST_EFFORT, planned.trajectory, check, elapsed, rates))
     for i, (name, make) in enumerate(makers):
         if progress is not None:
             progress("methods", i + 1, len(makers) + 1)
@@ -92,7 +130,7 @@ def compare(problem: PlanningProblem, progress: Progress | None = None) -> list[
         trajectory = make()
         elapsed = time.perf_counter() - clock
         verdict = verify_trajectory(problem, problem.times, trajectory)
-        results.append(MethodResult(name, trajectory, verdict, elapsed))
+        results.append(MethodResult(name, trajectory, verdict, elapsed, rates))
     if progress is not None:
         progress("methods", len(makers) + 1, len(makers) + 1)
     return results

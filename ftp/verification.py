@@ -363,6 +363,38 @@ class Verification:
         """Whether the nominal run and every injected failure passed."""
         return bool(self.nominal_event is None and self.tolerated.all())
 
+    def tolerated_share(self, rates: np.ndarray | None = None) -> float:
+        r"""Share of the injected failures tolerated, weighted by the joints' failure rates.
+
+        :math:`\sum_j \lambda_j \,\overline{[\text{tolerated}]}_j / \sum_j \lambda_j`,
+        the bar a mean over the failure instants (evenly spaced in time, this is
+        the share of failures at an instant uniform in time); with equal rates
+        (``None``) the share of all (joint, instant) failures.
+
+        Args:
+            rates: Failure rates (n,), or ``None`` for equal ones.
+        """
+        per_joint = self.tolerated.mean(axis=1)
+        if rates is None:
+            return float(per_joint.mean())
+        rates = np.asarray(rates, dtype=float)
+        return float(rates @ per_joint / rates.sum())
+
+    def share_summary(self, rates: np.ndarray | None = None) -> dict[str, Any]:
+        """``verify.json``'s ``tolerated_share``: overall (rate-weighted), per joint, the rates."""
+        n = len(self.joint_names)
+        weights = np.full(n, 1.0 / n) if rates is None else np.asarray(rates) / np.sum(rates)
+        return {
+            "overall": round(self.tolerated_share(weights), 6),
+            "per_joint": {
+                name: round(float(x), 6)
+                for name, x in zip(self.joint_names, self.tolerated.mean(axis=1), strict=True)
+            },
+            "failure_rates": {
+                name: round(float(x), 6) for name, x in zip(self.joint_names, weights, strict=True)
+            },
+        }
+
     @property
     def max_error(self) -> float:
         """Largest position error over all runs [m]."""

@@ -24,7 +24,7 @@ import ftp
 from ftp.angles import wrap
 from ftp.baselines import pseudo_inverse
 from ftp.certification import certification_instants
-from ftp.compare import typical_start
+from ftp.compare import BEST_EFFORT, PLANNER, compare, comparison_markdown, typical_start
 from ftp.planner.best_effort import BestEffort, best_sequence, most_tolerant, step_weights
 
 EDGE_TASK = f"""name = "planar3r-to-the-edge"
@@ -222,6 +222,21 @@ def test_no_other_trajectory_is_predicted_to_do_better(edge_plan: ftp.Plan) -> N
         count[~sets.passable] = np.inf
         worst.append(sets.preimage.postures[int(np.argmin(count))])
     assert predicted_score(edge_plan, np.array(worst), best.rates) < own - 0.1
+
+
+def test_best_effort_beats_every_baseline(edge_plan: ftp.Plan) -> None:
+    """``ftp compare``'s rows: the best effort's measured share against each baseline's."""
+    results = compare(edge_plan.problem, planned=edge_plan)
+    methods = [r.method for r in results]
+    assert methods[:2] == [PLANNER, BEST_EFFORT] and len(methods) == 5
+    assert results[0].verification is None  # no fault-tolerant trajectory
+    best = results[1].tolerated_fraction
+    assert edge_plan.best_effort is not None
+    assert abs(best - edge_plan.best_effort.predicted_tolerated) < 0.05
+    for baseline in results[2:]:
+        assert best >= baseline.tolerated_fraction, baseline.method
+    table = comparison_markdown(results, edge_plan.joint_names)
+    assert "| best effort (ftp) |" in table and "max velocity jump [rad/s]" in table
 
 
 def test_failure_rates_weigh_the_choice(edge_plan: ftp.Plan) -> None:
