@@ -175,15 +175,16 @@ class CollisionWorld:
     # -- batches --------------------------------------------------------------
 
     def obstacle_distances(self, q_batch: np.ndarray) -> np.ndarray:
-        """Smallest link-obstacle distance (N,) of each posture of a batch [m].
+        """Smallest distance (N,) between a moving link and an obstacle, per posture [m].
 
-        The same number as :meth:`obstacle_distance` (robot-obstacle pairs
-        only, the ``clearance`` not subtracted, negative in penetration,
-        ``inf`` without obstacles), but one ``pin.computeDistances`` call per
-        posture, on a geometry data of its own whose self pairs are
-        deactivated: coal does the loop over the pairs and returns the
-        closest, so the cost is coal's distance queries only (no Python loop
-        over pairs).
+        As :meth:`obstacle_distance` (robot-obstacle pairs only, the
+        ``clearance`` not subtracted, negative in penetration, ``inf``
+        without any), but without the geometries fixed to the world (a base
+        on the table is as far from it in every posture, and would hide what
+        the arm's motion does), and in one ``pin.computeDistances`` call per
+        posture on a geometry data of its own whose self pairs and fixed
+        pairs are deactivated: coal does the loop over the pairs and returns
+        the closest, so the cost is coal's distance queries only.
         """
         q_batch = check_batch("Q", q_batch, self.n)
         out = np.full(len(q_batch), np.inf)
@@ -192,10 +193,15 @@ class CollisionWorld:
             return out
         if self._distance_data is None:
             gdata = self.collision_model.createData()
-            for index in range(self._self_pair_count):
-                gdata.deactivateCollisionPair(index)
+            objects = self.collision_model.geometryObjects
+            for index, pair in enumerate(pairs):
+                moving = objects[pair.first].parentJoint or objects[pair.second].parentJoint
+                if index < self._self_pair_count or not moving:
+                    gdata.deactivateCollisionPair(index)
             self._distance_data = gdata
         gdata = self._distance_data
+        if not any(gdata.activeCollisionPairs):
+            return out
         results = gdata.distanceResults
         for row, q in enumerate(q_batch):
             closest = pin.computeDistances(self.model, self.data, self.collision_model, gdata, q)

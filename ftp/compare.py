@@ -8,11 +8,11 @@ preimage posture of the first path point that is within the limits and
 nearest the zero posture (a typical start without planning); the
 bounding-box method picks its own start inside the box.
 
-Besides the shares tolerated, the table gives what the failures cost, over
-all runs of each method (:class:`~ftp.verification.AfterFailure`): the
-largest joint-velocity jump at the failure instant, the median extra
-joint-space path length after it, and the smallest singular value, obstacle
-clearance and joint-limit distance met after it.
+Besides the shares tolerated, the table gives what the failures cost
+(:class:`~ftp.verification.AfterFailure`): the largest joint-velocity jump
+at the failure instant over all runs of each method, and over its tolerated
+runs the median extra joint-space path length after it and the smallest
+singular value, obstacle clearance and joint-limit distance met after it.
 """
 
 from __future__ import annotations
@@ -103,10 +103,9 @@ def compare(
         its best effort's, then each baseline's.
     """
     rates = problem.failure_rates
-    clock = time.perf_counter()
     if planned is None:
         planned = solve(problem, best_effort=True)
-    elapsed = time.perf_counter() - clock
+    elapsed = planned.elapsed_s
     start = typical_start(planned)
     makers: list[tuple[str, Callable[[], np.ndarray]]] = [
         ("pseudo-inverse", lambda: pseudo_inverse(problem, start)),
@@ -137,21 +136,27 @@ def compare(
 
 
 def _after_failure_cells(v: Verification | None) -> list[str]:
-    """The after-failure columns of one method (see :func:`_header`), over all its runs.
+    """The after-failure columns of one method (see :func:`_header`).
 
-    Largest velocity jump [rad/s], median extra path length [rad], and the
-    smallest sigma_min [m/rad], clearance [m] and joint-limit distance [deg]
-    after the failure; ``-`` without a verification, ``inf`` without obstacles.
+    The largest velocity jump [rad/s] over all its runs; over its tolerated
+    runs only (a run that lost the path has no meaningful margins: it is
+    counted as not tolerated already), the median extra path length [rad]
+    and the smallest sigma_min [m/rad], clearance [m] and joint-limit
+    distance [deg] after the failure. ``-`` without a verification or
+    without a tolerated run, ``inf`` without obstacles.
     """
     a = None if v is None else v.after_failure
-    if a is None or a.velocity_jump.size == 0:
+    if v is None or a is None or a.velocity_jump.size == 0:
         return ["-"] * 5
+    ok = v.tolerated
+    if not ok.any():
+        return [f"{a.velocity_jump.max():.3g}", *["-"] * 4]
     return [
         f"{a.velocity_jump.max():.3g}",
-        f"{np.median(a.extra_path):.3g}",
-        f"{a.sigma_min.min():.3g}",
-        f"{a.clearance.min():.3g}",
-        f"{np.rad2deg(a.limit_distance.min()):.3g}",
+        f"{np.median(a.extra_path[ok]):.3g}",
+        f"{a.sigma_min[ok].min():.3g}",
+        f"{a.clearance[ok].min():.3g}",
+        f"{np.rad2deg(a.limit_distance[ok].min()):.3g}",
     ]
 
 
@@ -181,10 +186,10 @@ def _header(joint_names: list[str]) -> list[str]:
         "max position error [m]",
         "limits and obstacles hold without failure",
         "max velocity jump [rad/s]",
-        "median extra path [rad]",
-        "min sigma_min after failure [m/rad]",
-        "min clearance after failure [m]",
-        "min limit distance after failure [deg]",
+        "median extra path (tolerated) [rad]",
+        "min sigma_min after failure (tolerated) [m/rad]",
+        "min clearance after failure (tolerated) [m]",
+        "min limit distance after failure (tolerated) [deg]",
         "time to make [s]",
     ]
 

@@ -12,7 +12,9 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from conftest import ROOT
 
 import ftp
 from ftp.compare import MethodResult, comparison_csv, comparison_markdown
@@ -300,19 +302,40 @@ def test_compare_table_has_the_after_failure_columns(
     header = rows[0].split(",")
     for column in (
         "max velocity jump [rad/s]",
-        "median extra path [rad]",
-        "min sigma_min after failure [m/rad]",
-        "min clearance after failure [m]",
-        "min limit distance after failure [deg]",
+        "median extra path (tolerated) [rad]",
+        "min sigma_min after failure (tolerated) [m/rad]",
+        "min clearance after failure (tolerated) [m]",
+        "min limit distance after failure (tolerated) [deg]",
     ):
         assert column in header
     cells = dict(zip(header, rows[1].split(",")))
     assert float(cells["max velocity jump [rad/s]"]) == pytest.approx(
         a.velocity_jump.max(), rel=1e-2
     )
-    assert float(cells["min limit distance after failure [deg]"]) == pytest.approx(
+    assert float(cells["min limit distance after failure (tolerated) [deg]"]) == pytest.approx(
         np.rad2deg(a.limit_distance.min()), rel=1e-2
     )
-    assert dict(zip(header, rows[2].split(",")))["median extra path [rad]"] == "-"
+    assert dict(zip(header, rows[2].split(",")))["median extra path (tolerated) [rad]"] == "-"
     table = comparison_markdown(results, v.joint_names)
     assert all(line.count("|") == len(header) + 1 for line in table.splitlines())
+
+
+def test_clearance_leaves_out_geometry_fixed_to_the_world() -> None:
+    """The Panda's base stands 1 cm above the table in every posture: not a clearance."""
+    robot = ftp.PlanningProblem.from_task(ftp.load_task(ROOT / "tasks" / "panda_pose.toml")).robot
+    world = robot.world
+    q = np.array([[0.0, -0.5, 0.0, -2.0, 0.0, 1.8, 0.8]])
+    model, gmodel = world.model, world.collision_model
+    data, gdata = model.createData(), gmodel.createData()
+    pin.updateGeometryPlacements(model, data, gmodel, gdata, q[0])
+    objects = gmodel.geometryObjects
+    moving, fixed = [], []
+    for index, pair in enumerate(gmodel.collisionPairs):
+        if index < world._self_pair_count:
+            continue
+        distance = pin.computeDistance(gmodel, gdata, index).min_distance
+        parents = (objects[pair.first].parentJoint, objects[pair.second].parentJoint)
+        (moving if any(parents) else fixed).append(distance)
+    assert fixed and min(fixed) < min(moving)  # the base would be the closest
+    assert world.obstacle_distance(q[0]) == pytest.approx(min(fixed), abs=5e-6)
+    assert world.obstacle_distances(q)[0] == pytest.approx(min(moving), abs=5e-6)

@@ -174,10 +174,10 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
     jumps = header.index("max velocity jump [rad/s]")
     assert header[jumps : jumps + 5] == [
         "max velocity jump [rad/s]",
-        "median extra path [rad]",
-        "min sigma_min after failure [m/rad]",
-        "min clearance after failure [m]",
-        "min limit distance after failure [deg]",
+        "median extra path (tolerated) [rad]",
+        "min sigma_min after failure (tolerated) [m/rad]",
+        "min clearance after failure (tolerated) [m]",
+        "min limit distance after failure (tolerated) [deg]",
     ]
     for row in rows[1:]:
         cells = row.split(",")
