@@ -1,4 +1,4 @@
-"""The ``ftp`` command line: ``info``, ``plan``, ``verify``, ``view`` and ``batch``.
+"""The ``ftp`` command line: ``info``, ``plan``, ``verify``, ``view``, ``batch`` and ``sweep``.
 
 ``ftp info TASK`` describes a task, ``ftp plan TASK --out DIR`` plans it and
 certifies the trajectory by failure injection (``--no-certify`` skips that),
@@ -149,6 +149,27 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument(
         "--max-memory", type=float, default=DEFAULT_GB, metavar="GB", help=MAX_MEMORY_HELP
     )
+    sweep = sub.add_parser(
+        "sweep",
+        help="plan and certify a grid of tasks (placements, designs) on Dask; a table and a map",
+        description="Plan and certify every point of the sweep file's grid on Dask; write "
+        "DIR/sweep.csv (one row per point), DIR/<id>/ (each point's result files) and "
+        "DIR/map.png. Re-running skips the points already done. Exit 0 when every point ran, "
+        "whatever the verdicts; 2 for a bad sweep file (nothing is run); 1 when some point "
+        "could not be run (re-run to retry it).",
+    )
+    sweep.add_argument("sweep", type=Path, help="the sweep file (TOML)")
+    sweep.add_argument("--out", type=Path, required=True, help="result directory")
+    sweep.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+    )
+    sweep.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on a running Dask cluster (dask scheduler / dask worker) instead",
+    )
+    sweep.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     view = sub.add_parser("view", help="play a plan (and a failure) in a meshcat 3-D viewer")
     view.add_argument("dir", type=Path, help="result directory written by ftp plan")
     view.add_argument(
@@ -504,6 +525,45 @@ def _batch(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from .io import check_out_dir
+    from .progress import progress_bar
+    from .study import load_sweep, run_sweep
+
+    check_out_dir(args.out)  # before any work
+    if args.workers is not None and args.workers < 1:
+        raise FtpError(f"--workers must be at least 1 (got {args.workers})")
+    sweep = load_sweep(args.sweep)
+    sweep.points()  # every point's task validated before anything runs (exit 2)
+    progress, close = progress_bar(not args.quiet)
+    clock = time.perf_counter()
+    try:
+        result = run_sweep(
+            sweep, args.out, args.workers, args.scheduler, progress, lambda m: print(m, flush=True)
+        )
+    finally:
+        close()
+    rows = [r for r in result.rows if r is not None]
+    counts = {
+        "certified": sum(bool(r.fault_tolerant and r.certified) for r in rows),
+        "not certified": sum(bool(r.fault_tolerant and not r.certified) for r in rows),
+        "no fault-tolerant trajectory": sum(r.fault_tolerant is False for r in rows),
+        "error": sum(r.fault_tolerant is None for r in rows),
+    }
+    print(
+        f"{len(rows)} of {len(result.points)} points: "
+        + ", ".join(f"{n} {what}" for what, n in counts.items() if n)
+        + f"; {time.perf_counter() - clock:.1f} s -> {args.out / 'sweep.csv'}, "
+        f"{args.out / 'map.png'}"
+    )
+    for point, row in zip(result.points, result.rows):
+        if row is not None and row.error:
+            print(f"{args.sweep}: {point.id}: {row.error}", file=sys.stderr)
+    for point_id, message in result.failures:
+        print(f"{args.sweep}: {point_id} could not be run: {message}", file=sys.stderr)
+    return 1 if result.failures else EXIT_OK
+
+
 def _wait_for_interrupt(url: str) -> None:
     print(f"meshcat viewer at {url} (Ctrl-C to stop)", flush=True)
     try:
@@ -559,6 +619,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _view(args)
         if args.command == "batch":
             return _batch(args)
+        if args.command == "sweep":
+            return _sweep(args)
         if args.command == "compare":
             return _compare(args)
         return _plan(args)

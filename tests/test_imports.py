@@ -18,7 +18,16 @@ import ftp
 
 #: The package's parent, so that the child interpreter imports this very ``ftp``.
 SOURCE_ROOT = Path(ftp.__file__).resolve().parent.parent
-HEAVY = ("pinocchio", "scipy.spatial", "networkx", "matplotlib", "meshcat", "coal")
+HEAVY = (
+    "pinocchio",
+    "scipy.spatial",
+    "networkx",
+    "matplotlib",
+    "meshcat",
+    "coal",
+    "dask",
+    "distributed",
+)
 
 
 def loaded_after(code: str) -> list[str]:

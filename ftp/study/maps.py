@@ -1,0 +1,121 @@
+"""``map.png``: where the task is fault tolerant, drawn over the sweep's axes.
+
+Two numeric axes: a heat map of the tolerated share, each cell marked FT
+(certified fault-tolerant trajectory), BE (no fault-tolerant trajectory: the
+best effort's predicted share) or ERR. One numeric axis: a bar chart of the
+share. One axis of 2- or 3-vectors (a placement such as ``path.center``): a
+scatter on the table plane (x, y), coloured by the share. Anything else: a
+bar chart over the point ids.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .point import PointRow
+from .spec import Sweep, SweepPoint
+
+__all__ = ["sweep_map"]
+
+_COLOURS = {"FT": "tab:green", "FT?": "tab:olive", "BE": "tab:orange", "ERR": "tab:gray"}
+
+
+def _mark(row: PointRow | None) -> str:
+    """FT (certified), FT? (fault tolerant, not certified), BE (best effort), ERR."""
+    if row is None or row.fault_tolerant is None:
+        return "ERR"
+    if row.fault_tolerant:
+        return "FT" if row.certified else "FT?"
+    return "BE"
+
+
+def _share(row: PointRow | None) -> float:
+    return np.nan if row is None or row.tolerated_share is None else row.tolerated_share
+
+
+def _label(value: object) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list):
+        return "(" + ", ".join(_label(v) for v in value) + ")"
+    return str(value)
+
+
+def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRow | None]) -> bytes:
+    """The sweep's map as PNG bytes."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..viz.figures import _png
+
+    axes = sweep.axes
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    shares = np.array([_share(r) for r in rows])
+    marks = [_mark(r) for r in rows]
+    name = sweep.template.get("name", "task")
+    title = f"{name}: share of single-joint failures tolerated"
+    if len(axes) == 2 and axes[0].numeric and axes[1].numeric:
+        nx, ny = len(axes[0].values), len(axes[1].values)
+        grid = shares.reshape(nx, ny).T  # rows: the second axis
+        image = ax.imshow(grid, origin="lower", vmin=0, vmax=1, cmap="viridis", aspect="auto")
+        ax.set_xticks(range(nx), [_label(v) for v in axes[0].values])
+        ax.set_yticks(range(ny), [_label(v) for v in axes[1].values])
+        ax.set_xlabel(axes[0].field)
+        ax.set_ylabel(axes[1].field)
+        for k, mark in enumerate(marks):
+            i, j = divmod(k, ny)
+            text = mark if np.isnan(shares[k]) else f"{mark}\n{100 * shares[k]:.0f}%"
+            ax.text(i, j, text, ha="center", va="center", color="black", fontsize=8)
+        fig.colorbar(image, ax=ax, label="tolerated share")
+    elif len(axes) == 1 and axes[0].planar:
+        xy = np.array([[v[0], v[1]] for v in axes[0].values], dtype=float)
+        for mark in dict.fromkeys(marks):
+            sel = np.array([m == mark for m in marks])
+            ax.scatter(
+                xy[sel, 0],
+                xy[sel, 1],
+                c=shares[sel],
+                vmin=0,
+                vmax=1,
+                cmap="viridis",
+                s=300,
+                marker={"FT": "o", "FT?": "D", "BE": "s", "ERR": "x"}[mark],
+                label=mark,
+                edgecolors="black",
+            )
+        for k in range(len(xy)):
+            if not np.isnan(shares[k]):
+                ax.annotate(
+                    f"{100 * shares[k]:.0f}%",
+                    xy[k],
+                    xytext=(0, 14),
+                    textcoords="offset points",
+                    ha="center",
+                    fontsize=8,
+                )
+        ax.set_xlabel(f"{axes[0].field} x [m]")
+        ax.set_ylabel(f"{axes[0].field} y [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.legend(title="FT certified, BE best effort", fontsize=8, loc="best")
+        fig.colorbar(ax.collections[0], ax=ax, label="tolerated share")
+    else:
+        if len(axes) == 1:
+            labels = [_label(v) for v in axes[0].values]
+            ax.set_xlabel(axes[0].field)
+        else:
+            labels = [p.id for p in points]
+            ax.set_xlabel("point")
+        heights = np.nan_to_num(shares)
+        ax.bar(range(len(labels)), heights, color=[_COLOURS[m] for m in marks])
+        for k, mark in enumerate(marks):
+            ax.text(k, heights[k] + 0.02, mark, ha="center", fontsize=8)
+        ax.set_xticks(range(len(labels)), labels, rotation=30 if len(labels) > 6 else 0)
+        ax.set_ylim(0, 1.1)
+        ax.set_ylabel("tolerated share")
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    return _png(fig)

@@ -1,0 +1,136 @@
+"""One point of a study, planned on a worker: its verdict row and its result files.
+
+:func:`plan_point` is what a Dask worker runs. It takes a
+:class:`~ftp.task.Task` (plain data) and returns a :class:`PointOutcome`
+(plain data too): the row of ``sweep.csv`` and the bytes of the files
+:func:`ftp.results.save_plan` writes, so that the client alone writes the
+result directory (atomically, once) and the worker needs no access to it.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..exceptions import FtpError
+from ..task import Task
+
+__all__ = ["PointOutcome", "PointRow", "plan_point"]
+
+
+@dataclass(frozen=True)
+class PointRow:
+    """What planning one point found.
+
+    Attributes:
+        fault_tolerant: Whether a fault-tolerant trajectory exists (``None``
+            when the point could not be planned: ``error`` says why).
+        certified: Whether its trajectory passed failure injection.
+        tolerated_share: Share of single-joint failures tolerated: the
+            certificate's chosen round (tolerated / injected) when a
+            fault-tolerant trajectory was found, else the best effort's
+            predicted share, else ``None``.
+        share_source: ``"certificate"``, ``"best_effort"`` or ``""``.
+        blocking_joints: The joints (URDF names) whose tolerant sets block
+            every path, when no fault-tolerant trajectory exists.
+        limit_margin_deg: Joint-limit margin of the chosen certification round [deg].
+        sigma_factor: Singular-value margin factor of the chosen round.
+        plan_s: Planning and certification wall time [s].
+        error: Why the point could not be planned, or ``""``.
+    """
+
+    fault_tolerant: bool | None
+    certified: bool = False
+    tolerated_share: float | None = None
+    share_source: str = ""
+    blocking_joints: tuple[str, ...] = ()
+    limit_margin_deg: float | None = None
+    sigma_factor: float | None = None
+    plan_s: float = 0.0
+    error: str = ""
+
+    def record(self) -> dict[str, Any]:
+        """JSON-ready record (``point.json``'s ``row``)."""
+        out = asdict(self)
+        out["blocking_joints"] = list(self.blocking_joints)
+        return out
+
+    @classmethod
+    def from_record(cls, record: dict[str, Any]) -> PointRow:
+        """The row of :meth:`record`."""
+        return cls(**{**record, "blocking_joints": tuple(record["blocking_joints"])})
+
+
+@dataclass(frozen=True)
+class PointOutcome:
+    """A planned point: its row and its result files (name -> bytes, in write order).
+
+    Attributes:
+        row: The verdict row.
+        files: The result files; empty when the point could not be planned.
+    """
+
+    row: PointRow
+    files: dict[str, bytes] = field(default_factory=dict, repr=False)
+
+
+def _line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def plan_point(task: Task) -> PointOutcome:
+    """Plan and certify one task with a best effort (``ftp.plan(task, best_effort=True)``).
+
+    Errors the task causes (:class:`~ftp.exceptions.FtpError`: an unreachable
+    path, a budget exceeded) are the row's ``error``; anything else is raised,
+    for the engine to retry.
+
+    Args:
+        task: The point's task.
+
+    Returns:
+        The row and the files of :func:`ftp.results.save_plan` (no figures).
+    """
+    from ..certification import plan
+    from ..results import save_plan
+
+    clock = time.perf_counter()
+    try:
+        result = plan(task, best_effort=True)
+    except FtpError as exc:
+        return PointOutcome(
+            PointRow(None, plan_s=time.perf_counter() - clock, error=_line(str(exc)))
+        )
+    plan_s = time.perf_counter() - clock
+    share: float | None = None
+    source = ""
+    margin = sigma = None
+    certificate = result.certificate
+    if result.fault_tolerant and certificate is not None:
+        chosen = certificate.rounds[certificate.chosen_round]
+        share = chosen.tolerated / chosen.injected if chosen.injected else None
+        source = "certificate"
+        margin = float(chosen.summary()["limit_margin_deg"])
+        sigma = float(chosen.margins.sigma_factor)
+    elif result.best_effort is not None:
+        share, source = float(result.best_effort.predicted_tolerated), "best_effort"
+    blocking = tuple(result.blocking.blocking_joints) if result.blocking is not None else ()
+    with tempfile.TemporaryDirectory(prefix="ftp-point-") as tmp:
+        save_plan(result, tmp, figures=False)
+        names = sorted(p.name for p in Path(tmp).iterdir() if not p.name.startswith("."))
+        names.sort(key=lambda n: n == "manifest.json")  # the index last
+        files = {n: (Path(tmp) / n).read_bytes() for n in names}
+    row = PointRow(
+        bool(result.fault_tolerant),
+        bool(result.certified),
+        None if share is None else round(share, 6),
+        source,
+        blocking,
+        None if margin is None else round(margin, 6),
+        sigma,
+        round(plan_s, 3),
+    )
+    return PointOutcome(row, files)
