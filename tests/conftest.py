@@ -135,3 +135,29 @@ def pin_reference(
         rot.append(data.oMf[fid].rotation.copy())
         jac.append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED))
     return np.array(pos), np.array(rot), np.array(jac)
+
+
+#: A small, fast sweep of the planar 3R task: fewer steps, coarser spacing.
+SMALL_PLANAR_SET = '[set]\n"task.steps" = 20\n"planner.spacing_deg" = 4.0\n'
+
+
+def sweep_file(
+    directory: Path, vary: str, fixed: str = SMALL_PLANAR_SET, task: Path = SHIPPED
+) -> Path:
+    """Write ``directory/sweep.toml``: template ``task``, the ``[set]`` table and ``vary``."""
+    path = directory / "sweep.toml"
+    path.write_text(f"task = {str(task)!r}\n{fixed}\n{vary}")
+    return path
+
+
+def ftp_command() -> list[str]:
+    """The ``ftp`` command of this interpreter, for subprocesses."""
+    import sys
+
+    return [sys.executable, "-m", "ftp.cli"]
+
+
+def subprocess_env() -> dict[str, str]:
+    """The environment of an ``ftp`` subprocess: this checkout first on the path."""
+    path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    return {**os.environ, "PYTHONPATH": path}

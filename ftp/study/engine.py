@@ -85,7 +85,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
             n_workers=workers or os.cpu_count() or 1,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",  # any free port: never a clash
             silence_logs=logging.ERROR,
         ) as cluster,
         Client(cluster) as client,
