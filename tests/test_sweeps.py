@@ -221,3 +221,28 @@ def test_killed_worker_still_yields_every_point_once(tmp_path: Path) -> None:
     assert [r["fault_tolerant"] for r in rows] == ["true", "true", "false", "false"]
     assert len(list(out.glob("p*/point.json"))) == 4
     assert not list(out.glob("p*/.ftp-staging-*"))
+
+
+@pytest.mark.parametrize(
+    "vary",
+    [
+        '[[vary]]\nfield = "path.points.0"\nvalues = [[1.9, -0.5], [1.9, -0.4], [1.8, -0.5]]\n',
+        '[[vary]]\nfield = "obstacles.0.radius"\nvalues = [0.1, 0.2, 0.3]\n',
+        '[[vary]]\nfield = "obstacles.0.radius"\nvalues = [0.1, 0.2, 0.3]\n'
+        '[[vary]]\nfield = "task.steps"\nvalues = [20]\n'
+        '[[vary]]\nfield = "planner.spacing_deg"\nvalues = [4.0]\n',
+    ],
+    ids=["placement-scatter", "one-axis-bars", "three-axes-bars"],
+)
+def test_map_draws_every_layout(tmp_path: Path, vary: str) -> None:
+    from ftp.study.maps import sweep_map
+    from ftp.study.point import PointRow
+
+    sweep = load_sweep(sweep_file(tmp_path, vary, fixed=""))
+    points = sweep.points()
+    rows = [
+        PointRow(True, True, 1.0, "certificate"),
+        PointRow(False, False, 0.8, "best_effort", ("joint1",)),
+        PointRow(None, error="unreachable"),
+    ][: len(points)]
+    assert sweep_map(sweep, points, rows).startswith(b"\x89PNG")

@@ -1,21 +1,26 @@
 """``map.png``: where the task is fault tolerant, drawn over the sweep's axes.
 
-Two numeric axes: a heat map of the tolerated share, each cell marked FT
-(certified fault-tolerant trajectory), BE (no fault-tolerant trajectory: the
-best effort's predicted share) or ERR. One numeric axis: a bar chart of the
-share. One axis of 2- or 3-vectors (a placement such as ``path.center``): a
-scatter on the table plane (x, y), coloured by the share. Anything else: a
-bar chart over the point ids.
+Each point is coloured by its verdict (FT: a certified fault-tolerant
+trajectory; FT?: fault tolerant, not certified; BE: none exists, the best
+effort's predicted share; ERR: the point could not be planned) and labelled
+with the tolerated share. Two numeric axes: a grid of cells. One numeric
+axis: a bar chart of the share. One axis of 2- or 3-vectors (a placement
+such as ``path.center``): a scatter on the table plane (x, y). Anything
+else: a bar chart over the point ids.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .point import PointRow
 from .spec import Sweep, SweepPoint
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 __all__ = ["sweep_map"]
 
@@ -43,6 +48,22 @@ def _label(value: object) -> str:
     return str(value)
 
 
+_MEANING = {
+    "FT": "FT: certified fault tolerant",
+    "FT?": "FT?: fault tolerant, not certified",
+    "BE": "BE: none; best effort's share",
+    "ERR": "ERR: not planned (error)",
+}
+
+
+def _legend(ax: Axes, marks: Sequence[str]) -> None:
+    from matplotlib.patches import Patch
+
+    shown = [m for m in _COLOURS if m in marks]
+    handles = [Patch(facecolor=_COLOURS[m], edgecolor="black", label=_MEANING[m]) for m in shown]
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
 def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRow | None]) -> bytes:
     """The sweep's map as PNG bytes."""
     import matplotlib
@@ -53,44 +74,37 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
     from ..viz.figures import _png
 
     axes = sweep.axes
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(8.0, 4.8))
     shares = np.array([_share(r) for r in rows])
     marks = [_mark(r) for r in rows]
     name = sweep.template.get("name", "task")
     title = f"{name}: share of single-joint failures tolerated"
     if len(axes) == 2 and axes[0].numeric and axes[1].numeric:
+        from matplotlib.colors import ListedColormap
+
         nx, ny = len(axes[0].values), len(axes[1].values)
-        grid = shares.reshape(nx, ny).T  # rows: the second axis
-        image = ax.imshow(grid, origin="lower", vmin=0, vmax=1, cmap="viridis", aspect="auto")
+        codes = np.array([list(_COLOURS).index(m) for m in marks], dtype=float)
+        cmap = ListedColormap(list(_COLOURS.values()))
+        grid = codes.reshape(nx, ny).T  # rows: the second axis
+        ax.imshow(
+            grid, origin="lower", vmin=-0.5, vmax=len(_COLOURS) - 0.5, cmap=cmap, aspect="auto"
+        )
         ax.set_xticks(range(nx), [_label(v) for v in axes[0].values])
         ax.set_yticks(range(ny), [_label(v) for v in axes[1].values])
         ax.set_xlabel(axes[0].field)
         ax.set_ylabel(axes[1].field)
         for k, mark in enumerate(marks):
             i, j = divmod(k, ny)
-            text = mark if np.isnan(shares[k]) else f"{mark}\n{100 * shares[k]:.0f}%"
+            text = mark if np.isnan(shares[k]) else f"{mark}\n{100 * shares[k]:.1f}%"
             ax.text(i, j, text, ha="center", va="center", color="black", fontsize=8)
-        fig.colorbar(image, ax=ax, label="tolerated share")
+        _legend(ax, marks)
     elif len(axes) == 1 and axes[0].planar:
         xy = np.array([[v[0], v[1]] for v in axes[0].values], dtype=float)
-        for mark in dict.fromkeys(marks):
-            sel = np.array([m == mark for m in marks])
-            ax.scatter(
-                xy[sel, 0],
-                xy[sel, 1],
-                c=shares[sel],
-                vmin=0,
-                vmax=1,
-                cmap="viridis",
-                s=300,
-                marker={"FT": "o", "FT?": "D", "BE": "s", "ERR": "x"}[mark],
-                label=mark,
-                edgecolors="black",
-            )
+        ax.scatter(xy[:, 0], xy[:, 1], c=[_COLOURS[m] for m in marks], s=300, edgecolors="black")
         for k in range(len(xy)):
             if not np.isnan(shares[k]):
                 ax.annotate(
-                    f"{100 * shares[k]:.0f}%",
+                    f"{100 * shares[k]:.1f}%",
                     xy[k],
                     xytext=(0, 14),
                     textcoords="offset points",
@@ -100,8 +114,7 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
         ax.set_xlabel(f"{axes[0].field} x [m]")
         ax.set_ylabel(f"{axes[0].field} y [m]")
         ax.set_aspect("equal", adjustable="datalim")
-        ax.legend(title="FT certified, BE best effort", fontsize=8, loc="best")
-        fig.colorbar(ax.collections[0], ax=ax, label="tolerated share")
+        _legend(ax, marks)
     else:
         if len(axes) == 1:
             labels = [_label(v) for v in axes[0].values]
@@ -114,7 +127,8 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
         for k, mark in enumerate(marks):
             ax.text(k, heights[k] + 0.02, mark, ha="center", fontsize=8)
         ax.set_xticks(range(len(labels)), labels, rotation=30 if len(labels) > 6 else 0)
-        ax.set_ylim(0, 1.1)
+        ax.set_ylim(0, 1.15)
+        _legend(ax, marks)
         ax.set_ylabel("tolerated share")
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
