@@ -187,6 +187,8 @@ def run_batch(
     figures: bool = False,
     progress: Progress | None = None,
     budget: Budget | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> list[BatchRow]:
     """Plan and verify every task; write the table; return its rows.
 
@@ -200,17 +202,63 @@ def run_batch(
         budget: Each task's memory and work budget (the default
             :class:`~ftp.planner.Budget` when ``None``); a task over it is a
             row with its error.
+        workers: Run the tasks on a local Dask cluster of this many worker
+            processes (:mod:`ftp.study.engine`); in this process, one after
+            the other, when neither this nor ``scheduler`` is given.
+        scheduler: Run the tasks on the Dask cluster at this address (the
+            workers must see the task files and ``out``: they write there).
     """
     if spacing_scale <= 0:
         raise FtpError(f"spacing_scale must be positive (got {spacing_scale})")
     out = Path(out)
-    rows = []
-    for i, path in enumerate(paths):
-        rows.append(_run_one(path, out, steps, spacing_scale, figures, budget))
-        if progress is not None:
-            progress("tasks", i + 1, len(paths))
+    if workers is None and scheduler is None:
+        rows = []
+        for i, path in enumerate(paths):
+            rows.append(_run_one(path, out, steps, spacing_scale, figures, budget))
+            if progress is not None:
+                progress("tasks", i + 1, len(paths))
+    else:
+        rows = _run_on_dask(
+            paths, out, steps, spacing_scale, figures, budget, workers, scheduler, progress
+        )
     write_files(out, {"batch.csv": table_csv(rows), "batch.md": table_markdown(rows)})
     return rows
+
+
+def _run_on_dask(
+    paths: Sequence[Path],
+    out: Path,
+    steps: int | None,
+    spacing_scale: float,
+    figures: bool,
+    budget: Budget | None,
+    workers: int | None,
+    scheduler: str | None,
+    progress: Progress | None,
+) -> list[BatchRow]:
+    """:func:`run_batch`'s tasks on Dask: one job per task file, rows in the files' order."""
+    from .io import sha256_hex
+    from .study.engine import Job, dask_client, run_jobs
+
+    jobs = []
+    for path in paths:  # absolute paths: a worker's directory may differ
+        args = (path.resolve(), out.resolve(), steps, spacing_scale, figures, budget)
+        jobs.append(Job(f"ftp-batch-{sha256_hex(repr(args).encode())[:32]}", args))
+    results: dict[str, BatchRow] = {}
+
+    def on_result(job: Job, value: object, error: BaseException | None) -> None:
+        path = paths[jobs.index(job)]
+        if error is not None or not isinstance(value, BatchRow):
+            reason = f"could not be run: {type(error).__name__}: {error}"
+            value = BatchRow(path.stem, str(path), None, error=_line(reason))
+        # the file as given (the job had it absolute)
+        results[job.key] = replace(value, file=str(path))
+        if progress is not None:
+            progress("tasks", len(results), len(jobs))
+
+    with dask_client(workers, scheduler) as client:
+        run_jobs(client, _run_one, jobs, on_result)
+    return [results[job.key] for job in jobs]
 
 
 def _cell(value: object) -> str:

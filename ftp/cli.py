@@ -149,6 +149,18 @@ def _parser() -> argparse.ArgumentParser:
     batch.add_argument(
         "--max-memory", type=float, default=DEFAULT_GB, metavar="GB", help=MAX_MEMORY_HELP
     )
+    batch.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help="run the tasks on a local Dask cluster of N worker processes (default: one by one)",
+    )
+    batch.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run the tasks on a running Dask cluster (it must see the task files and --out)",
+    )
     sweep = sub.add_parser(
         "sweep",
         help="plan and certify a grid of tasks (placements, designs) on Dask; a table and a map",
@@ -502,11 +514,21 @@ def _batch(args: argparse.Namespace) -> int:
         raise FtpError("--steps must be at least 3")
     if not (math.isfinite(args.spacing_scale) and args.spacing_scale > 0):
         raise FtpError(f"--spacing-scale must be a positive number (got {args.spacing_scale})")
+    if args.workers is not None and args.workers < 1:
+        raise FtpError(f"--workers must be at least 1 (got {args.workers})")
     paths = expand_task_paths(args.tasks)
     progress, close = progress_bar(not args.quiet)
     try:
         rows = run_batch(
-            paths, args.out, args.steps, args.spacing_scale, args.figures, progress, _budget(args)
+            paths,
+            args.out,
+            args.steps,
+            args.spacing_scale,
+            args.figures,
+            progress,
+            _budget(args),
+            args.workers,
+            args.scheduler,
         )
     finally:
         close()

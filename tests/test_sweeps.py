@@ -246,3 +246,30 @@ def test_map_draws_every_layout(tmp_path: Path, vary: str) -> None:
         PointRow(None, error="unreachable"),
     ][: len(points)]
     assert sweep_map(sweep, points, rows).startswith(b"\x89PNG")
+
+
+def test_batch_on_the_engine_gives_the_sequential_table(tmp_path: Path) -> None:
+    from conftest import ROBOTS
+
+    text = (
+        SHIPPED.read_text()
+        .replace("../robots/planar3r.urdf", str(ROBOTS / "planar3r.urdf"))
+        .replace("steps = 200", "steps = 20")
+    ) + "[planner]\nspacing_deg = 4.0\n"
+    (tmp_path / "wide.toml").write_text(text)
+    (tmp_path / "narrow.toml").write_text(text.replace("[100, 150, 150]", "[100, 150, 40]"))
+    tasks = [tmp_path / "wide.toml", tmp_path / "narrow.toml"]
+
+    def batch_table(out: Path) -> list[dict[str, str]]:
+        with (out / "batch.csv").open() as stream:
+            rows = list(csv.DictReader(stream))
+        for row in rows:
+            del row["plan_s"], row["verify_s"]
+        return rows
+
+    code_one, _, _ = run_captured(["batch", *tasks, "--out", tmp_path / "one", "-q"])
+    argv = ["batch", *tasks, "--out", tmp_path / "dask", "--workers", 2, "-q"]
+    code_dask, _, _ = run_captured(argv)
+    assert code_one == code_dask == 3  # narrow.toml has no fault-tolerant trajectory
+    assert batch_table(tmp_path / "dask") == batch_table(tmp_path / "one")
+    assert [r["fault_tolerant"] for r in batch_table(tmp_path / "dask")] == ["true", "false"]

@@ -5,7 +5,8 @@ core, each with one thread (the planner is single-threaded numba and NumPy);
 ``workers`` sets its size and ``scheduler`` connects to a running cluster
 instead (``dask scheduler`` and ``dask worker ADDRESS`` on the command line;
 the workers must see the same files: the robot files are read where a job
-runs). Jobs travel as plain data (a :class:`~ftp.task.Task` pickles) and are
+runs; start them with ``FTP_THREADS=1``, as the local cluster's are, unless
+each has cores to spare). Jobs travel as plain data (a :class:`~ftp.task.Task` pickles) and are
 keyed by their content hash, so that a job is never run twice at once.
 
 A job whose worker dies is run again on another worker by the scheduler (up
