@@ -2,7 +2,8 @@
 
 Each point is coloured by its verdict (FT: a certified fault-tolerant
 trajectory; FT?: fault tolerant, not certified; BE: none exists, the best
-effort's predicted share; ERR: the point could not be planned) and labelled
+effort's predicted share; NO: not even a failure-free trajectory follows
+the path; ERR: the point could not be planned) and labelled
 with the tolerated share. Two numeric axes: a grid of cells. One numeric
 axis: a bar chart of the share. One axis of 2- or 3-vectors (a placement
 such as ``path.center``): a scatter on the table plane (x, y). Anything
@@ -24,16 +25,22 @@ if TYPE_CHECKING:
 
 __all__ = ["sweep_map"]
 
-_COLOURS = {"FT": "tab:green", "FT?": "tab:olive", "BE": "tab:orange", "ERR": "tab:gray"}
+_COLOURS = {
+    "FT": "tab:green",
+    "FT?": "tab:olive",
+    "BE": "tab:orange",
+    "NO": "tab:red",
+    "ERR": "tab:gray",
+}
 
 
 def _mark(row: PointRow | None) -> str:
-    """FT (certified), FT? (fault tolerant, not certified), BE (best effort), ERR."""
+    """FT (certified), FT? (not certified), BE (best effort), NO (no trajectory), ERR."""
     if row is None or row.fault_tolerant is None:
         return "ERR"
     if row.fault_tolerant:
         return "FT" if row.certified else "FT?"
-    return "BE"
+    return "BE" if row.tolerated_share is not None else "NO"
 
 
 def _share(row: PointRow | None) -> float:
@@ -52,6 +59,7 @@ _MEANING = {
     "FT": "FT: certified fault tolerant",
     "FT?": "FT?: fault tolerant, not certified",
     "BE": "BE: none; best effort's share",
+    "NO": "NO: not even a failure-free trajectory",
     "ERR": "ERR: not planned (error)",
 }
 
