@@ -13,6 +13,8 @@ error), 4 some injected failure was not tolerated (for ``ftp plan``: a
 trajectory was found but could not be certified). ``ftp batch`` returns 4
 when any planned trajectory is not certified or fails its verification, else 2 when a task file
 could not be read, else 3 when a task has no fault-tolerant trajectory.
+``ftp sweep`` returns 0 when every point ran, whatever the verdicts, 2 for a
+bad sweep file (nothing is run), 1 when some point could not be run.
 """
 
 from __future__ import annotations
