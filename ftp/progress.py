@@ -13,7 +13,7 @@ __all__ = ["Progress", "progress_bar"]
 #: A progress callback: ``progress(phase, done, total)``.
 Progress = Callable[[str, int, int], None]
 
-_UNITS = {"verify": "tick"}
+_UNITS = {"verify": "tick", "points": "point"}
 
 
 def progress_bar(

@@ -74,7 +74,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=10)
-        except OSError as exc:
+        except (OSError, ValueError) as exc:  # refused, timed out, not an address
             raise FtpError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
         try:
             yield client
