@@ -557,6 +557,8 @@ def _sweep(args: argparse.Namespace) -> int:
     check_out_dir(args.out)  # before any work
     if args.workers is not None and args.workers < 1:
         raise FtpError(f"--workers must be at least 1 (got {args.workers})")
+    if args.workers is not None and args.scheduler is not None:
+        raise FtpError("--workers and --scheduler exclude each other (the cluster has its size)")
     sweep = load_sweep(args.sweep)
     sweep.points()  # every point's task validated before anything runs (exit 2)
     progress, close = progress_bar(not args.quiet)
