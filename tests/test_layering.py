@@ -1,6 +1,6 @@
 """The package's layering: no module imports one from a layer above its own.
 
-The layers, top to bottom: the command line; many tasks and comparisons;
+The layers, top to bottom: the command line; many tasks, sweeps and comparisons;
 the baselines; result files, figures and certification; verification; the executor and the
 planner; preimages; tasks; loaders; the kinematic model; the collision world;
 the basics. Function-level (lazy) imports count too.
@@ -17,7 +17,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "ftp"
 
 LAYERS: list[set[str]] = [
     {"cli"},
-    {"batch", "compare"},
+    {"batch", "compare", "study"},
     {"baselines"},
     {"results", "viz", "certification"},
     {"verification"},
