@@ -794,6 +794,8 @@ class RobotSource(Protocol):
             checks.
         package_dirs: Absolute package directories the robot file may use.
         srdf: Absolute path of the arm's SRDF (``[robot] srdf``), or ``None``.
+        args: Values of a xacro file's ``<xacro:arg>`` directives, as
+            ``(name, text)`` pairs.
     """
 
     @property
@@ -826,6 +828,11 @@ class RobotSource(Protocol):
         """Absolute path of the arm's SRDF, or ``None``."""
         ...
 
+    @property
+    def args(self) -> Sequence[tuple[str, str]]:
+        """Values of a xacro file's ``<xacro:arg>`` directives, as ``(name, text)`` pairs."""
+        ...
+
 
 def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) -> Robot:
     """Load a task's robot and check that it is redundant for its task space.
@@ -855,7 +862,8 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
         if spec.source == "urdf":
             robot = load_urdf(spec.location, spec.tip, dirs, trusted, srdf, **robot_kwargs)
         elif spec.source == "xacro":
-            robot = load_xacro(spec.location, spec.tip, None, dirs, trusted, srdf, **robot_kwargs)
+            args = dict(spec.args) or None
+            robot = load_xacro(spec.location, spec.tip, args, dirs, trusted, srdf, **robot_kwargs)
         else:
             robot = load_example_robot(spec.location, spec.tip, srdf, **robot_kwargs)
     except FrameNotFound as exc:

@@ -121,6 +121,8 @@ def task_document(task: Task) -> dict[str, Any]:
         doc["robot"]["package_dirs"] = list(task.robot.package_dirs)
     if task.robot.srdf:
         doc["robot"]["srdf"] = task.robot.srdf
+    if task.robot.args:
+        doc["robot"]["args"] = dict(task.robot.args)
     if task.robot.trusted:  # a record only: reloading trusts by --trust-robot-files alone
         doc["robot"]["trusted"] = True
     doc.setdefault("task", {})["steps"] = task.steps

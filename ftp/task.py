@@ -10,6 +10,7 @@ A task file is TOML. The keys below are a user-facing contract::
     # trusted = true          # full xacro, files anywhere (see loaders)
     # package_dirs = ["..."]  # package directories, relative to the task file
     # srdf = "robot.srdf"     # self-collision pairs (else computed, see self_collision)
+    # args = {link3_length = 0.35}  # a xacro file's <xacro:arg> values
     [task]
     space = "xy"        # "xy" | "xyz" | "axis" | "pose" (see ftp.task_space)
     duration = 10.0     # [s]
@@ -40,6 +41,7 @@ naming the file and the dotted field.
 
 from __future__ import annotations
 
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -91,6 +93,8 @@ class RobotSpec:
         trusted: ``[robot] trusted``: full xacro, no path or size checks.
         package_dirs: ``[robot] package_dirs``, absolute.
         srdf: ``[robot] srdf``, absolute, or ``None``.
+        args: ``[robot] args``: values of a xacro file's ``<xacro:arg>``
+            directives, as ``(name, text)`` pairs sorted by name.
     """
 
     source: str
@@ -99,6 +103,7 @@ class RobotSpec:
     trusted: bool = False
     package_dirs: tuple[str, ...] = ()
     srdf: str | None = None
+    args: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -324,7 +329,7 @@ def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
         if not path.is_file():
             raise r.error(source, f"file not found: {path}")
         location = str(path)
-    r.reject_unknown({*ROBOT_SOURCES, "tip", "trusted", "package_dirs", "srdf"})
+    r.reject_unknown({*ROBOT_SOURCES, "tip", "trusted", "package_dirs", "srdf", "args"})
     dirs = r.get("package_dirs", [])
     if not isinstance(dirs, list) or not all(isinstance(d, str) for d in dirs):
         raise r.error("package_dirs", f"must be an array of strings, got {dirs!r}")
@@ -341,7 +346,40 @@ def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
         if not srdf_path.is_file():
             raise r.error("srdf", f"file not found: {srdf_path}")
         srdf = str(srdf_path)
-    return RobotSpec(source, location, r.string("tip"), trusted, tuple(package_dirs), srdf)
+    args = _parse_xacro_args(r, source, location)
+    return RobotSpec(source, location, r.string("tip"), trusted, tuple(package_dirs), srdf, args)
+
+
+#: A xacro argument's name.
+_ARG_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+#: A ``<xacro:arg name="...">`` declaration.
+_ARG_DECLARATION = re.compile(r"<xacro:arg\s+name\s*=\s*[\"']([^\"']+)[\"']")
+
+
+def _parse_xacro_args(r: _Reader, source: str, location: str) -> tuple[tuple[str, str], ...]:
+    """``[robot] args``: names the xacro file declares, each a string, number or boolean."""
+    if not r.has("args"):
+        return ()
+    if source != "xacro":
+        raise r.error("args", f"only applies to a xacro robot file, not to {source} = ...")
+    table = r.subtable("args")
+    try:
+        with open(location, "rb") as stream:  # the file is checked when the robot is built
+            text = stream.read(MAX_FILE_BYTES).decode("utf-8", errors="replace")
+    except OSError:
+        text = ""
+    declared = sorted(set(_ARG_DECLARATION.findall(text)))
+    out = []
+    for name, value in sorted(table.table.items()):
+        if not _ARG_NAME.fullmatch(name) or name not in declared:
+            raise table.error(name, "not an argument of the xacro file", declared)
+        if isinstance(value, bool):
+            out.append((name, str(value).lower()))
+        elif isinstance(value, (int, float)):
+            out.append((name, repr(table.number(name))))
+        else:
+            out.append((name, table.string(name)))
+    return tuple(out)
 
 
 def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:

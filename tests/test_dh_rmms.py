@@ -207,6 +207,42 @@ def test_xacro_limit_argument(rmms_robot: ftp.Robot) -> None:
     np.testing.assert_allclose(narrow.lower, -np.full(4, PI / 2), atol=1e-12)
 
 
+@settings(max_examples=8, deadline=None)
+@given(
+    st.floats(0.5, 1.0),  # link2_offset [m]
+    st.floats(0.2, 0.5),  # link3_length [m]
+    st.floats(0.3, 0.6),  # link4_length [m]
+)
+def test_xacro_module_length_arguments_are_the_dh_rows(
+    offset: float, length3: float, length4: float
+) -> None:
+    """The module-length arguments move the tip exactly as the DH rows with those lengths."""
+    lengths = {"link2_offset": offset, "link3_length": length3, "link4_length": length4}
+    args = {name: repr(value) for name, value in lengths.items()}
+    robot = ftp.load_xacro(XACRO, "tip", args=args, space="xyz")
+    rows = TABLE2_NEGATED.copy()
+    rows[1, 0], rows[2, 1], rows[3, 1] = -offset, length3, length4
+    q = np.random.default_rng(22).uniform(-PI, PI, (20, 4))
+    assert_same_poses(robot_tip(robot, q), dh_tip(rows, q))
+
+
+def test_task_file_robot_args(tmp_path) -> None:
+    """``[robot] args`` reaches the xacro file; an undeclared name or a URDF robot is refused."""
+    base = (ROOT / "tasks" / "rmms_circle.toml").read_text()
+    xacro = (ROOT / "robots" / "rmms" / "rmms_table2.urdf.xacro").as_posix()
+    head = base.replace('"../robots/rmms/rmms_table2.urdf.xacro"', f'"{xacro}"')
+    task = tmp_path / "args.toml"
+    task.write_text(head.replace(f'"{xacro}"', f'"{xacro}"\nargs = {{link3_length = 0.4}}'))
+    robot = ftp.load_task(task).build_robot()
+    q = np.zeros((1, 4))
+    rows = TABLE2_NEGATED.copy()
+    rows[2, 1] = 0.4
+    assert_same_poses(robot_tip(robot, q), dh_tip(rows, q))
+    task.write_text(head.replace(f'"{xacro}"', f'"{xacro}"\nargs = {{link3_lenght = 0.4}}'))
+    with pytest.raises(ftp.FtpError, match=r"robot\.args\.link3_lenght.*link3_length"):
+        ftp.load_task(task)
+
+
 def segment_distance(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """Distance (K,) from each point (K, 3) to a polyline (V, 3)."""
     a, b = polyline[:-1], polyline[1:]
