@@ -273,3 +273,25 @@ def test_batch_on_the_engine_gives_the_sequential_table(tmp_path: Path) -> None:
     assert code_one == code_dask == 3  # narrow.toml has no fault-tolerant trajectory
     assert batch_table(tmp_path / "dask") == batch_table(tmp_path / "one")
     assert [r["fault_tolerant"] for r in batch_table(tmp_path / "dask")] == ["true", "false"]
+
+
+def test_marks_are_placed_at_their_values(tmp_path: Path) -> None:
+    """``[[mark]]``: parsed, placed on the cell grid by linear interpolation, drawn."""
+    from ftp.study.maps import _position, sweep_map
+    from ftp.study.point import PointRow
+
+    vary = (
+        '[[vary]]\nfield = "obstacles.0.center.0"\nlinspace = [0.70, 0.94, 4]\n'
+        '[[vary]]\nfield = "obstacles.0.radius"\nvalues = [0.2, 0.1]\n'
+        '[[mark]]\nlabel = "here"\nat = [0.8581, 0.15]\n'
+    )
+    sweep = load_sweep(sweep_file(tmp_path, vary))
+    assert [(m.label, m.at) for m in sweep.marks] == [("here", (0.8581, 0.15))]
+    assert _position(0.8581, sweep.axes[0].values) == pytest.approx(1 + 0.0781 / 0.08)
+    assert _position(0.15, sweep.axes[1].values) == pytest.approx(0.5)  # unsorted values
+    points = sweep.points()
+    rows = [PointRow(True, True, 1.0, "certificate")] * len(points)
+    assert sweep_map(sweep, points, rows).startswith(b"\x89PNG")
+    bad = vary.replace("at = [0.8581, 0.15]", "at = [0.8581]")
+    code, _, err = run_captured(["sweep", sweep_file(tmp_path, bad), "--out", tmp_path / "o"])
+    assert code == 2 and "[mark.0.at]" in err and "2 finite number(s)" in err

@@ -7,7 +7,8 @@ the path; ERR: the point could not be planned) and labelled
 with the tolerated share. Two numeric axes: a grid of cells. One numeric
 axis: a bar chart of the share. One axis of 2- or 3-vectors (a placement
 such as ``path.center``): a scatter on the table plane (x, y). Anything
-else: a bar chart over the point ids.
+else: a bar chart over the point ids. The sweep file's ``[[mark]]`` points
+are drawn at their values (stars; a dashed line over one axis).
 """
 
 from __future__ import annotations
@@ -72,6 +73,31 @@ def _legend(ax: Axes, marks: Sequence[str]) -> None:
     ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
 
+def _position(value: float, values: Sequence[float]) -> float:
+    """Where ``value`` falls on an axis drawn at positions 0, 1, ... (linear between values)."""
+    order = np.argsort(np.asarray(values, dtype=float))
+    return float(np.interp(value, np.asarray(values, dtype=float)[order], order.astype(float)))
+
+
+def _draw_marks(ax: Axes, sweep: Sweep, grid: bool) -> None:
+    """The sweep's ``[[mark]]`` points: at their values (cell positions on a grid or bars)."""
+    if not sweep.marks:
+        return
+    for mark in sweep.marks:
+        if grid:
+            at = [_position(v, axis.values) for v, axis in zip(mark.at, sweep.axes)]
+        else:
+            at = list(mark.at)
+        if len(at) == 1:
+            ax.axvline(at[0], color="black", ls="--", lw=1.2)
+            ax.annotate(mark.label, (at[0], 1.08), ha="center", fontsize=8)
+            continue
+        ax.plot(*at, marker="*", color="black", markersize=14, ls="none")
+        ax.annotate(
+            mark.label, (at[0], at[1]), xytext=(8, -12), textcoords="offset points", fontsize=8
+        )
+
+
 def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRow | None]) -> bytes:
     """The sweep's map as PNG bytes."""
     import matplotlib
@@ -105,6 +131,7 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
             i, j = divmod(k, ny)
             text = mark if np.isnan(shares[k]) else f"{mark}\n{100 * shares[k]:.1f}%"
             ax.text(i, j, text, ha="center", va="center", color="black", fontsize=8)
+        _draw_marks(ax, sweep, grid=True)
         _legend(ax, marks)
     elif len(axes) == 1 and axes[0].planar:
         xy = np.array([[v[0], v[1]] for v in axes[0].values], dtype=float)
@@ -122,6 +149,7 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
         ax.set_xlabel(f"{axes[0].field} x [m]")
         ax.set_ylabel(f"{axes[0].field} y [m]")
         ax.set_aspect("equal", adjustable="datalim")
+        _draw_marks(ax, sweep, grid=False)
         _legend(ax, marks)
     else:
         if len(axes) == 1:
@@ -136,6 +164,8 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
             ax.text(k, heights[k] + 0.02, mark, ha="center", fontsize=8)
         ax.set_xticks(range(len(labels)), labels, rotation=30 if len(labels) > 6 else 0)
         ax.set_ylim(0, 1.15)
+        if len(axes) == 1:
+            _draw_marks(ax, sweep, grid=True)
         _legend(ax, marks)
         ax.set_ylabel("tolerated share")
     ax.set_title(title, fontsize=10)

@@ -12,6 +12,9 @@ A sweep file is TOML::
     [[vary]]
     field = "path.center.1"
     values = [0.3, 0.4, 0.5]
+    [[mark]]                              # optional: points drawn on the map
+    label = "the paper's centre"
+    at = [0.8581, 0.4239]                 # one value per varied field
 
 Every point is a complete task document, parsed and validated by
 :func:`ftp.task.parse_task` when the grid is built (:meth:`Sweep.points`), so
@@ -38,11 +41,14 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Axis", "MAX_POINTS", "Sweep", "SweepPoint", "load_sweep", "parse_sweep"]
+__all__ = ["Axis", "MAX_POINTS", "Mark", "Sweep", "SweepPoint", "load_sweep", "parse_sweep"]
 
 #: Most points a sweep may have (a typo in ``linspace`` should not queue a million plans).
 MAX_POINTS = 10_000
-_TOP_KEYS = ("task", "set", "vary")
+_TOP_KEYS = ("task", "set", "vary", "mark")
+_MARK_KEYS = ("label", "at")
+#: Longest label of a mark [characters].
+MAX_LABEL = 80
 _VARY_KEYS = ("field", "values", "linspace")
 
 
@@ -99,6 +105,20 @@ class SweepPoint:
 
 
 @dataclass(frozen=True)
+class Mark:
+    """A point of interest drawn on the map (``[[mark]]``).
+
+    Attributes:
+        label: What it is, e.g. "the paper's centre".
+        at: Its coordinates: one value per varied field, or (x, y) for one
+            varied placement.
+    """
+
+    label: str
+    at: tuple[float, ...]
+
+
+@dataclass(frozen=True)
 class Sweep:
     """A parsed sweep file.
 
@@ -108,6 +128,7 @@ class Sweep:
         template: The template task's table (the parsed TOML).
         fixed: ``(field, value)`` set at every point (``[set]``).
         axes: The varied fields; the grid is the product of their values.
+        marks: Points of interest drawn on the map.
     """
 
     file: str
@@ -115,6 +136,7 @@ class Sweep:
     template: dict[str, Any] = field(repr=False)
     fixed: tuple[tuple[str, Any], ...]
     axes: tuple[Axis, ...]
+    marks: tuple[Mark, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.axes:
@@ -299,6 +321,35 @@ def _axis(item: Any, i: int, file: str) -> Axis:
     return Axis(name, tuple(round(start + k * step, 12) for k in range(num)))
 
 
+def _mark(item: Any, i: int, file: str, axes: tuple[Axis, ...]) -> Mark:
+    """One ``[[mark]]``: a label and one coordinate per numeric axis (or x, y of a placement)."""
+    where = f"mark.{i}"
+    if not isinstance(item, dict):
+        raise TaskFileError(file, where, "must be a table ([[mark]])")
+    for key in item:
+        if key not in _MARK_KEYS:
+            raise TaskFileError(file, f"{where}.{key}", "unknown key", _MARK_KEYS)
+    label = item.get("label")
+    if not isinstance(label, str) or not label.isprintable() or not 0 < len(label) <= MAX_LABEL:
+        raise TaskFileError(
+            file, f"{where}.label", f"must be a printable string of 1-{MAX_LABEL} characters"
+        )
+    if all(axis.numeric for axis in axes) and len(axes) <= 2:
+        wanted = len(axes)
+    elif len(axes) == 1 and axes[0].planar:
+        wanted = 2
+    else:
+        raise TaskFileError(
+            file, where, "marks are drawn only over one or two numeric fields or one placement"
+        )
+    at = item.get("at")
+    if not (isinstance(at, list) and len(at) == wanted and all(_number(v) for v in at)):
+        raise TaskFileError(
+            file, f"{where}.at", f"must be {wanted} finite number(s): one per varied field"
+        )
+    return Mark(label, tuple(float(v) for v in at))
+
+
 def parse_sweep(data: dict[str, Any], file: str, base: Path) -> Sweep:
     """Validate a sweep given as a dictionary (the parsed TOML).
 
@@ -331,7 +382,11 @@ def parse_sweep(data: dict[str, Any], file: str, base: Path) -> Sweep:
     if not isinstance(raw, list):
         raise TaskFileError(file, "vary", "must be an array of tables ([[vary]])")
     axes = tuple(_axis(item, i, file) for i, item in enumerate(raw))
-    return Sweep(file, str(task_path), template, fixed, axes)
+    raw_marks = data.get("mark", [])
+    if not isinstance(raw_marks, list):
+        raise TaskFileError(file, "mark", "must be an array of tables ([[mark]])")
+    marks = tuple(_mark(item, i, file, axes) for i, item in enumerate(raw_marks))
+    return Sweep(file, str(task_path), template, fixed, axes, marks)
 
 
 def load_sweep(path: str | Path) -> Sweep:
