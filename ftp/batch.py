@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .exceptions import FtpError
+from .exceptions import FtpError, one_line
 from .io import write_files
 from .progress import Progress
 
@@ -147,14 +147,14 @@ def _run_one(
         if losses:
             reason = "no fault-tolerant trajectory exists: " + structural_message(losses)
             plan_s = time.perf_counter() - clock
-            return BatchRow(task.name, str(path), False, plan_s=plan_s, error=_line(reason))
+            return BatchRow(task.name, str(path), False, plan_s=plan_s, error=one_line(reason))
         result = certify(problem)
         plan_s = time.perf_counter() - clock
         with dir_lock(out / path.stem):  # the plan and its verification as one writer
             save_plan(result, out / path.stem, figures=figures)
             if not result.fault_tolerant:
                 reason = result.blocking.message if result.blocking is not None else ""
-                return BatchRow(task.name, str(path), False, plan_s=plan_s, error=_line(reason))
+                return BatchRow(task.name, str(path), False, plan_s=plan_s, error=one_line(reason))
             clock = time.perf_counter()
             check = verify(result, certification_instants(result.times))  # as ftp verify does
             verify_s = time.perf_counter() - clock
@@ -171,12 +171,7 @@ def _run_one(
             verify_s,
         )
     except FtpError as exc:
-        return BatchRow(path.stem, str(path), None, error=_line(str(exc)))
-
-
-def _line(text: str) -> str:
-    """A message as one line (its whitespace runs collapsed)."""
-    return " ".join(text.split())
+        return BatchRow(path.stem, str(path), None, error=one_line(str(exc)))
 
 
 def run_batch(
@@ -250,7 +245,7 @@ def _run_on_dask(
         path = paths[jobs.index(job)]
         if error is not None or not isinstance(value, BatchRow):
             reason = f"could not be run: {type(error).__name__}: {error}"
-            value = BatchRow(path.stem, str(path), None, error=_line(reason))
+            value = BatchRow(path.stem, str(path), None, error=one_line(reason))
         # the file as given (the job had it absolute)
         results[job.key] = replace(value, file=str(path))
         if progress is not None:

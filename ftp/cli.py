@@ -505,14 +505,14 @@ def _batch(args: argparse.Namespace) -> int:
     from .batch import expand_task_paths, run_batch, table_markdown
     from .io import check_out_dir
     from .progress import progress_bar
+    from .study.engine import check_cluster
 
     check_out_dir(args.out)  # before any work
     if args.steps is not None and args.steps < 3:
         raise FtpError("--steps must be at least 3")
     if not (math.isfinite(args.spacing_scale) and args.spacing_scale > 0):
         raise FtpError(f"--spacing-scale must be a positive number (got {args.spacing_scale})")
-    if args.workers is not None and args.workers < 1:
-        raise FtpError(f"--workers must be at least 1 (got {args.workers})")
+    check_cluster(args.workers, args.scheduler)
     paths = expand_task_paths(args.tasks)
     progress, close = progress_bar(not args.quiet)
     try:
@@ -548,19 +548,23 @@ def _sweep(args: argparse.Namespace) -> int:
     from .io import check_out_dir
     from .progress import progress_bar
     from .study import load_sweep, run_sweep
+    from .study.engine import check_cluster
 
     check_out_dir(args.out)  # before any work
-    if args.workers is not None and args.workers < 1:
-        raise FtpError(f"--workers must be at least 1 (got {args.workers})")
-    if args.workers is not None and args.scheduler is not None:
-        raise FtpError("--workers and --scheduler exclude each other (the cluster has its size)")
+    check_cluster(args.workers, args.scheduler)
     sweep = load_sweep(args.sweep)
-    sweep.points()  # every point's task validated before anything runs (exit 2)
+    points = sweep.points()  # every point's task validated before anything runs (exit 2)
     progress, close = progress_bar(not args.quiet)
     clock = time.perf_counter()
     try:
         result = run_sweep(
-            sweep, args.out, args.workers, args.scheduler, progress, lambda m: print(m, flush=True)
+            sweep,
+            args.out,
+            args.workers,
+            args.scheduler,
+            progress,
+            lambda m: print(m, flush=True),
+            points=points,
         )
     finally:
         close()

@@ -73,9 +73,9 @@ class MethodResult:
         return v.tolerated_share(self.rates) if v is not None else 0.0
 
     def per_joint(self) -> list[float]:
-        """Share tolerated per joint."""
+        """Share tolerated per joint (:meth:`~ftp.verification.Verification.per_joint_share`)."""
         v = self.verification
-        return [] if v is None else [float(x) for x in v.tolerated.mean(axis=1)]
+        return [] if v is None else [float(x) for x in v.per_joint_share()]
 
 
 def typical_start(result: Plan) -> np.ndarray:

@@ -23,7 +23,13 @@ __all__ = [
     "InvalidSetting",
     "ResultFileError",
     "ResultBusy",
+    "one_line",
 ]
+
+
+def one_line(text: str) -> str:
+    """A message as one line (its whitespace runs collapsed), for a table cell."""
+    return " ".join(text.split())
 
 
 class FtpError(Exception):

@@ -72,6 +72,7 @@ __all__ = [
     "load_urdf",
     "load_urdf_string",
     "load_xacro",
+    "robot_text",
     "read_srdf",
 ]
 
@@ -834,13 +835,42 @@ class RobotSource(Protocol):
         ...
 
 
-def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) -> Robot:
+def robot_text(spec: RobotSource) -> str | None:
+    """A task's robot as URDF text (a xacro file expanded), or ``None`` for a model.
+
+    What a worker process on another machine needs instead of the robot
+    file (:func:`load_robot`'s ``urdf_text``); its meshes are still files.
+
+    Raises:
+        RobotError: If the file cannot be read or expanded (as when loading it).
+    """
+    if spec.source == "model":
+        return None
+    dirs, trusted = tuple(spec.package_dirs), spec.trusted
+    path = Path(spec.location)
+    if spec.source == "xacro":
+        return expand_xacro(path, dict(spec.args) or None, dirs, trusted)
+    if trusted:
+        return path.read_text()
+    return _read_robot_file(path, _place(path, dirs), "URDF file")
+
+
+def load_robot(
+    spec: RobotSource,
+    file: str | None = None,
+    urdf_text: str | None = None,
+    **robot_kwargs: Any,
+) -> Robot:
     """Load a task's robot and check that it is redundant for its task space.
 
     Args:
         spec: The task's ``[robot]`` table (source, location, tip, trust,
             package directories).
         file: The task file, for messages.
+        urdf_text: The robot file as URDF text (:func:`robot_text`, made
+            elsewhere), loaded instead of the file; relative mesh paths
+            resolve against the robot file's folder and the package
+            directories. Ignored for an example-robot-data model.
         **robot_kwargs: Passed to :class:`~ftp.robot.Robot` (task space, tool
             orientation, limits, obstacles, clearance).
 
@@ -859,7 +889,10 @@ def load_robot(spec: RobotSource, file: str | None = None, **robot_kwargs: Any) 
         except SrdfRefused as exc:
             raise TaskFileError(file, "robot.srdf", str(exc)) from None
     try:
-        if spec.source == "urdf":
+        if urdf_text is not None and spec.source != "model":
+            folders = (str(Path(spec.location).parent), *dirs)
+            robot = load_urdf_string(urdf_text, spec.tip, folders, trusted, srdf, **robot_kwargs)
+        elif spec.source == "urdf":
             robot = load_urdf(spec.location, spec.tip, dirs, trusted, srdf, **robot_kwargs)
         elif spec.source == "xacro":
             args = dict(spec.args) or None

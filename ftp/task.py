@@ -166,8 +166,13 @@ class Task:
         """Planner instants ``t_k`` [s]."""
         return self.path.times(self.steps)
 
-    def build_robot(self) -> Robot:
+    def build_robot(self, urdf_text: str | None = None) -> Robot:
         """Load the robot with this task's limits, obstacles and task space.
+
+        Args:
+            urdf_text: The robot file as URDF text
+                (:func:`ftp.loaders.robot_text`), loaded instead of reading
+                the file (a worker on another machine); ``None`` reads it.
 
         Raises:
             TaskFileError: If the robot cannot be loaded (wraps the cause).
@@ -175,6 +180,7 @@ class Task:
         return load_robot(
             self.robot,
             self.file,
+            urdf_text,
             space=self.task_space,
             lower=self.lower,
             upper=self.upper,

@@ -57,8 +57,8 @@ class Event:
 
 
 #: Most planner step instants along the trajectory at which the obstacle
-#: clearance of the runs is measured (coal's distance of every robot-obstacle
-#: pair costs about 0.6 ms per Panda posture: 16 instants add ~10% to ``ftp verify`` on
+#: clearance of the runs is measured (coal's distance of the moving links'
+#: obstacle pairs costs about 0.6 ms per Panda posture: 16 instants add ~10% to ``ftp verify`` on
 #: tasks/panda_pose.toml; the other numbers use every tick).
 CLEARANCE_INSTANTS = 16
 
@@ -94,8 +94,10 @@ class AfterFailure:
         sigma_min: :math:`\\min_{k \\ge k^*} \\sigma_{min}(J_{locked}(\\theta^b_k))`
             [m/rad], the smallest singular value of the active (locked) task
             Jacobian after the failure, over every tick.
-        clearance: Smallest robot-obstacle distance after the failure [m]
-            (coal, every robot-obstacle pair; the clearance margin not
+        clearance: Smallest distance between a moving link and an obstacle
+            after the failure [m] (coal,
+            :meth:`~ftp.collision.CollisionWorld.obstacle_distances`: geometry
+            fixed to the world left out; the clearance margin not
             subtracted, negative in penetration, ``inf`` without obstacles),
             at the ticks of :attr:`clearance_ticks` from :math:`k^*` on: a
             subsample, so the minimum between them may be lower.
@@ -363,36 +365,46 @@ class Verification:
         """Whether the nominal run and every injected failure passed."""
         return bool(self.nominal_event is None and self.tolerated.all())
 
-    def tolerated_share(self, rates: np.ndarray | None = None) -> float:
-        r"""Share of the injected failures tolerated, weighted by the joints' failure rates.
+    def per_joint_share(self) -> np.ndarray:
+        r"""Share of each joint's failure instants tolerated (n,), trapezoid-weighted in time.
 
-        :math:`\sum_j \lambda_j \,\overline{[\text{tolerated}]}_j / \sum_j \lambda_j`,
-        the bar a mean over the failure instants (evenly spaced in time, this is
-        the share of failures at an instant uniform in time); with equal rates
-        (``None``) the share of all (joint, instant) failures.
+        :math:`\sum_f w_f [\text{tolerated}_{j f}]` with the trapezoid weights
+        :math:`w_f` of the failure instants
+        (:func:`~ftp.planner.best_effort.step_weights`): the share of failures
+        at an instant uniform in time, as the best effort predicts it.
+        """
+        from .planner.best_effort import step_weights
+
+        return np.asarray(self.tolerated @ step_weights(self.failure_times))
+
+    def tolerated_share(self, rates: np.ndarray | None = None) -> float:
+        r"""Share of failures tolerated, weighted by the joints' failure rates.
+
+        :math:`\sum_j \lambda_j s_j / \sum_j \lambda_j` with :math:`s_j` of
+        :meth:`per_joint_share`; equal rates when ``None``.
 
         Args:
             rates: Failure rates (n,), or ``None`` for equal ones.
         """
-        per_joint = self.tolerated.mean(axis=1)
-        if rates is None:
-            return float(per_joint.mean())
-        rates = np.asarray(rates, dtype=float)
-        return float(rates @ per_joint / rates.sum())
+        n = len(self.joint_names)
+        weights = np.ones(n) if rates is None else np.asarray(rates, dtype=float)
+        return float(weights @ self.per_joint_share() / weights.sum())
 
     def share_summary(self, rates: np.ndarray | None = None) -> dict[str, Any]:
         """``verify.json``'s ``tolerated_share``: overall (rate-weighted), per joint, the rates."""
         n = len(self.joint_names)
         weights = np.full(n, 1.0 / n) if rates is None else np.asarray(rates) / np.sum(rates)
+        per_joint = self.per_joint_share()
         return {
             "overall": round(self.tolerated_share(weights), 6),
             "per_joint": {
                 name: round(float(x), 6)
-                for name, x in zip(self.joint_names, self.tolerated.mean(axis=1), strict=True)
+                for name, x in zip(self.joint_names, per_joint, strict=True)
             },
             "failure_rates": {
                 name: round(float(x), 6) for name, x in zip(self.joint_names, weights, strict=True)
             },
+            "weights": "trapezoid rule over the failure instants (an instant uniform in time)",
         }
 
     @property

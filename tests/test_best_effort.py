@@ -195,8 +195,8 @@ def test_the_prediction_is_what_injection_measures(
 ) -> None:
     best = edge_plan.best_effort
     assert best is not None
-    measured = edge_check.tolerated.mean(axis=1)
-    assert abs(float(best.rates @ measured) - best.predicted_tolerated) < 0.05
+    measured = edge_check.per_joint_share()  # trapezoid-weighted, as predicted
+    assert abs(edge_check.tolerated_share(best.rates) - best.predicted_tolerated) < 0.05
     np.testing.assert_allclose(measured, best.per_joint, atol=0.1)
     # failure by failure at the planner's steps (every third instant)
     at_steps = edge_check.tolerated[:, ::3]
@@ -349,4 +349,4 @@ def test_best_effort_on_a_mesh(tmp_path: Path) -> None:
     # joint4 (the last) only at the end, the others everywhere
     assert best.per_joint[:3].tolist() == [1.0, 1.0, 1.0] and best.per_joint[3] < 0.2
     check = ftp.verify(plan, certification_instants(plan.times))
-    assert abs(float(best.rates @ check.tolerated.mean(axis=1)) - best.predicted_tolerated) < 0.05
+    assert abs(check.tolerated_share(best.rates) - best.predicted_tolerated) < 0.05

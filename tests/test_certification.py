@@ -13,7 +13,7 @@ from conftest import SHIPPED, run_captured
 import ftp
 from ftp import certification
 from ftp.planner import Margins
-from ftp.planner.sweep import feasibility
+from ftp.planner.sweep import feasible
 from ftp.verification import Verification
 
 
@@ -29,11 +29,11 @@ def test_certification_instants_are_the_steps_and_two_between() -> None:
 def test_margins_shrink_s_by_their_own_definition(planar_problem: ftp.PlanningProblem) -> None:
     postures = np.random.default_rng(0).uniform(-np.pi, np.pi, (400, 3))
     target = planar_problem.targets[0]
-    plain = feasibility(planar_problem, postures, target)
+    plain = feasible(planar_problem, postures, target).in_s
     strict = planar_problem.refined(margins=Margins(sigma_factor=2.0, limit_rad=0.1))
     assert strict.resolution == planar_problem.resolution  # margins never change the law
     assert strict.sigma_floor == pytest.approx(2.0 * planar_problem.settings.sigma_min)
-    tight = feasibility(strict, postures, target)
+    tight = feasible(strict, postures, target).in_s
     assert np.all(tight <= plain)  # a subset
     # independently: the stricter floor and the inner limits, posture by posture
     robot = planar_problem.robot

@@ -13,10 +13,12 @@ import pickle
 import signal
 import subprocess
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from conftest import (
+    ROOT,
     SHIPPED,
     TASKS,
     ftp_command,
@@ -295,3 +297,26 @@ def test_marks_are_placed_at_their_values(tmp_path: Path) -> None:
     bad = vary.replace("at = [0.8581, 0.15]", "at = [0.8581]")
     code, _, err = run_captured(["sweep", sweep_file(tmp_path, bad), "--out", tmp_path / "o"])
     assert code == 2 and "[mark.0.at]" in err and "2 finite number(s)" in err
+
+
+def test_a_point_travels_with_its_robot_as_text(tmp_path: Path) -> None:
+    """A worker needs no robot file: the point carries the robot as URDF text."""
+    from ftp.loaders import robot_text
+    from ftp.study.point import plan_point
+
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_bytes((ROOT / "robots" / "planar3r.urdf").read_bytes())
+    text = SHIPPED.read_text().replace('"../robots/planar3r.urdf"', f'"{urdf.as_posix()}"')
+    task_file = tmp_path / "task.toml"
+    task_file.write_text(text.replace("steps = 200", "steps = 20"))
+    task = ftp.load_task(task_file)
+    task = replace(task, settings=task.settings.updated(spacing_deg=4.0))
+    urdf_text = robot_text(task.robot)
+    assert urdf_text == urdf.read_text()
+    here = plan_point(task)
+    urdf.unlink()  # as on a machine without the file
+    with pytest.raises(ftp.FtpError):
+        task.build_robot()
+    there = plan_point(task, urdf_text)
+    assert there.row.error == "" and there.row.fault_tolerant == here.row.fault_tolerant
+    assert replace(there.row, plan_s=0.0) == replace(here.row, plan_s=0.0)

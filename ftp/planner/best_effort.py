@@ -39,9 +39,8 @@ from typing import Any, NamedTuple
 import networkx as nx
 import numpy as np
 
-from .graph import build_graph
 from .problem import PlanningProblem
-from .regions import Region, link_regions, region_labels
+from .regions import Region, region_graph
 from .sweep import StepSets
 from .trajectory import select_trajectory, smooth_on_mesh
 
@@ -64,6 +63,8 @@ def step_weights(times: np.ndarray) -> np.ndarray:
     that step k stands for.
     """
     times = np.asarray(times, dtype=float)
+    if len(times) == 1:
+        return np.ones(1)
     gaps = np.diff(times)
     weights = np.zeros(len(times))
     weights[:-1] += gaps / 2
@@ -279,14 +280,7 @@ def most_tolerant(
     parts = [signature_regions(k, s) for k, s in enumerate(sets)]
     regions = [p[0] for p in parts]
     signatures = [p[1] for p in parts]
-    labels = [region_labels(s.preimage.size, r) for s, r in zip(sets, regions, strict=True)]
-    links = [
-        link_regions(
-            problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures
-        )
-        for k in range(problem.steps - 1)
-    ]
-    graph = build_graph(regions, links)
+    labels, graph = region_graph(problem, sets, regions)
     bits = 1 << np.arange(n, dtype=np.int64)
     scores = {
         (k, i): float(weights[k] * (rates @ ((signature & bits) > 0)))

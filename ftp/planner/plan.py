@@ -21,9 +21,9 @@ from ..task import Task
 from .best_effort import BestEffort, most_tolerant
 from .causes import causes_text, explain
 from .certificate import Certificate
-from .graph import Blocking, build_graph, closest_intersection, diagnose, search
+from .graph import Blocking, closest_intersection, diagnose, search
 from .problem import PlanningProblem
-from .regions import Region, find_regions, link_regions, region_labels
+from .regions import Region, find_regions, region_graph
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
 
@@ -116,9 +116,10 @@ class Plan:
         Checks that the trajectory has one posture per step, lies in A at every
         step (located on the step's preimage) and that consecutive regions of
         the sequence are linked in the graph; for a best effort, that every
-        posture lies in the tolerant sets of the joints it is predicted to
-        tolerate. With ``problem`` it also checks that every posture maps
-        onto its path point to 1e-6 m.
+        posture lies among the postures the arm may pass without a failure
+        and in the tolerant sets of the joints it is predicted to tolerate.
+        With ``problem`` it also checks that every posture maps onto its path
+        point to 1e-6 m.
         """
         problems: list[str] = []
         traj = self.trajectory
@@ -133,6 +134,8 @@ class Plan:
         if self.best_effort is not None:
             for k, sets in enumerate(self.sets):
                 posture = wrap(traj[k : k + 1])
+                if not sets.preimage.in_set(posture, sets.passable, spacing)[0]:
+                    problems.append(f"step {k}: posture not passable without a failure")
                 for j in np.flatnonzero(self.best_effort.tolerated[:, k]):
                     if not sets.preimage.in_set(posture, sets.tolerant[j], spacing)[0]:
                         problems.append(f"step {k}: posture not in F_j of {self.joint_names[j]}")
@@ -268,14 +271,14 @@ def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None, b
     lines = [coarse.blocking.message, f"Re-checked at a refined resolution ({tried}): also none."]
     if refined.blocking.closest is not None:
         lines.append("  Refined: " + refined.blocking.closest.text(finer.times))
-    message = "\n".join(lines)
-    if best:
+    if best:  # the refined plan's sets, reasons and closest miss, and a word on the first
+        first = ", ".join(f"{name} = {getattr(problem.settings, name):g}" for name in ACCURACY)
+        refined.blocking.message += f"\nThe first attempt ({first}) found none either."
         refined.refinements = attempts
-        refined.blocking.message = message
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return _with_best_effort(refined)
     coarse.refinements = attempts
-    coarse.blocking.message = message
+    coarse.blocking.message = "\n".join(lines)
     coarse.timings["refined attempt"] = refined.elapsed_s
     return coarse
 
@@ -383,14 +386,7 @@ def solve(
 
     clock = time.perf_counter()
     regions = [find_regions(k, s) for k, s in enumerate(sets)]
-    labels = [region_labels(s.preimage.size, r) for s, r in zip(sets, regions)]
-    links = [
-        link_regions(
-            problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures
-        )
-        for k in range(problem.steps - 1)
-    ]
-    graph = build_graph(regions, links)
+    graph = region_graph(problem, sets, regions).graph
     sequence = search(graph, problem.steps - 1)
     timings["graph"] = time.perf_counter() - clock
 

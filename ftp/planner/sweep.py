@@ -46,7 +46,6 @@ __all__ = [
     "sweep_tolerant_sets",
     "Feasible",
     "feasible",
-    "feasibility",
     "trace_alternate",
     "trace_alternate_causes",
     "trace_alternate_reference",
@@ -235,11 +234,6 @@ def feasible(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray)
         ok[None, :] & reduced_above_floor(jac, floor),
         ok & (smallest_singular_values(jac) > floor),
     )
-
-
-def feasibility(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Membership in S for a failure of each joint, (n, N) (:func:`feasible`'s ``in_s``)."""
-    return feasible(problem, postures, target).in_s
 
 
 def trace_alternate(

@@ -22,7 +22,7 @@ from ..angles import wrap
 from ..preimage import project
 from .problem import PlanningProblem
 from .regions import Region
-from .sweep import StepSets, feasibility
+from .sweep import StepSets, feasible
 
 __all__ = ["select_trajectory", "smooth_on_mesh"]
 
@@ -91,8 +91,9 @@ def smooth_on_mesh(
 
     Each iteration moves every inner posture halfway toward the mean of its
     neighbours in time and projects it back onto :math:`f(\\theta) = p_k`;
-    a move is kept only when the new posture is in S itself (for every joint
-    of ``needed[k]``, and for some joint) and its four nearest vertices are
+    a move is kept only when the new posture is in S itself for every joint
+    of ``needed[k]``, the arm may pass it without a failure
+    (:attr:`StepSets.passable`), and its four nearest vertices are
     in ``inside[k]`` (the nearest within one spacing), so the trajectory
     stays in its set and off its edge.
     The vertices' slicing makes raw picks step in the sliced joint; this
@@ -123,7 +124,7 @@ def smooth_on_mesh(
             dist, idx = sets[k].preimage.nearest(wrap(moved), k=4)
             within = bool(np.all(inside[k][idx[0]]))  # not at the set's edge
             if ok[0] and dist[0, 0] < problem.spacing and within:
-                in_s = feasibility(problem, moved, problem.targets[k])[:, 0]
-                if in_s[needed[k]].all() and in_s.any():  # and in S itself
+                here = feasible(problem, moved, problem.targets[k])
+                if here.in_s[needed[k], 0].all() and here.passable[0]:  # and in S itself
                     q[k] = moved[0]
     return np.unwrap(q, axis=0)

@@ -30,7 +30,7 @@ from ..exceptions import FtpError
 if TYPE_CHECKING:
     from distributed import Client
 
-__all__ = ["DEFAULT_RETRIES", "Job", "dask_client", "run_jobs"]
+__all__ = ["DEFAULT_RETRIES", "Job", "check_cluster", "dask_client", "run_jobs"]
 
 #: Retries of a job that raises (a worker that dies is counted by the scheduler).
 DEFAULT_RETRIES = 2
@@ -47,6 +47,18 @@ class Job:
 
     key: str
     args: tuple[Any, ...]
+
+
+def check_cluster(workers: int | None, scheduler: str | None) -> None:
+    """Refuse a local cluster size below 1, or a size given with a scheduler.
+
+    Raises:
+        FtpError: Naming ``--workers`` and ``--scheduler``.
+    """
+    if workers is not None and workers < 1:
+        raise FtpError(f"--workers must be at least 1 (got {workers})")
+    if workers is not None and scheduler is not None:
+        raise FtpError("--workers and --scheduler exclude each other (the cluster has its size)")
 
 
 @contextlib.contextmanager
@@ -67,10 +79,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
     """
     from distributed import Client, LocalCluster
 
-    if workers is not None and workers < 1:
-        raise FtpError(f"--workers must be at least 1 (got {workers})")
-    if workers is not None and scheduler is not None:
-        raise FtpError("--workers and --scheduler exclude each other (the cluster has its size)")
+    check_cluster(workers, scheduler)
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout=10)

@@ -1,7 +1,7 @@
 """One point of a study, planned on a worker: its verdict row and its result files.
 
 :func:`plan_point` is what a Dask worker runs. It takes a
-:class:`~ftp.task.Task` (plain data) and returns a :class:`PointOutcome`
+:class:`~ftp.task.Task` and its robot as URDF text (plain data) and returns a :class:`PointOutcome`
 (plain data too): the row of ``sweep.csv`` and the bytes of the files
 :func:`ftp.results.save_plan` writes, so that the client alone writes the
 result directory (atomically, once) and the worker needs no access to it.
@@ -15,7 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import FtpError
+from ..exceptions import FtpError, one_line
 from ..task import Task
 
 __all__ = ["PointOutcome", "PointRow", "plan_point"]
@@ -59,8 +59,33 @@ class PointRow:
         return out
 
     @classmethod
-    def from_record(cls, record: dict[str, Any]) -> PointRow:
-        """The row of :meth:`record`."""
+    def from_record(cls, record: Any) -> PointRow:
+        """The row of :meth:`record`, its fields' types checked.
+
+        Raises:
+            ValueError: If ``record`` is not such a row (a damaged ``point.json``).
+        """
+        optional_number = (type(None), int, float)
+        types = {
+            "fault_tolerant": (type(None), bool),
+            "certified": (bool,),
+            "tolerated_share": optional_number,
+            "share_source": (str,),
+            "blocking_joints": (list,),
+            "limit_margin_deg": optional_number,
+            "sigma_factor": optional_number,
+            "plan_s": (int, float),
+            "error": (str,),
+        }
+        ok = (
+            isinstance(record, dict)
+            and set(record) == set(types)
+            and all(isinstance(record[k], t) for k, t in types.items())
+            and all(isinstance(j, str) for j in record["blocking_joints"])
+            and not any(isinstance(record[k], bool) for k in ("tolerated_share", "plan_s"))
+        )
+        if not ok:
+            raise ValueError(f"not a point row: {record!r:.80}")
         return cls(**{**record, "blocking_joints": tuple(record["blocking_joints"])})
 
 
@@ -77,11 +102,7 @@ class PointOutcome:
     files: dict[str, bytes] = field(default_factory=dict, repr=False)
 
 
-def _line(text: str) -> str:
-    return " ".join(text.split())
-
-
-def plan_point(task: Task) -> PointOutcome:
+def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
     """Plan and certify one task with a best effort (``ftp.plan(task, best_effort=True)``).
 
     Errors the task causes (:class:`~ftp.exceptions.FtpError`: an unreachable
@@ -90,19 +111,24 @@ def plan_point(task: Task) -> PointOutcome:
 
     Args:
         task: The point's task.
+        urdf_text: Its robot as URDF text (:func:`ftp.loaders.robot_text`,
+            made where the sweep runs), so that the robot file need not be
+            on this machine; ``None`` reads the file (or for a model).
 
     Returns:
         The row and the files of :func:`ftp.results.save_plan` (no figures).
     """
-    from ..certification import plan
+    from ..certification import certify
+    from ..planner import PlanningProblem
     from ..results import save_plan
 
     clock = time.perf_counter()
     try:
-        result = plan(task, best_effort=True)
+        problem = PlanningProblem.from_task(task, robot=task.build_robot(urdf_text))
+        result = certify(problem, best_effort=True)
     except FtpError as exc:
         return PointOutcome(
-            PointRow(None, plan_s=time.perf_counter() - clock, error=_line(str(exc)))
+            PointRow(None, plan_s=time.perf_counter() - clock, error=one_line(str(exc)))
         )
     plan_s = time.perf_counter() - clock
     share: float | None = None

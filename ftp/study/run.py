@@ -14,14 +14,18 @@ import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..io import dir_lock, write_file
+from ..loaders import robot_text
 from ..progress import Progress
 from .engine import DEFAULT_RETRIES, Job, dask_client, run_jobs
 from .point import PointOutcome, PointRow, plan_point
 from .spec import Sweep, SweepPoint
 from .store import PointStore, point_key
+
+if TYPE_CHECKING:
+    from ..task import RobotSpec
 
 __all__ = ["SweepResult", "run_sweep", "sweep_csv"]
 
@@ -99,6 +103,7 @@ def run_sweep(
     report: Callable[[str], None] | None = None,
     retries: int = DEFAULT_RETRIES,
     figure: bool = True,
+    points: list[SweepPoint] | None = None,
 ) -> SweepResult:
     """Plan every point of ``sweep`` not already done in ``out``; write the table and map.
 
@@ -111,6 +116,7 @@ def run_sweep(
         report: Called with ``"N of M points already done"`` before any work.
         retries: Retries of a point whose planning raised unexpectedly.
         figure: Write ``map.png``.
+        points: ``sweep.points()``, when the caller has built them already.
 
     Raises:
         TaskFileError: If a point's task is invalid (before any work).
@@ -118,8 +124,13 @@ def run_sweep(
         ResultBusy: If another process is writing ``out``.
     """
     out = Path(out)
-    points = sweep.points()  # every point validated before anything is written
-    keys = [point_key(p.task) for p in points]
+    if points is None:
+        points = sweep.points()  # every point validated before anything is written
+    texts: dict[RobotSpec, str | None] = {}  # each robot expanded once, here
+    for point in points:
+        if point.task.robot not in texts:
+            texts[point.task.robot] = robot_text(point.task.robot)
+    keys = [point_key(p.task, texts[p.task.robot]) for p in points]
     store = PointStore(out)
     with dir_lock(out):
         rows: list[PointRow | None] = [store.done(p.id, k) for p, k in zip(points, keys)]
@@ -131,7 +142,11 @@ def run_sweep(
             progress("points", done, len(points))
         index = {k: i for i, k in enumerate(keys)}
         failures: list[tuple[str, str]] = []
-        todo = [Job(k, (p.task,)) for p, k, r in zip(points, keys, rows) if r is None]
+        todo = [
+            Job(k, (p.task, texts[p.task.robot]))
+            for p, k, r in zip(points, keys, rows)
+            if r is None
+        ]
 
         def on_result(job: Job, value: Any, error: BaseException | None) -> None:
             nonlocal done

@@ -199,6 +199,16 @@ class Sweep:
             except TaskFileError as exc:
                 raise self._blame(exc, point_id, values) from None
             points.append(SweepPoint(point_id, values, task))
+        seen: dict[str, str] = {}
+        for point in points:  # two equal points would be one result, recorded once
+            text = repr(sorted(point.task.document.items())) if point.task.document else ""
+            if text in seen:
+                raise TaskFileError(
+                    self.file,
+                    "vary",
+                    f"points {seen[text]} and {point.id} are the same task (a value repeated)",
+                )
+            seen[text] = point.id
         return points
 
     def _blame(

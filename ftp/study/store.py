@@ -2,8 +2,9 @@
 
 A point is done when ``DIR/<id>/point.json`` exists and holds the point's
 key: the SHA-256 of its task document (:func:`ftp.results.task_document`:
-robot file named absolutely, every setting filled in), of the robot file's
-bytes and of the planner version (:data:`PLANNER_VERSION`). ``point.json`` is
+robot file named absolutely, every setting filled in), of its robot as URDF
+text (a xacro file expanded with its includes and arguments) and of the
+planner version (:data:`PLANNER_VERSION`). ``point.json`` is
 written last, in the same atomic set as the point's result files
 (:func:`ftp.io.write_files`), so a point whose files are not all there is not
 done, and a changed task, robot or planner is planned again.
@@ -29,12 +30,18 @@ PLANNER_VERSION = f"ftp {version('ftp')} / study 1"
 POINT_FILE = "point.json"
 
 
-def point_key(task: Task) -> str:
-    """The content hash of a point: task document, robot file bytes, planner version."""
+def point_key(task: Task, urdf_text: str | None) -> str:
+    """The content hash of a point: task document, robot as URDF text, planner version.
+
+    Args:
+        task: The point's task.
+        urdf_text: Its robot as URDF text (:func:`ftp.loaders.robot_text`:
+            a xacro file's includes and arguments expanded), or ``None`` for
+            an example-robot-data model (named by the task document).
+    """
     from ..results import task_document
 
-    robot = Path(task.robot.location)
-    robot_digest = sha256_hex(robot.read_bytes()) if robot.is_file() else task.robot.location
+    robot_digest = None if urdf_text is None else sha256_hex(urdf_text.encode())
     text = json.dumps(
         {"task": task_document(task), "robot": robot_digest, "planner": PLANNER_VERSION},
         sort_keys=True,
@@ -58,10 +65,10 @@ class PointStore:
         path = self.out / point_id / POINT_FILE
         try:
             record = json.loads(path.read_text())
-            if record.get("key") != key:
+            if not isinstance(record, dict) or record.get("key") != key:
                 return None
             return PointRow.from_record(record["row"])
-        except (OSError, ValueError, KeyError, TypeError):
+        except (OSError, ValueError, KeyError, TypeError):  # not done: planned again
             return None
 
     def record(
