@@ -5,7 +5,8 @@ trajectory that passes failure injection at every planner step and between
 the steps, and ``ftp verify`` must then exit 0 on the saved result directory;
 a task the table calls ``none`` must have no fault-tolerant trajectory even at
 the refined resolution, and its best-effort trajectory must tolerate, by
-failure injection, the share the planner predicted (within 5 points). A
+failure injection, the share the planner predicted (within 5 points), and no
+baseline of ``ftp compare`` may tolerate more. A
 change that flips a verdict fails here, and needs a test showing which
 verdict is right before the table changes.
 
@@ -23,6 +24,7 @@ import pytest
 from conftest import TASKS, run_captured
 
 import ftp
+from ftp.compare import BEST_EFFORT, compare
 from ftp.results import save_plan
 
 #: The expected verdict of every shipped task, measured: ``certified``,
@@ -82,3 +84,9 @@ def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
         predicted = best.predicted_tolerated
         print(f"{name}: best effort {measured['overall']:.3f} measured, {predicted:.3f} predicted")
         assert abs(measured["overall"] - best.predicted_tolerated) < 0.05
+        # and no baseline of ftp compare does better (each judged the same way)
+        results = compare(plan.problem, planned=plan)
+        assert results[1].method == BEST_EFFORT
+        shares = {r.method: round(r.tolerated_fraction, 4) for r in results[1:]}
+        print(f"{name}: tolerated shares (ftp compare) {shares}")
+        assert all(shares[BEST_EFFORT] >= share for share in shares.values())

@@ -273,7 +273,10 @@ def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None, b
         lines.append("  Refined: " + refined.blocking.closest.text(finer.times))
     if best:  # the refined plan's sets, reasons and closest miss, and a word on the first
         first = ", ".join(f"{name} = {getattr(problem.settings, name):g}" for name in ACCURACY)
-        refined.blocking.message += f"\nThe first attempt ({first}) found none either."
+        refined.blocking.message += (
+            f"\nRe-checked at a refined resolution ({tried}): also none; the reasons above "
+            f"are the refined attempt's (the first, at {first}, found none either)."
+        )
         refined.refinements = attempts
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return _with_best_effort(refined)
