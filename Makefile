@@ -56,6 +56,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/scaling.py --plot out/bench/scaling.png --json out/bench/scaling.json
 	$(BIN)/python bench/plan_planar.py
 	$(BIN)/python bench/plan_rmms.py --baseline
+	$(BIN)/python bench/sweep_workers.py
 
 clean:
 	rm -rf out .pytest_cache .mypy_cache .ruff_cache

@@ -103,7 +103,7 @@ class CollisionWorld:
         self.collision_data = self.collision_model.createData()
         self._set_margins(self.collision_data)
         self._pool: pin.GeometryPool | None = None
-        self._distance_data: pin.GeometryData | None = None  # self pairs off
+        self._distance: tuple[pin.GeometryModel, pin.GeometryData] | None = None
         self.self_pairs_origin = "given with the collision model"
 
     @property
@@ -181,32 +181,56 @@ class CollisionWorld:
         ``clearance`` not subtracted, negative in penetration, ``inf``
         without any), but without the geometries fixed to the world (a base
         on the table is as far from it in every posture, and would hide what
-        the arm's motion does), and in one ``pin.computeDistances`` call per
-        posture on a geometry data of its own whose self pairs and fixed
-        pairs are deactivated: coal does the loop over the pairs and returns
-        the closest, so the cost is coal's distance queries only.
+        the arm's motion does), with each mesh replaced by its convex hull (a
+        lower bound, exact against a half-space: see :meth:`_distance_world`),
+        and in one ``pin.computeDistances`` call per posture: coal does the
+        loop over the pairs and returns the closest.
         """
         q_batch = check_batch("Q", q_batch, self.n)
         out = np.full(len(q_batch), np.inf)
         pairs = self.collision_model.collisionPairs
         if len(pairs) == self._self_pair_count or len(q_batch) == 0:
             return out
-        if self._distance_data is None:
-            gdata = self.collision_model.createData()
-            objects = self.collision_model.geometryObjects
-            for index, pair in enumerate(pairs):
-                moving = objects[pair.first].parentJoint or objects[pair.second].parentJoint
-                if index < self._self_pair_count or not moving:
-                    gdata.deactivateCollisionPair(index)
-            self._distance_data = gdata
-        gdata = self._distance_data
+        if self._distance is None:
+            self._distance = self._distance_world()
+        geometry, gdata = self._distance
         if not any(gdata.activeCollisionPairs):
             return out
         results = gdata.distanceResults
         for row, q in enumerate(q_batch):
-            closest = pin.computeDistances(self.model, self.data, self.collision_model, gdata, q)
+            closest = pin.computeDistances(self.model, self.data, geometry, gdata, q)
             out[row] = results[closest].min_distance
         return out
+
+    def _distance_world(self) -> tuple[pin.GeometryModel, pin.GeometryData]:
+        """The geometry :meth:`obstacle_distances` measures: meshes as their convex hulls.
+
+        Coal's distance from a triangle mesh to a box takes milliseconds (7.7 ms
+        a posture on the xArm7), from its convex hull microseconds. The hull
+        encloses the mesh, so the distance is a lower bound of the mesh's
+        (equal for a half-space, whose nearest point is a vertex, and for
+        shapes that are convex already). Self pairs and pairs fixed to the
+        world are deactivated.
+        """
+        source = self.collision_model
+        geometry = pin.GeometryModel()
+        for obj in source.geometryObjects:
+            shape = obj.geometry
+            if isinstance(shape, coal.BVHModelBase) and shape.num_vertices >= 4:
+                shape.buildConvexHull(False, "Qt")  # the mesh itself is left as it is
+                shape = shape.convex
+            geometry.addGeometryObject(
+                pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, shape)
+            )
+        for pair in source.collisionPairs:
+            geometry.addCollisionPair(pair)
+        gdata = geometry.createData()
+        objects = source.geometryObjects
+        for index, pair in enumerate(source.collisionPairs):
+            moving = objects[pair.first].parentJoint or objects[pair.second].parentJoint
+            if index < self._self_pair_count or not moving:
+                gdata.deactivateCollisionPair(index)
+        return geometry, gdata
 
     def collisions(self, q_batch: np.ndarray) -> np.ndarray:
         """Collision status (N,) of a batch, in one Pinocchio call.

@@ -339,3 +339,29 @@ def test_clearance_leaves_out_geometry_fixed_to_the_world() -> None:
     assert fixed and min(fixed) < min(moving)  # the base would be the closest
     assert world.obstacle_distance(q[0]) == pytest.approx(min(fixed), abs=5e-6)
     assert world.obstacle_distances(q)[0] == pytest.approx(min(moving), abs=5e-6)
+
+
+def test_clearance_of_meshes_is_their_convex_hulls_lower_bound() -> None:
+    """Meshes are measured as their convex hulls: never above coal's mesh distance."""
+    problem = ftp.PlanningProblem.from_task(ftp.load_task(ROOT / "tasks" / "ur5_axis.toml"))
+    world, robot = problem.robot.world, problem.robot
+    q = np.random.default_rng(3).uniform(robot.lower, robot.upper, (30, robot.n))
+    hull = world.obstacle_distances(q)
+    model, gmodel = world.model, world.collision_model
+    data, gdata = model.createData(), gmodel.createData()
+    objects = gmodel.geometryObjects
+    exact = []
+    for posture in q:
+        pin.updateGeometryPlacements(model, data, gmodel, gdata, posture)
+        exact.append(
+            min(
+                pin.computeDistance(gmodel, gdata, i).min_distance
+                for i, pair in enumerate(gmodel.collisionPairs)
+                if i >= world._self_pair_count
+                and (objects[pair.first].parentJoint or objects[pair.second].parentJoint)
+            )
+        )
+    exact = np.array(exact)
+    assert np.all(hull <= exact + 5e-6)
+    assert np.any(hull < exact - 1e-3)  # non-vacuous: some hull is strictly closer
+    assert np.all(hull > exact - 0.2)  # and a hull is near its mesh

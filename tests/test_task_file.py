@@ -18,7 +18,9 @@ ROBOT_SOURCES = ["urdf", "xacro", "model"]
 TASK_SPACES = ["xy", "xyz", "axis", "pose"]
 PATH_KINDS = ["polyline", "circle"]
 OBSTACLE_KINDS = ["sphere", "cylinder", "box", "halfspace"]
-TOP_KEYS = sorted(["name", "robot", "task", "path", "obstacles", "limits", "planner", "controller"])
+TOP_KEYS = sorted(
+    ["name", "robot", "task", "path", "obstacles", "limits", "planner", "controller", "failures"]
+)
 
 # The sections of a valid task, like the shipped one but with an absolute URDF path.
 SECTIONS: dict[str, str] = {

@@ -1,7 +1,8 @@
 """The Dask engine: a cluster, jobs submitted with retries, results as they complete.
 
 By default a :class:`distributed.LocalCluster` of worker processes, one per
-core, each with one thread (the planner is single-threaded numba and NumPy);
+core, each with one Dask thread, whose compiled kernels share the cores out
+(``FTP_THREADS`` = cores / workers, at least 1, unless set already);
 ``workers`` sets its size and ``scheduler`` connects to a running cluster
 instead (``dask scheduler`` and ``dask worker ADDRESS`` on the command line;
 the workers must see the same files: the robot files are read where a job
@@ -90,10 +91,15 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         finally:
             client.close()
         return
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    size = workers or cores or 1
+    # the kernels' threads share the cores out: FTP_THREADS, else cores per worker
+    threads = os.environ.get("FTP_THREADS") or str(max(1, (cores or 1) // size))
     with (
         LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
+            n_workers=size,
             threads_per_worker=1,
+            env={"FTP_THREADS": threads},
             processes=True,
             dashboard_address=":0",  # any free port: never a clash
             silence_logs=logging.ERROR,

@@ -90,7 +90,7 @@ def _draw_marks(ax: Axes, sweep: Sweep, grid: bool) -> None:
             at = list(mark.at)
         if len(at) == 1:
             ax.axvline(at[0], color="black", ls="--", lw=1.2)
-            ax.annotate(mark.label, (at[0], 1.08), ha="center", fontsize=8)
+            ax.annotate(mark.label, (at[0], 1.11), ha="center", fontsize=8)
             continue
         ax.plot(*at, marker="*", color="black", markersize=14, ls="none")
         ax.annotate(
