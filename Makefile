@@ -27,7 +27,7 @@ lint: $(STAMP)
 	$(BIN)/mypy
 
 test: lint chromium
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15
 
 # Every shipped task at its own settings, planned, certified and compared with
 # its expected verdict, and the slow end-to-end cases (CI runs this too).

@@ -27,6 +27,7 @@ def shipped_batch(tmp_path_factory: pytest.TempPathFactory) -> tuple[int, list[d
     return code, rows
 
 
+@pytest.mark.slow  # every shipped task planned and certified: minutes (make golden, CI)
 def test_batch_covers_every_shipped_task(shipped_batch: tuple[int, list[dict[str, str]]]) -> None:
     _, rows = shipped_batch
     assert [Path(r["file"]).name for r in rows] == [p.name for p in SHIPPED]
@@ -37,6 +38,7 @@ def test_batch_covers_every_shipped_task(shipped_batch: tuple[int, list[dict[str
     assert all((r["error"] == "") == (r["fault_tolerant"] != "false") for r in rows)
 
 
+@pytest.mark.slow
 def test_batch_exit_code_gates_on_verification(
     shipped_batch: tuple[int, list[dict[str, str]]],
 ) -> None:

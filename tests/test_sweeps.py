@@ -153,6 +153,7 @@ def test_verdicts_equal_plan_of_each_point_alone(mixed_run: tuple[Path, Path, in
         assert (row["blocking_joints"].split(";") if row["blocking_joints"] else []) == blocking
 
 
+@pytest.mark.slow  # Dask clusters started and stopped (make golden, CI)
 def test_interrupted_and_resumed_gives_the_same_table(
     tmp_path: Path, mixed_run: tuple[Path, Path, int, str]
 ) -> None:
@@ -181,6 +182,7 @@ def test_interrupted_and_resumed_gives_the_same_table(
     assert code == 0 and stdout.startswith("3 of 3 points already done\n")
 
 
+@pytest.mark.slow  # Dask clusters started and stopped (make golden, CI)
 def test_killed_worker_still_yields_every_point_once(tmp_path: Path) -> None:
     from distributed import Client, LocalCluster
 
@@ -250,6 +252,7 @@ def test_map_draws_every_layout(tmp_path: Path, vary: str) -> None:
     assert sweep_map(sweep, points, rows).startswith(b"\x89PNG")
 
 
+@pytest.mark.slow  # Dask clusters started and stopped (make golden, CI)
 def test_batch_on_the_engine_gives_the_sequential_table(tmp_path: Path) -> None:
     from conftest import ROBOTS
 
