@@ -287,13 +287,19 @@ def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def _entry(item: Any, file: str, where: str, keys: tuple[str, ...]) -> dict[str, Any]:
+    """One table of an array of tables (``[[vary]]``, ``[[mark]]``), its keys checked."""
+    if not isinstance(item, dict):
+        raise TaskFileError(file, where, f"must be a table ([[{where.split('.')[0]}]])")
+    for key in item:
+        if key not in keys:
+            raise TaskFileError(file, f"{where}.{key}", "unknown key", keys)
+    return item
+
+
 def _axis(item: Any, i: int, file: str) -> Axis:
     where = f"vary.{i}"
-    if not isinstance(item, dict):
-        raise TaskFileError(file, where, "must be a table ([[vary]])")
-    for key in item:
-        if key not in _VARY_KEYS:
-            raise TaskFileError(file, f"{where}.{key}", "unknown key", _VARY_KEYS)
+    item = _entry(item, file, where, _VARY_KEYS)
     if "field" not in item:
         raise TaskFileError(file, f"{where}.field", "missing required key")
     name = _field_name(item["field"], file, f"{where}.field")
@@ -334,11 +340,7 @@ def _axis(item: Any, i: int, file: str) -> Axis:
 def _mark(item: Any, i: int, file: str, axes: tuple[Axis, ...]) -> Mark:
     """One ``[[mark]]``: a label and one coordinate per numeric axis (or x, y of a placement)."""
     where = f"mark.{i}"
-    if not isinstance(item, dict):
-        raise TaskFileError(file, where, "must be a table ([[mark]])")
-    for key in item:
-        if key not in _MARK_KEYS:
-            raise TaskFileError(file, f"{where}.{key}", "unknown key", _MARK_KEYS)
+    item = _entry(item, file, where, _MARK_KEYS)
     label = item.get("label")
     if not isinstance(label, str) or not label.isprintable() or not 0 < len(label) <= MAX_LABEL:
         raise TaskFileError(
