@@ -25,7 +25,7 @@ from common import pinocchio_fk_jacobian_seconds, runs_text
 import ftp
 from ftp.angles import wrap
 from ftp.baselines import pseudo_inverse
-from ftp.verification import verify, verify_trajectory
+from ftp.execution.verification import verify, verify_trajectory
 
 TASK = Path(__file__).resolve().parent.parent / "tasks" / "rmms_circle.toml"
 

@@ -20,8 +20,8 @@ from importlib import import_module as _import_module
 from importlib import metadata as _metadata
 
 if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`` below
-    from .certification import certify, plan
-    from .exceptions import (
+    from ..certification import certify, plan
+    from ..exceptions import (
         FrameNotFound,
         FtpError,
         InvalidSetting,
@@ -30,12 +30,12 @@ if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`
         TaskFileError,
         UnreachablePath,
     )
-    from .loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
-    from .planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
-    from .robot import Robot
-    from .settings import ControllerSettings, PlannerSettings
-    from .task import Task, load_task, parse_task
-    from .verification import Verification, verify
+    from ..execution.verification import Verification, verify
+    from ..model.loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
+    from ..model.robot import Robot
+    from ..planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
+    from ..settings import ControllerSettings, PlannerSettings
+    from ..task import Task, load_task, parse_task
 
 __version__ = _metadata.version("ftp")  # one version number: pyproject.toml's
 
@@ -50,23 +50,23 @@ _LAZY: dict[str, str] = {
     "ShapeError": ".exceptions",
     "TaskFileError": ".exceptions",
     "UnreachablePath": ".exceptions",
-    "load_example_robot": ".loaders",
-    "load_urdf": ".loaders",
-    "load_urdf_string": ".loaders",
-    "load_xacro": ".loaders",
+    "load_example_robot": ".model.loaders",
+    "load_urdf": ".model.loaders",
+    "load_urdf_string": ".model.loaders",
+    "load_xacro": ".model.loaders",
     "Budget": ".planner",
     "BudgetExceeded": ".planner",
     "Plan": ".planner",
     "PlanningProblem": ".planner",
     "solve": ".planner",
-    "Robot": ".robot",
+    "Robot": ".model.robot",
     "ControllerSettings": ".settings",
     "PlannerSettings": ".settings",
     "Task": ".task",
     "load_task": ".task",
     "parse_task": ".task",
-    "Verification": ".verification",
-    "verify": ".verification",
+    "Verification": ".execution.verification",
+    "verify": ".execution.verification",
 }
 
 __all__ = [

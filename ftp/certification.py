@@ -34,6 +34,7 @@ from dataclasses import replace
 import numpy as np
 
 from .exceptions import FtpError
+from .execution.verification import verify_trajectory
 from .planner import (
     Certificate,
     CertificationRound,
@@ -45,7 +46,6 @@ from .planner import (
 from .progress import Progress
 from .settings import PlannerSettings
 from .task import Task
-from .verification import verify_trajectory
 
 __all__ = ["certify", "certification_instants", "plan"]
 

@@ -400,10 +400,10 @@ def _verify_locked(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .certification import certification_instants
-    from .control import Failure
+    from .execution.control import Failure
+    from .execution.verification import execute_failure, verify
     from .progress import progress_bar
     from .results import load_saved_plan, save_verification
-    from .verification import execute_failure, verify
 
     # the one robot build of this command; trajectory.csv. A `trusted` in the
     # directory's task.json is ignored (the directory may come from anyone).
@@ -471,9 +471,9 @@ def _compare(args: argparse.Namespace) -> int:
     from .io import check_out_dir, write_files
 
     check_out_dir(args.out)  # before any work (and the imports below)
-    from .compare import compare, comparison_csv, comparison_markdown
     from .planner import PlanningProblem
     from .progress import progress_bar
+    from .study.compare import compare, comparison_csv, comparison_markdown
     from .task import load_task
     from .viz.figures import _png
     from .viz.verification import figure_comparison
@@ -502,9 +502,9 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _batch(args: argparse.Namespace) -> int:
-    from .batch import expand_task_paths, run_batch, table_markdown
     from .io import check_out_dir
     from .progress import progress_bar
+    from .study.batch import expand_task_paths, run_batch, table_markdown
     from .study.engine import check_cluster
 
     check_out_dir(args.out)  # before any work
@@ -600,10 +600,10 @@ def _wait_for_interrupt(url: str) -> None:
 
 def _view(args: argparse.Namespace) -> int:
 
-    from .control import Failure, JointReference
+    from .execution.control import Failure, JointReference
+    from .execution.verification import execute_failure
     from .io import check_out_file
     from .results import load_saved_plan
-    from .verification import execute_failure
     from .viz.viewer import Viewer
 
     if args.html is not None:

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import Robot
+from .model.robot import Robot
 
 __all__ = ["POSTURES", "SIGMA_FLOOR", "StructuralLoss", "structural_losses", "structural_message"]
 

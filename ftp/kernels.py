@@ -9,7 +9,7 @@ machine code instead; each row is independent, so :func:`run_rows` splits
 large batches over threads (the kernels release the GIL).
 
 Every kernel writes into arrays its caller allocates; the callers are
-:class:`ftp.kinematics.SerialChain` and the functions of :mod:`ftp.linalg`,
+:class:`ftp.model.kinematics.SerialChain` and the functions of :mod:`ftp.linalg`,
 which keep the numpy-facing API. Pinocchio stays the reference:
 ``tests/test_kinematics.py`` checks the chain kernel against it to 1e-12 on
 every shipped arm; ``tests/test_kernels.py`` checks the linear algebra
@@ -213,7 +213,7 @@ def chain_kernel(
 ) -> None:  # pragma: no cover - compiled
     """Tip poses (N, 3, 3), positions (N, 3), Jacobians (N, 6, n) of rows ``start:stop``.
 
-    See :class:`ftp.kinematics.SerialChain` for the recursion. ``out_rot``
+    See :class:`ftp.model.kinematics.SerialChain` for the recursion. ``out_rot``
     is only written when ``want_rotation`` (it may then be (1, 3, 3)).
     """
     n = q.shape[1]
@@ -558,10 +558,10 @@ def reduced_sigma_kernel(
 # -- alternate trajectories ---------------------------------------------------
 
 #: Task-space kinds the alternate-trajectory kernel evaluates itself
-#: (:attr:`ftp.task_space.TaskSpace.kernel_kind`).
+#: (:attr:`ftp.model.task_space.TaskSpace.kernel_kind`).
 KIND_POSITION = 0  # the first position_dim coordinates of the tip position
 KIND_POSE = 1  # position, then log(R_d R^T) with the angular Jacobian rows
-KIND_AXIS = 2  # position, then the tool axis's direction error (ftp.task_space.ToolAxis)
+KIND_AXIS = 2  # position, then the tool axis's direction error (ftp.model.task_space.ToolAxis)
 
 
 @_inline
@@ -595,7 +595,7 @@ def _task_one(
     err: np.ndarray,
     task_jac: np.ndarray,
 ) -> float:  # pragma: no cover - compiled
-    """Task error and Jacobian of one posture (see :mod:`ftp.task_space`); returns |e|."""
+    """Task error and Jacobian of one posture (see :mod:`ftp.model.task_space`); returns |e|."""
     n = jac6.shape[1]
     norm2 = 0.0
     for a in range(position_dim):

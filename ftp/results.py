@@ -55,10 +55,10 @@ from .bounded import (
 )
 from .exceptions import FtpError, ResultFileError
 from .io import csv_bytes, dir_lock, json_bytes, npz_bytes, sha256_hex, write_files
+from .model.robot import Robot
+from .model.self_collision import MAX_SRDF_BYTES
 from .planner import Budget, Plan, PlanningProblem
 from .preimage.base import stack_plan_arrays
-from .robot import Robot
-from .self_collision import MAX_SRDF_BYTES
 from .task import Task, parse_task
 
 __all__ = [
@@ -774,7 +774,7 @@ def save_verification(
 
     Args:
         out_dir: The result directory.
-        summary: :meth:`ftp.verification.Verification.summary`.
+        summary: :meth:`ftp.execution.verification.Verification.summary`.
         figures: Figure name (one of :data:`VERIFY_FILES`) -> PNG bytes.
         manifest_sha256: The manifest digest of the plan that was verified
             (:attr:`SavedPlan.manifest_sha256`); ``None`` takes the one there.

@@ -12,7 +12,7 @@ A task file is TOML. The keys below are a user-facing contract::
     # srdf = "robot.srdf"     # self-collision pairs (else computed, see self_collision)
     # args = {link3_length = 0.35}  # a xacro file's <xacro:arg> values
     [task]
-    space = "xy"        # "xy" | "xyz" | "axis" | "pose" (see ftp.task_space)
+    space = "xy"        # "xy" | "xyz" | "axis" | "pose" (see ftp.model.task_space)
     duration = 10.0     # [s]
     steps = 200         # path discretisation P (optional)
     rpy_deg = [0, 0, 0] # tool orientation for space = "pose" (optional)
@@ -49,14 +49,14 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from .collision import MAX_OBSTACLES
 from .exceptions import InvalidSetting, TaskFileError
-from .loaders import load_robot
-from .obstacles import OBSTACLE_KINDS, Obstacle
+from .model.collision import MAX_OBSTACLES
+from .model.loaders import load_robot
+from .model.obstacles import OBSTACLE_KINDS, Obstacle
+from .model.robot import Robot
+from .model.task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
 from .path import CartesianPath, CirclePath, PolylinePath
-from .robot import Robot
 from .settings import ControllerSettings, PlannerSettings
-from .task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -148,7 +148,7 @@ class Task:
 
     @property
     def space(self) -> str:
-        """Task space name, one of :data:`~ftp.task_space.TASK_SPACES`."""
+        """Task space name, one of :data:`~ftp.model.task_space.TASK_SPACES`."""
         return self.task_space.name
 
     @property
@@ -171,7 +171,7 @@ class Task:
 
         Args:
             urdf_text: The robot file as URDF text
-                (:func:`ftp.loaders.robot_text`), loaded instead of reading
+                (:func:`ftp.model.loaders.robot_text`), loaded instead of reading
                 the file (a worker on another machine); ``None`` reads it.
 
         Raises:

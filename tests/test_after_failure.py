@@ -1,6 +1,6 @@
 """What a failure costs (issue 15, item 3): ``after_failure`` against independent answers.
 
-A hand-made :class:`~ftp.control.Execution` of the planar 3R arm whose
+A hand-made :class:`~ftp.execution.control.Execution` of the planar 3R arm whose
 velocity jump and extra path length are known in closed form, its joint-limit
 distances by hand and its obstacle clearances from the arm's capsule geometry
 by plane geometry (not coal); then real executor runs, recomputed tick by tick
@@ -17,10 +17,10 @@ import pytest
 from conftest import ROOT
 
 import ftp
-from ftp.compare import MethodResult, comparison_csv, comparison_markdown
-from ftp.control import Execution, Executor, Failure, JointReference
-from ftp.resolution import DampedLeastSquares
-from ftp.verification import AfterFailure, clearance_ticks, verify
+from ftp.execution.control import Execution, Executor, Failure, JointReference
+from ftp.execution.resolution import DampedLeastSquares
+from ftp.execution.verification import AfterFailure, clearance_ticks, verify
+from ftp.study.compare import MethodResult, comparison_csv, comparison_markdown
 
 RATE = 10.0  # [Hz]
 COUNT = 11  # ticks: t = 0, 0.1, ..., 1.0 s

@@ -20,10 +20,10 @@ from ftp.baselines import (
     preimage_box,
     pseudo_inverse,
 )
+from ftp.execution.verification import verify_trajectory
 from ftp.planner import PlanningProblem
 from ftp.planner.sweep import compute_preimages
 from ftp.preimage import KinematicMap
-from ftp.verification import verify_trajectory
 
 
 @pytest.fixture(scope="module")

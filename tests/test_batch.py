@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
-from ftp.batch import COLUMNS, expand_task_paths
 from ftp.cli import main
+from ftp.study.batch import COLUMNS, expand_task_paths
 
 SHIPPED = sorted((ROOT / "tasks").glob("*.toml"))
 

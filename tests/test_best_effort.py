@@ -24,8 +24,8 @@ import ftp
 from ftp.angles import wrap
 from ftp.baselines import pseudo_inverse
 from ftp.certification import certification_instants
-from ftp.compare import BEST_EFFORT, PLANNER, compare, comparison_markdown, typical_start
 from ftp.planner.best_effort import BestEffort, best_sequence, most_tolerant, step_weights
+from ftp.study.compare import BEST_EFFORT, PLANNER, compare, comparison_markdown, typical_start
 
 EDGE_TASK = f"""name = "planar3r-to-the-edge"
 [robot]

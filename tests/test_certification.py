@@ -12,9 +12,9 @@ from conftest import SHIPPED, run_captured
 
 import ftp
 from ftp import certification
+from ftp.execution.verification import Verification
 from ftp.planner import Margins
 from ftp.planner.sweep import feasible
-from ftp.verification import Verification
 
 
 def test_certification_instants_are_the_steps_and_two_between() -> None:
@@ -71,7 +71,7 @@ def test_a_certified_plan_passed_injection_between_the_steps(
     assert certificate.rounds[0].injected == 3 * certificate.instants
     # an independent re-run of the injection at those instants agrees
     instants = certification.certification_instants(small_planar.times)
-    check = ftp.verification.verify_trajectory(
+    check = ftp.execution.verification.verify_trajectory(
         small_planar, result.times, result.trajectory, instants
     )
     assert check.all_tolerated
@@ -90,7 +90,9 @@ def test_a_failing_round_is_repaired_with_margins_and_judged_by_the_task_floor(
         result = real(problem, *args, **kwargs)  # type: ignore[arg-type]
         seen.append((problem.sigma_floor, problem.margins))
         if len(seen) == 1:  # pretend joint 2 went singular once, between two steps
-            event = ftp.verification.Event(1.0, "singularity", "sigma_min 0.009 < 0.01 (singular)")
+            event = ftp.execution.verification.Event(
+                1.0, "singularity", "sigma_min 0.009 < 0.01 (singular)"
+            )
             result.events[(1, 3)] = event
             result.tolerated[1, 3] = False
         return result
@@ -116,7 +118,7 @@ def test_uncertifiable_trajectory_is_kept_and_says_so(
 
     def always_fails(problem: ftp.PlanningProblem, *args: object, **kwargs: object) -> Verification:
         result = real(problem, *args, **kwargs)  # type: ignore[arg-type]
-        result.events[(0, 0)] = ftp.verification.Event(0.0, "collision", "a link touches")
+        result.events[(0, 0)] = ftp.execution.verification.Event(0.0, "collision", "a link touches")
         result.tolerated[0, 0] = False
         return result
 

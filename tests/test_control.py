@@ -14,12 +14,12 @@ import pytest
 from conftest import wrap
 
 import ftp
-from ftp import verification as verify_module
-from ftp.control import Execution, Executor, Failure, JointReference
+from ftp.execution import verification as verify_module
+from ftp.execution.control import Execution, Executor, Failure, JointReference
+from ftp.execution.resolution import DampedLeastSquares
+from ftp.execution.verification import execute_failure
 from ftp.planner import PlanningProblem
-from ftp.resolution import DampedLeastSquares
 from ftp.settings import ControllerSettings
-from ftp.verification import execute_failure
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""DH tables: the RMMS xacro of Table 2 and ``ftp.robots.from_dh``, against plain numpy.
+"""DH tables: the RMMS xacro of Table 2 and ``ftp.model.dh.from_dh``, against plain numpy.
 
 The forward kinematics here are written from the DH definitions alone
 (4x4 homogeneous matrices in numpy), independently of Pinocchio, of the
@@ -24,8 +24,8 @@ from hypothesis import strategies as st
 from scipy.optimize import least_squares, minimize
 
 import ftp
-from ftp.loaders import expand_xacro
-from ftp.robots import DH_CONVENTIONS, from_dh
+from ftp.model.dh import DH_CONVENTIONS, from_dh
+from ftp.model.loaders import expand_xacro
 
 XACRO = ROOT / "robots" / "rmms" / "rmms_table2.urdf.xacro"
 PI = np.pi
@@ -324,7 +324,7 @@ def test_p1_p2_are_reached_by_the_xacro_robot(rmms_robot: ftp.Robot) -> None:
             assert not rmms_robot.world.in_collision(q)
 
 
-# --- ftp.robots.from_dh ---------------------------------------------------------------------
+# --- ftp.model.dh.from_dh ---------------------------------------------------------------------
 def random_table(rng: np.random.Generator, rows: int) -> np.ndarray:
     d = rng.uniform(-0.5, 0.5, rows)
     a = rng.uniform(-0.5, 0.5, rows)

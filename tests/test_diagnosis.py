@@ -21,7 +21,7 @@ from conftest import TASKS, run_captured, stderr_lines
 
 import ftp
 from ftp.diagnosis import structural_losses
-from ftp.self_collision import CACHE_ENV
+from ftp.model.self_collision import CACHE_ENV
 
 LINK = """  <link name="{name}">
     <collision><origin xyz="0 0 {half}"/>
@@ -102,7 +102,7 @@ def test_locking_the_iiwa_elbow_is_structurally_intolerable(iiwa_task: Path) -> 
     task = ftp.load_task(iiwa_task)
     from dataclasses import replace
 
-    from ftp.task_space import Position
+    from ftp.model.task_space import Position
 
     position = replace(task, task_space=Position()).build_robot()
     assert structural_losses(position) == []

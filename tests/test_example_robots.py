@@ -19,9 +19,9 @@ import pytest
 from conftest import TASKS
 
 import ftp
-from ftp.loaders import example_robot_names, load_example_robot
-from ftp.obstacles import Sphere
-from ftp.robots import from_dh
+from ftp.model.dh import from_dh
+from ftp.model.loaders import example_robot_names, load_example_robot
+from ftp.model.obstacles import Sphere
 
 # model name -> (tip frame, joint names, shipped pose task)
 ARMS = {

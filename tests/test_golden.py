@@ -24,8 +24,8 @@ import pytest
 from conftest import TASKS, run_captured
 
 import ftp
-from ftp.compare import BEST_EFFORT, compare
 from ftp.results import save_plan
+from ftp.study.compare import BEST_EFFORT, compare
 
 #: The expected verdict of every shipped task, measured: ``certified``,
 #: ``not certified`` (a trajectory was found and no repair round passed

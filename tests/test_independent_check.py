@@ -1,7 +1,7 @@
 """Independent check that the planar 3R plan is really fault tolerant.
 
-Nothing from the planner (``ftp.planner``, ``ftp.preimage``, ``ftp.kinematics``,
-``ftp.resolution``) is used here: the geometry of the arm, its limits and the
+Nothing from the planner (``ftp.planner``, ``ftp.preimage``, ``ftp.model.kinematics``,
+``ftp.execution.resolution``) is used here: the geometry of the arm, its limits and the
 obstacle are written out in plain numpy, and only the plan's trajectory and the
 task's path evaluation are taken from the package.
 

@@ -8,7 +8,7 @@ import pytest
 from conftest import ROBOTS, pin_reference
 
 from ftp import load_urdf_string
-from ftp.kinematics import SerialChain
+from ftp.model.kinematics import SerialChain
 
 
 def random_chain_urdf(rng: np.random.Generator, n: int) -> str:
@@ -152,8 +152,8 @@ def test_pose_jacobian_against_finite_differences(tmp_path, seed):
     phi = log(R_d R^T). The task Jacobian ftp uses is (J_lin, J_ang): equal to
     it at phi = 0, which is where the planner evaluates it (on the preimage).
     """
+    from ftp.model.task_space import Pose
     from ftp.preimage import KinematicMap
-    from ftp.task_space import Pose
 
     rng = np.random.default_rng(10 + seed)
     urdf = tmp_path / "random.urdf"

@@ -17,18 +17,18 @@ PACKAGE = Path(__file__).resolve().parent.parent / "ftp"
 
 LAYERS: list[set[str]] = [
     {"cli"},
-    {"batch", "compare", "study"},
+    {"study"},
     {"baselines"},
     {"results", "viz", "certification"},
-    {"verification"},
-    {"control", "planner"},
+    {"execution.verification"},
+    {"execution.control", "planner"},
     {"preimage"},
     {"task"},
-    {"loaders", "robots", "diagnosis"},
-    {"xacro_safe", "self_collision"},
-    {"robot"},
-    {"collision"},
-    {"kinematics", "obstacles", "resolution"},
+    {"model.loaders", "diagnosis"},
+    {"model.xacro_safe", "model.self_collision", "model.dh"},
+    {"model.robot"},
+    {"model.collision"},
+    {"model.kinematics", "model.obstacles", "execution.resolution"},
     {
         "bounded",
         "io",
@@ -36,19 +36,23 @@ LAYERS: list[set[str]] = [
         "path",
         "progress",
         "settings",
-        "task_space",
+        "model.task_space",
         "angles",
     },
     {"kernels"},
     {"exceptions"},
+    {"model", "execution"},  # the folders' own __init__: a docstring, no imports
 ]
 
 
 def layer_of(module: str) -> int:
-    top = module.split(".")[0]
-    for index, layer in enumerate(LAYERS):
-        if top in layer:
-            return index
+    """The layer of ``module`` (e.g. ``model.loaders``): its longest entry in LAYERS."""
+    parts = module.split(".")
+    for length in range(len(parts), 0, -1):
+        prefix = ".".join(parts[:length])
+        for index, layer in enumerate(LAYERS):
+            if prefix in layer:
+                return index
     raise AssertionError(f"ftp.{module} is in no layer: add it to LAYERS")
 
 
@@ -107,7 +111,7 @@ def test_no_module_imports_a_higher_layer(path: Path) -> None:
 def test_the_checker_can_fail() -> None:
     """An upward import is caught, whether relative, absolute or lazy."""
     assert violations("from ..cli import main\n", "planner.sweep")
-    assert violations("import ftp.verification\n", "robot")
-    assert violations("def f():\n    from .batch import run_batch\n", "compare") == []
+    assert violations("import ftp.execution.verification\n", "model.robot")
+    assert violations("def f():\n    from .batch import run_batch\n", "study.compare") == []
     assert violations("def f():\n    from .viz.figures import plan_figures\n", "task")
     assert violations("from .sweep import StepSets\n", "planner.regions") == []

@@ -332,8 +332,6 @@ def _numpy_level_segment(postures, tri, x, joint):
     return weights, dist, np.abs(level)
 
 
-
-
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.integers(0, 3))
 def test_level_kernel_matches_the_numpy_formulas(seed: int, joint: int) -> None:

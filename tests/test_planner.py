@@ -9,10 +9,10 @@ import pytest
 
 import ftp
 from ftp.angles import wrap
+from ftp.execution.resolution import DampedLeastSquares
 from ftp.planner import PlanningProblem
 from ftp.planner.sweep import trace_alternate
 from ftp.preimage.polyline import _runs
-from ftp.resolution import DampedLeastSquares
 
 
 def test_demo_plan_is_fault_tolerant(planar_plan):

@@ -542,9 +542,7 @@ def test_step_times_must_be_the_tasks(copy: Path) -> None:
     assert code == 2 and "member 'times.npy': not the task's" in one_error(err)
 
 
-def test_a_relative_result_directory_verifies(
-    copy: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_a_relative_result_directory_verifies(copy: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """``make demo``'s form, ``ftp verify out/NAME``: the saved robot is found from there."""
     monkeypatch.chdir(copy.parent)
     code, _, err = run_captured(["verify", copy.name, *QUICK])

@@ -21,8 +21,8 @@ from conftest import ROBOTS, run_captured, stderr_lines
 
 import ftp
 from ftp.exceptions import TaskFileError
-from ftp.loaders import load_urdf, load_urdf_string
-from ftp.self_collision import (
+from ftp.model.loaders import load_urdf, load_urdf_string
+from ftp.model.self_collision import (
     CACHE_ENV,
     candidate_pairs,
     sampled_pairs,
@@ -316,7 +316,7 @@ def test_srdf_reading_agrees_with_pinocchios(name: str, tip: str) -> None:
     """The package's SRDF read as data gives the pairs Pinocchio's own SRDF parser leaves."""
     import example_robot_data as erd
 
-    from ftp.loaders import read_srdf
+    from ftp.model.loaders import read_srdf
 
     srdf_path = Path(erd.robots_loader.loader(name).srdf_path)
     srdf = read_srdf(srdf_path, [srdf_path.parent])

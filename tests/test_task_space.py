@@ -10,9 +10,8 @@ import pytest
 from conftest import TASKS, run_captured, stderr_lines
 
 import ftp
-from ftp.loaders import load_example_robot
-from ftp.preimage import KinematicMap
-from ftp.task_space import (
+from ftp.model.loaders import load_example_robot
+from ftp.model.task_space import (
     TASK_SPACES,
     Pose,
     Position,
@@ -21,6 +20,7 @@ from ftp.task_space import (
     plannable_spaces,
     redundancy_hint,
 )
+from ftp.preimage import KinematicMap
 
 #: The arms of the finite-difference checks: (model, tip frame, r on "axis").
 ARMS = {"ur5": ("tool0", 1), "panda": ("panda_hand_tcp", 2)}

@@ -22,8 +22,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import ftp
-from ftp.loaders import MAX_MESH_BYTES, expand_xacro
-from ftp.xacro_safe import MAX_MAGNITUDE, XacroRefused, evaluate
+from ftp.model.loaders import MAX_MESH_BYTES, expand_xacro
+from ftp.model.xacro_safe import MAX_MAGNITUDE, XacroRefused, evaluate
 
 SECONDS = 15.0  # every refusal, in-process (the expansion budget is 10 s; most take < 1 s)
 
@@ -516,7 +516,7 @@ EXPRESSIONS = st.recursive(_leaf(), _extend, max_leaves=8)
 
 
 def _lookup(name: str) -> object:
-    from ftp.xacro_safe import SAFE_FUNCTIONS
+    from ftp.model.xacro_safe import SAFE_FUNCTIONS
 
     if name in NAMES:
         return NAMES[name]
@@ -582,7 +582,7 @@ def test_the_evaluator_accepts_what_robot_files_write() -> None:
 def test_a_namespaced_mesh_is_checked_too(tmp_path: Path) -> None:
     """urdfdom ignores XML namespaces, so ``<mesh xmlns=...>`` is a mesh to check."""
     from ftp.exceptions import RobotError
-    from ftp.loaders import load_urdf_string
+    from ftp.model.loaders import load_urdf_string
 
     urdf = (ROBOTS / "planar3r.urdf").read_text()
     hostile = urdf.replace(
@@ -601,7 +601,7 @@ def test_a_namespaced_mesh_is_checked_too(tmp_path: Path) -> None:
 def test_a_dtd_is_refused(declaration: str, tmp_path: Path) -> None:
     """Entities expand a small file into gigabytes; robot files need none."""
     from ftp.exceptions import RobotError
-    from ftp.loaders import load_urdf_string
+    from ftp.model.loaders import load_urdf_string
 
     urdf = (ROBOTS / "planar3r.urdf").read_text()
     head, sep, rest = urdf.partition("<robot")

@@ -26,8 +26,8 @@ from conftest import (
 
 import ftp
 from ftp.baselines import pseudo_inverse
+from ftp.execution.verification import Verification, verify, verify_trajectory
 from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
-from ftp.verification import Verification, verify, verify_trajectory
 
 RMMS_TASK = ROOT / "tasks" / "rmms_circle.toml"
 KINDS = {"tracking", "joint_limit", "collision", "singularity"}

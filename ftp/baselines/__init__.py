@@ -3,8 +3,8 @@
 Each baseline takes the :class:`~ftp.planner.PlanningProblem` (the robot is
 built once per command) and returns a joint trajectory (P, n) [rad] at the
 task's steps, in the format of ``ftp plan``, so that
-:func:`ftp.verification.verify_trajectory` judges them all the same way. All
-of them are integrated by the one :class:`~ftp.control.Executor`, with the
+:func:`ftp.execution.verification.verify_trajectory` judges them all the same way. All
+of them are integrated by the one :class:`~ftp.execution.control.Executor`, with the
 null-space direction z of eq. (8) replaced by their own drive:
 
 .. math::

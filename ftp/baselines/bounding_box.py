@@ -15,10 +15,10 @@ from typing import NamedTuple
 import numpy as np
 
 from ..angles import wrap
-from ..control import Executor, Failure, JointReference, resolve_joint
+from ..execution.control import Executor, Failure, JointReference, resolve_joint
+from ..execution.verification import Event, _first_event
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import compute_preimages
-from ..verification import Event, _first_event
 
 __all__ = [
     "BoxCounterexample",

@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..control import Executor, JointReference
+from ..execution.control import Executor, JointReference
 from ..linalg import reduced_smallest_singular_values
 from ..planner.problem import PlanningProblem
 from ..preimage import KinematicMap

@@ -5,7 +5,7 @@
     \\dot\\theta = J^*(\\dot p + \\alpha (p - x)),
 
 eq. (8) without its null-space term, run by the
-:class:`~ftp.control.Executor` from a start posture. This is the baseline the
+:class:`~ftp.execution.control.Executor` from a start posture. This is the baseline the
 planner is there to beat.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control import Executor, JointReference
+from ..execution.control import Executor, JointReference
 from ..planner.problem import PlanningProblem
 
 __all__ = ["pseudo_inverse"]

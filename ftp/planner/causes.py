@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..resolution import smallest_singular_values
+from ..execution.resolution import smallest_singular_values
 from .graph import Blocking
 from .problem import PlanningProblem
 from .sweep import StepSets, trace_alternate_causes

@@ -12,13 +12,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..exceptions import FtpError, TaskFileError
+from ..execution.resolution import DampedLeastSquares
+from ..model.robot import Robot
+from ..model.task_space import redundancy_hint
 from ..path import CartesianPath
 from ..preimage import KinematicMap
-from ..resolution import DampedLeastSquares
-from ..robot import Robot
 from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
-from ..task_space import redundancy_hint
 from .budget import Budget, check_budget, estimate
 
 __all__ = ["Margins", "PlanningProblem", "check_failure_rates", "check_redundancy"]

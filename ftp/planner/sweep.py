@@ -251,7 +251,7 @@ def trace_alternate(
 
     The corrector is the law's own step
     :math:`\theta \leftarrow \theta + J_{\bar j}^*(p_{k+1} - f(\theta))`
-    (:meth:`~ftp.resolution.DampedLeastSquares.step`): every trajectory takes
+    (:meth:`~ftp.execution.resolution.DampedLeastSquares.step`): every trajectory takes
     ``MIN_CORRECTORS[r]`` of them (one for r = 1, three for r = 2, whose
     least-norm steps also drift along the self-motion), then each one still
     farther than ``LANDING_TOLERANCE`` from :math:`p_{k+1}` (and within the

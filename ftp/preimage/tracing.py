@@ -22,9 +22,9 @@ import numpy as np
 
 from .. import kernels
 from ..angles import wrap
-from ..kinematics import SerialChain
 from ..linalg import damped_least_squares
-from ..task_space import TaskSpace
+from ..model.kinematics import SerialChain
+from ..model.task_space import TaskSpace
 from .polyline import PreimagePolyline, resample
 
 __all__ = [

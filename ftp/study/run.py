@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ..io import dir_lock, write_file
-from ..loaders import robot_text
+from ..model.loaders import robot_text
 from ..progress import Progress
 from .engine import DEFAULT_RETRIES, Job, dask_client, run_jobs
 from .point import PointOutcome, PointRow, plan_point

@@ -14,8 +14,8 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from ..control import Execution, Failure, JointReference
-from ..verification import Verification
+from ..execution.control import Execution, Failure, JointReference
+from ..execution.verification import Verification
 from .figures import _png
 
 __all__ = [

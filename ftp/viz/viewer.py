@@ -28,13 +28,13 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
-from ..control import JointReference, resolve_joint
 from ..exceptions import FtpError
+from ..execution.control import JointReference, resolve_joint
 from ..io import write_file
+from ..model.robot import Robot
 from ..path import CartesianPath
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import StepSets
-from ..robot import Robot
 from .meshcat_server import start_server
 
 __all__ = ["Viewer", "STATUS_COLORS"]

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .linalg import damped_least_squares, smallest_singular_values
-from .settings import ControllerSettings, PlannerSettings
+from ..linalg import damped_least_squares, smallest_singular_values
+from ..settings import ControllerSettings, PlannerSettings
 
 __all__ = ["DampedLeastSquares", "smallest_singular_values"]
 

@@ -10,8 +10,8 @@ Collision pairs are of two kinds. *Self pairs* (link against link of the arm)
 come with the collision model: an arm with an SRDF gets every pair of
 geometries on different links minus the pairs its SRDF disables (adjacent
 links, pairs that never touch); a URDF or xacro arm without one gets the
-pairs a setup assistant would keep (see :mod:`ftp.self_collision` and
-:mod:`ftp.loaders`, which records where they came from in
+pairs a setup assistant would keep (see :mod:`ftp.model.self_collision` and
+:mod:`ftp.model.loaders`, which records where they came from in
 :attr:`CollisionWorld.self_pairs_origin`). *Obstacle pairs* (every robot geometry against every
 obstacle) are added here. The security margin ``clearance`` applies to
 obstacle pairs only; self pairs use margin 0.
@@ -32,8 +32,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import FtpError
-from .kernels import thread_count
+from ..exceptions import FtpError
+from ..kernels import thread_count
 from .kinematics import check_batch
 from .obstacles import Obstacle
 
@@ -296,7 +296,7 @@ class CollisionWorld:
     def _add_obstacles(self) -> None:
         """Add the obstacles and one pair per robot geometry and obstacle.
 
-        Against an obstacle that :attr:`~ftp.obstacles.Obstacle.pairs_with_vertices`
+        Against an obstacle that :attr:`~ftp.model.obstacles.Obstacle.pairs_with_vertices`
         (a half-space) a mesh is paired through the point set of its vertices
         (a ``coal.Convex``): whether, and by how much, a set of points lies
         beyond a plane depends on its extreme vertex only, so the answer is

@@ -1,7 +1,7 @@
 """Loading arms: URDF files and strings, xacro files and example-robot-data models.
 
 Like ``robot_descriptions``' ``loaders/pinocchio.py``, this module turns a
-robot description into a :class:`~ftp.robot.Robot`: a URDF file
+robot description into a :class:`~ftp.model.robot.Robot`: a URDF file
 (:func:`load_urdf`) or URDF text (:func:`load_urdf_string`, plain data, so a
 worker process can do it), a xacro file expanded by xacrodoc without ROS
 (:func:`load_xacro`, :func:`expand_xacro`), an example-robot-data name
@@ -10,13 +10,13 @@ worker process can do it), a xacro file expanded by xacrodoc without ROS
 into the one-line :class:`~ftp.exceptions.RobotError`.
 
 Robot files are untrusted by default: a xacro file is expanded safely
-(:mod:`ftp.xacro_safe`: no Python, no environment, within a budget), and
+(:mod:`ftp.model.xacro_safe`: no Python, no environment, within a budget), and
 included files and meshes must lie in the robot file's folder tree or a
 known package directory, within the size limits below. ``trusted=True``
 (``[robot] trusted = true``, ``--trust-robot-files``) lifts all of this and
 says so on standard error.
 
-Self-collision pairs are set here (:mod:`ftp.self_collision`): an arm with
+Self-collision pairs are set here (:mod:`ftp.model.self_collision`): an arm with
 an SRDF (``srdf=``, ``[robot] srdf``; example-robot-data's own otherwise)
 gets every pair of geometries on different, non-adjacent links minus the
 pairs its ``disable_collisions`` entries name; a URDF or xacro arm without
@@ -43,7 +43,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import FrameNotFound, FtpError, RobotError, ShapeError, TaskFileError
+from ..exceptions import FrameNotFound, FtpError, RobotError, ShapeError, TaskFileError
 from .robot import Robot
 from .self_collision import (
     MAX_SRDF_BYTES,
@@ -366,8 +366,8 @@ def load_urdf(
         trusted: Skip the path and size checks (and say so on stderr).
         srdf: The arm's SRDF (a file, checked as the URDF's meshes are, or
             one already read); without it the self pairs are computed
-            (:func:`~ftp.self_collision.cached_sampled_pairs`).
-        **kwargs: Passed to :class:`~ftp.robot.Robot`.
+            (:func:`~ftp.model.self_collision.cached_sampled_pairs`).
+        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
         RobotError: If the file is missing, too large, refers to a mesh
@@ -411,7 +411,7 @@ def load_urdf_string(
         package_dirs: Directories to resolve ``package://`` and relative mesh paths.
         trusted: Skip the path and size checks.
         srdf: The arm's SRDF, as for :func:`load_urdf`.
-        **kwargs: Passed to :class:`~ftp.robot.Robot`.
+        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
         RobotError: If a mesh or the SRDF is refused or Pinocchio cannot
@@ -454,7 +454,7 @@ def read_srdf(path: str | Path, place_roots: Sequence[Path] = (), trusted: bool 
 
     Raises:
         SrdfRefused: If it is missing, outside the roots, larger than
-            :data:`~ftp.self_collision.MAX_SRDF_BYTES`, or not an SRDF.
+            :data:`~ftp.model.self_collision.MAX_SRDF_BYTES`, or not an SRDF.
     """
     path = Path(path)
     place = _Place(str(path), tuple(Path(r).resolve() for r in place_roots), (), {})
@@ -520,7 +520,7 @@ def load_xacro(
         package_dirs: Package directories (``$(find pkg)``, ``package://``).
         trusted: Full xacro (Python expressions, any file), said on stderr.
         srdf: The arm's SRDF, as for :func:`load_urdf`.
-        **kwargs: Passed to :class:`~ftp.robot.Robot`.
+        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
         RobotError: If the file is missing, xacro expansion fails or is
@@ -572,7 +572,7 @@ def expand_xacro(
 ) -> str:
     """Expand a xacro file to URDF text.
 
-    Safe by default (:mod:`ftp.xacro_safe`): expressions go through a
+    Safe by default (:mod:`ftp.model.xacro_safe`): expressions go through a
     restricted evaluator, ``$(arg)`` and ``$(find pkg)`` of known packages
     only, includes inside the file's folder tree or a package directory, and
     the expansion runs within a budget. ``trusted`` expands with full
@@ -668,7 +668,7 @@ def _set_self_collision_pairs(
 ) -> str:
     """Replace the pairs of ``collision`` by an example-robot-data arm's self pairs.
 
-    With ``srdf`` (the task's own), :func:`~ftp.self_collision.srdf_pairs`.
+    With ``srdf`` (the task's own), :func:`~ftp.model.self_collision.srdf_pairs`.
     Else every pair of geometries on different joints
     (``GeometryModel.addAllCollisionPairs``), minus the pairs the package's
     SRDF (``srdf_path``, a trusted file of the installed package) disables
@@ -676,7 +676,7 @@ def _set_self_collision_pairs(
     self pairs.
 
     Returns:
-        Where the pairs came from (:attr:`~ftp.collision.CollisionWorld.self_pairs_origin`).
+        Where the pairs came from (:attr:`~ftp.model.collision.CollisionWorld.self_pairs_origin`).
     """
     if srdf is not None:
         pairs = srdf_pairs(model, collision, srdf)
@@ -752,7 +752,7 @@ def load_example_robot(name: str, tip: str, srdf: Srdf | None = None, **kwargs: 
         name: Model name, one of :func:`example_robot_names` (e.g. ``"panda"``).
         tip: Tip frame name (e.g. ``"panda_hand_tcp"``).
         srdf: An SRDF to use instead of the package's (:func:`read_srdf`).
-        **kwargs: Passed to :class:`~ftp.robot.Robot`.
+        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
         RobotError: If the name is unknown (the message lists the names) or
@@ -871,7 +871,7 @@ def load_robot(
             elsewhere), loaded instead of the file; relative mesh paths
             resolve against the robot file's folder and the package
             directories. Ignored for an example-robot-data model.
-        **robot_kwargs: Passed to :class:`~ftp.robot.Robot` (task space, tool
+        **robot_kwargs: Passed to :class:`~ftp.model.robot.Robot` (task space, tool
             orientation, limits, obstacles, clearance).
 
     Raises:

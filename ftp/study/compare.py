@@ -9,7 +9,7 @@ nearest the zero posture (a typical start without planning); the
 bounding-box method picks its own start inside the box.
 
 Besides the shares tolerated, the table gives what the failures cost
-(:class:`~ftp.verification.AfterFailure`): the largest joint-velocity jump
+(:class:`~ftp.execution.verification.AfterFailure`): the largest joint-velocity jump
 at the failure instant over all runs of each method, and over its tolerated
 runs the median extra joint-space path length after it and the smallest
 singular value, obstacle clearance and joint-limit distance met after it.
@@ -25,11 +25,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .angles import wrap
-from .baselines import bounding_box, kfm_ascent, pseudo_inverse
-from .planner import Plan, PlanningProblem, solve
-from .progress import Progress
-from .verification import Verification, verify_trajectory
+from ..angles import wrap
+from ..baselines import bounding_box, kfm_ascent, pseudo_inverse
+from ..execution.verification import Verification, verify_trajectory
+from ..planner import Plan, PlanningProblem, solve
+from ..progress import Progress
 
 __all__ = [
     "BEST_EFFORT",
@@ -67,13 +67,13 @@ class MethodResult:
     def tolerated_fraction(self) -> float:
         """Share of failures tolerated, rate-weighted (0 without a trajectory).
 
-        :meth:`~ftp.verification.Verification.tolerated_share`.
+        :meth:`~ftp.execution.verification.Verification.tolerated_share`.
         """
         v = self.verification
         return v.tolerated_share(self.rates) if v is not None else 0.0
 
     def per_joint(self) -> list[float]:
-        """Share tolerated per joint (:meth:`~ftp.verification.Verification.per_joint_share`)."""
+        """Share tolerated per joint (:meth:`Verification.per_joint_share`)."""
         v = self.verification
         return [] if v is None else [float(x) for x in v.per_joint_share()]
 

@@ -21,7 +21,7 @@ term is off (least-norm motion), exactly as the planner assumed (it matters
 only when the reduced arm is still redundant); a temporary failure ends at
 :math:`t_2` and
 the null-space term then pulls the arm smoothly back onto :math:`\\theta_{ft}`.
-The law is :class:`~ftp.resolution.DampedLeastSquares`, the very object the
+The law is :class:`~ftp.execution.resolution.DampedLeastSquares`, the very object the
 planner assumed after a failure.
 
 The null-space direction :math:`z` may be replaced by a *drive* (the
@@ -40,12 +40,12 @@ from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
-from .angles import wrap
-from .exceptions import FtpError, ShapeError
-from .path import CartesianPath
-from .preimage import KinematicMap
+from ..angles import wrap
+from ..exceptions import FtpError, ShapeError
+from ..model.robot import Robot
+from ..path import CartesianPath
+from ..preimage import KinematicMap
 from .resolution import DampedLeastSquares, smallest_singular_values
-from .robot import Robot
 
 __all__ = ["Failure", "JointReference", "Execution", "Executor", "NullSpaceDrive", "resolve_joint"]
 

@@ -39,7 +39,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import RobotError
+from ..exceptions import RobotError
 
 __all__ = [
     "ALWAYS_FRACTION",

@@ -52,8 +52,8 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from . import kernels
-from .exceptions import FtpError
+from .. import kernels
+from ..exceptions import FtpError
 
 __all__ = [
     "TaskSpace",

@@ -29,8 +29,8 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from . import kernels
-from .exceptions import RobotError, ShapeError
+from .. import kernels
+from ..exceptions import RobotError, ShapeError
 
 __all__ = ["SerialChain", "ChainState", "ChainArrays", "check_batch"]
 

@@ -22,13 +22,13 @@ from typing import Any
 
 import numpy as np
 
+from ..exceptions import FtpError, ShapeError
+from ..model.robot import Robot
+from ..planner.problem import PlanningProblem
+from ..progress import Progress
+from ..settings import ControllerSettings
 from .control import Execution, Executor, Failure, JointReference
-from .exceptions import FtpError, ShapeError
-from .planner.problem import PlanningProblem
-from .progress import Progress
 from .resolution import DampedLeastSquares
-from .robot import Robot
-from .settings import ControllerSettings
 
 __all__ = [
     "AfterFailure",
@@ -96,7 +96,7 @@ class AfterFailure:
             Jacobian after the failure, over every tick.
         clearance: Smallest distance between a moving link and an obstacle
             after the failure [m] (coal,
-            :meth:`~ftp.collision.CollisionWorld.obstacle_distances`: geometry
+            :meth:`~ftp.model.collision.CollisionWorld.obstacle_distances`: geometry
             fixed to the world left out; the clearance margin not
             subtracted, negative in penetration, ``inf`` without obstacles),
             at the ticks of :attr:`clearance_ticks` from :math:`k^*` on: a
@@ -373,7 +373,7 @@ class Verification:
         (:func:`~ftp.planner.best_effort.step_weights`): the share of failures
         at an instant uniform in time, as the best effort predicts it.
         """
-        from .planner.best_effort import step_weights
+        from ..planner.best_effort import step_weights
 
         return np.asarray(self.tolerated @ step_weights(self.failure_times))
 

@@ -19,12 +19,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .exceptions import FtpError, one_line
-from .io import write_files
-from .progress import Progress
+from ..exceptions import FtpError, one_line
+from ..io import write_files
+from ..progress import Progress
 
 if TYPE_CHECKING:
-    from .planner import Budget
+    from ..planner import Budget
 
 __all__ = ["BatchRow", "expand_task_paths", "run_batch", "table_csv", "table_markdown"]
 COLUMNS = (
@@ -128,13 +128,13 @@ def _run_one(
     figures: bool,
     budget: Budget | None,
 ) -> BatchRow:
-    from .certification import certification_instants, certify
-    from .diagnosis import structural_losses, structural_message
-    from .io import dir_lock
-    from .planner import PlanningProblem
-    from .results import save_plan, save_verification
-    from .task import load_task
-    from .verification import verify
+    from ..certification import certification_instants, certify
+    from ..diagnosis import structural_losses, structural_message
+    from ..execution.verification import verify
+    from ..io import dir_lock
+    from ..planner import PlanningProblem
+    from ..results import save_plan, save_verification
+    from ..task import load_task
 
     try:
         task = load_task(path)
@@ -232,8 +232,8 @@ def _run_on_dask(
     progress: Progress | None,
 ) -> list[BatchRow]:
     """:func:`run_batch`'s tasks on Dask: one job per task file, rows in the files' order."""
-    from .io import sha256_hex
-    from .study.engine import Job, dask_client, run_jobs
+    from ..io import sha256_hex
+    from .engine import Job, dask_client, run_jobs
 
     jobs = []
     for path in paths:  # absolute paths: a worker's directory may differ

@@ -3,10 +3,10 @@
 :class:`Robot` knows the tip frame, the joint limits, the task space, the
 joint names and a reference posture, and answers, for one posture (through
 Pinocchio) or a batch ``Q`` of shape ``(N, n)`` (through the vectorised
-:class:`~ftp.kinematics.SerialChain`): tip pose, task Jacobian, task values
+:class:`~ftp.model.kinematics.SerialChain`): tip pose, task Jacobian, task values
 and joint-limit status. Its collision geometry and obstacles are a
-:class:`~ftp.collision.CollisionWorld` (``robot.world``); loading an arm from
-a URDF, a xacro file or example-robot-data is :mod:`ftp.loaders`. Derived
+:class:`~ftp.model.collision.CollisionWorld` (``robot.world``); loading an arm from
+a URDF, a xacro file or example-robot-data is :mod:`ftp.model.loaders`. Derived
 state (limits overrides, the collision world) lives on these objects, never
 on ``pin.Model``.
 """
@@ -18,8 +18,8 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import FrameNotFound, FtpError, RobotError, ShapeError
 from .collision import CollisionWorld
-from .exceptions import FrameNotFound, FtpError, RobotError, ShapeError
 from .kinematics import SerialChain, check_batch
 from .obstacles import Obstacle
 from .task_space import TaskSpace, make_task_space
@@ -34,8 +34,8 @@ class Robot:
         model: Pinocchio kinematic model (revolute joints only).
         collision_model: Its collision geometry (coal through Pinocchio).
         tip: Name of the tip frame.
-        space: The task space (:class:`~ftp.task_space.TaskSpace`), or its
-            name, one of :data:`~ftp.task_space.TASK_SPACES` (with its default
+        space: The task space (:class:`~ftp.model.task_space.TaskSpace`), or its
+            name, one of :data:`~ftp.model.task_space.TASK_SPACES` (with its default
             parameters).
         rotation_tool_world: Tool orientation for ``space = "pose"`` given
             by name (identity when ``None``).
@@ -54,7 +54,7 @@ class Robot:
             model's neutral posture when ``None``.
 
     The collision model, the obstacles and the clearance become
-    :attr:`world`, a :class:`~ftp.collision.CollisionWorld`: the pairs already
+    :attr:`world`, a :class:`~ftp.model.collision.CollisionWorld`: the pairs already
     in ``collision_model`` are the arm's self-collision pairs (margin 0), and
     one pair per robot geometry and obstacle is added (margin ``clearance``).
     Collision queries go through it (``robot.world.collisions(Q)``).

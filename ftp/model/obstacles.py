@@ -97,7 +97,7 @@ class Obstacle(ABC):
         nonzero_keys: Its vectors that must not be zero (class attribute).
         pairs_with_vertices: Whether a mesh is paired against this kind
             through the point set of its vertices (class attribute; see
-            :class:`~ftp.collision.CollisionWorld`).
+            :class:`~ftp.model.collision.CollisionWorld`).
     """
 
     kind: ClassVar[str]

@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import RobotError, ShapeError
-from ..obstacles import rotation_z_to
+from .obstacles import rotation_z_to
 
 __all__ = ["DH_CONVENTIONS", "DHRow", "dh_transforms", "from_dh"]
 
@@ -204,7 +204,7 @@ def from_dh(
         tip: Name of the tip frame.
 
     Returns:
-        The URDF XML (load it with :func:`ftp.loaders.load_urdf_string`).
+        The URDF XML (load it with :func:`ftp.model.loaders.load_urdf_string`).
 
     Raises:
         RobotError: If the convention or a row key is unknown.

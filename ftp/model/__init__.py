@@ -1,0 +1,1 @@
+"""The arm: loading, its kinematic model, its collision world and task spaces."""
