@@ -20,8 +20,8 @@ from importlib import import_module as _import_module
 from importlib import metadata as _metadata
 
 if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`` below
-    from ..certification import certify, plan
-    from ..exceptions import (
+    from .certification import certify
+    from .exceptions import (
         FrameNotFound,
         FtpError,
         InvalidSetting,
@@ -30,19 +30,22 @@ if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`
         TaskFileError,
         UnreachablePath,
     )
-    from ..execution.verification import Verification, verify
-    from ..model.loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
-    from ..model.robot import Robot
-    from ..planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
-    from ..settings import ControllerSettings, PlannerSettings
-    from ..task import Task, load_task, parse_task
+    from .execution.verification import Verification, verify
+    from .model.arm import Arm
+    from .model.loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
+    from .model.robot import Robot
+    from .pipeline import PlanOptions, plan
+    from .planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
+    from .settings import ControllerSettings, PlannerSettings
+    from .task import Task, load_task, parse_task
 
 __version__ = _metadata.version("ftp")  # one version number: pyproject.toml's
 
 #: Each public name -> the submodule that defines it (relative to the package).
 _LAZY: dict[str, str] = {
     "certify": ".certification",
-    "plan": ".certification",
+    "plan": ".pipeline",
+    "PlanOptions": ".pipeline",
     "FrameNotFound": ".exceptions",
     "FtpError": ".exceptions",
     "InvalidSetting": ".exceptions",
@@ -59,6 +62,7 @@ _LAZY: dict[str, str] = {
     "Plan": ".planner",
     "PlanningProblem": ".planner",
     "solve": ".planner",
+    "Arm": ".model.arm",
     "Robot": ".model.robot",
     "ControllerSettings": ".settings",
     "PlannerSettings": ".settings",
@@ -78,6 +82,7 @@ __all__ = [
     "UnreachablePath",
     "ShapeError",
     "InvalidSetting",
+    "Arm",
     "Robot",
     "load_example_robot",
     "load_urdf",
@@ -92,6 +97,7 @@ __all__ = [
     "Budget",
     "BudgetExceeded",
     "Plan",
+    "PlanOptions",
     "plan",
     "certify",
     "solve",

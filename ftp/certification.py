@@ -33,6 +33,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from .diagnosis import Structure, check_structure
 from .exceptions import FtpError
 from .execution.verification import verify_trajectory
 from .planner import (
@@ -44,10 +45,8 @@ from .planner import (
     solve,
 )
 from .progress import Progress
-from .settings import PlannerSettings
-from .task import Task
 
-__all__ = ["certify", "certification_instants", "plan"]
+__all__ = ["certify", "certification_instants"]
 
 #: Rounds of plan-and-inject before a trajectory is reported not certified.
 MAX_ROUNDS = 3
@@ -100,6 +99,7 @@ def certify(
     max_rounds: int = MAX_ROUNDS,
     instants_per_step: int = INSTANTS_PER_STEP,
     best_effort: bool = False,
+    structure: Structure | None = None,
 ) -> Plan:
     """Plan, inject every single-joint failure, and repair until the trajectory passes.
 
@@ -116,6 +116,9 @@ def certify(
         best_effort: When no fault-tolerant trajectory exists, return the
             most tolerant one (:func:`~ftp.planner.solve`'s ``best_effort``;
             it is not certified: there is nothing to certify it for).
+        structure: The structural check of ``problem.robot``, already done
+            (:func:`ftp.diagnosis.check_structure`); done here, once for
+            every round, when ``None``.
 
     Returns:
         The plan with its :class:`~ftp.planner.Certificate`: the first
@@ -132,6 +135,7 @@ def certify(
             f"(got {max_rounds} and {instants_per_step})"
         )
     instants = certification_instants(problem.times, instants_per_step)
+    structure = check_structure(problem.robot) if structure is None else structure  # once
     rounds: list[CertificationRound] = []
     plans: list[Plan] = []
     current = problem
@@ -144,6 +148,7 @@ def certify(
             viewer if first else None,
             refine=first,
             best_effort=best_effort and first,
+            structure=structure,
         )
         current = result.problem  # a refined re-check may have made the plan at finer settings
         spacing, substeps = current.settings.spacing_deg, current.settings.substeps
@@ -203,41 +208,3 @@ def _certificate(
         instants_per_step=per_step,
         chosen_round=chosen,
     )
-
-
-def plan(
-    task: Task,
-    settings: PlannerSettings | None = None,
-    progress: Progress | None = None,
-    viewer: PlanObserver | None = None,
-    certified: bool = True,
-    best_effort: bool = False,
-) -> Plan:
-    """Plan a fault-tolerant trajectory for a task, and certify it.
-
-    Builds the problem (the robot is loaded once), then :func:`certify`
-    (or only :func:`~ftp.solve` with ``certified=False``, for speed studies:
-    the plan then says ``certified = False``).
-
-    Args:
-        task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
-        settings: Overrides the task's ``[planner]`` settings.
-        progress: Called as ``progress(phase, done, total)``.
-        viewer: A :class:`ftp.viz.viewer.Viewer` to stream the sweep and then
-            the chosen trajectory to, or ``None``.
-        certified: Run failure injection and repair rounds (default).
-        best_effort: When no fault-tolerant trajectory exists, plan the one
-            tolerating the largest share of failures, weighted by the task's
-            ``[failures] rate`` (``plan.trajectory`` is then set,
-            ``plan.fault_tolerant`` stays false, ``plan.best_effort`` gives
-            the predicted share; :func:`ftp.verify` measures it).
-
-    Returns:
-        The :class:`~ftp.Plan`: ``plan.fault_tolerant`` says whether a
-        trajectory was found (``plan.blocking`` says why not), and
-        ``plan.certified`` whether it passed failure injection.
-    """
-    problem = PlanningProblem.from_task(task, settings)
-    if not certified:
-        return solve(problem, progress, viewer, best_effort=best_effort)
-    return certify(problem, progress, viewer, best_effort=best_effort)

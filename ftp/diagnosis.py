@@ -18,13 +18,23 @@ to wrist is fixed, so one task direction is lost everywhere.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .model.robot import Robot
 
-__all__ = ["POSTURES", "SIGMA_FLOOR", "StructuralLoss", "structural_losses", "structural_message"]
+__all__ = [
+    "POSTURES",
+    "SIGMA_FLOOR",
+    "Structure",
+    "StructuralLoss",
+    "check_structure",
+    "structural_losses",
+    "structural_message",
+]
 
 #: Random postures the check looks at.
 POSTURES = 200
@@ -109,3 +119,22 @@ def structural_losses(
 def structural_message(losses: list[StructuralLoss]) -> str:
     """The lines ``ftp info`` and ``ftp plan`` print: one per structurally intolerable joint."""
     return "\n".join(loss.text() for loss in losses)
+
+
+class Structure(NamedTuple):
+    """The structural check of a robot, done once and passed on.
+
+    Attributes:
+        losses: The structurally intolerable joints (:func:`structural_losses`).
+        elapsed_s: Time the check took [s].
+    """
+
+    losses: list[StructuralLoss]
+    elapsed_s: float
+
+
+def check_structure(robot: Robot) -> Structure:
+    """:func:`structural_losses` of ``robot``, timed."""
+    clock = time.perf_counter()
+    losses = structural_losses(robot)
+    return Structure(losses, time.perf_counter() - clock)

@@ -50,8 +50,9 @@ from typing import Any, TypeVar
 import numpy as np
 
 from .exceptions import InvalidSetting, TaskFileError
+from .model.arm import Arm
 from .model.collision import MAX_OBSTACLES
-from .model.loaders import load_robot
+from .model.loaders import load_robot, task_arm
 from .model.obstacles import OBSTACLE_KINDS, Obstacle
 from .model.robot import Robot
 from .model.task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
@@ -166,13 +167,28 @@ class Task:
         """Planner instants ``t_k`` [s]."""
         return self.path.times(self.steps)
 
-    def build_robot(self, urdf_text: str | None = None) -> Robot:
-        """Load the robot with this task's limits, obstacles and task space.
+    def build_arm(self, urdf_text: str | None = None) -> Arm:
+        """Build the task's arm from its ``[robot]`` table (no task space, limits or obstacles).
 
         Args:
             urdf_text: The robot file as URDF text
-                (:func:`ftp.model.loaders.robot_text`), loaded instead of reading
-                the file (a worker on another machine); ``None`` reads it.
+                (:func:`ftp.model.loaders.robot_text`), loaded instead of
+                reading the file (a worker on another machine); ``None``
+                reads it.
+
+        Raises:
+            TaskFileError: If the arm cannot be built (wraps the cause).
+        """
+        return task_arm(self.robot, self.file, urdf_text)
+
+    def build_robot(self, urdf_text: str | None = None, arm: Arm | None = None) -> Robot:
+        """The task's arm in the task's world: its task space, limits and obstacles.
+
+        Args:
+            urdf_text: The robot file as URDF text (:meth:`build_arm`);
+                ignored when ``arm`` is given.
+            arm: The task's arm, already built (:meth:`build_arm`, say once
+                for many tasks on one arm); built here when ``None``.
 
         Raises:
             TaskFileError: If the robot cannot be loaded (wraps the cause).
@@ -181,6 +197,7 @@ class Task:
             self.robot,
             self.file,
             urdf_text,
+            arm,
             space=self.task_space,
             lower=self.lower,
             upper=self.upper,

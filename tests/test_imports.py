@@ -95,12 +95,14 @@ def test_the_probe_can_see_heavy_modules(code: str, expected: set[str]) -> None:
 
 
 def test_every_public_name_resolves_to_its_definition() -> None:
-    from ftp import certification, exceptions, planner, settings, task
+    from ftp import certification, exceptions, pipeline, planner, settings, task
     from ftp.execution import verification as verification_module
-    from ftp.model import loaders, robot
+    from ftp.model import arm, loaders, robot
 
     modules = (
+        arm,
         certification,
+        pipeline,
         exceptions,
         loaders,
         planner,

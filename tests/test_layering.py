@@ -18,6 +18,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "ftp"
 LAYERS: list[set[str]] = [
     {"cli"},
     {"study"},
+    {"pipeline"},
     {"baselines"},
     {"results", "viz", "certification"},
     {"execution.verification"},
@@ -27,7 +28,7 @@ LAYERS: list[set[str]] = [
     {"model.loaders", "diagnosis"},
     {"model.xacro_safe", "model.self_collision", "model.dh"},
     {"model.robot"},
-    {"model.collision"},
+    {"model.collision", "model.arm"},
     {"model.kinematics", "model.obstacles", "execution.resolution"},
     {
         "bounded",

@@ -58,6 +58,7 @@ class CollisionWorld:
         obstacles: Obstacles the links must not touch.
         clearance: Security margin added to every robot-obstacle pair [m]
             (self pairs use margin 0).
+        self_pairs_origin: Where the self pairs came from, for ``ftp info``.
 
     The collision pairs already in ``collision_model`` are taken as the arm's
     self-collision pairs (margin 0); one pair per robot geometry and obstacle
@@ -74,8 +75,7 @@ class CollisionWorld:
         collision_model: The arm's geometry, then the obstacles, then the
             vertex-set twins of the arm's meshes (when a half-space is present).
         collision_data: Its data, with the pairs' margins set.
-        self_pairs_origin: Where the self pairs came from, for ``ftp info``
-            (set by the loaders; "given with the collision model" otherwise).
+        self_pairs_origin: Where the self pairs came from, for ``ftp info``.
     """
 
     def __init__(
@@ -84,6 +84,7 @@ class CollisionWorld:
         collision_model: pin.GeometryModel,
         obstacles: Sequence[Obstacle] = (),
         clearance: float = 0.0,
+        self_pairs_origin: str = "given with the collision model",
     ) -> None:
         if len(obstacles) > MAX_OBSTACLES:
             raise FtpError(
@@ -104,7 +105,7 @@ class CollisionWorld:
         self._set_margins(self.collision_data)
         self._pool: pin.GeometryPool | None = None
         self._distance: tuple[pin.GeometryModel, pin.GeometryData] | None = None
-        self.self_pairs_origin = "given with the collision model"
+        self.self_pairs_origin = self_pairs_origin
 
     @property
     def n(self) -> int:

@@ -44,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import FrameNotFound, FtpError, RobotError, ShapeError, TaskFileError
+from .arm import Arm
 from .robot import Robot
 from .self_collision import (
     MAX_SRDF_BYTES,
@@ -65,6 +66,7 @@ __all__ = [
     "MAX_ROBOT_FILE_BYTES",
     "MAX_URDF_BYTES",
     "RobotSource",
+    "example_arm",
     "example_robot_names",
     "expand_xacro",
     "load_example_robot",
@@ -74,6 +76,10 @@ __all__ = [
     "load_xacro",
     "robot_text",
     "read_srdf",
+    "task_arm",
+    "urdf_arm",
+    "urdf_string_arm",
+    "xacro_arm",
 ]
 
 MAX_ROBOT_FILE_BYTES = 10 << 20  # a URDF or xacro file, and each file it includes
@@ -343,15 +349,14 @@ def _urdfdom_detail(error: Exception, native: str, urdf_text: str) -> str:
     return text
 
 
-def load_urdf(
+def urdf_arm(
     path: str | Path,
     tip: str,
     package_dirs: Sequence[str] = (),
     trusted: bool = False,
     srdf: str | Path | Srdf | None = None,
-    **kwargs: Any,
-) -> Robot:
-    """Load an arm from a URDF file.
+) -> Arm:
+    """Build an arm from a URDF file.
 
     Unless ``trusted``, the file must be at most :data:`MAX_ROBOT_FILE_BYTES`
     and every mesh must resolve inside the file's folder tree or a package
@@ -367,7 +372,6 @@ def load_urdf(
         srdf: The arm's SRDF (a file, checked as the URDF's meshes are, or
             one already read); without it the self pairs are computed
             (:func:`~ftp.model.self_collision.cached_sampled_pairs`).
-        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
         RobotError: If the file is missing, too large, refers to a mesh
@@ -380,16 +384,62 @@ def load_urdf(
     place = _place(path, package_dirs)
     if trusted:
         _say_trusted(str(path), "loaded without path or size checks")
-        text = kwargs.pop("urdf_text", None) or path.read_text()
+        text = path.read_text()
     else:
-        text = kwargs.pop("urdf_text", None) or _read_robot_file(path, place, "URDF file")
-        _check_meshes(text, place)
-    model, collision, visual = _build_models(text, place.search_dirs, str(path))
-    pairs = _set_urdf_self_pairs(model, collision, text, _srdf_of(srdf, place, trusted))
-    kwargs.setdefault("name", model.name or path.stem)
-    kwargs["urdf_text"] = text
-    kwargs.setdefault("visual_model", visual)
-    return _with_origin(Robot(model, collision, tip, **kwargs), pairs)
+        text = _read_robot_file(path, place, "URDF file")
+    return _text_arm(text, tip, place, trusted, _srdf_of(srdf, place, trusted), path.stem)
+
+
+def load_urdf(
+    path: str | Path,
+    tip: str,
+    package_dirs: Sequence[str] = (),
+    trusted: bool = False,
+    srdf: str | Path | Srdf | None = None,
+    **world: Any,
+) -> Robot:
+    """Load an arm from a URDF file (:func:`urdf_arm`) into a task's world.
+
+    Args:
+        path: The URDF file.
+        tip: Tip frame name.
+        package_dirs: Directories to resolve ``package://`` mesh paths.
+        trusted: Skip the path and size checks (and say so on stderr).
+        srdf: The arm's SRDF, as for :func:`urdf_arm`.
+        **world: Passed to :class:`~ftp.model.robot.Robot` (task space, tool
+            orientation, limits, obstacles, clearance).
+
+    Raises:
+        RobotError: As :func:`urdf_arm`.
+    """
+    return Robot(urdf_arm(path, tip, package_dirs, trusted, srdf), **world)
+
+
+def urdf_string_arm(
+    urdf_text: str,
+    tip: str,
+    package_dirs: Sequence[str] = (),
+    trusted: bool = False,
+    srdf: str | Path | Srdf | None = None,
+) -> Arm:
+    """Build an arm from URDF text (plain data, so a worker process can do it).
+
+    Unless ``trusted``, meshes must resolve inside ``package_dirs`` (or
+    example-robot-data's package), with the size limits of :func:`urdf_arm`.
+
+    Args:
+        urdf_text: The URDF XML.
+        tip: Tip frame name.
+        package_dirs: Directories to resolve ``package://`` and relative mesh paths.
+        trusted: Skip the path and size checks.
+        srdf: The arm's SRDF, as for :func:`urdf_arm`.
+
+    Raises:
+        RobotError: If a mesh or the SRDF is refused or Pinocchio cannot
+            parse the URDF.
+    """
+    place = _place(None, package_dirs)
+    return _text_arm(urdf_text, tip, place, trusted, _srdf_of(srdf, place, trusted), None)
 
 
 def load_urdf_string(
@@ -398,46 +448,41 @@ def load_urdf_string(
     package_dirs: Sequence[str] = (),
     trusted: bool = False,
     srdf: str | Path | Srdf | None = None,
-    **kwargs: Any,
+    **world: Any,
 ) -> Robot:
-    """Load an arm from URDF text (plain data, so a worker process can do it).
-
-    Unless ``trusted``, meshes must resolve inside ``package_dirs`` (or
-    example-robot-data's package), with the size limits of :func:`load_urdf`.
+    """Load an arm from URDF text (:func:`urdf_string_arm`) into a task's world.
 
     Args:
         urdf_text: The URDF XML.
         tip: Tip frame name.
         package_dirs: Directories to resolve ``package://`` and relative mesh paths.
         trusted: Skip the path and size checks.
-        srdf: The arm's SRDF, as for :func:`load_urdf`.
-        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
+        srdf: The arm's SRDF, as for :func:`urdf_arm`.
+        **world: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
-        RobotError: If a mesh or the SRDF is refused or Pinocchio cannot
-            parse the URDF.
+        RobotError: As :func:`urdf_string_arm`.
     """
-    place = _place(None, package_dirs)
-    return _load_urdf_text(urdf_text, tip, place, trusted, _srdf_of(srdf, place, trusted), **kwargs)
+    return Robot(urdf_string_arm(urdf_text, tip, package_dirs, trusted, srdf), **world)
 
 
-def _load_urdf_text(
-    urdf_text: str, tip: str, place: _Place, trusted: bool, srdf: Srdf | None, **kwargs: Any
-) -> Robot:
+def _text_arm(
+    urdf_text: str, tip: str, place: _Place, trusted: bool, srdf: Srdf | None, name: str | None
+) -> Arm:
+    """The one build of an arm from URDF text: meshes checked, models, self pairs."""
     if not trusted:
         _check_meshes(urdf_text, place)
     model, collision, visual = _build_models(urdf_text, place.search_dirs, place.robot_file)
     pairs = _set_urdf_self_pairs(model, collision, urdf_text, srdf)
-    kwargs.setdefault("name", model.name or "robot")
-    kwargs["urdf_text"] = urdf_text
-    kwargs.setdefault("visual_model", visual)
-    return _with_origin(Robot(model, collision, tip, **kwargs), pairs)
-
-
-def _with_origin(robot: Robot, pairs: SelfPairs) -> Robot:
-    """``robot`` with where its self pairs came from recorded on its collision world."""
-    robot.world.self_pairs_origin = pairs.origin
-    return robot
+    return Arm(
+        model,
+        collision,
+        tip,
+        name=name or model.name or "robot",
+        urdf_text=urdf_text,
+        visual_model=visual,
+        self_pairs_origin=pairs.origin,
+    )
 
 
 class SrdfRefused(RobotError):
@@ -497,21 +542,20 @@ def _set_urdf_self_pairs(
     return pairs
 
 
-def load_xacro(
+def xacro_arm(
     path: str | Path,
     tip: str,
     args: dict[str, str] | None = None,
     package_dirs: Sequence[str] = (),
     trusted: bool = False,
     srdf: str | Path | Srdf | None = None,
-    **kwargs: Any,
-) -> Robot:
-    """Load an arm from a xacro file, expanded with xacrodoc (no ROS needed).
+) -> Arm:
+    """Build an arm from a xacro file, expanded with xacrodoc (no ROS needed).
 
     Relative ``xacro:include`` file names resolve against the directory of
-    ``path``, as ROS xacro resolves them. Unless ``trusted``, the expansion
-    is safe (:func:`expand_xacro`) and the meshes of the result are checked
-    as :func:`load_urdf` checks them.
+    the including file, as ROS xacro resolves them. Unless ``trusted``, the
+    expansion is safe (:func:`expand_xacro`) and the meshes of the result are
+    checked as :func:`urdf_arm` checks them.
 
     Args:
         path: The xacro file.
@@ -519,8 +563,7 @@ def load_xacro(
         args: Values of the file's ``<xacro:arg>`` directives.
         package_dirs: Package directories (``$(find pkg)``, ``package://``).
         trusted: Full xacro (Python expressions, any file), said on stderr.
-        srdf: The arm's SRDF, as for :func:`load_urdf`.
-        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
+        srdf: The arm's SRDF, as for :func:`urdf_arm`.
 
     Raises:
         RobotError: If the file is missing, xacro expansion fails or is
@@ -530,20 +573,35 @@ def load_xacro(
     if not path.is_file():
         raise RobotError(f"xacro file not found: {path}")
     text = expand_xacro(path, args, package_dirs, trusted)
-    kwargs.setdefault("name", path.name.split(".")[0])
     place = _place(path, package_dirs)
-    return _load_urdf_text(text, tip, place, trusted, _srdf_of(srdf, place, trusted), **kwargs)
+    srdf_read = _srdf_of(srdf, place, trusted)
+    return _text_arm(text, tip, place, trusted, srdf_read, path.name.split(".")[0])
 
 
-@contextlib.contextmanager
-def _working_directory(directory: Path) -> Iterator[None]:
-    """Run a block in ``directory`` (xacrodoc resolves includes against it)."""
-    saved = os.getcwd()
-    os.chdir(directory)
-    try:
-        yield
-    finally:
-        os.chdir(saved)
+def load_xacro(
+    path: str | Path,
+    tip: str,
+    args: dict[str, str] | None = None,
+    package_dirs: Sequence[str] = (),
+    trusted: bool = False,
+    srdf: str | Path | Srdf | None = None,
+    **world: Any,
+) -> Robot:
+    """Load an arm from a xacro file (:func:`xacro_arm`) into a task's world.
+
+    Args:
+        path: The xacro file.
+        tip: Tip frame name.
+        args: Values of the file's ``<xacro:arg>`` directives.
+        package_dirs: Package directories (``$(find pkg)``, ``package://``).
+        trusted: Full xacro (Python expressions, any file), said on stderr.
+        srdf: The arm's SRDF, as for :func:`urdf_arm`.
+        **world: Passed to :class:`~ftp.model.robot.Robot`.
+
+    Raises:
+        RobotError: As :func:`xacro_arm`.
+    """
+    return Robot(xacro_arm(path, tip, args, package_dirs, trusted, srdf), **world)
 
 
 def _compile_safely(text: str, subargs: dict[str, str], budget: Budget) -> Any:
@@ -601,8 +659,11 @@ def expand_xacro(
         _refuse_doctype(_read_robot_file(Path(filename), place, "include"), filename)
 
     try:
-        with xacro_lock, _working_directory(path.parent):
-            xacro.init_stacks(None)  # no stale file stack from an earlier failed expansion
+        with xacro_lock:
+            # The file stack starts at the file itself: relative includes resolve
+            # against the including file's directory (no change of working directory),
+            # and no stale stack is left from an earlier failed expansion.
+            xacro.init_stacks(str(path))
             if trusted:
                 _say_trusted(str(path), "expanded with full xacro")
                 doc = XacroDoc.from_file(str(path), subargs=subargs)
@@ -738,21 +799,20 @@ def example_robot_names() -> list[str]:
     return sorted(robots_loader.ROBOTS)
 
 
-def load_example_robot(name: str, tip: str, srdf: Srdf | None = None, **kwargs: Any) -> Robot:
-    """Load an arm from example-robot-data by name.
+def example_arm(name: str, tip: str, srdf: Srdf | None = None) -> Arm:
+    """Build an arm from example-robot-data by name.
 
     The arm keeps its own joint limits and collision geometry (meshes through
     coal). Joints that are not on the chain from the root to ``tip`` are
     locked at the loader's reference posture. Its self-collision pairs are
     every pair of geometries on different joints minus the pairs its SRDF
     disables (none without an SRDF). The loader's reference posture, reduced
-    to the chain, becomes :attr:`Robot.reference_posture`.
+    to the chain, becomes :attr:`Arm.reference_posture`.
 
     Args:
         name: Model name, one of :func:`example_robot_names` (e.g. ``"panda"``).
         tip: Tip frame name (e.g. ``"panda_hand_tcp"``).
         srdf: An SRDF to use instead of the package's (:func:`read_srdf`).
-        **kwargs: Passed to :class:`~ftp.model.robot.Robot`.
 
     Raises:
         RobotError: If the name is unknown (the message lists the names) or
@@ -776,12 +836,32 @@ def load_example_robot(name: str, tip: str, srdf: Srdf | None = None, **kwargs: 
             for j in list(model.names)[1:]
         ]
     )
-    kwargs.setdefault("name", name)
-    kwargs.setdefault("visual_model", visual)
-    kwargs.setdefault("reference_posture", reference)
-    robot = Robot(model, collision, tip, **kwargs)
-    robot.world.self_pairs_origin = origin
-    return robot
+    return Arm(
+        model,
+        collision,
+        tip,
+        name=name,
+        visual_model=visual,
+        reference_posture=reference,
+        self_pairs_origin=origin,
+    )
+
+
+def load_example_robot(name: str, tip: str, srdf: Srdf | None = None, **world: Any) -> Robot:
+    """Load an arm from example-robot-data (:func:`example_arm`) into a task's world.
+
+    Args:
+        name: Model name, one of :func:`example_robot_names` (e.g. ``"panda"``).
+        tip: Tip frame name (e.g. ``"panda_hand_tcp"``).
+        srdf: An SRDF to use instead of the package's (:func:`read_srdf`).
+        **world: Passed to :class:`~ftp.model.robot.Robot` (task space, tool
+            orientation, limits, obstacles, clearance).
+
+    Raises:
+        RobotError: As :func:`example_arm`.
+        FrameNotFound: If ``tip`` is not a frame of the model.
+    """
+    return Robot(example_arm(name, tip, srdf), **world)
 
 
 class RobotSource(Protocol):
@@ -855,30 +935,21 @@ def robot_text(spec: RobotSource) -> str | None:
     return _read_robot_file(path, _place(path, dirs), "URDF file")
 
 
-def load_robot(
-    spec: RobotSource,
-    file: str | None = None,
-    urdf_text: str | None = None,
-    **robot_kwargs: Any,
-) -> Robot:
-    """Load a task's robot and check that it is redundant for its task space.
+def task_arm(spec: RobotSource, file: str | None = None, urdf_text: str | None = None) -> Arm:
+    """Build a task's arm from its ``[robot]`` table.
 
     Args:
         spec: The task's ``[robot]`` table (source, location, tip, trust,
-            package directories).
+            package directories, SRDF, xacro arguments).
         file: The task file, for messages.
         urdf_text: The robot file as URDF text (:func:`robot_text`, made
             elsewhere), loaded instead of the file; relative mesh paths
             resolve against the robot file's folder and the package
             directories. Ignored for an example-robot-data model.
-        **robot_kwargs: Passed to :class:`~ftp.model.robot.Robot` (task space, tool
-            orientation, limits, obstacles, clearance).
 
     Raises:
-        TaskFileError: If the robot cannot be loaded (wraps the cause; the
-            field is ``robot.tip``, ``limits.lower``/``limits.upper`` or
-            ``robot.<source>``), or has no more joints than task dimensions
-            (``task.space``).
+        TaskFileError: If the arm cannot be built (wraps the cause; the field
+            is ``robot.tip``, ``robot.srdf`` or ``robot.<source>``).
     """
     dirs, trusted = tuple(spec.package_dirs), spec.trusted
     srdf = None
@@ -891,16 +962,47 @@ def load_robot(
     try:
         if urdf_text is not None and spec.source != "model":
             folders = (str(Path(spec.location).parent), *dirs)
-            robot = load_urdf_string(urdf_text, spec.tip, folders, trusted, srdf, **robot_kwargs)
-        elif spec.source == "urdf":
-            robot = load_urdf(spec.location, spec.tip, dirs, trusted, srdf, **robot_kwargs)
-        elif spec.source == "xacro":
-            args = dict(spec.args) or None
-            robot = load_xacro(spec.location, spec.tip, args, dirs, trusted, srdf, **robot_kwargs)
-        else:
-            robot = load_example_robot(spec.location, spec.tip, srdf, **robot_kwargs)
+            return urdf_string_arm(urdf_text, spec.tip, folders, trusted, srdf)
+        if spec.source == "urdf":
+            return urdf_arm(spec.location, spec.tip, dirs, trusted, srdf)
+        if spec.source == "xacro":
+            return xacro_arm(spec.location, spec.tip, dict(spec.args) or None, dirs, trusted, srdf)
+        return example_arm(spec.location, spec.tip, srdf)
     except FrameNotFound as exc:
         raise TaskFileError(file, "robot.tip", f"unknown frame {exc.frame!r}", exc.frames) from None
+    except FtpError as exc:
+        raise TaskFileError(file, f"robot.{spec.source}", str(exc)) from None
+
+
+def load_robot(
+    spec: RobotSource,
+    file: str | None = None,
+    urdf_text: str | None = None,
+    arm: Arm | None = None,
+    **world: Any,
+) -> Robot:
+    """Place a task's arm in the task's world and check that it is redundant for the task space.
+
+    Args:
+        spec: The task's ``[robot]`` table (source, location, tip, trust,
+            package directories).
+        file: The task file, for messages.
+        urdf_text: The robot file as URDF text (:func:`task_arm`); ignored
+            when ``arm`` is given.
+        arm: The arm, already built (:func:`task_arm`): a sweep builds it
+            once and places it in each point's world; built here when ``None``.
+        **world: Passed to :class:`~ftp.model.robot.Robot` (task space, tool
+            orientation, limits, obstacles, clearance).
+
+    Raises:
+        TaskFileError: If the robot cannot be loaded (wraps the cause; the
+            field is ``robot.tip``, ``limits.lower``/``limits.upper`` or
+            ``robot.<source>``), or has no more joints than task dimensions
+            (``task.space``).
+    """
+    arm = task_arm(spec, file, urdf_text) if arm is None else arm
+    try:
+        robot = Robot(arm, **world)
     except ShapeError as exc:
         if exc.name.startswith("limits."):  # the field is named once, in brackets
             reason = f"must have shape {exc.expected} (one per joint), got {exc.got}"

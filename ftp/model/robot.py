@@ -1,14 +1,16 @@
-"""The robot's kinematic model: one object around a Pinocchio model and its data.
+"""An arm in a task's world: the arm, its task space, limits and obstacles.
 
-:class:`Robot` knows the tip frame, the joint limits, the task space, the
-joint names and a reference posture, and answers, for one posture (through
-Pinocchio) or a batch ``Q`` of shape ``(N, n)`` (through the vectorised
-:class:`~ftp.model.kinematics.SerialChain`): tip pose, task Jacobian, task values
-and joint-limit status. Its collision geometry and obstacles are a
-:class:`~ftp.model.collision.CollisionWorld` (``robot.world``); loading an arm from
-a URDF, a xacro file or example-robot-data is :mod:`ftp.model.loaders`. Derived
-state (limits overrides, the collision world) lives on these objects, never
-on ``pin.Model``.
+:class:`Robot` combines an :class:`~ftp.model.arm.Arm` (built once from its
+robot file and shared) with what a task adds: the task space, limits
+overrides, the obstacles and the clearance. It answers, for one posture
+(through Pinocchio) or a batch ``Q`` of shape ``(N, n)`` (through the
+vectorised :class:`~ftp.model.kinematics.SerialChain`): tip pose, task
+Jacobian, task values and joint-limit status. Its collision geometry and
+obstacles are a :class:`~ftp.model.collision.CollisionWorld`
+(``robot.world``); loading an arm from a URDF, a xacro file or
+example-robot-data is :mod:`ftp.model.loaders`. Derived state (limits
+overrides, the collision world) lives on these objects, never on
+``pin.Model``.
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import FrameNotFound, FtpError, RobotError, ShapeError
+from ..exceptions import FtpError, RobotError, ShapeError
+from .arm import Arm
 from .collision import CollisionWorld
 from .kinematics import SerialChain, check_batch
 from .obstacles import Obstacle
@@ -28,98 +31,120 @@ __all__ = ["Robot"]
 
 
 class Robot:
-    """A serial arm of revolute joints with a tip frame and a task space.
+    """An arm with a task space, joint limits and obstacles: what a task plans on.
 
     Args:
-        model: Pinocchio kinematic model (revolute joints only).
-        collision_model: Its collision geometry (coal through Pinocchio).
-        tip: Name of the tip frame.
-        space: The task space (:class:`~ftp.model.task_space.TaskSpace`), or its
-            name, one of :data:`~ftp.model.task_space.TASK_SPACES` (with its default
-            parameters).
+        arm: The arm (shared, not modified).
+        space: The task space (:class:`~ftp.model.task_space.TaskSpace`), or
+            its name, one of :data:`~ftp.model.task_space.TASK_SPACES` (with
+            its default parameters).
         rotation_tool_world: Tool orientation for ``space = "pose"`` given
             by name (identity when ``None``).
-        lower: Lower joint limits [rad]; the model's when ``None``.
-        upper: Upper joint limits [rad]; the model's when ``None``.
+        lower: Lower joint limits [rad]; the arm's when ``None``.
+        upper: Upper joint limits [rad]; the arm's when ``None``.
         obstacles: Obstacles the links must not touch.
         clearance: Security margin added to every robot-obstacle pair [m]
             (self pairs use margin 0).
-        name: Display name.
-        urdf_text: The URDF the model came from (kept so the robot can be
-            rebuilt in another process).
-        visual_model: Visual geometry for viewers; the collision geometry
-            when ``None``.
-        reference_posture: A posture to start from [rad], shape (n,): the
-            loader's reference posture for example-robot-data arms; the
-            model's neutral posture when ``None``.
 
-    The collision model, the obstacles and the clearance become
-    :attr:`world`, a :class:`~ftp.model.collision.CollisionWorld`: the pairs already
-    in ``collision_model`` are the arm's self-collision pairs (margin 0), and
-    one pair per robot geometry and obstacle is added (margin ``clearance``).
-    Collision queries go through it (``robot.world.collisions(Q)``).
+    The arm's collision model, the obstacles and the clearance become
+    :attr:`world`, a :class:`~ftp.model.collision.CollisionWorld`: the arm's
+    self-collision pairs (margin 0), and one pair per robot geometry and
+    obstacle (margin ``clearance``). Collision queries go through it
+    (``robot.world.collisions(Q)``).
 
     Attributes:
+        arm: The arm.
+        space: The task space.
+        lower: Lower joint limits [rad], shape (n,).
+        upper: Upper joint limits [rad], shape (n,).
         world: The arm's collision geometry and obstacles.
-        visual_model: Visual geometry for viewers.
+        data: Pinocchio data of the arm's model, this robot's own.
 
     Raises:
-        FrameNotFound: If ``tip`` is not a frame of the model.
-        RobotError: If the model is not a serial chain of revolute joints or
-            the task space is unknown.
+        RobotError: If the task space is unknown.
+        ShapeError: If a limits override does not have one value per joint.
     """
 
     def __init__(
         self,
-        model: pin.Model,
-        collision_model: pin.GeometryModel,
-        tip: str,
+        arm: Arm,
         space: str | TaskSpace = "xyz",
         rotation_tool_world: np.ndarray | None = None,
         lower: Sequence[float] | None = None,
         upper: Sequence[float] | None = None,
         obstacles: Sequence[Obstacle] = (),
         clearance: float = 0.0,
-        name: str = "robot",
-        urdf_text: str | None = None,
-        visual_model: pin.GeometryModel | None = None,
-        reference_posture: Sequence[float] | None = None,
     ) -> None:
         if not isinstance(space, TaskSpace):
             try:
                 space = make_task_space(space, rotation_tool_world)
             except FtpError as exc:
                 raise RobotError(str(exc)) from None
-        frames = [f.name for f in model.frames]
-        if tip not in frames or not model.existFrame(tip):
-            raise FrameNotFound(tip, frames[1:])
-        self.model = model
-        self.data = model.createData()
-        self.name = name
-        self.urdf_text = urdf_text
-        self.tip = tip
-        self.tip_frame_id = model.getFrameId(tip)
-        self.chain = SerialChain(model, self.tip_frame_id)
+        self.arm = arm
+        self.data = arm.model.createData()
         self.space = space
-        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
-        self.lower = np.array(model.lowerPositionLimit if lower is None else lower)
-        self.upper = np.array(model.upperPositionLimit if upper is None else upper)
+        self.lower = np.array(arm.lower if lower is None else lower)
+        self.upper = np.array(arm.upper if upper is None else upper)
         for label, lim in (("lower", self.lower), ("upper", self.upper)):
             if lim.shape != (self.n,):
                 raise ShapeError(f"limits.{label}", f"({self.n},)", lim.shape)
-        self.visual_model = (collision_model if visual_model is None else visual_model).copy()
-        q_ref = pin.neutral(model) if reference_posture is None else reference_posture
-        self.reference_posture = np.array(q_ref, dtype=float)
-        if self.reference_posture.shape != (self.n,):
-            raise ShapeError("reference_posture", f"({self.n},)", self.reference_posture.shape)
-        self.world = CollisionWorld(model, collision_model, obstacles, clearance)
+        self.world = CollisionWorld(
+            arm.model, arm.collision_model, obstacles, clearance, arm.self_pairs_origin
+        )
+
+    # -- the arm's ------------------------------------------------------------
+
+    @property
+    def model(self) -> pin.Model:
+        """The arm's Pinocchio kinematic model."""
+        return self.arm.model
+
+    @property
+    def chain(self) -> SerialChain:
+        """The arm's vectorised forward kinematics of the tip."""
+        return self.arm.chain
+
+    @property
+    def name(self) -> str:
+        """The arm's display name."""
+        return self.arm.name
+
+    @property
+    def urdf_text(self) -> str | None:
+        """The URDF the arm came from, or ``None``."""
+        return self.arm.urdf_text
+
+    @property
+    def tip(self) -> str:
+        """Name of the tip frame."""
+        return self.arm.tip
+
+    @property
+    def tip_frame_id(self) -> int:
+        """Index of the tip frame in the model."""
+        return int(self.arm.tip_frame_id)
+
+    @property
+    def joint_names(self) -> list[str]:
+        """The joints' URDF names, in model order."""
+        return self.arm.joint_names
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry for viewers."""
+        return self.arm.visual_model
+
+    @property
+    def reference_posture(self) -> np.ndarray:
+        """A posture to start from [rad], shape (n,)."""
+        return self.arm.reference_posture
 
     # -- sizes ----------------------------------------------------------------
 
     @property
     def n(self) -> int:
         """Number of joints (degrees of freedom)."""
-        return self.chain.n
+        return self.arm.n
 
     @property
     def m(self) -> int:
@@ -134,7 +159,7 @@ class Robot:
     @property
     def frame_names(self) -> list[str]:
         """Names of the model's frames (excluding the universe)."""
-        return [f.name for f in self.model.frames][1:]
+        return self.arm.frame_names
 
     # -- single posture (Pinocchio) -------------------------------------------
 

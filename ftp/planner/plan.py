@@ -14,7 +14,7 @@ import networkx as nx
 import numpy as np
 
 from ..angles import wrap
-from ..diagnosis import StructuralLoss, structural_losses, structural_message
+from ..diagnosis import StructuralLoss, Structure, check_structure, structural_message
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
@@ -27,7 +27,14 @@ from .regions import Region, find_regions, region_graph
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
 
-__all__ = ["Plan", "PlanObserver", "REFINEMENT", "refined_settings", "solve"]
+__all__ = [
+    "Plan",
+    "PlanObserver",
+    "REFINEMENT",
+    "refined_settings",
+    "solve",
+    "structurally_intolerable",
+]
 
 
 @dataclass
@@ -314,7 +321,7 @@ def _structural_blocking(losses: list[StructuralLoss]) -> Blocking:
     return Blocking(blocking_joints=[loss.joint for loss in losses], message=message)
 
 
-def _structurally_intolerable(
+def structurally_intolerable(
     problem: PlanningProblem, losses: list[StructuralLoss], timings: dict[str, float]
 ) -> Plan:
     """The plan of a task some joint's failure can never be tolerated in (no sets, no path)."""
@@ -344,6 +351,7 @@ def solve(
     *,
     refine: bool = True,
     best_effort: bool = False,
+    structure: Structure | None = None,
 ) -> Plan:
     """Run both parts of the algorithm on a built problem.
 
@@ -371,14 +379,15 @@ def solve(
             failure rates (:mod:`ftp.planner.best_effort`): ``trajectory``
             is then set, ``fault_tolerant`` stays false and ``best_effort``
             says what it tolerates.
+        structure: The structural check of ``problem.robot``, already done
+            (:func:`ftp.diagnosis.check_structure`); done here when ``None``.
     """
     on_step: StepCallback | None = None if viewer is None else viewer.show_step
-    timings: dict[str, float] = {}
-    clock = time.perf_counter()
-    losses = structural_losses(problem.robot)
-    timings["structure"] = time.perf_counter() - clock
+    structure = check_structure(problem.robot) if structure is None else structure
+    losses = structure.losses
+    timings: dict[str, float] = {"structure": structure.elapsed_s}
     if losses and not best_effort:  # a proof over all postures: no sweep, no refinement
-        return _structurally_intolerable(problem, losses, timings)
+        return structurally_intolerable(problem, losses, timings)
     clock = time.perf_counter()
     preimages = compute_preimages(problem, progress)
     timings["preimages"] = time.perf_counter() - clock

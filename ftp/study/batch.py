@@ -128,27 +128,29 @@ def _run_one(
     figures: bool,
     budget: Budget | None,
 ) -> BatchRow:
-    from ..certification import certification_instants, certify
-    from ..diagnosis import structural_losses, structural_message
+    from ..certification import certification_instants
+    from ..diagnosis import check_structure, structural_message
     from ..execution.verification import verify
     from ..io import dir_lock
-    from ..planner import PlanningProblem
+    from ..pipeline import PlanOptions, build_problem, run
     from ..results import save_plan, save_verification
     from ..task import load_task
 
     try:
         task = load_task(path)
-        if steps is not None:
-            task = replace(task, steps=min(task.steps, steps))
-        settings = task.settings.updated(spacing_deg=task.settings.spacing_deg * spacing_scale)
+        options = PlanOptions(
+            steps=None if steps is None else min(task.steps, steps),
+            spacing_deg=task.settings.spacing_deg * spacing_scale,
+            budget=budget,
+        )
         clock = time.perf_counter()
-        problem = PlanningProblem.from_task(task, settings, budget=budget)
-        losses = structural_losses(problem.robot)  # as ftp plan: a proof, no sweep needed
-        if losses:
-            reason = "no fault-tolerant trajectory exists: " + structural_message(losses)
+        problem = build_problem(task, options)
+        structure = check_structure(problem.robot)  # as ftp plan: a proof, no sweep needed
+        if structure.losses:
+            reason = "no fault-tolerant trajectory exists: " + structural_message(structure.losses)
             plan_s = time.perf_counter() - clock
             return BatchRow(task.name, str(path), False, plan_s=plan_s, error=one_line(reason))
-        result = certify(problem)
+        result = run(problem, options, structure).plan
         plan_s = time.perf_counter() - clock
         with dir_lock(out / path.stem):  # the plan and its verification as one writer
             save_plan(result, out / path.stem, figures=figures)

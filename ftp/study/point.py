@@ -5,6 +5,10 @@
 (plain data too): the row of ``sweep.csv`` and the bytes of the files
 :func:`ftp.results.save_plan` writes, so that the client alone writes the
 result directory (atomically, once) and the worker needs no access to it.
+
+A worker builds each arm once (:func:`worker_arm`): the points of a sweep
+over placements, obstacles or paths share their arm, and only its world
+(task space, limits, obstacles) is built per point.
 """
 
 from __future__ import annotations
@@ -16,9 +20,15 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import FtpError, one_line
-from ..task import Task
+from ..model.arm import Arm
+from ..task import RobotSpec, Task
 
-__all__ = ["PointOutcome", "PointRow", "plan_point"]
+__all__ = ["ARMS_KEPT", "PointOutcome", "PointRow", "plan_point", "worker_arm"]
+
+#: Arms a worker process keeps (the most recently used first out when full).
+ARMS_KEPT = 4
+#: This process's arms, by robot source and URDF text (see :func:`worker_arm`).
+_arms: dict[tuple[RobotSpec, str | None], Arm] = {}
 
 
 @dataclass(frozen=True)
@@ -118,14 +128,12 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
     Returns:
         The row and the files of :func:`ftp.results.save_plan` (no figures).
     """
-    from ..certification import certify
-    from ..planner import PlanningProblem
+    from ..pipeline import PlanOptions, plan_task
     from ..results import save_plan
 
     clock = time.perf_counter()
     try:
-        problem = PlanningProblem.from_task(task, robot=task.build_robot(urdf_text))
-        result = certify(problem, best_effort=True)
+        result = plan_task(task, PlanOptions(best_effort=True), worker_arm(task, urdf_text)).plan
     except FtpError as exc:
         return PointOutcome(
             PointRow(None, plan_s=time.perf_counter() - clock, error=one_line(str(exc)))
@@ -160,3 +168,28 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
         round(plan_s, 3),
     )
     return PointOutcome(row, files)
+
+
+def worker_arm(task: Task, urdf_text: str | None) -> Arm:
+    """The task's arm, built once per worker process for each robot source.
+
+    An arm is not modified by planning (each task's world copies what it
+    changes), so the points of a sweep on one arm share it. At most
+    :data:`ARMS_KEPT` arms are kept.
+
+    Args:
+        task: The point's task (its ``[robot]`` table is the key).
+        urdf_text: Its robot as URDF text (part of the key: a xacro argument
+            swept changes it).
+
+    Raises:
+        TaskFileError: If the arm cannot be built (nothing is kept then).
+    """
+    key = (task.robot, urdf_text)
+    arm = _arms.pop(key, None)
+    if arm is None:
+        arm = task.build_arm(urdf_text)
+    _arms[key] = arm  # most recently used last
+    while len(_arms) > ARMS_KEPT:
+        del _arms[next(iter(_arms))]
+    return arm

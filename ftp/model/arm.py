@@ -1,0 +1,99 @@
+"""The arm alone: its kinematic model, geometry, tip frame, joint limits and self pairs.
+
+An :class:`Arm` is what a robot file describes, built once from its source
+(:mod:`ftp.model.loaders`) and shared by every task planned on it: a sweep over
+placements or obstacles builds the arm once per worker. What a task adds, the
+task space, limits overrides, obstacles and clearance, is
+:class:`~ftp.model.robot.Robot`, an arm in a task's world.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import FrameNotFound, ShapeError
+from .kinematics import SerialChain
+
+__all__ = ["Arm"]
+
+
+class Arm:
+    """A serial arm of revolute joints with a tip frame.
+
+    Args:
+        model: Pinocchio kinematic model (revolute joints only).
+        collision_model: Its collision geometry (coal through Pinocchio),
+            with the arm's self-collision pairs set.
+        tip: Name of the tip frame.
+        name: Display name.
+        urdf_text: The URDF the model came from (kept so the arm can be
+            rebuilt in another process), or ``None``.
+        visual_model: Visual geometry for viewers; the collision geometry
+            when ``None``.
+        reference_posture: A posture to start from [rad], shape (n,): the
+            loader's reference posture for example-robot-data arms; the
+            model's neutral posture when ``None``.
+        self_pairs_origin: Where the self pairs came from (for ``ftp info``).
+
+    Attributes:
+        model: The kinematic model (not modified after construction).
+        collision_model: The arm's geometry and self pairs (each task's
+            collision world copies it).
+        visual_model: Visual geometry for viewers.
+        chain: The vectorised forward kinematics of the tip.
+        joint_names: The joints' URDF names, in model order.
+        lower: The model's lower joint limits [rad], shape (n,).
+        upper: The model's upper joint limits [rad], shape (n,).
+
+    Raises:
+        FrameNotFound: If ``tip`` is not a frame of the model.
+        RobotError: If the model is not a serial chain of revolute joints.
+        ShapeError: If the reference posture does not have one angle per joint.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        collision_model: pin.GeometryModel,
+        tip: str,
+        name: str = "robot",
+        urdf_text: str | None = None,
+        visual_model: pin.GeometryModel | None = None,
+        reference_posture: Sequence[float] | np.ndarray | None = None,
+        self_pairs_origin: str = "given with the collision model",
+    ) -> None:
+        frames = [f.name for f in model.frames]
+        if tip not in frames or not model.existFrame(tip):
+            raise FrameNotFound(tip, frames[1:])
+        self.model = model
+        self.collision_model = collision_model
+        self.name = name
+        self.urdf_text = urdf_text
+        self.tip = tip
+        self.tip_frame_id = model.getFrameId(tip)
+        self.chain = SerialChain(model, self.tip_frame_id)
+        self.joint_names = [model.names[j] for j in range(1, model.njoints)]
+        self.lower = np.array(model.lowerPositionLimit, dtype=float)
+        self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.visual_model = (collision_model if visual_model is None else visual_model).copy()
+        q_ref = pin.neutral(model) if reference_posture is None else reference_posture
+        self.reference_posture = np.array(q_ref, dtype=float)
+        if self.reference_posture.shape != (self.n,):
+            raise ShapeError("reference_posture", f"({self.n},)", self.reference_posture.shape)
+        self.self_pairs_origin = self_pairs_origin
+
+    @property
+    def n(self) -> int:
+        """Number of joints (degrees of freedom)."""
+        return self.chain.n
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of the model's frames (excluding the universe)."""
+        return [f.name for f in self.model.frames][1:]
+
+    def __repr__(self) -> str:
+        return f"Arm(name={self.name!r}, n={self.n}, tip={self.tip!r})"

@@ -1,0 +1,209 @@
+"""The one planning pipeline: a task and options in, a problem, a plan and its files out.
+
+Every front door runs the same stages: ``ftp plan``, ``ftp batch``, a sweep's
+points and :func:`ftp.plan`::
+
+    task --(options)--> PlanningProblem --structural check--> Outcome --> files
+          build_problem                      run                  plan_files / save
+
+1. :func:`build_problem`: the task with the options applied (steps, spacing),
+   its arm placed in the task's world (the arm built from its source, or
+   given: a sweep builds it once per worker), the budget checked.
+2. :func:`run`: the structural check, once
+   (:func:`~ftp.diagnosis.check_structure`: a proof over all postures).
+   When it finds a joint whose failure no path can tolerate, the outcome is
+   that verdict at once, with no sweep (unless a best effort is asked for,
+   which sweeps all the same). Otherwise the planner
+   (:func:`~ftp.planner.solve`) and, unless switched off, certification by
+   failure injection (:func:`~ftp.certification.certify`), which is what
+   lets a plan be called fault tolerant.
+3. The result files: :func:`ftp.results.save_plan` writes them atomically.
+
+Like pink's ``solve_ik``, the pipeline only combines: each stage is its
+module's own function, and callers keep their own reporting.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+
+from .certification import certify
+from .diagnosis import Structure, check_structure
+from .exceptions import InvalidSetting
+from .model.arm import Arm
+from .planner import Budget, Plan, PlanningProblem, PlanObserver, solve
+from .progress import Progress
+from .settings import PlannerSettings
+from .task import Task
+
+__all__ = ["Outcome", "PlanOptions", "build_problem", "plan", "plan_task", "run"]
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """How to plan a task: what overrides its file, and which stages run.
+
+    Attributes:
+        steps: Path samples ``P`` instead of the task's ``steps`` (>= 3), or
+            ``None``.
+        spacing_deg: Preimage sample spacing [deg] instead of the task's
+            ``[planner] spacing_deg`` (> 0), or ``None``.
+        certify: Inject every single-joint failure and repair
+            (:func:`~ftp.certification.certify`); without it the plan is not
+            certified (for speed studies).
+        best_effort: When no fault-tolerant trajectory exists, plan the one
+            tolerating the largest share of failures.
+        budget: The most memory and work the problem may take (4 GB by
+            default).
+
+    Raises:
+        InvalidSetting: If ``steps`` is below 3 or ``spacing_deg`` is not
+            positive.
+    """
+
+    steps: int | None = None
+    spacing_deg: float | None = None
+    certify: bool = True
+    best_effort: bool = False
+    budget: Budget | None = None
+
+    def __post_init__(self) -> None:
+        if self.steps is not None and self.steps < 3:
+            raise InvalidSetting("steps", self.steps, "must be at least 3")
+        if self.spacing_deg is not None and not (
+            np.isfinite(self.spacing_deg) and self.spacing_deg > 0
+        ):
+            raise InvalidSetting("spacing_deg", self.spacing_deg, "must be positive [deg]")
+
+
+class Outcome(NamedTuple):
+    """What the pipeline made of a task.
+
+    Attributes:
+        problem: The built problem.
+        structure: The structural check (done once, before planning).
+        plan: The plan: certified, not certified, a best effort, or "none"
+            with its reasons (``plan.blocking``).
+        elapsed_s: Time planning and certifying took [s] (not building, not
+            the structural check).
+    """
+
+    problem: PlanningProblem
+    structure: Structure
+    plan: Plan
+    elapsed_s: float
+
+
+def build_problem(
+    task: Task, options: PlanOptions | None = None, arm: Arm | None = None
+) -> PlanningProblem:
+    """The task with the options applied, its arm placed in its world, its size checked.
+
+    Args:
+        task: The task.
+        options: Overrides and stages (:class:`PlanOptions`).
+        arm: The task's arm, already built (:meth:`ftp.task.Task.build_arm`);
+            built from the task's ``[robot]`` table when ``None``.
+
+    Raises:
+        FtpError: If the robot cannot be loaded, the redundancy is not
+            plannable, or the problem is over its budget.
+    """
+    options = options or PlanOptions()
+    if options.steps is not None:
+        task = replace(task, steps=options.steps)
+    settings = task.settings
+    if options.spacing_deg is not None:
+        settings = settings.updated(spacing_deg=options.spacing_deg)
+    robot = task.build_robot(arm=arm)
+    return PlanningProblem.from_task(task, settings, robot=robot, budget=options.budget)
+
+
+def run(
+    problem: PlanningProblem,
+    options: PlanOptions | None = None,
+    structure: Structure | None = None,
+    progress: Progress | None = None,
+    viewer: PlanObserver | None = None,
+) -> Outcome:
+    """Planning and certification of a built problem, after its structural check.
+
+    When the structural check finds a joint whose failure no path can
+    tolerate, the plan says so at once, with no sweep (unless a best effort
+    is asked for, which sweeps all the same).
+
+    Args:
+        problem: The built problem (:func:`build_problem`).
+        options: Which stages run (:class:`PlanOptions`).
+        structure: The structural check of ``problem.robot``, when the caller
+            already did it (to stop before any file is written, say); done
+            here when ``None``.
+        progress: Called as ``progress(phase, done, total)``.
+        viewer: Shown each swept step, then the plan, or ``None``.
+    """
+    options = options or PlanOptions()
+    structure = check_structure(problem.robot) if structure is None else structure
+    clock = time.perf_counter()
+    if options.certify:
+        result = certify(
+            problem, progress, viewer, best_effort=options.best_effort, structure=structure
+        )
+    else:
+        result = solve(
+            problem, progress, viewer, best_effort=options.best_effort, structure=structure
+        )
+    return Outcome(problem, structure, result, time.perf_counter() - clock)
+
+
+def plan_task(
+    task: Task,
+    options: PlanOptions | None = None,
+    arm: Arm | None = None,
+    progress: Progress | None = None,
+    viewer: PlanObserver | None = None,
+) -> Outcome:
+    """:func:`build_problem`, then :func:`run`."""
+    return run(build_problem(task, options, arm), options, None, progress, viewer)
+
+
+def plan(
+    task: Task,
+    settings: PlannerSettings | None = None,
+    progress: Progress | None = None,
+    viewer: PlanObserver | None = None,
+    certified: bool = True,
+    best_effort: bool = False,
+) -> Plan:
+    """Plan a fault-tolerant trajectory for a task, and certify it.
+
+    Builds the problem (the robot is loaded once), runs the structural
+    check, then :func:`~ftp.certification.certify` (or only
+    :func:`~ftp.solve` with ``certified=False``, for speed studies: the plan
+    then says ``certified = False``).
+
+    Args:
+        task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
+        settings: Overrides the task's ``[planner]`` settings.
+        progress: Called as ``progress(phase, done, total)``.
+        viewer: A :class:`ftp.viz.viewer.Viewer` to stream the sweep and then
+            the chosen trajectory to, or ``None``.
+        certified: Run failure injection and repair rounds (default).
+        best_effort: When no fault-tolerant trajectory exists, plan the one
+            tolerating the largest share of failures, weighted by the task's
+            ``[failures] rate`` (``plan.trajectory`` is then set,
+            ``plan.fault_tolerant`` stays false, ``plan.best_effort`` gives
+            the predicted share; :func:`ftp.verify` measures it).
+
+    Returns:
+        The :class:`~ftp.Plan`: ``plan.fault_tolerant`` says whether a
+        trajectory was found (``plan.blocking`` says why not), and
+        ``plan.certified`` whether it passed failure injection.
+    """
+    if settings is not None:
+        task = replace(task, settings=settings)
+    options = PlanOptions(certify=certified, best_effort=best_effort)
+    return plan_task(task, options, progress=progress, viewer=viewer).plan
