@@ -18,6 +18,7 @@ __all__ = [
     "TaskFileError",
     "RobotError",
     "FrameNotFound",
+    "SrdfRefused",
     "UnreachablePath",
     "ShapeError",
     "InvalidSetting",
@@ -83,6 +84,10 @@ class FrameNotFound(RobotError):
         self.frame = frame
         self.frames = list(frames)
         super().__init__(f"unknown frame {frame!r}{_choices_text(self.frames)}")
+
+
+class SrdfRefused(RobotError):
+    """An SRDF that is missing, too large, outside the robot's place or not an SRDF."""
 
 
 class UnreachablePath(TaskFileError):

@@ -21,7 +21,7 @@ installed ``xacro`` module for the duration of one expansion so that:
   caller knows, nothing else (no ``$(env)``, ``$(optenv)``, ``$(cwd)``);
 - every included file is checked by the caller's ``check_include`` (inside
   the robot's folder or a known package, size) before xacro opens it;
-- the expansion runs within a :class:`Budget`: elements visited, macro
+- the expansion runs within a :class:`ExpansionBudget`: elements visited, macro
   calls, macro nesting, expression nodes, characters substituted and a
   wall-time deadline, counted inside the patched functions (no signals, so
   it works in any thread).
@@ -48,7 +48,7 @@ __all__ = [
     "MAX_STRING_CHARS",
     "SAFE_CONSTANTS",
     "SAFE_FUNCTIONS",
-    "Budget",
+    "ExpansionBudget",
     "XacroRefused",
     "evaluate",
     "restricted_xacro",
@@ -215,7 +215,7 @@ def _is_safe_function(value: Any) -> bool:
 
 
 @dataclass
-class Budget:
+class ExpansionBudget:
     """Limits on one expansion, counted inside the patched xacro functions.
 
     Attributes:
@@ -262,7 +262,7 @@ class Budget:
 class _Evaluator:
     """Walks an expression's syntax tree over a whitelist of node types."""
 
-    def __init__(self, lookup: Callable[[str], Any], budget: Budget | None) -> None:
+    def __init__(self, lookup: Callable[[str], Any], budget: ExpansionBudget | None) -> None:
         self.lookup = lookup
         self.budget = budget
 
@@ -385,7 +385,9 @@ class _Evaluator:
         raise XacroRefused(f"{type(node).__name__} is not allowed in a safe expression")
 
 
-def evaluate(expression: str, lookup: Callable[[str], Any], budget: Budget | None = None) -> Value:
+def evaluate(
+    expression: str, lookup: Callable[[str], Any], budget: ExpansionBudget | None = None
+) -> Value:
     """Evaluate one xacro ``${...}`` expression without ``eval``.
 
     Args:
@@ -435,8 +437,8 @@ def _safe_symbols() -> dict[str, Any]:
 def restricted_xacro(
     packages: Mapping[str, str],
     check_include: Callable[[str], None],
-    budget: Budget | None = None,
-) -> Iterator[Budget]:
+    budget: ExpansionBudget | None = None,
+) -> Iterator[ExpansionBudget]:
     """Patch the ``xacro`` module for one safe expansion; restore it afterwards.
 
     Args:
@@ -444,14 +446,14 @@ def restricted_xacro(
         check_include: Called with each file name an ``xacro:include``
             resolves to (relative to the working directory), before xacro
             opens it; raises to refuse it.
-        budget: The limits (defaults of :class:`Budget` when ``None``).
+        budget: The limits (defaults of :class:`ExpansionBudget` when ``None``).
 
     Yields:
         The budget, started.
     """
     import xacro
 
-    budget = budget or Budget()
+    budget = budget or ExpansionBudget()
     with xacro_lock:
         saved = {
             name: getattr(xacro, name)
