@@ -1,0 +1,293 @@
+"""Small dense linear algebra, one matrix at a time, compiled.
+
+The Gram matrix :math:`J J^T` of the kept columns, its Cholesky solve, its
+smallest eigenvalue (Jacobi), the Cholesky test against a floor, and the
+damped least-squares step built from them; the kernels behind
+:mod:`ftp.linalg`. ``tests/test_kernels.py`` checks them against numpy's SVD
+and solver.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .jit import inline, jit
+
+__all__ = [
+    "min_eig_sym",
+    "dls_one",
+    "dls_kernel",
+    "gram_sigma_kernel",
+    "reduced_sigma_kernel",
+    "reduced_above_kernel",
+]
+
+
+@inline
+def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Smallest eigenvalue of the symmetric (m, m) matrix ``g`` (not modified).
+
+    Closed forms for m <= 2; cyclic Jacobi rotations otherwise (``work`` is
+    an (m, m) scratch array), swept until the off-diagonal part is below
+    ``1e-30`` of the matrix's squared Frobenius norm: for these sizes a few
+    sweeps, accurate to rounding like LAPACK's ``syevd``.
+    """
+    m = g.shape[0]
+    if m == 1:
+        return g[0, 0]
+    if m == 2:
+        a, b, c = g[0, 0], g[0, 1], g[1, 1]
+        half = 0.5 * (a - c)
+        return 0.5 * (a + c) - math.sqrt(half * half + b * b)
+    total = 0.0
+    for i in range(m):
+        for j in range(m):
+            work[i, j] = g[i, j]
+            total += g[i, j] * g[i, j]
+    for _sweep in range(50):
+        off = 0.0
+        for i in range(m):
+            for j in range(i + 1, m):
+                off += work[i, j] * work[i, j]
+        if off <= 1e-30 * total or off == 0.0:
+            break
+        for i in range(m - 1):
+            for j in range(i + 1, m):
+                gij = work[i, j]
+                if gij == 0.0:
+                    continue
+                theta = (work[j, j] - work[i, i]) / (2.0 * gij)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(m):
+                    wki = work[k, i]
+                    wkj = work[k, j]
+                    work[k, i] = c * wki - s * wkj
+                    work[k, j] = s * wki + c * wkj
+                for k in range(m):
+                    wik = work[i, k]
+                    wjk = work[j, k]
+                    work[i, k] = c * wik - s * wjk
+                    work[j, k] = s * wik + c * wjk
+    smallest = work[0, 0]
+    for i in range(1, m):
+        if work[i, i] < smallest:
+            smallest = work[i, i]
+    return smallest
+
+
+@inline
+def _gram(jac: np.ndarray, keep: np.ndarray, g: np.ndarray) -> None:  # pragma: no cover
+    """``g = J diag(keep) J^T`` for one matrix ``jac`` (m, n)."""
+    m, n = jac.shape
+    for a in range(m):
+        for b in range(a, m):
+            acc = 0.0
+            for k in range(n):
+                if keep[k]:
+                    acc += jac[a, k] * jac[b, k]
+            g[a, b] = acc
+            g[b, a] = acc
+
+
+@inline
+def _cholesky_solve(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover
+    """Solve ``g x = rhs`` for an SPD (m, m) ``g``, overwritten by its Cholesky factor."""
+    m = g.shape[0]
+    for j in range(m):
+        acc = g[j, j]
+        for k in range(j):
+            acc -= g[j, k] * g[j, k]
+        d = math.sqrt(acc) if acc > 0.0 else 0.0
+        g[j, j] = d
+        for i in range(j + 1, m):
+            acc = g[i, j]
+            for k in range(j):
+                acc -= g[i, k] * g[j, k]
+            g[i, j] = acc / d
+    for i in range(m):
+        acc = rhs[i]
+        for k in range(i):
+            acc -= g[i, k] * x[k]
+        x[i] = acc / g[i, i]
+    for i in range(m - 1, -1, -1):
+        acc = x[i]
+        for k in range(i + 1, m):
+            acc -= g[k, i] * x[k]
+        x[i] = acc / g[i, i]
+
+
+@inline
+def _above(g: np.ndarray, shift2: float, work: np.ndarray) -> bool:  # pragma: no cover
+    """Whether :math:`G - s^2 I` is positive definite, i.e. :math:`\\lambda_{min}(G) > s^2`.
+
+    By a Cholesky factorisation into ``work`` (every pivot positive): far
+    cheaper than the eigenvalue, and what a test against a floor needs.
+    """
+    m = g.shape[0]
+    for j in range(m):
+        acc = g[j, j] - shift2
+        for k in range(j):
+            acc -= work[j, k] * work[j, k]
+        if not acc > 0.0:
+            return False
+        d = math.sqrt(acc)
+        work[j, j] = d
+        for i in range(j + 1, m):
+            acc = g[i, j]
+            for k in range(j):
+                acc -= work[i, k] * work[j, k]
+            work[i, j] = acc / d
+    return True
+
+
+@inline
+def dls_one(
+    jac: np.ndarray,
+    rhs: np.ndarray,
+    keep: np.ndarray,
+    damping2: float,
+    threshold2: float,
+    constant2: float,
+    want_sigma: bool,
+    g: np.ndarray,
+    work: np.ndarray,
+    y: np.ndarray,
+    out_x: np.ndarray,
+) -> float:  # pragma: no cover - compiled
+    """:math:`J^T (J J^T + \\lambda^2 I)^{-1} b` of one matrix (see :func:`dls_kernel`).
+
+    Returns :math:`\\sigma_{min}`; 0 when neither wanted nor needed, and
+    ``inf`` when not wanted and :math:`\\sigma_{min}^2 >` ``threshold2``
+    (no damping then: a Cholesky test stands in for the eigenvalue).
+    """
+    m, n = jac.shape
+    _gram(jac, keep, g)
+    lam2 = constant2
+    sigma = 0.0
+    if not want_sigma and threshold2 > 0.0 and _above(g, threshold2, work):
+        sigma = math.inf
+    elif want_sigma or threshold2 > 0.0:
+        sigma2 = min_eig_sym(g, work)
+        if sigma2 < 0.0:
+            sigma2 = 0.0
+        sigma = math.sqrt(sigma2)
+        if sigma2 < threshold2:
+            lam2 += damping2 * (1.0 - sigma2 / threshold2)
+    for a in range(m):
+        g[a, a] += lam2
+    _cholesky_solve(g, rhs, y)
+    for k in range(n):
+        acc = 0.0
+        if keep[k]:
+            for a in range(m):
+                acc += jac[a, k] * y[a]
+        out_x[k] = acc
+    return sigma
+
+
+@jit
+def dls_kernel(
+    start: int,
+    stop: int,
+    jac: np.ndarray,
+    rhs: np.ndarray,
+    keep: np.ndarray,
+    damping2: float,
+    threshold2: float,
+    constant2: float,
+    want_sigma: bool,
+    out_x: np.ndarray,
+    out_sigma: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Damped least squares :math:`J^T (J J^T + \\lambda^2 I)^{-1} b` of rows ``start:stop``.
+
+    Columns with ``keep[p, k]`` false are zeroed (locked joints) and get 0.
+    :math:`\\lambda^2 = c + \\lambda_{max}^2 (1 - \\sigma^2/\\epsilon^2)` below the
+    threshold :math:`\\epsilon` (``threshold2`` = :math:`\\epsilon^2`), else
+    :math:`c` (``constant2``). ``out_sigma`` gets :math:`\\sigma_{min}` when
+    ``want_sigma``; otherwise, with a threshold, ``inf`` where
+    :math:`\\sigma_{min} > \\epsilon` (no damping: a Cholesky test) and
+    :math:`\\sigma_{min}` below it; 0 without a threshold.
+    """
+    m = jac.shape[1]
+    g = np.empty((m, m))
+    work = np.empty((m, m))
+    y = np.empty(m)
+    for p in range(start, stop):
+        out_sigma[p] = dls_one(
+            jac[p],
+            rhs[p],
+            keep[p],
+            damping2,
+            threshold2,
+            constant2,
+            want_sigma,
+            g,
+            work,
+            y,
+            out_x[p],
+        )
+
+
+@jit
+def gram_sigma_kernel(
+    start: int, stop: int, jac: np.ndarray, keep: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """:math:`\\sigma_{min}` of rows ``start:stop`` (kept columns only), m <= n."""
+    m = jac.shape[1]
+    g = np.empty((m, m))
+    work = np.empty((m, m))
+    for p in range(start, stop):
+        _gram(jac[p], keep[p], g)
+        sigma2 = min_eig_sym(g, work)
+        out[p] = 0.0 if sigma2 < 0.0 else math.sqrt(sigma2)  # NaN stays NaN
+
+
+@jit
+def reduced_sigma_kernel(
+    start: int, stop: int, jac: np.ndarray, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """:math:`\\sigma_{min}` of each row with column ``j`` removed, into ``out[j, p]``."""
+    m, n = jac.shape[1], jac.shape[2]
+    gj = np.empty((m, m))
+    work = np.empty((m, m))
+    for p in range(start, stop):
+        for j in range(n):
+            for a in range(m):
+                for b in range(a, m):
+                    acc = 0.0
+                    for k in range(n):
+                        if k != j:
+                            acc += jac[p, a, k] * jac[p, b, k]
+                    gj[a, b] = acc
+                    gj[b, a] = acc
+            sigma2 = min_eig_sym(gj, work)
+            out[j, p] = 0.0 if sigma2 < 0.0 else math.sqrt(sigma2)  # NaN stays NaN
+
+
+@jit
+def reduced_above_kernel(
+    start: int, stop: int, jac: np.ndarray, floor2: float, out: np.ndarray
+) -> None:  # pragma: no cover - compiled
+    """Whether :math:`\\sigma_{min}^2 >` ``floor2`` with column ``j`` removed, into ``out[j, p]``.
+
+    The Cholesky test of :func:`_above`, not the eigenvalue.
+    """
+    m, n = jac.shape[1], jac.shape[2]
+    gj = np.empty((m, m))
+    work = np.empty((m, m))
+    for p in range(start, stop):
+        for j in range(n):
+            for a in range(m):
+                for b in range(a, m):
+                    acc = 0.0
+                    for k in range(n):
+                        if k != j:
+                            acc += jac[p, a, k] * jac[p, b, k]
+                    gj[a, b] = acc
+                    gj[b, a] = acc
+            out[j, p] = _above(gj, floor2, work)
