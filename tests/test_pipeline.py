@@ -27,7 +27,7 @@ def test_an_arm_is_shared_by_worlds_that_differ_and_stays_as_built(planar_task: 
     geometries = len(arm.collision_model.geometryObjects)
     pairs = len(arm.collision_model.collisionPairs)
     ball = Sphere(np.array([0.5, 0.5, 0.0]), 0.1, name="ball")
-    bare = planar_task.build_robot(arm=arm)
+    bare = replace(planar_task, obstacles=()).build_robot(arm=arm)
     cluttered = replace(planar_task, obstacles=(ball,)).build_robot(arm=arm)
     assert bare.arm is arm and cluttered.arm is arm
     assert len(bare.world.obstacles) == 0 and len(cluttered.world.obstacles) == 1
