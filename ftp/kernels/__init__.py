@@ -33,16 +33,13 @@ beside these files or ``NUMBA_CACHE_DIR``): the first run on a machine (or
 after a kernel module changes) compiles the kernels once, about 25 s on a
 2-core machine; later processes load them in well under a second. numba
 checks only the file of each cached kernel, not the files of the helpers it
-inlines (numba issue #1833): after editing a helper that kernels of other
-modules call (:func:`~ftp.kernels.chain.chain_one`,
-:func:`~ftp.kernels.rotation.rotvec_one`, :func:`~ftp.kernels.linalg.dls_one`,
-:func:`~ftp.kernels.task.evaluate_task`, :func:`~ftp.kernels.torus.wrap`, ...),
-delete ``ftp/kernels/__pycache__`` (or the ``NUMBA_CACHE_DIR``) so that those
-kernels compile again.
+inlines (numba issue #1833), so :mod:`~ftp.kernels.cache` empties the cache
+when any source of this package changed since it was built.
 """
 
 from __future__ import annotations
 
+from . import cache as _cache  # noqa: F401  (first: it empties a stale cache)
 from .alternate import alternate_kernel
 from .chain import chain_kernel
 from .linalg import (
