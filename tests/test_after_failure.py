@@ -17,9 +17,10 @@ import pytest
 from conftest import ROOT
 
 import ftp
+from ftp.execution.after_failure import AfterFailure, clearance_ticks
 from ftp.execution.control import Execution, Executor, Failure, JointReference
 from ftp.execution.resolution import DampedLeastSquares
-from ftp.execution.verification import AfterFailure, clearance_ticks, verify
+from ftp.execution.verification import verify
 from ftp.study.compare import MethodResult, comparison_csv, comparison_markdown
 
 RATE = 10.0  # [Hz]

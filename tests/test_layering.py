@@ -22,6 +22,7 @@ LAYERS: list[set[str]] = [
     {"baselines"},
     {"results", "viz", "certification"},
     {"execution.verification"},
+    {"execution.after_failure"},
     {"execution.control", "planner"},
     {"preimage"},
     {"task"},

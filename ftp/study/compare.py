@@ -9,7 +9,7 @@ nearest the zero posture (a typical start without planning); the
 bounding-box method picks its own start inside the box.
 
 Besides the shares tolerated, the table gives what the failures cost
-(:class:`~ftp.execution.verification.AfterFailure`): the largest joint-velocity jump
+(:class:`~ftp.execution.after_failure.AfterFailure`): the largest joint-velocity jump
 at the failure instant over all runs of each method, and over its tolerated
 runs the median extra joint-space path length after it and the smallest
 singular value, obstacle clearance and joint-limit distance met after it.
