@@ -433,6 +433,116 @@ def _safe_symbols() -> dict[str, Any]:
     return {**SAFE_FUNCTIONS, **SAFE_CONSTANTS, "math": math_ns}
 
 
+#: The ``xacro`` module's functions :func:`restricted_xacro` replaces.
+PATCHED = (
+    "safe_eval",
+    "eval_extension",
+    "eval_text",
+    "eval_all",
+    "handle_macro_call",
+    "get_include_files",
+    "_global_symbols",
+)
+
+
+class _SafeXacro:
+    """The replacements of the ``xacro`` module's functions for one safe expansion.
+
+    Each wraps (or replaces) the function of the same name in ``originals``
+    and charges what it does to the budget.
+    """
+
+    def __init__(
+        self,
+        packages: Mapping[str, str],
+        check_include: Callable[[str], None],
+        budget: ExpansionBudget,
+        originals: Mapping[str, Any],
+    ) -> None:
+        self.packages = packages
+        self.check_include = check_include
+        self.budget = budget
+        self.originals = originals
+
+    def patches(self) -> dict[str, Any]:
+        """Name in the ``xacro`` module -> its safe replacement."""
+        return {
+            "safe_eval": self.safe_eval,
+            "eval_extension": self.eval_extension,
+            "eval_text": self.eval_text,
+            "eval_all": self.eval_all,
+            "handle_macro_call": self.handle_macro_call,
+            "get_include_files": self.get_include_files,
+            "_global_symbols": _safe_symbols(),
+        }
+
+    def charge(self, text: str) -> str:
+        """Count a piece of substituted text as it is made, before xacro joins pieces."""
+        budget = self.budget
+        budget.used_characters += len(text)
+        if budget.used_characters > budget.characters:
+            raise XacroRefused(
+                f"substitutions produce more than {budget.characters} characters (budget)"
+            )
+        return text
+
+    def safe_eval(self, expr: Any, symbols: Any, locals: Any = None) -> Value:
+        """An expression, through the restricted evaluator (:func:`evaluate`)."""
+        self.budget.check_time()
+        value = evaluate(expr, symbols.__getitem__, self.budget)
+        return self.charge(value) if isinstance(value, str) else value
+
+    def eval_extension(self, text: str) -> str:
+        """``$(arg name)`` and ``$(find pkg)`` of a known package; nothing else."""
+        import xacro
+
+        words = text[2:-1].split()
+        if len(words) == 2 and words[0] == "arg":
+            args = xacro.substitution_args_context.get("arg", {})
+            if words[1] not in args:
+                raise XacroRefused(f"undefined substitution argument {words[1]!r}")
+            return self.charge(_checked(str(args[words[1]])))  # type: ignore[arg-type]
+        if len(words) == 2 and words[0] == "find":
+            if words[1] not in self.packages:
+                known = ", ".join(sorted(self.packages)) or "none"
+                raise XacroRefused(f"unknown package {words[1]!r} in {text} (known: {known})")
+            return self.packages[words[1]]
+        raise XacroRefused(f"substitution {text} is not allowed (only $(arg name) and $(find pkg))")
+
+    def eval_text(self, text: Any, symbols: Any) -> Any:
+        """Xacro's substitution of a text, its result checked and charged."""
+        result = self.originals["eval_text"](text, symbols)
+        if isinstance(result, str) and isinstance(text, str) and "$" in text:
+            _checked(result)
+            self.charge(result)
+        return result
+
+    def eval_all(self, node: Any, macros: Any, symbols: Any) -> None:
+        """Xacro's processing of an element, counted."""
+        budget = self.budget
+        budget.used_elements = budget.count("elements", budget.used_elements, budget.elements)
+        self.originals["eval_all"](node, macros, symbols)
+
+    def handle_macro_call(self, node: Any, macros: Any, symbols: Any) -> bool:
+        """Xacro's macro call, counted, its nesting bounded."""
+        import xacro
+
+        budget = self.budget
+        if node.tagName.startswith("xacro:"):
+            budget.used_macro_calls = budget.count(
+                "macro calls", budget.used_macro_calls, budget.macro_calls
+            )
+            if len(xacro.macrostack or ()) >= budget.macro_depth:
+                raise XacroRefused(f"macros nested deeper than {budget.macro_depth} (budget)")
+        return bool(self.originals["handle_macro_call"](node, macros, symbols))
+
+    def get_include_files(self, filename_spec: str, symbols: Any) -> Iterator[str]:
+        """Xacro's included files, each checked before xacro opens it."""
+        for filename in self.originals["get_include_files"](filename_spec, symbols):
+            self.check_include(filename)
+            yield filename
+
+
 @contextlib.contextmanager
 def restricted_xacro(
     packages: Mapping[str, str],
@@ -444,8 +554,8 @@ def restricted_xacro(
     Args:
         packages: Package name -> directory, for ``$(find pkg)``.
         check_include: Called with each file name an ``xacro:include``
-            resolves to (relative to the working directory), before xacro
-            opens it; raises to refuse it.
+            resolves to (against the including file's directory), before
+            xacro opens it; raises to refuse it.
         budget: The limits (defaults of :class:`ExpansionBudget` when ``None``).
 
     Yields:
@@ -455,89 +565,9 @@ def restricted_xacro(
 
     budget = budget or ExpansionBudget()
     with xacro_lock:
-        saved = {
-            name: getattr(xacro, name)
-            for name in (
-                "safe_eval",
-                "eval_extension",
-                "eval_text",
-                "eval_all",
-                "handle_macro_call",
-                "get_include_files",
-                "_global_symbols",
-            )
-        }
-        original_eval_text = saved["eval_text"]
-        original_eval_all = saved["eval_all"]
-        original_macro = saved["handle_macro_call"]
-        original_includes = saved["get_include_files"]
-
-        def charge(text: str) -> str:
-            """Count a piece of substituted text as it is made, before xacro joins pieces."""
-            budget.used_characters += len(text)
-            if budget.used_characters > budget.characters:
-                raise XacroRefused(
-                    f"substitutions produce more than {budget.characters} characters (budget)"
-                )
-            return text
-
-        def safe_eval(expr: Any, symbols: Any, locals: Any = None) -> Value:
-            budget.check_time()
-            value = evaluate(expr, symbols.__getitem__, budget)
-            return charge(value) if isinstance(value, str) else value
-
-        def eval_extension(text: str) -> str:
-            words = text[2:-1].split()
-            if len(words) == 2 and words[0] == "arg":
-                args = xacro.substitution_args_context.get("arg", {})
-                if words[1] not in args:
-                    raise XacroRefused(f"undefined substitution argument {words[1]!r}")
-                return charge(_checked(str(args[words[1]])))  # type: ignore[arg-type]
-            if len(words) == 2 and words[0] == "find":
-                if words[1] not in packages:
-                    known = ", ".join(sorted(packages)) or "none"
-                    raise XacroRefused(f"unknown package {words[1]!r} in {text} (known: {known})")
-                return packages[words[1]]
-            raise XacroRefused(
-                f"substitution {text} is not allowed (only $(arg name) and $(find pkg))"
-            )
-
-        def eval_text(text: Any, symbols: Any) -> Any:
-            result = original_eval_text(text, symbols)
-            if isinstance(result, str) and isinstance(text, str) and "$" in text:
-                _checked(result)
-                charge(result)
-            return result
-
-        def eval_all(node: Any, macros: Any, symbols: Any) -> None:
-            budget.used_elements = budget.count("elements", budget.used_elements, budget.elements)
-            original_eval_all(node, macros, symbols)
-
-        def handle_macro_call(node: Any, macros: Any, symbols: Any) -> bool:
-            if node.tagName.startswith("xacro:"):
-                budget.used_macro_calls = budget.count(
-                    "macro calls", budget.used_macro_calls, budget.macro_calls
-                )
-                if len(xacro.macrostack or ()) >= budget.macro_depth:
-                    raise XacroRefused(f"macros nested deeper than {budget.macro_depth} (budget)")
-            return bool(original_macro(node, macros, symbols))
-
-        def get_include_files(filename_spec: str, symbols: Any) -> Iterator[str]:
-            for filename in original_includes(filename_spec, symbols):
-                check_include(filename)
-                yield filename
-
-        patches = {
-            "safe_eval": safe_eval,
-            "eval_extension": eval_extension,
-            "eval_text": eval_text,
-            "eval_all": eval_all,
-            "handle_macro_call": handle_macro_call,
-            "get_include_files": get_include_files,
-            "_global_symbols": _safe_symbols(),
-        }
+        saved = {name: getattr(xacro, name) for name in PATCHED}
         try:
-            for name, value in patches.items():
+            for name, value in _SafeXacro(packages, check_include, budget, saved).patches().items():
                 setattr(xacro, name, value)
             budget.start()
             yield budget
