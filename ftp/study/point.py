@@ -3,16 +3,14 @@
 :func:`plan_point` is what a Dask worker runs. It takes a
 :class:`~ftp.task.Task` and its robot as URDF text (plain data) and returns a :class:`PointOutcome`
 (plain data too): the row of ``sweep.csv`` and the bytes of the files
-:func:`ftp.results.save_plan` writes, so that the client alone writes the
+:func:`ftp.results.plan_files` makes, so that the client alone writes the
 result directory (atomically, once) and the worker needs no access to it.
 """
 
 from __future__ import annotations
 
-import tempfile
 import time
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
 from typing import Any
 
 from ..exceptions import FtpError, one_line
@@ -116,11 +114,11 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
             on this machine; ``None`` reads the file (or for a model).
 
     Returns:
-        The row and the files of :func:`ftp.results.save_plan` (no figures).
+        The row and the files of :func:`ftp.results.plan_files` (no figures).
     """
     from ..certification import certify
     from ..planner import PlanningProblem
-    from ..results import save_plan
+    from ..results import plan_files
 
     clock = time.perf_counter()
     try:
@@ -144,11 +142,7 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
     elif result.best_effort is not None:
         share, source = float(result.best_effort.predicted_tolerated), "best_effort"
     blocking = tuple(result.blocking.blocking_joints) if result.blocking is not None else ()
-    with tempfile.TemporaryDirectory(prefix="ftp-point-") as tmp:
-        save_plan(result, tmp, figures=False)
-        names = sorted(p.name for p in Path(tmp).iterdir() if not p.name.startswith("."))
-        names.sort(key=lambda n: n == "manifest.json")  # the index last
-        files = {n: (Path(tmp) / n).read_bytes() for n in names}
+    files = plan_files(result, figures=False)
     row = PointRow(
         bool(result.fault_tolerant),
         bool(result.certified),
