@@ -7,6 +7,7 @@ never let a verification of one plan stand beside another plan's files.
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import re
@@ -38,6 +39,7 @@ from ftp.results import (
     load_plan_arrays,
     load_saved_plan,
     load_verification,
+    plan_files,
     save_plan,
 )
 
@@ -90,6 +92,24 @@ def test_manifest_lists_every_file_with_its_digest(planned: Path) -> None:
     for name, entry in manifest["files"].items():
         data = (planned / name).read_bytes()
         assert entry == {"sha256": sha256_hex(data), "bytes": len(data)}
+
+
+def test_plan_files_are_the_bytes_save_plan_writes(planned: Path, planar_plan: ftp.Plan) -> None:
+    """The pure file set: exactly the directory's files, in write order, the index last."""
+    files = plan_files(planar_plan, figures=False)
+    on_disk = {p.name: p.read_bytes() for p in planned.iterdir() if p.name != ".ftp-lock"}
+    assert files == on_disk
+    assert list(files)[0] == "trajectory.csv" and list(files)[-1] == MANIFEST
+    listed = json.loads(files[MANIFEST])["files"]
+    assert listed == {
+        name: {"sha256": hashlib.sha256(data).hexdigest(), "bytes": len(data)}
+        for name, data in files.items()
+        if name != MANIFEST
+    }
+    # non-vacuity: one byte more in plan.npz and neither the directory nor the listing matches
+    grown = {**files, "plan.npz": files["plan.npz"] + b"\0"}
+    assert grown != on_disk
+    assert listed["plan.npz"]["sha256"] != hashlib.sha256(grown["plan.npz"]).hexdigest()
 
 
 def test_untouched_copy_verifies(copy: Path) -> None:
