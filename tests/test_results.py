@@ -503,6 +503,15 @@ def test_deeply_nested_json_is_refused(copy: Path, name: str) -> None:
     assert code == 2 and "nested deeper than 64 levels" in one_error(err)
 
 
+@pytest.mark.parametrize("table", [[1], "steps", 7, None])
+def test_a_task_json_whose_task_is_no_table_is_refused(copy: Path, table: object) -> None:
+    task = json.loads((copy / "task.json").read_text())
+    task["task"] = table
+    rewrite_result_file(copy, "task.json", json.dumps(task).encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2 and "task.json: [task.steps] must be a positive whole number" in one_error(err)
+
+
 def test_a_deep_verify_json_is_ignored(copy: Path) -> None:
     assert run_captured(["verify", copy, *QUICK])[0] == 0
     assert load_verification(copy) is not None

@@ -130,9 +130,8 @@ def steps_of(path: Path, doc: Any) -> int:
     Raises:
         ResultFileError: If ``[task.steps]`` is not a positive whole number.
     """
-    steps = doc.get("task", {}).get("steps") if isinstance(doc, dict) else None
-    if isinstance(doc, dict) and not isinstance(doc.get("task", {}), dict):
-        steps = None
+    table = doc.get("task") if isinstance(doc, dict) else None
+    steps = table.get("steps") if isinstance(table, dict) else None
     if type(steps) is not int or not 0 < steps <= 10_000_000:
         raise ResultFileError(path, "[task.steps] must be a positive whole number")
     return steps
