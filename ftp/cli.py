@@ -240,7 +240,8 @@ def _info(args: argparse.Namespace) -> int:
 
 def _structural_line(robot: Any) -> str:
     """``ftp info``'s line on joints whose failure no path can tolerate."""
-    from .diagnosis import POSTURES, structural_losses, structural_message
+    from .planner.structure import POSTURES, structural_losses
+    from .planner.verdict import structural_message
 
     losses = structural_losses(robot)
     if not losses:
@@ -271,7 +272,8 @@ def _plan(args: argparse.Namespace) -> int:
         settings = settings.updated(spacing_deg=args.spacing)
     budget = _budget(args)
     problem = PlanningProblem.from_task(task, settings, budget=budget)  # the one robot build
-    from .diagnosis import structural_losses, structural_message
+    from .planner.structure import structural_losses
+    from .planner.verdict import structural_message
 
     losses = structural_losses(problem.robot)  # a proof over all postures: no sweep needed
     if losses and not args.best_effort:

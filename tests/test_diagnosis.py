@@ -20,8 +20,8 @@ import pytest
 from conftest import TASKS, run_captured, stderr_lines
 
 import ftp
-from ftp.diagnosis import structural_losses
 from ftp.model.self_collision import CACHE_ENV
+from ftp.planner.structure import structural_losses
 
 LINK = """  <link name="{name}">
     <collision><origin xyz="0 0 {half}"/>

@@ -3,7 +3,8 @@
 The layers, top to bottom: the command line; many tasks, sweeps and comparisons;
 the baselines; result files, figures and certification; verification; the executor and the
 planner; preimages; tasks; loaders; the kinematic model; the collision world;
-the basics. Function-level (lazy) imports count too.
+the basics. Function-level (lazy) imports count too. Within a layer, no modules import
+each other in a circle (lazy and ``TYPE_CHECKING`` imports count there too).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ LAYERS: list[set[str]] = [
     {"execution.control", "planner"},
     {"preimage"},
     {"task"},
-    {"model.loaders", "diagnosis"},
+    {"model.loaders"},
     {"model.xacro_safe", "model.self_collision", "model.dh"},
     {"model.robot"},
     {"model.collision"},
@@ -115,3 +116,52 @@ def test_the_checker_can_fail() -> None:
     assert violations("def f():\n    from .batch import run_batch\n", "study.compare") == []
     assert violations("def f():\n    from .viz.figures import plan_figures\n", "task")
     assert violations("from .sweep import StepSets\n", "planner.regions") == []
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Each module of the package -> the package's modules it imports (resolved to files)."""
+    modules = {module_of(p): p for p in FILES}
+    graph: dict[str, set[str]] = {}
+    for module, path in modules.items():
+        targets = set()
+        for target in imports_of(path.read_text(), module, path.name == "__init__.py"):
+            parts = target.split(".")
+            while parts and ".".join(parts) not in modules:
+                parts.pop()  # ``planner.graph.Blocking`` -> ``planner.graph``
+            if parts and ".".join(parts) != module:
+                targets.add(".".join(parts))
+        graph[module] = targets
+    return graph
+
+
+def a_cycle(graph: dict[str, set[str]]) -> list[str]:
+    """One circle of imports (its modules, the first repeated at the end), or ``[]``."""
+    done: set[str] = set()
+    for root in sorted(graph):
+        stack, trail = [(root, iter(sorted(graph.get(root, ()))))], [root]
+        while stack:
+            node, children = stack[-1]
+            child = next(children, None)
+            if child is None:
+                done.add(node)
+                stack.pop()
+                trail.pop()
+            elif child in trail:
+                return [*trail[trail.index(child) :], child]
+            elif child not in done:
+                stack.append((child, iter(sorted(graph.get(child, ())))))
+                trail.append(child)
+    return []
+
+
+def test_no_import_cycle() -> None:
+    assert a_cycle(import_graph()) == []
+
+
+def test_the_cycle_checker_can_fail() -> None:
+    """A circle is found, however long and wherever it starts; a diamond is no circle."""
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"d", "a"}, "d": set()}
+    assert a_cycle(graph) == ["a", "b", "c", "a"]
+    assert a_cycle({"x": {"y", "z"}, "y": {"w"}, "z": {"w"}, "w": set()}) == []
+    assert a_cycle({"p": {"q"}, "q": {"r"}, "r": {"q"}}) == ["q", "r", "q"]
+    assert "planner.verdict" in import_graph()["planner.graph"]  # it sees real imports

@@ -10,7 +10,7 @@ report says how near the tolerant sets came to intersecting.
 from __future__ import annotations
 
 import importlib
-from dataclasses import replace
+from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
 import pytest
@@ -20,9 +20,10 @@ import ftp
 from ftp.path import CirclePath
 from ftp.planner import PlanningProblem, solve
 from ftp.planner import sweep as sweep_module
-from ftp.planner.graph import Blocking, closest_intersection
+from ftp.planner.graph import closest_intersection
 from ftp.planner.plan import refined_settings
 from ftp.planner.sweep import LANDING_TOLERANCE, compute_preimages, sweep_tolerant_sets
+from ftp.planner.verdict import Blocking, Closest, Recheck, StepCauses
 
 # the module (ftp.planner.plan is also the name of the function)
 plan_module = importlib.import_module("ftp.planner.plan")
@@ -106,6 +107,73 @@ def test_closest_intersection_against_brute_force() -> None:
     # A non-empty everywhere: the five steps around the furthest one reached
     around = closest_intersection(tolerant, Blocking(furthest_step=1), names)
     assert around.steps == [0, 1, 2, 3]
+
+
+def test_a_blocking_renders_its_parts_in_order_and_cannot_be_patched() -> None:
+    """The message is the reason, closest miss, causes, re-check and best-effort line, as set."""
+    closest = Closest(
+        steps=[3, 4],
+        largest_acceptable=0,
+        step=4,
+        tolerated=2,
+        joints=3,
+        blocking_joint="b",
+        share_without=0.25,
+        share_blocking=0.5,
+    )
+    cause = StepCauses(
+        joint="b",
+        step=4,
+        samples=10,
+        tolerant=0,
+        limits=5,
+        limits_by_joint={"a": 5},
+        obstacles={"post": 1},
+        self_collision=0,
+        singular=0,
+    )
+    reason = "no fault-tolerant trajectory exists for this task."
+    base = Blocking(empty_steps=[3, 4], reason=reason, times=(0.0, 0.5, 1.0, 1.5, 2.0))
+    assert base.message == reason
+    with pytest.raises(FrozenInstanceError):
+        base.closest = closest  # type: ignore[misc]
+    tried = {"spacing_deg": 1.0, "substeps": 6, "correctors": 20}
+    refined_times = (0.0, 0.25, 0.5, 0.75, 1.0)
+    full = replace(
+        base,
+        closest=closest,
+        causes=(cause,),
+        sigma_min=0.01,
+        recheck=Recheck(tried, closest=closest, times=refined_times),
+        no_best_effort=True,
+    )
+    miss = (
+        "the best posture tolerates 2 of 3 failures; 25.0% of the preimage tolerates every "
+        "failure but b's and 50.0% tolerates b's, and the two do not meet (largest |A| over "
+        "steps 3-4: 0 sample(s))."
+    )
+    assert full.message.split("\n") == [
+        reason,
+        "  Closest: at step 4 (t = 2.00 s) " + miss,
+        "  Why b's failure is not tolerated at steps 4 (10 preimage samples): joint limits "
+        "50.0% (most: a), self-collision 0.0%, obstacle 'post' 10.0%, singularity floor 0.0%, "
+        "alternate left the limits 0.0%, alternate below the floor 0.0%, alternate did not "
+        "land 0.0%, landed outside F_j at the next step 0.0%.",
+        "    Could help: widen the limits of a.",
+        "Re-checked at a refined resolution (spacing_deg = 1, substeps = 6, correctors = 20): "
+        "also none.",
+        "  Refined: Closest: at step 4 (t = 1.00 s) " + miss,
+        "No best-effort trajectory either: no sequence of postures within the limits, "
+        "collision free and away from singularities links the path's steps.",
+    ]
+    assert base.message == reason  # replace made a new record
+    first = {"spacing_deg": 2.0, "substeps": 3, "correctors": 10}
+    own = replace(base, recheck=Recheck(tried, first=first))
+    assert own.message == (
+        f"{reason}\nRe-checked at a refined resolution (spacing_deg = 1, substeps = 6, "
+        "correctors = 20): also none; the reasons above are the refined attempt's (the first, "
+        "at spacing_deg = 2, substeps = 3, correctors = 10, found none either)."
+    )
 
 
 def test_refinement_rescues_a_coarse_none(monkeypatch, planar_task: ftp.Task) -> None:

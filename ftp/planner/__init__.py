@@ -2,11 +2,11 @@
 
 from .budget import Budget, BudgetExceeded
 from .certificate import Certificate, CertificationRound
-from .graph import Blocking
 from .plan import Plan, PlanObserver, solve
 from .problem import Margins, PlanningProblem
 from .regions import Region
 from .sweep import StepSets
+from .verdict import Blocking
 
 __all__ = [
     "Plan",

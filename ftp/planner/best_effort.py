@@ -39,8 +39,9 @@ from typing import Any, NamedTuple
 import networkx as nx
 import numpy as np
 
+from .graph import region_graph
 from .problem import PlanningProblem
-from .regions import Region, region_graph
+from .regions import Region
 from .sweep import StepSets
 from .trajectory import select_trajectory, smooth_on_mesh
 

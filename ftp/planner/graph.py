@@ -1,19 +1,30 @@
-"""Part 2b: the connectivity graph of regions and its search (paper Fig. 9)."""
+"""Part 2b: the connectivity graph of regions and its search (paper Fig. 9), and why it fails.
+
+When no region sequence spans the path, :func:`diagnose` and
+:func:`closest_intersection` say why, in the records of
+:mod:`ftp.planner.verdict`.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import NamedTuple
 
 import networkx as nx
 import numpy as np
 
-from .regions import Region
+from .problem import PlanningProblem
+from .regions import Region, link_regions, region_labels
+from .sweep import StepSets
+from .verdict import Blocking, Closest
 
-if TYPE_CHECKING:
-    from .causes import StepCauses
-
-__all__ = ["build_graph", "search", "Blocking", "Closest", "closest_intersection", "diagnose"]
+__all__ = [
+    "RegionGraph",
+    "build_graph",
+    "region_graph",
+    "search",
+    "closest_intersection",
+    "diagnose",
+]
 
 START, GOAL = "start", "goal"
 
@@ -41,6 +52,36 @@ def build_graph(regions: list[list[Region]], links: list[dict[tuple[int, int], i
     return graph
 
 
+class RegionGraph(NamedTuple):
+    """Result of :func:`region_graph`.
+
+    Attributes:
+        labels: Region index of every sample, per step (-1 outside any region).
+        graph: The regions' connectivity graph (nodes ``(k, i)``).
+    """
+
+    labels: list[np.ndarray]
+    graph: nx.DiGraph
+
+
+def region_graph(
+    problem: PlanningProblem, sets: list[StepSets], regions: list[list[Region]]
+) -> RegionGraph:
+    """Link the regions of every step to those of the next, and build their graph.
+
+    The regions may be those of A (Part 2) or any other partition of the
+    samples (the best effort's regions of equal tolerated joints).
+    """
+    labels = [region_labels(s.preimage.size, r) for s, r in zip(sets, regions, strict=True)]
+    links = [
+        link_regions(
+            problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures
+        )
+        for k in range(problem.steps - 1)
+    ]
+    return RegionGraph(labels, build_graph(regions, links))
+
+
 def search(graph: nx.DiGraph, last_step: int) -> list[tuple[int, int]] | None:
     """Region sequence from the first step to the last, or ``None``."""
     g = graph.copy()
@@ -56,30 +97,6 @@ def search(graph: nx.DiGraph, last_step: int) -> list[tuple[int, int]] | None:
     except nx.NetworkXNoPath:
         return None
     return [node for node in path if node not in (START, GOAL)]
-
-
-@dataclass
-class Blocking:
-    """Why no fault-tolerant trajectory exists.
-
-    Attributes:
-        empty_steps: Steps where A is empty.
-        joints_empty: For each joint name, the steps where F_j alone is empty.
-        furthest_step: Last step a region sequence from the start reaches.
-        message: One paragraph for the user.
-        closest: How near the tolerant sets came to intersecting at the
-            blocking steps (:func:`closest_intersection`), or ``None``.
-        causes: Per blocking joint and step, the preimage samples lost to
-            each cause (:func:`ftp.planner.causes.explain`).
-    """
-
-    empty_steps: list[int] = field(default_factory=list)
-    joints_empty: dict[str, list[int]] = field(default_factory=dict)
-    blocking_joints: list[str] = field(default_factory=list)
-    furthest_step: int = -1
-    message: str = ""
-    closest: Closest | None = None
-    causes: list[StepCauses] = field(default_factory=list)
 
 
 def _ranges(steps: list[int], times: np.ndarray) -> str:
@@ -149,6 +166,11 @@ def diagnose(
         exclusive_counts: Per joint and step (n, P), the samples tolerant to
             every failure but that joint's; used to name the joint to blame
             when A is never empty but its regions do not connect.
+
+    Returns:
+        The verdict's reason, steps and joints (:func:`closest_intersection`
+        and :func:`~ftp.planner.causes.explain` add the closest miss and the
+        causes).
     """
     empty = [int(k) for k in np.flatnonzero(acceptable_counts == 0)]
     joints_empty = {
@@ -187,60 +209,14 @@ def diagnose(
         if reach >= 0:
             text, blocking = _pinch(reach, acceptable_counts, exclusive_counts, joint_names, times)
             lines.append(text)
-    return Blocking(empty, joints_empty, blocking, reach, "\n".join(lines))
-
-
-@dataclass(frozen=True)
-class Closest:
-    r"""The best intersection of the tolerant sets at the blocking steps.
-
-    Attributes:
-        steps: The steps examined: where A is empty or, when it is empty
-            nowhere, the five steps around the furthest one reached.
-        largest_acceptable: :math:`\max_k |A_k|` over those steps [samples].
-        step: The worst of them: where the best posture tolerates the fewest
-            failures (ties: the smallest leave-one-out share below).
-        tolerated: :math:`\max_{\theta} |\{j : \theta \in F_j\}|` at ``step``,
-            the most failures one posture there tolerates.
-        joints: n, the number of failures there are.
-        blocking_joint: The joint :math:`b` whose failure, left out, leaves the
-            largest intersection :math:`\cap_{j \ne b} F_j` at ``step``.
-        share_without: :math:`|\cap_{j \ne b} F_j| / |\Sigma(p_k)|` at ``step``.
-        share_blocking: :math:`|F_b| / |\Sigma(p_k)|` at ``step``.
-    """
-
-    steps: list[int]
-    largest_acceptable: int
-    step: int
-    tolerated: int
-    joints: int
-    blocking_joint: str
-    share_without: float
-    share_blocking: float
-
-    def text(self, times: np.ndarray) -> str:
-        """One sentence: how little A missed by."""
-        return (
-            f"Closest: at step {self.step} (t = {times[self.step]:.2f} s) the best posture "
-            f"tolerates {self.tolerated} of {self.joints} failures; "
-            f"{100 * self.share_without:.1f}% of the preimage tolerates every failure but "
-            f"{self.blocking_joint}'s and {100 * self.share_blocking:.1f}% tolerates "
-            f"{self.blocking_joint}'s, and the two do not meet (largest |A| over steps "
-            f"{self.steps[0]}-{self.steps[-1]}: {self.largest_acceptable} sample(s))."
-        )
-
-    def as_dict(self) -> dict[str, object]:
-        """JSON-ready form."""
-        return {
-            "steps": list(self.steps),
-            "largest_acceptable": self.largest_acceptable,
-            "step": self.step,
-            "tolerated": self.tolerated,
-            "joints": self.joints,
-            "blocking_joint": self.blocking_joint,
-            "share_without": round(self.share_without, 4),
-            "share_blocking": round(self.share_blocking, 4),
-        }
+    return Blocking(
+        empty_steps=empty,
+        joints_empty=joints_empty,
+        blocking_joints=blocking,
+        furthest_step=reach,
+        reason="\n".join(lines),
+        times=tuple(float(t) for t in times),
+    )
 
 
 def closest_intersection(

@@ -7,25 +7,26 @@ The front door that also certifies the result is :func:`ftp.plan`
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import networkx as nx
 import numpy as np
 
 from ..angles import wrap
-from ..diagnosis import StructuralLoss, structural_losses, structural_message
 from ..progress import Progress
 from ..settings import PlannerSettings
 from ..task import Task
 from .best_effort import BestEffort, most_tolerant
-from .causes import causes_text, explain
+from .causes import explain
 from .certificate import Certificate
-from .graph import Blocking, closest_intersection, diagnose, search
+from .graph import closest_intersection, diagnose, region_graph, search
 from .problem import PlanningProblem
-from .regions import Region, find_regions, region_graph
+from .regions import Region, find_regions
+from .structure import structural_losses
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
+from .verdict import Blocking, Recheck, StructuralLoss
 
 __all__ = ["Plan", "PlanObserver", "REFINEMENT", "refined_settings", "solve"]
 
@@ -63,7 +64,7 @@ class Plan:
             the first one found no fault-tolerant trajectory: per attempt the
             accuracy settings tried (``spacing_deg``, ``substeps``,
             ``correctors``), ``fault_tolerant``, ``elapsed_s`` and, where it
-            found none, ``closest`` (:class:`~ftp.planner.graph.Closest` as a
+            found none, ``closest`` (:class:`~ftp.planner.verdict.Closest` as a
             dict). Empty when the first attempt found one.
         best_effort: When no fault-tolerant trajectory exists and
             :func:`solve` was asked for one, which failures the most tolerant
@@ -203,6 +204,23 @@ def _exclusive_failures(sets: StepSets) -> np.ndarray:
     return np.asarray((fails & (fails.sum(axis=0) == 1)).sum(axis=1))
 
 
+def _why_none(problem: PlanningProblem, sets: list[StepSets], graph: nx.DiGraph) -> Blocking:
+    """Why the region graph has no sequence: the diagnosis, its closest miss and its causes."""
+    names = problem.robot.joint_names
+    blocking = diagnose(
+        graph,
+        np.array([s.acceptable.sum() for s in sets]),
+        np.array([s.tolerant.sum(axis=1) for s in sets]).T,
+        names,
+        problem.times,
+        np.array([_exclusive_failures(s) for s in sets]).T,
+    )
+    closest = closest_intersection([s.tolerant for s in sets], blocking, names)
+    blocking = replace(blocking, closest=closest)  # explain examines the closest miss's steps
+    causes = tuple(explain(problem, sets, blocking))
+    return replace(blocking, causes=causes, sigma_min=problem.settings.sigma_min)
+
+
 class PlanObserver(Protocol):
     """What watches a plan being made (:class:`ftp.viz.viewer.Viewer` is one)."""
 
@@ -267,23 +285,23 @@ def _refine(problem: PlanningProblem, coarse: Plan, progress: Progress | None, b
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return refined
     assert coarse.blocking is not None and refined.blocking is not None
-    tried = ", ".join(f"{name} = {getattr(settings, name):g}" for name in ACCURACY)
-    lines = [coarse.blocking.message, f"Re-checked at a refined resolution ({tried}): also none."]
-    if refined.blocking.closest is not None:
-        lines.append("  Refined: " + refined.blocking.closest.text(finer.times))
+    tried = _accuracy(settings)
     if best:  # the refined plan's sets, reasons and closest miss, and a word on the first
-        first = ", ".join(f"{name} = {getattr(problem.settings, name):g}" for name in ACCURACY)
-        refined.blocking.message += (
-            f"\nRe-checked at a refined resolution ({tried}): also none; the reasons above "
-            f"are the refined attempt's (the first, at {first}, found none either)."
-        )
+        recheck = Recheck(tried, first=_accuracy(problem.settings))
+        refined.blocking = replace(refined.blocking, recheck=recheck)
         refined.refinements = attempts
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return _with_best_effort(refined)
+    recheck = Recheck(tried, closest=refined.blocking.closest, times=refined.blocking.times)
+    coarse.blocking = replace(coarse.blocking, recheck=recheck)
     coarse.refinements = attempts
-    coarse.blocking.message = "\n".join(lines)
     coarse.timings["refined attempt"] = refined.elapsed_s
     return coarse
+
+
+def _accuracy(settings: PlannerSettings) -> dict[str, float]:
+    """The accuracy settings (:data:`REFINEMENT`'s names) and their values."""
+    return {name: getattr(settings, name) for name in ACCURACY}
 
 
 def _with_best_effort(plan: Plan) -> Plan:
@@ -298,20 +316,11 @@ def _with_best_effort(plan: Plan) -> Plan:
     plan.timings["best effort"] = time.perf_counter() - clock
     assert plan.blocking is not None
     if found is None:
-        plan.blocking.message += (
-            "\nNo best-effort trajectory either: no sequence of postures within the limits, "
-            "collision free and away from singularities links the path's steps."
-        )
+        plan.blocking = replace(plan.blocking, no_best_effort=True)
         return plan
     plan.trajectory = found.trajectory
     plan.best_effort = found.prediction
     return plan
-
-
-def _structural_blocking(losses: list[StructuralLoss]) -> Blocking:
-    """Why no path tolerates the joints of ``losses`` (a proof over all postures)."""
-    message = "no fault-tolerant trajectory exists for this task: " + structural_message(losses)
-    return Blocking(blocking_joints=[loss.joint for loss in losses], message=message)
 
 
 def _structurally_intolerable(
@@ -329,7 +338,7 @@ def _structurally_intolerable(
         regions=[],
         graph=nx.DiGraph(),
         region_path=None,
-        blocking=_structural_blocking(losses),
+        blocking=Blocking.structural(losses),
         problem=problem,
         timings=timings,
         alternate_steps=0,
@@ -347,7 +356,7 @@ def solve(
 ) -> Plan:
     """Run both parts of the algorithm on a built problem.
 
-    First the structural check (:func:`ftp.diagnosis.structural_losses`): when
+    First the structural check (:func:`ftp.planner.structure.structural_losses`): when
     some joint's failure leaves the arm unable to move in a task direction at
     every posture, no path can tolerate it, and the plan says so at once
     (``fault_tolerant`` false, no sets, the reason in ``blocking.message``);
@@ -398,21 +407,9 @@ def solve(
     blocking = None
     names = problem.robot.joint_names
     if sequence is None and losses:
-        blocking = _structural_blocking(losses)
+        blocking = Blocking.structural(losses)
     elif sequence is None:
-        blocking = diagnose(
-            graph,
-            np.array([s.acceptable.sum() for s in sets]),
-            np.array([s.tolerant.sum(axis=1) for s in sets]).T,
-            names,
-            problem.times,
-            np.array([_exclusive_failures(s) for s in sets]).T,
-        )
-        blocking.closest = closest_intersection([s.tolerant for s in sets], blocking, names)
-        blocking.message += "\n  " + blocking.closest.text(problem.times)
-        blocking.causes = explain(problem, sets, blocking)
-        if blocking.causes:
-            blocking.message += "\n" + causes_text(blocking.causes, problem.settings.sigma_min)
+        blocking = _why_none(problem, sets, graph)
     else:
         trajectory = select_trajectory(
             [regions[k][i] for k, i in sequence],

@@ -10,16 +10,14 @@ of the component is acceptable. Region :math:`R_i^{t_k}` is linked to
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
 
-import networkx as nx
 import numpy as np
 
 from ..preimage import Preimage, project
 from .problem import PlanningProblem
 from .sweep import StepSets
 
-__all__ = ["Region", "RegionGraph", "find_regions", "link_regions", "region_graph", "region_labels"]
+__all__ = ["Region", "find_regions", "link_regions", "region_labels"]
 
 
 @dataclass(frozen=True)
@@ -103,35 +101,3 @@ def link_regions(
     for i, j in zip(owner[good], target_region[good]):
         links[(int(i), int(j))] = links.get((int(i), int(j)), 0) + 1
     return links
-
-
-class RegionGraph(NamedTuple):
-    """Result of :func:`region_graph`.
-
-    Attributes:
-        labels: Region index of every sample, per step (-1 outside any region).
-        graph: The regions' connectivity graph (nodes ``(k, i)``).
-    """
-
-    labels: list[np.ndarray]
-    graph: nx.DiGraph
-
-
-def region_graph(
-    problem: PlanningProblem, sets: list[StepSets], regions: list[list[Region]]
-) -> RegionGraph:
-    """Link the regions of every step to those of the next, and build their graph.
-
-    The regions may be those of A (Part 2) or any other partition of the
-    samples (the best effort's regions of equal tolerated joints).
-    """
-    from .graph import build_graph
-
-    labels = [region_labels(s.preimage.size, r) for s, r in zip(sets, regions, strict=True)]
-    links = [
-        link_regions(
-            problem, k, regions[k], sets[k + 1].preimage, labels[k + 1], sets[k].preimage.postures
-        )
-        for k in range(problem.steps - 1)
-    ]
-    return RegionGraph(labels, build_graph(regions, links))

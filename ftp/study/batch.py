@@ -129,10 +129,11 @@ def _run_one(
     budget: Budget | None,
 ) -> BatchRow:
     from ..certification import certification_instants, certify
-    from ..diagnosis import structural_losses, structural_message
     from ..execution.verification import verify
     from ..io import dir_lock
     from ..planner import PlanningProblem
+    from ..planner.structure import structural_losses
+    from ..planner.verdict import structural_message
     from ..results import save_plan, save_verification
     from ..task import load_task
 

@@ -14,17 +14,19 @@ directions is ``m`` minus the largest rank seen.
 An iiwa-like arm (spherical shoulder, elbow, spherical wrist) with a pose
 task is the classic case: with the elbow locked the distance from shoulder
 to wrist is fixed, so one task direction is lost everywhere.
+
+Each such joint is one :class:`~ftp.planner.verdict.StructuralLoss` (its
+sentence: :func:`~ftp.planner.verdict.structural_message`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from .model.robot import Robot
+from ..model.robot import Robot
+from .verdict import StructuralLoss
 
-__all__ = ["POSTURES", "SIGMA_FLOOR", "StructuralLoss", "structural_losses", "structural_message"]
+__all__ = ["POSTURES", "SIGMA_FLOOR", "SEED", "structural_losses"]
 
 #: Random postures the check looks at.
 POSTURES = 200
@@ -32,42 +34,6 @@ POSTURES = 200
 SIGMA_FLOOR = 1e-9
 #: Seed of the postures.
 SEED = 13
-
-
-@dataclass(frozen=True)
-class StructuralLoss:
-    """A joint whose failure leaves the arm unable to move in some task directions anywhere.
-
-    Attributes:
-        joint: The joint's name.
-        directions: Task directions lost at every posture (``m`` minus the
-            largest rank of the reduced Jacobian seen).
-        postures: Random postures examined.
-        largest_sigma_min: The largest smallest-singular-value of the reduced
-            Jacobian over those postures.
-        space: The task space's name.
-    """
-
-    joint: str
-    directions: int
-    postures: int
-    largest_sigma_min: float
-    space: str
-
-    def text(self) -> str:
-        """One sentence for the user."""
-        plural = "s" if self.directions > 1 else ""
-        return (
-            f"locking {self.joint} leaves this arm unable to move in {self.directions} task "
-            f"direction{plural} anywhere (sigma_min <= {self.largest_sigma_min:.1e} at every one "
-            f"of {self.postures} random postures): no path can tolerate {_article(self.joint)} "
-            f"{self.joint} failure "
-            f"in space {self.space}"
-        )
-
-
-def _article(word: str) -> str:
-    return "an" if word[:1].lower() in "aeiou" else "a"
 
 
 def structural_losses(
@@ -104,8 +70,3 @@ def structural_losses(
                 StructuralLoss(name, m - rank, postures, float(full[:, -1].max()), robot.space.name)
             )
     return out
-
-
-def structural_message(losses: list[StructuralLoss]) -> str:
-    """The lines ``ftp info`` and ``ftp plan`` print: one per structurally intolerable joint."""
-    return "\n".join(loss.text() for loss in losses)
