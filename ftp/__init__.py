@@ -22,6 +22,7 @@ from importlib import metadata as _metadata
 if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`` below
     from ..certification import certify, plan
     from ..exceptions import (
+        BudgetExceeded,
         FrameNotFound,
         FtpError,
         InvalidSetting,
@@ -33,7 +34,7 @@ if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`
     from ..execution.verification import Verification, verify
     from ..model.loaders import load_example_robot, load_urdf, load_urdf_string, load_xacro
     from ..model.robot import Robot
-    from ..planner import Budget, BudgetExceeded, Plan, PlanningProblem, solve
+    from ..planner import Budget, Plan, PlanningProblem, solve
     from ..settings import ControllerSettings, PlannerSettings
     from ..task import Task, load_task, parse_task
 
@@ -55,7 +56,7 @@ _LAZY: dict[str, str] = {
     "load_urdf_string": ".model.loaders",
     "load_xacro": ".model.loaders",
     "Budget": ".planner",
-    "BudgetExceeded": ".planner",
+    "BudgetExceeded": ".exceptions",
     "Plan": ".planner",
     "PlanningProblem": ".planner",
     "solve": ".planner",

@@ -23,6 +23,7 @@ __all__ = [
     "InvalidSetting",
     "ResultFileError",
     "ResultBusy",
+    "BudgetExceeded",
     "one_line",
 ]
 
@@ -170,3 +171,28 @@ class ResultBusy(FtpError):
         self.pid = pid
         who = f" (pid {pid})" if pid is not None else ""
         super().__init__(f"{self.directory} is being written by another ftp process{who}")
+
+
+class BudgetExceeded(FtpError):
+    """A problem's estimated size is over its budget (:mod:`ftp.planner.budget`).
+
+    Attributes:
+        where: The task file or name.
+        need: What the problem needs and which budget that is over, as text.
+        fields: The values the estimate was computed from, as text.
+        estimate: The estimate (:class:`~ftp.planner.budget.Estimate`).
+        budget: The budget (:class:`~ftp.planner.budget.Budget`).
+    """
+
+    def __init__(
+        self, where: str, need: str, fields: str, estimate: object = None, budget: object = None
+    ) -> None:
+        self.where = where
+        self.need = need
+        self.fields = fields
+        self.estimate = estimate
+        self.budget = budget
+        super().__init__(
+            f"{where}: the problem {need}; it grows with {fields} "
+            "(lower steps or substeps, raise spacing_deg)"
+        )

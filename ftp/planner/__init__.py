@@ -1,6 +1,7 @@
 """The fault-tolerant trajectory planner (paper Section 3)."""
 
-from .budget import Budget, BudgetExceeded
+from ..exceptions import BudgetExceeded
+from .budget import Budget
 from .certificate import Certificate, CertificationRound
 from .plan import Plan, PlanObserver, solve
 from .problem import Margins, PlanningProblem

@@ -23,10 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..exceptions import FtpError
+from ..exceptions import BudgetExceeded, FtpError
 from ..settings import ControllerSettings, PlannerSettings
 
-__all__ = ["Budget", "BudgetExceeded", "Estimate", "estimate", "check_budget"]
+__all__ = ["Budget", "Estimate", "estimate", "check_budget"]
 
 #: Default memory budget [bytes] (``ftp plan --max-memory``).
 DEFAULT_MAX_MEMORY_BYTES = 4_000_000_000
@@ -72,34 +72,6 @@ class Budget:
                 raise FtpError(f"budget {name} must be a number, got {value!r}")
             if not (math.isfinite(value) and value > 0):
                 raise FtpError(f"budget {name} must be positive and finite, got {value!r}")
-
-
-class BudgetExceeded(FtpError):
-    """A problem's estimated size is over its budget.
-
-    Attributes:
-        estimate: The estimate.
-        budget: The budget.
-    """
-
-    def __init__(self, where: str, estimate: Estimate, budget: Budget) -> None:
-        self.estimate = estimate
-        self.budget = budget
-        if estimate.memory_bytes > budget.max_memory_bytes:
-            what = (
-                f"needs about {_bytes(estimate.memory_bytes)} of memory, over the budget of "
-                f"{_bytes(budget.max_memory_bytes)} (--max-memory GB)"
-            )
-        else:
-            hours = estimate.evaluations * SECONDS_PER_EVALUATION / 3600
-            what = (
-                f"needs about {estimate.evaluations:.2g} posture evaluations "
-                f"(~{hours:.2g} h), over the budget of {budget.max_evaluations:.2g}"
-            )
-        super().__init__(
-            f"{where}: the problem {what}; it grows with {estimate.fields} "
-            "(lower steps or substeps, raise spacing_deg)"
-        )
 
 
 @dataclass(frozen=True)
@@ -197,4 +169,18 @@ def check_budget(where: str, size: Estimate, budget: Budget) -> None:
         BudgetExceeded: Naming the fields and the estimate.
     """
     if size.memory_bytes > budget.max_memory_bytes or size.evaluations > budget.max_evaluations:
-        raise BudgetExceeded(where, size, budget)
+        raise BudgetExceeded(where, _need(size, budget), size.fields, size, budget)
+
+
+def _need(size: Estimate, budget: Budget) -> str:
+    """What an estimate over the budget needs, and which budget it is over."""
+    if size.memory_bytes > budget.max_memory_bytes:
+        return (
+            f"needs about {_bytes(size.memory_bytes)} of memory, over the budget of "
+            f"{_bytes(budget.max_memory_bytes)} (--max-memory GB)"
+        )
+    hours = size.evaluations * SECONDS_PER_EVALUATION / 3600
+    return (
+        f"needs about {size.evaluations:.2g} posture evaluations "
+        f"(~{hours:.2g} h), over the budget of {budget.max_evaluations:.2g}"
+    )
