@@ -33,7 +33,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from .diagnosis import Structure, check_structure
 from .exceptions import FtpError
 from .execution.verification import verify_trajectory
 from .planner import (
@@ -44,6 +43,7 @@ from .planner import (
     PlanObserver,
     solve,
 )
+from .planner.structure import Structure, check_structure
 from .progress import Progress
 
 __all__ = ["certify", "certification_instants"]
@@ -117,7 +117,7 @@ def certify(
             most tolerant one (:func:`~ftp.planner.solve`'s ``best_effort``;
             it is not certified: there is nothing to certify it for).
         structure: The structural check of ``problem.robot``, already done
-            (:func:`ftp.diagnosis.check_structure`); done here, once for
+            (:func:`ftp.planner.structure.check_structure`); done here, once for
             every round, when ``None``.
 
     Returns:

@@ -10,7 +10,7 @@ points and :func:`ftp.plan`::
    its arm placed in the task's world (the arm built from its source, or
    given: a sweep builds it once per worker), the budget checked.
 2. :func:`run`: the structural check, once
-   (:func:`~ftp.diagnosis.check_structure`: a proof over all postures).
+   (:func:`~ftp.planner.structure.check_structure`: a proof over all postures).
    When it finds a joint whose failure no path can tolerate, the outcome is
    that verdict at once, with no sweep (unless a best effort is asked for,
    which sweeps all the same). Otherwise the planner
@@ -32,10 +32,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .certification import certify
-from .diagnosis import Structure, check_structure
 from .exceptions import InvalidSetting
 from .model.arm import Arm
 from .planner import Budget, Plan, PlanningProblem, PlanObserver, solve
+from .planner.structure import Structure, check_structure
 from .progress import Progress
 from .settings import PlannerSettings
 from .task import Task

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 
 import ftp
-from ftp import diagnosis
 from ftp.model.loaders import robot_text
 from ftp.model.obstacles import Sphere
 from ftp.pipeline import PlanOptions, build_problem, plan_task
+from ftp.planner import structure
+from ftp.planner.verdict import StructuralLoss
 from ftp.study import point
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -78,13 +79,13 @@ def test_the_structural_check_runs_once_per_plan(
     planar_task: ftp.Task, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     calls = []
-    real = diagnosis.structural_losses
+    real = structure.structural_losses
 
-    def counted(robot: ftp.Robot) -> list[diagnosis.StructuralLoss]:
+    def counted(robot: ftp.Robot) -> list[StructuralLoss]:
         calls.append(robot)
         return real(robot)
 
-    monkeypatch.setattr(diagnosis, "structural_losses", counted)
+    monkeypatch.setattr(structure, "structural_losses", counted)
     outcome = plan_task(planar_task, replace(QUICK, certify=True))
     assert outcome.plan.certified
     assert len(calls) == 1

@@ -1,12 +1,13 @@
 """The fault-tolerant trajectory planner (paper Section 3)."""
 
-from .budget import Budget, BudgetExceeded
+from ..exceptions import BudgetExceeded
+from .budget import Budget
 from .certificate import Certificate, CertificationRound
-from .graph import Blocking
 from .plan import Plan, PlanObserver, solve
 from .problem import Margins, PlanningProblem
 from .regions import Region
 from .sweep import StepSets
+from .verdict import Blocking
 
 __all__ = [
     "Plan",

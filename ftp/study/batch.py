@@ -129,10 +129,11 @@ def _run_one(
     budget: Budget | None,
 ) -> BatchRow:
     from ..certification import certification_instants
-    from ..diagnosis import check_structure, structural_message
     from ..execution.verification import verify
     from ..io import dir_lock
     from ..pipeline import PlanOptions, build_problem, run
+    from ..planner.structure import check_structure
+    from ..planner.verdict import structural_message
     from ..results import save_plan, save_verification
     from ..task import load_task
 
