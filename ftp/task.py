@@ -58,6 +58,7 @@ from .model.robot import Robot
 from .model.task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
 from .path import CartesianPath, CirclePath, PolylinePath
 from .settings import ControllerSettings, PlannerSettings
+from .tables import SHOWN, TableReader, shown
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -67,18 +68,10 @@ else:  # pragma: no cover
 __all__ = ["Task", "RobotSpec", "load_task", "parse_task"]
 
 PATH_KINDS = ("polyline", "circle")
-#: Largest magnitude of any number of a task file (coordinates [m], durations
-#: [s], angles [deg]): beyond it squares overflow and the task means nothing.
-MAX_MAGNITUDE = 1e9
-LIMIT = "1e9"  # MAX_MAGNITUDE as messages say it
-#: Longest string of a task file (names, file paths, frames) [characters].
-MAX_STRING = 4096
 #: Longest task file [bytes]: read in full, so bounded.
 MAX_FILE_BYTES = 64 << 20
 #: Deepest nesting of tables and arrays in a task file (the format needs 3).
 MAX_DEPTH = 8
-#: Longest value shown in a message [characters].
-SHOWN = 80
 SettingsT = TypeVar("SettingsT", PlannerSettings, ControllerSettings)
 ROBOT_SOURCES = ("urdf", "xacro", "model")
 
@@ -209,135 +202,13 @@ class Task:
 # -- parsing helpers ----------------------------------------------------------
 
 
-def _shown(value: Any) -> str:
-    """A value for a message: its repr, cut to ``SHOWN`` characters."""
-    text = repr(value)
-    return text if len(text) <= SHOWN else text[: SHOWN - 3] + "..."
-
-
 def _file_name(path: Path) -> str:
     """A file name for a message: as is, or its cut repr when long or not printable."""
     text = str(path)
-    return text if len(text) <= 2 * SHOWN and text.isprintable() else _shown(text)
+    return text if len(text) <= 2 * SHOWN and text.isprintable() else shown(text)
 
 
-def _value_at(value: Any, index: tuple[int, ...]) -> Any:
-    """The element of nested lists at ``index``."""
-    for i in index:
-        value = value[i]
-    return value
-
-
-def _numeric_array(value: Any, depth: int) -> bool:
-    """Whether ``value`` is nested lists ``depth`` deep of numbers (not booleans).
-
-    Checked before numpy sees the value, so that strings, booleans, tables
-    and ragged or too deep nesting are refused with one clear message.
-    """
-    if depth == 0:
-        return isinstance(value, (int, float)) and not isinstance(value, bool)
-    return isinstance(value, list) and all(_numeric_array(v, depth - 1) for v in value)
-
-
-class _Reader:
-    """Typed access to a TOML table that reports the dotted field on error."""
-
-    def __init__(self, file: str | None, table: dict[str, Any], prefix: str) -> None:
-        self.file, self.table, self.prefix = file, table, prefix
-
-    def _field(self, key: str) -> str:
-        return f"{self.prefix}.{key}" if self.prefix else key
-
-    def error(self, key: str, reason: str, choices: Any = None) -> TaskFileError:
-        return TaskFileError(self.file, self._field(key), reason, choices)
-
-    def has(self, key: str) -> bool:
-        return key in self.table
-
-    def get(self, key: str, default: Any = ...) -> Any:
-        if key not in self.table:
-            if default is ...:
-                raise self.error(key, "missing required key")
-            return default
-        return self.table[key]
-
-    def number(self, key: str, default: Any = ..., positive: bool = False) -> float:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(key, f"must be a number, got {_shown(value)}")
-        if not abs(value) <= MAX_MAGNITUDE:  # NaN and inf too; exact for huge integers
-            reason = f"must be a finite number of magnitude at most {LIMIT}"
-            raise self.error(key, f"{reason}, got {_shown(value)}")
-        if positive and value <= 0:
-            raise self.error(key, f"must be positive, got {value!r}")
-        return float(value)
-
-    def integer(self, key: str, default: Any = ..., minimum: int = 1) -> int:
-        value = self.get(key, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(key, f"must be an integer, got {_shown(value)}")
-        if value < minimum:
-            raise self.error(key, f"must be at least {minimum}, got {value}")
-        return int(value)
-
-    def string(self, key: str, default: Any = ..., choices: Any = None) -> str:
-        value = self.get(key, default)
-        if not isinstance(value, str):
-            raise self.error(key, f"must be a string, got {_shown(value)}", choices)
-        if choices is not None and value not in choices:
-            raise self.error(key, f"unknown value {_shown(value)}", choices)
-        if len(value) > MAX_STRING or any(ord(c) < 32 or c == "\x7f" for c in value):
-            raise self.error(
-                key,
-                f"must be at most {MAX_STRING} characters without control characters, "
-                f"got {_shown(value)}",
-            )
-        return value
-
-    def boolean(self, key: str, default: Any = ...) -> bool:
-        value = self.get(key, default)
-        if not isinstance(value, bool):
-            raise self.error(key, f"must be true or false, got {value!r}")
-        return value
-
-    def array(self, key: str, shape: tuple[int | None, ...], default: Any = ...) -> np.ndarray:
-        value = self.get(key, default)
-        text = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        if not _numeric_array(value, len(shape)):
-            raise self.error(key, f"must be an array of numbers of shape {text}")
-        try:
-            arr = np.asarray(value, dtype=float)
-        except (OverflowError, ValueError):  # an integer beyond float range; ragged rows
-            reason = f"must have shape {text}: rows of equal length, numbers at most {LIMIT}"
-            raise self.error(key, reason) from None
-        ok = arr.ndim == len(shape) and all(
-            want is None or want == got for want, got in zip(shape, arr.shape)
-        )
-        if not ok:
-            raise self.error(key, f"must have shape {text}, got {arr.shape}")
-        bad = ~(np.isfinite(arr) & (np.abs(arr) <= MAX_MAGNITUDE))
-        if bad.any():
-            where = tuple(int(i) for i in np.argwhere(bad)[0])
-            raise self.error(
-                key,
-                f"must contain finite numbers of magnitude at most {LIMIT}, "
-                f"got {_shown(_value_at(value, where))} at index {list(where)}",
-            )
-        return arr
-
-    def subtable(self, key: str, required: bool = True) -> _Reader:
-        value = self.get(key, ... if required else {})
-        if not isinstance(value, dict):
-            raise self.error(key, "must be a table")
-        return _Reader(self.file, value, self._field(key))
-
-    def reject_unknown(self, allowed: Any) -> None:
-        for key in self.table:
-            if key not in allowed:
-                raise self.error(key, "unknown key", sorted(allowed))
-
-
-def _parse_robot(r: _Reader, base: Path) -> RobotSpec:
+def _parse_robot(r: TableReader, base: Path) -> RobotSpec:
     sources = [s for s in ROBOT_SOURCES if r.has(s)]
     if len(sources) != 1:
         raise r.error(
@@ -379,7 +250,7 @@ _ARG_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _ARG_DECLARATION = re.compile(r"<xacro:arg\s+name\s*=\s*[\"']([^\"']+)[\"']")
 
 
-def _parse_xacro_args(r: _Reader, source: str, location: str) -> tuple[tuple[str, str], ...]:
+def _parse_xacro_args(r: TableReader, source: str, location: str) -> tuple[tuple[str, str], ...]:
     """``[robot] args``: names the xacro file declares, each a string, number or boolean."""
     if not r.has("args"):
         return ()
@@ -405,7 +276,7 @@ def _parse_xacro_args(r: _Reader, source: str, location: str) -> tuple[tuple[str
     return tuple(out)
 
 
-def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:
+def _parse_path(p: TableReader, dim: int, duration: float) -> CartesianPath:
     kind = p.string("kind", choices=PATH_KINDS)
     if kind == "polyline":
         p.reject_unknown({"kind", "points", "closed"})
@@ -434,12 +305,12 @@ def _parse_path(p: _Reader, dim: int, duration: float) -> CartesianPath:
     return CirclePath(center, radius, normal, start, duration, turns)
 
 
-def _parse_obstacle(o: _Reader, index: int) -> Obstacle:
+def _parse_obstacle(o: TableReader, index: int) -> Obstacle:
     kind = o.string("kind", choices=list(OBSTACLE_KINDS))
     return OBSTACLE_KINDS[kind].from_table(o, f"{kind}_{index}")
 
 
-def _parse_settings(s: _Reader, kind: type[SettingsT]) -> SettingsT:
+def _parse_settings(s: TableReader, kind: type[SettingsT]) -> SettingsT:
     """Settings from a table; the settings class validates its own values."""
     s.reject_unknown(set(kind.names()))
     values = {name: s.get(name) for name in kind.names() if s.has(name)}
@@ -449,7 +320,7 @@ def _parse_settings(s: _Reader, kind: type[SettingsT]) -> SettingsT:
         raise s.error(exc.name, f"{exc.reason}, got {exc.value!r}") from None
 
 
-def _parse_failures(f: _Reader) -> tuple[float, ...] | None:
+def _parse_failures(f: TableReader) -> tuple[float, ...] | None:
     """``[failures] rate``: non-negative, not all zero (the count is checked on the robot)."""
     f.reject_unknown({"rate"})
     if not f.has("rate"):
@@ -458,6 +329,51 @@ def _parse_failures(f: _Reader) -> tuple[float, ...] | None:
     if len(rates) == 0 or np.any(rates < 0) or not rates.sum() > 0:
         raise f.error("rate", "must be non-negative numbers, one per joint, not all zero")
     return tuple(float(r) for r in rates)
+
+
+def _parse_task_space(t: TableReader) -> TaskSpace:
+    """The ``[task]`` table's task space, its keys checked against the space's own."""
+    space_keys = {key for kind in TASK_SPACE_KINDS.values() for key in kind.keys}
+    t.reject_unknown({"space", "duration", "steps", "clearance", *space_keys})
+    space_kind = TASK_SPACE_KINDS[t.string("space", choices=TASK_SPACES)]
+    for key in sorted(space_keys - set(space_kind.keys)):
+        if t.has(key):
+            owners = [n for n, kind in TASK_SPACE_KINDS.items() if key in kind.keys]
+            where = " or ".join(f'space = "{n}"' for n in owners)
+            raise t.error(key, f"only applies to {where}, not to space = {space_kind.name!r}")
+    return space_kind.from_table(t)
+
+
+def _parse_obstacles(top: TableReader) -> tuple[Obstacle, ...]:
+    """The ``[[obstacles]]`` array of tables, at most :data:`MAX_OBSTACLES`."""
+    raw_obstacles = top.get("obstacles", [])
+    if not isinstance(raw_obstacles, list):
+        raise top.error("obstacles", "must be an array of tables ([[obstacles]])")
+    if len(raw_obstacles) > MAX_OBSTACLES:
+        raise top.error(
+            "obstacles", f"{len(raw_obstacles)} obstacles: at most {MAX_OBSTACLES} are supported"
+        )
+    obstacles = []
+    for i, item in enumerate(raw_obstacles):
+        if not isinstance(item, dict):
+            raise top.error(f"obstacles[{i}]", "must be a table")
+        obstacles.append(_parse_obstacle(TableReader(top.file, item, f"obstacles[{i}]"), i))
+    return tuple(obstacles)
+
+
+def _parse_limits(top: TableReader) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The ``[limits]`` override [deg] as (lower, upper) [rad], or ``(None, None)``."""
+    if not top.has("limits"):
+        return None, None
+    lim = top.subtable("limits")
+    lim.reject_unknown({"lower", "upper"})
+    lower = np.deg2rad(lim.array("lower", (None,)))
+    upper = np.deg2rad(lim.array("upper", (None,)))
+    if lower.shape != upper.shape:
+        raise lim.error("upper", f"must have as many entries as lower ({len(lower)})")
+    if np.any(lower >= upper):
+        raise lim.error("upper", "every upper limit must exceed its lower limit")
+    return lower, upper
 
 
 def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None = None) -> Task:
@@ -472,7 +388,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         TaskFileError: Naming the file and the dotted field of the problem.
     """
     base = base or Path.cwd()
-    top = _Reader(file, data, "")
+    top = TableReader(file, data, "")
     top.reject_unknown(
         {
             "name",
@@ -493,43 +409,15 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise TaskFileError(file, "robot", f"the robot file cannot be read: {reason}") from None
     t = top.subtable("task")
-    space_keys = {key for kind in TASK_SPACE_KINDS.values() for key in kind.keys}
-    t.reject_unknown({"space", "duration", "steps", "clearance", *space_keys})
-    space_kind = TASK_SPACE_KINDS[t.string("space", choices=TASK_SPACES)]
-    for key in sorted(space_keys - set(space_kind.keys)):
-        if t.has(key):
-            owners = [n for n, kind in TASK_SPACE_KINDS.items() if key in kind.keys]
-            where = " or ".join(f'space = "{n}"' for n in owners)
-            raise t.error(key, f"only applies to {where}, not to space = {space_kind.name!r}")
-    task_space = space_kind.from_table(t)
+    task_space = _parse_task_space(t)
     duration = t.number("duration", positive=True)
     steps = t.integer("steps", 200, minimum=3)
     clearance = t.number("clearance", 0.0)
     if clearance < 0:
         raise t.error("clearance", "must not be negative")
     path = _parse_path(top.subtable("path"), task_space.position_dim, duration)
-    raw_obstacles = top.get("obstacles", [])
-    if not isinstance(raw_obstacles, list):
-        raise top.error("obstacles", "must be an array of tables ([[obstacles]])")
-    if len(raw_obstacles) > MAX_OBSTACLES:
-        raise top.error(
-            "obstacles", f"{len(raw_obstacles)} obstacles: at most {MAX_OBSTACLES} are supported"
-        )
-    obstacles = []
-    for i, item in enumerate(raw_obstacles):
-        if not isinstance(item, dict):
-            raise top.error(f"obstacles[{i}]", "must be a table")
-        obstacles.append(_parse_obstacle(_Reader(file, item, f"obstacles[{i}]"), i))
-    lower = upper = None
-    if top.has("limits"):
-        lim = top.subtable("limits")
-        lim.reject_unknown({"lower", "upper"})
-        lower = np.deg2rad(lim.array("lower", (None,)))
-        upper = np.deg2rad(lim.array("upper", (None,)))
-        if lower.shape != upper.shape:
-            raise lim.error("upper", f"must have as many entries as lower ({len(lower)})")
-        if np.any(lower >= upper):
-            raise lim.error("upper", "every upper limit must exceed its lower limit")
+    obstacles = _parse_obstacles(top)
+    lower, upper = _parse_limits(top)
     settings = _parse_settings(top.subtable("planner", required=False), PlannerSettings)
     controller = _parse_settings(top.subtable("controller", required=False), ControllerSettings)
     failure_rates = _parse_failures(top.subtable("failures", required=False))
@@ -540,7 +428,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         task_space=task_space,
         path=path,
         steps=steps,
-        obstacles=tuple(obstacles),
+        obstacles=obstacles,
         lower=lower,
         upper=upper,
         clearance=clearance,

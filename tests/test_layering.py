@@ -40,6 +40,7 @@ LAYERS: list[set[str]] = [
         "path",
         "progress",
         "settings",
+        "tables",
         "model.task_space",
         "angles",
     },

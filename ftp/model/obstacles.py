@@ -13,11 +13,13 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, ClassVar, Protocol
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import coal
 import numpy as np
 import pinocchio as pin
+
+from ..tables import TableReader
 
 if TYPE_CHECKING:
     import meshcat.geometry as mg
@@ -29,7 +31,6 @@ __all__ = [
     "Box",
     "HalfSpace",
     "OBSTACLE_KINDS",
-    "TableReader",
     "rotation_z_to",
 ]
 
@@ -49,34 +50,6 @@ def rotation_z_to(axis: np.ndarray) -> np.ndarray:
     # (the form I + K + K^2 / (1 + c) divides by 1 + c -> 0 there)
     k = pin.skew(v / sine)
     return np.eye(3) + sine * k + (1.0 - c) * (k @ k)
-
-
-class TableReader(Protocol):
-    """Typed access to one ``[[obstacles]]`` table of a task file.
-
-    Implemented by the task-file reader of :mod:`ftp.task`; every error it
-    makes names the file and the dotted field (e.g. ``obstacles[0].size``).
-    """
-
-    def error(self, key: str, reason: str, choices: Any = None) -> Exception:
-        """The error to raise for ``key``."""
-        ...
-
-    def number(self, key: str, default: Any = ..., positive: bool = False) -> float:
-        """A number (positive if asked)."""
-        ...
-
-    def string(self, key: str, default: Any = ..., choices: Any = None) -> str:
-        """A string."""
-        ...
-
-    def array(self, key: str, shape: tuple[int | None, ...], default: Any = ...) -> np.ndarray:
-        """An array of finite numbers of the given shape."""
-        ...
-
-    def reject_unknown(self, allowed: Any) -> None:
-        """Raise on any key not in ``allowed``."""
-        ...
 
 
 def _unit(vector: Any) -> np.ndarray:

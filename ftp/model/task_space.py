@@ -47,13 +47,14 @@ checks it by finite differences on random postures); on the preimage it is
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, Protocol
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import kernels
 from ..exceptions import FtpError
+from ..tables import TableReader
 
 __all__ = [
     "TaskSpace",
@@ -63,7 +64,6 @@ __all__ = [
     "Pose",
     "TASK_SPACE_KINDS",
     "TASK_SPACES",
-    "SpaceReader",
     "make_task_space",
     "plannable_spaces",
     "redundancy_hint",
@@ -71,22 +71,6 @@ __all__ = [
 
 #: Below this :math:`|a \times d|` the axis error uses its series (no 0/0).
 _SERIES_BELOW = 1e-4
-
-
-class SpaceReader(Protocol):
-    """Typed access to the ``[task]`` table of a task file.
-
-    Implemented by the task-file reader of :mod:`ftp.task`; every error it
-    makes names the file and the dotted field (e.g. ``task.direction``).
-    """
-
-    def error(self, key: str, reason: str, choices: Any = None) -> Exception:
-        """The error to raise for ``key``."""
-        ...
-
-    def array(self, key: str, shape: tuple[int | None, ...], default: Any = ...) -> np.ndarray:
-        """An array of finite numbers of the given shape."""
-        ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -124,7 +108,7 @@ class TaskSpace:
         return np.eye(3)
 
     @classmethod
-    def from_table(cls, table: SpaceReader) -> TaskSpace:
+    def from_table(cls, table: TableReader) -> TaskSpace:
         """Read the kind's keys from the ``[task]`` table (none by default).
 
         Raises:
@@ -223,7 +207,7 @@ def _unit_vector(value: Any, label: str) -> np.ndarray:
     return vector
 
 
-def _unit_key(table: SpaceReader, key: str, default: list[float]) -> np.ndarray:
+def _unit_key(table: TableReader, key: str, default: list[float]) -> np.ndarray:
     """A non-zero 3-vector key of ``[task]``, normalised."""
     vector = table.array(key, (3,), default)
     if not np.linalg.norm(vector) > 1e-12:
@@ -270,7 +254,7 @@ class ToolAxis(TaskSpace):
         object.__setattr__(self, "basis", basis)
 
     @classmethod
-    def from_table(cls, table: SpaceReader) -> ToolAxis:
+    def from_table(cls, table: TableReader) -> ToolAxis:
         """``tool_axis`` (tip frame) and ``direction`` (world), both non-zero."""
         return cls(
             tool_axis=_unit_key(table, "tool_axis", [0.0, 0.0, 1.0]),
@@ -391,7 +375,7 @@ class Pose(TaskSpace):
         return np.ascontiguousarray(self.rotation_tool_world, dtype=np.float64)
 
     @classmethod
-    def from_table(cls, table: SpaceReader) -> Pose:
+    def from_table(cls, table: TableReader) -> Pose:
         """``rpy_deg`` (default ``[0, 0, 0]``)."""
         rpy = table.array("rpy_deg", (3,), [0.0, 0.0, 0.0])
         return cls(Rotation.from_euler("xyz", rpy, degrees=True).as_matrix())
