@@ -37,6 +37,7 @@ LAYERS: list[set[str]] = [
         "progress",
         "settings",
         "model.task_space",
+        "model.urdf_check",
         "angles",
     },
     {"kernels"},

@@ -57,6 +57,7 @@ from .self_collision import (
     srdf_pairs,
 )
 from .task_space import redundancy_hint
+from .urdf_check import check_urdf_text
 from .xacro_safe import Budget, XacroRefused, restricted_xacro, xacro_lock
 
 __all__ = [
@@ -299,6 +300,7 @@ def _build_models(
     urdf_text: str, dirs: Sequence[str], where: str
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Model, collision and visual geometry from URDF text (meshes looked up in ``dirs``)."""
+    check_urdf_text(urdf_text, where)  # every URDF passes here: bounded, before Pinocchio
     with _captured_stderr() as native:
         try:
             model = pin.buildModelFromXML(urdf_text)
