@@ -32,7 +32,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROBOTS, ftp_command, subprocess_env
+from conftest import ROBOTS, ftp_command, run_captured, stderr_lines, subprocess_env
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -312,6 +312,22 @@ def test_ftp_info_refuses_a_5000_link_chain_in_one_line(tmp_path: Path) -> None:
     assert "[robot.urdf]" in lines[0] and "(MAX_LINKS" in lines[0]
 
 
+def test_ftp_info_refuses_inverted_urdf_limits_with_exit_2(tmp_path: Path) -> None:
+    """Before: exit 3 ("no posture is tolerant"). Non-vacuity: the arm as shipped gives 0."""
+    inverted = planar(
+        'lower="-1.7453292519943295" upper="1.7453292519943295"', 'lower="1" upper="0"'
+    )
+    for name, text in (("inverted", inverted), ("shipped", PLANAR)):
+        (tmp_path / f"{name}.urdf").write_text(text)
+        task = TASK.format(name=name, robot=f"{name}.urdf", obstacles="").split("[limits]")[0]
+        (tmp_path / f"{name}.toml").write_text(task)
+    code, _, err = run_captured(["info", tmp_path / "inverted.toml"])
+    assert code == 2 and len(stderr_lines(err)) == 1 and err.startswith("ftp: error: "), err
+    assert "joint 'joint1' limit: lower 1 > upper 0" in err
+    code, _, err = run_captured(["info", tmp_path / "shipped.toml"])
+    assert code == 0, err
+
+
 def test_a_nan_radius_inside_an_enclosing_obstacle_gets_no_certificate(tmp_path: Path) -> None:
     """Before: ``fault_tolerant = true, certified = true``. Now exit 2 at load, nothing written.
 
@@ -423,16 +439,18 @@ def test_a_5_mb_file_is_scanned_well_under_a_second() -> None:
     )
     padded = PLANAR.replace("</robot>", filler * (5_000_000 // len(filler)) + "</robot>")
     assert len(padded) > 5_000_000 and padded.count("<gazebo ") < urdf_check.MAX_XML_ELEMENTS
-    started = time.perf_counter()
+    started = time.process_time()
     check_urdf_text(padded)
-    passed = time.perf_counter() - started
+    passed = time.process_time() - started
     hostile = siblings(60_000)
     assert len(hostile) > 5_000_000
-    started = time.perf_counter()
+    started = time.process_time()
     with pytest.raises(RobotError, match="MAX_LINKS"):
         check_urdf_text(hostile)
-    refused_after = time.perf_counter() - started
-    print(f"\n5 MB pre-scan: passed in {passed:.3f} s, hostile refused in {refused_after:.3f} s")
+    refused_after = time.process_time() - started
+    print(
+        f"\n5 MB pre-scan (CPU): passed in {passed:.3f} s, hostile refused in {refused_after:.3f} s"
+    )
     assert passed < 1.0 and refused_after < 1.0
 
 
@@ -502,7 +520,6 @@ FUZZ = settings(
     max_examples=2000 if CI else 200,
     deadline=None,
     suppress_health_check=list(HealthCheck),
-    derandomize=not CI,
 )
 
 
