@@ -177,7 +177,7 @@ def test_bad_collision_radii_are_refused(radius: str) -> None:
     message = refused(planar('<sphere radius="0.01"/>', f'<sphere radius="{radius}"/>'))
     assert message == (
         f"URDF <urdf text>: link 'link1' collision 'link1_cap0' sphere radius: {radius!r} "
-        "is not a finite positive number from 1e-06 to 1000 m"
+        f"is not a finite positive number from {urdf_check.MIN_SIZE:g} to 1000 m"
     )
 
 
@@ -403,6 +403,19 @@ def test_a_mutated_shipped_robot_fails() -> None:
 # -- the bounds: what passes loads, with finite geometry -------------------------
 
 
+DOT = """<robot name="dot"><link name="base"/>
+<link name="l1"><collision name="dot">
+  <geometry><sphere radius="{radius!r}"/></geometry></collision></link>
+<link name="l2"/><link name="tip"/>
+<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+  <axis xyz="0 0 1"/>{limit}</joint>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/>
+  <axis xyz="0 0 1"/>{limit}</joint>
+<joint name="to_tip" type="fixed"><parent link="l2"/><child link="tip"/>
+  <origin xyz="1 0 0"/></joint>
+</robot>"""
+
+
 @pytest.mark.parametrize(
     ("radius", "outside"),
     [
@@ -410,13 +423,20 @@ def test_a_mutated_shipped_robot_fails() -> None:
         (urdf_check.MAX_LENGTH, urdf_check.MAX_LENGTH * 2),
     ],
 )
-def test_sizes_at_the_bounds_load_and_give_finite_distances(radius: float, outside: float) -> None:
-    text = planar('<sphere radius="0.01"/>', f'<sphere radius="{radius!r}"/>')
-    robot = ftp.load_urdf_string(text, "tip", obstacles=[Sphere((0.0, 5e3, 0.0), 1.0)])
-    distance = robot.world.obstacle_distance(robot.reference_posture)
-    assert np.isfinite(distance) and distance > 0
-    beyond = planar('<sphere radius="0.01"/>', f'<sphere radius="{outside!r}"/>')
-    assert "collision 'link1_cap0' sphere radius" in refused(beyond)
+def test_spheres_at_the_size_bounds_have_exact_distances(radius: float, outside: float) -> None:
+    """A ball of radius R at the origin, a unit ball at height 3R + 2: distance 2R + 1.
+
+    And one at height 1 + R/2 overlaps it: coal sees the nanometre ball too.
+    """
+    text = DOT.format(radius=radius, limit=LIMIT)
+    far = ftp.load_urdf_string(text, "tip", obstacles=[Sphere((0.0, 0.0, 3 * radius + 2), 1.0)])
+    q = far.reference_posture
+    assert far.world.obstacle_distance(q) == pytest.approx(2 * radius + 1, rel=1e-12)
+    assert not far.world.collisions(q[None])[0]
+    near = ftp.load_urdf_string(text, "tip", obstacles=[Sphere((0.0, 0.0, 1 + radius / 2), 1.0)])
+    assert near.world.collisions(q[None])[0]
+    beyond = refused(DOT.format(radius=outside, limit=LIMIT))
+    assert f"link 'l1' collision 'dot' sphere radius: {repr(outside)!r} is not" in beyond
 
 
 @pytest.mark.parametrize("norm", [urdf_check.MIN_AXIS_NORM, urdf_check.MAX_AXIS_NORM])

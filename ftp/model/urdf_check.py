@@ -92,8 +92,9 @@ MAX_TREE_DEPTH = 128
 MAX_GEOMETRIES = 1024
 #: Largest position coordinate and geometry size [m].
 MAX_LENGTH = 1e3
-#: Smallest geometry size (sphere radius, box side, cylinder radius and length) [m].
-MIN_SIZE = 1e-6
+#: Smallest geometry size (sphere radius, box side, cylinder radius and length) [m]:
+#: a nanometre, the shortest link segment :func:`ftp.model.dh.from_dh` draws.
+MIN_SIZE = 1e-9
 #: Largest magnitude of any other number (angles [rad], limits, masses, gains:
 #: example-robot-data's files write limits of 1e16 for propellers); squares stay finite.
 MAX_MAGNITUDE = 1e20
