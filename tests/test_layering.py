@@ -42,6 +42,7 @@ LAYERS: list[set[str]] = [
         "settings",
         "tables",
         "model.task_space",
+        "model.urdf_check",
         "angles",
     },
     {"kernels"},

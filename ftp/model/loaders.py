@@ -76,6 +76,7 @@ from .self_collision import (
     srdf_pairs,
 )
 from .task_space import redundancy_hint
+from .urdf_check import check_urdf_text
 
 __all__ = [
     "MAX_MESH_BYTES",
@@ -104,6 +105,7 @@ def _build_models(
     urdf_text: str, dirs: Sequence[str], where: str
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
     """Model, collision and visual geometry from URDF text (meshes looked up in ``dirs``)."""
+    check_urdf_text(urdf_text, where)  # every URDF passes here: bounded, before Pinocchio
     with captured_stderr() as native:
         try:
             model = pin.buildModelFromXML(urdf_text)
