@@ -475,7 +475,7 @@ def _compare(args: argparse.Namespace) -> int:
     from .progress import progress_bar
     from .study.compare import compare, comparison_csv, comparison_markdown
     from .task import load_task
-    from .viz.figures import _png
+    from .viz.figures import figure_png
     from .viz.verification import figure_comparison
 
     task = _trusting(load_task(args.task), args)
@@ -490,7 +490,7 @@ def _compare(args: argparse.Namespace) -> int:
     files = {
         "compare.md": f"# {task.name}\n\n{table}".encode(),
         "compare.csv": comparison_csv(results, names).encode(),
-        "compare.png": _png(figure_comparison(results, names)),
+        "compare.png": figure_png(figure_comparison(results, names)),
     }
     write_files(args.out, files)
     print(table, end="")

@@ -105,7 +105,7 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..viz.figures import _png
+    from ..viz.figures import figure_png
 
     axes = sweep.axes
     fig, ax = plt.subplots(figsize=(8.0, 4.8))
@@ -170,4 +170,4 @@ def sweep_map(sweep: Sweep, points: Sequence[SweepPoint], rows: Sequence[PointRo
         ax.set_ylabel("tolerated share")
     ax.set_title(title, fontsize=10)
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)

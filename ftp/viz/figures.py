@@ -33,6 +33,7 @@ __all__ = [
     "figure_preimage_mesh",
     "figure_set_sizes",
     "figure_best_effort",
+    "figure_png",
     "plan_figures",
 ]
 
@@ -246,7 +247,15 @@ def figure_joint_trajectories(plan: Plan) -> Figure:
     return fig
 
 
-def _png(fig: Figure) -> bytes:
+def figure_png(fig: Figure) -> bytes:
+    """The PNG bytes of ``fig`` (110 dpi); the figure is closed.
+
+    Args:
+        fig: A Matplotlib figure.
+
+    Returns:
+        The encoded PNG image.
+    """
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
@@ -341,13 +350,13 @@ def plan_figures(plan: Plan) -> dict[str, bytes]:
     """All figures of a plan as PNG bytes, by file name."""
     figures: dict[str, bytes] = {}
     if plan.sets and plan.sets[0].preimage.parameter is None:  # r = 2: no (t, alpha) plane
-        figures["preimage_mesh.png"] = _png(figure_preimage_mesh(plan))
-        figures["set_sizes.png"] = _png(figure_set_sizes(plan))
+        figures["preimage_mesh.png"] = figure_png(figure_preimage_mesh(plan))
+        figures["set_sizes.png"] = figure_png(figure_set_sizes(plan))
     else:
-        figures["tolerant_sets.png"] = _png(figure_tolerant_sets(plan))
-        figures["acceptable_set.png"] = _png(figure_acceptable_set(plan))
-    figures["graph.png"] = _png(figure_graph(plan))
-    figures["joints.png"] = _png(figure_joint_trajectories(plan))
+        figures["tolerant_sets.png"] = figure_png(figure_tolerant_sets(plan))
+        figures["acceptable_set.png"] = figure_png(figure_acceptable_set(plan))
+    figures["graph.png"] = figure_png(figure_graph(plan))
+    figures["joints.png"] = figure_png(figure_joint_trajectories(plan))
     if plan.best_effort is not None:
-        figures["best_effort.png"] = _png(figure_best_effort(plan))
+        figures["best_effort.png"] = figure_png(figure_best_effort(plan))
     return figures

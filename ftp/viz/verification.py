@@ -16,7 +16,7 @@ from matplotlib.figure import Figure
 
 from ..execution.control import Execution, Failure, JointReference
 from ..execution.verification import Verification
-from .figures import _png
+from .figures import figure_png
 
 __all__ = [
     "figure_error_over_time",
@@ -124,16 +124,16 @@ def verification_figures(
 ) -> dict[str, bytes]:
     """All verification figures as PNG bytes, by file name."""
     files = {
-        "verify_errors.png": _png(figure_error_over_time(result)),
-        "verify_tolerated.png": _png(figure_tolerated(result)),
+        "verify_errors.png": figure_png(figure_error_over_time(result)),
+        "verify_tolerated.png": figure_png(figure_tolerated(result)),
     }
     if showcase is not None and result.reference is not None:
         run, failure = showcase
         names = result.joint_names
-        files["failure_joints.png"] = _png(
+        files["failure_joints.png"] = figure_png(
             figure_failure_joints(run, result.reference, failure, names)
         )
-        files["failure_error.png"] = _png(figure_failure_error(run, failure, names))
+        files["failure_error.png"] = figure_png(figure_failure_error(run, failure, names))
     return files
 
 
