@@ -160,7 +160,7 @@ def test_batch_goes_on_past_hostile_files(tmp_path: Path) -> None:
 
 
 def test_the_cli_memory_default_is_the_planners() -> None:
-    from ftp.cli import DEFAULT_GB
+    from ftp.cli.parser import DEFAULT_GB
     from ftp.planner.budget import DEFAULT_MAX_MEMORY_BYTES
 
     assert DEFAULT_GB * 1e9 == DEFAULT_MAX_MEMORY_BYTES

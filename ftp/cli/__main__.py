@@ -1,0 +1,7 @@
+"""``python -m ftp.cli``: the ``ftp`` command."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

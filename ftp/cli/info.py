@@ -1,0 +1,64 @@
+"""``ftp info TASK``: describe a task (robot, n, m, r, path, obstacles, structure)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from .exit_codes import EXIT_OK
+from .parser import Subparsers, add_trust_robot_files, trusting
+
+__all__ = ["add_command", "run"]
+
+
+def add_command(commands: Subparsers) -> None:
+    """Add ``ftp info`` to ``commands``."""
+    info = commands.add_parser(
+        "info",
+        help="describe a task: robot, n, m, r, path, obstacles (exit 2 unless r = 1 or 2)",
+    )
+    info.add_argument("task", type=Path)
+    add_trust_robot_files(info)
+    info.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print the task's description; exit 2 (an error) unless it is plannable."""
+    from ..planner.problem import check_failure_rates, check_redundancy
+    from ..task import load_task
+
+    task = trusting(load_task(args.task), args)
+    robot = task.build_robot()
+    check_redundancy(task, robot)  # as ftp plan: r outside {1, 2} is refused, exit 2
+    check_failure_rates(task, robot)
+    lines = [
+        f"task        {task.name}  ({task.file})",
+        f"robot       {robot.name}  [{task.robot.source}: {task.robot.location}]",
+        f"tip frame   {robot.tip}",
+        f"joints      n = {robot.n}: {', '.join(robot.joint_names)}",
+        f"task space  {robot.space.describe()}",
+        f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
+        f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
+        f"duration {task.duration:g} s, P = {task.steps} steps",
+        f"obstacles   {len(task.obstacles)}"
+        + "".join(f"\n  - {o.name}: {o.kind} {o.params}" for o in task.obstacles),
+        f"self-collision: {len(robot.world.self_collision_pairs)} pairs "
+        f"{robot.world.self_pairs_origin}",
+        _structural_line(robot),
+    ]
+    print("\n".join(lines))
+    return EXIT_OK
+
+
+def _structural_line(robot: Any) -> str:
+    """``ftp info``'s line on joints whose failure no path can tolerate."""
+    from ..diagnosis import POSTURES, structural_losses, structural_message
+
+    losses = structural_losses(robot)
+    if not losses:
+        return (
+            f"structure   no joint's failure is structurally intolerable in {robot.space.name} "
+            f"(each reduced arm has full rank at some of {POSTURES} random postures)"
+        )
+    return "structure   " + structural_message(losses).replace("\n", "\n            ")

@@ -1,0 +1,172 @@
+"""``ftp plan TASK``: plan a fault-tolerant trajectory, certify it, write the result files."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..exceptions import FtpError
+from .exit_codes import EXIT_NO_SOLUTION, EXIT_NOT_TOLERATED, EXIT_OK
+from .parser import (
+    Subparsers,
+    add_max_memory,
+    add_quiet,
+    add_trust_robot_files,
+    budget,
+    trusting,
+)
+from .view import wait_for_interrupt
+
+if TYPE_CHECKING:
+    from ..planner import PlanningProblem
+
+__all__ = ["add_command", "run"]
+
+
+def add_command(commands: Subparsers) -> None:
+    """Add ``ftp plan`` to ``commands``."""
+    plan = commands.add_parser("plan", help="plan a fault-tolerant trajectory")
+    plan.add_argument("task", type=Path)
+    plan.add_argument(
+        "--out", type=Path, default=None, help="result directory (default out/<task>)"
+    )
+    plan.add_argument("--steps", type=int, default=None, help="path samples P (overrides the task)")
+    plan.add_argument("--spacing", type=float, default=None, help="preimage spacing [deg]")
+    plan.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    plan.add_argument(
+        "--no-certify",
+        action="store_true",
+        help="skip failure injection and repair (the plan is then reported not certified)",
+    )
+    plan.add_argument(
+        "--best-effort",
+        action="store_true",
+        help="when no fault-tolerant trajectory exists, write the one tolerating the largest "
+        "share of failures (weighted by the task's [failures] rate; still exit 3)",
+    )
+    add_quiet(plan)
+    add_max_memory(plan)
+    plan.add_argument(
+        "--view", action="store_true", help="stream the sweep to a meshcat viewer (127.0.0.1)"
+    )
+    add_trust_robot_files(plan)
+    plan.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan (and certify) the task into ``--out``; the exit code of the outcome."""
+    from dataclasses import replace
+
+    from ..io import check_out_dir
+    from ..planner import PlanningProblem
+    from ..task import load_task
+
+    out = check_out_dir(args.out or Path("out") / args.task.stem)  # before any work
+    task = trusting(load_task(args.task), args)
+    if args.steps is not None:
+        if args.steps < 3:
+            raise FtpError("--steps must be at least 3")
+        task = replace(task, steps=args.steps)
+    settings = task.settings
+    if args.spacing is not None:
+        if args.spacing <= 0:
+            raise FtpError("--spacing must be positive [deg]")
+        settings = settings.updated(spacing_deg=args.spacing)
+    problem = PlanningProblem.from_task(task, settings, budget=budget(args))  # the one robot build
+    from ..diagnosis import structural_losses, structural_message
+
+    losses = structural_losses(problem.robot)  # a proof over all postures: no sweep needed
+    if losses and not args.best_effort:
+        print(
+            f"{task.name}: no fault-tolerant trajectory exists for this task: "
+            + structural_message(losses),
+            file=sys.stderr,
+        )
+        return EXIT_NO_SOLUTION
+    viewer = None
+    if args.view:
+        from ..viz.viewer import Viewer
+
+        viewer = Viewer.from_problem(problem)
+        print(f"meshcat viewer at {viewer.url()}", flush=True)
+    try:
+        return _plan_and_report(args, problem, out, viewer)
+    finally:
+        if viewer is not None:
+            viewer.close()
+
+
+def _plan_and_report(
+    args: argparse.Namespace, problem: PlanningProblem, out: Path, viewer: Any
+) -> int:
+    """Plan (and certify) ``problem``, save it into ``out``, print the outcome."""
+    from ..certification import certify
+    from ..io import dir_lock
+    from ..planner import solve
+    from ..progress import progress_bar
+    from ..results import save_plan
+
+    task = problem.task
+    with dir_lock(out):  # a second ftp writing `out` meanwhile is refused
+        progress, close = progress_bar(not args.quiet)
+        clock = time.perf_counter()
+        try:
+            if args.no_certify:
+                result = solve(problem, progress, viewer, best_effort=args.best_effort)
+            else:
+                result = certify(problem, progress, viewer, best_effort=args.best_effort)
+        finally:
+            close()
+        elapsed = time.perf_counter() - clock
+        save_plan(result, out, figures=not args.no_figures)
+    regions = result.regions_per_step
+    certificate = result.certificate
+    if certificate is None:
+        verdict = "not certified (--no-certify)"
+    else:
+        chosen = certificate.rounds[certificate.chosen_round]
+        verdict = (
+            f"certified = {str(certificate.certified).lower()} "
+            f"({chosen.tolerated} of {chosen.injected} failures tolerated, "
+            f"{len(certificate.rounds)} round{'s' if len(certificate.rounds) > 1 else ''})"
+        )
+    print(
+        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}"
+        + (f", {verdict}" if result.fault_tolerant else "")
+        + f", P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
+        f"{result.alternate_steps} alternate-trajectory steps, {elapsed:.2f} s -> {out}"
+    )
+    if viewer is not None:
+        wait_for_interrupt(viewer.url())
+    if result.best_effort is not None:
+        print(_prediction_line(result.best_effort, result.joint_names))
+    if not result.fault_tolerant:
+        assert result.blocking is not None
+        print(result.blocking.message, file=sys.stderr)
+        return EXIT_NO_SOLUTION
+    if certificate is not None and not certificate.certified:
+        chosen = certificate.rounds[certificate.chosen_round]
+        print(
+            f"the trajectory could not be certified in {len(certificate.rounds)} rounds; "
+            f"the one kept (round {certificate.chosen_round + 1}) fails:",
+            file=sys.stderr,
+        )
+        for line in chosen.first_events:
+            print(line, file=sys.stderr)
+        return EXIT_NOT_TOLERATED
+    return EXIT_OK
+
+
+def _prediction_line(best: Any, joint_names: list[str]) -> str:
+    """``ftp plan --best-effort``'s line: the predicted share, overall and per joint."""
+    shares = ", ".join(
+        f"{name} {100 * share:.0f}%" for name, share in zip(joint_names, best.per_joint)
+    )
+    return (
+        f"best effort: trajectory.csv is predicted to tolerate "
+        f"{100 * best.predicted_tolerated:.1f}% of failures ({shares}; weighted by the "
+        "failure rates, instants uniform in time); ftp verify measures it"
+    )
