@@ -16,7 +16,7 @@ import numpy as np
 
 from ..angles import wrap
 from ..execution.control import Executor, Failure, JointReference, resolve_joint
-from ..execution.verification import Event, _first_event
+from ..execution.verification import Event, first_event
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import compute_preimages
 
@@ -198,7 +198,7 @@ def figure14_search(
     tol = controller.position_tolerance
     out = []
     for b, q in enumerate(picks):
-        event = _first_event(run, b, tol, problem.settings.sigma_min, robot.joint_names)
+        event = first_event(run, b, tol, problem.settings.sigma_min, robot.joint_names)
         error = float(run.position_error[b, -1])
         out.append(BoxCounterexample(q, float(q[index]), event is None, error, event))
     return out

@@ -32,6 +32,7 @@ from .resolution import DampedLeastSquares
 
 __all__ = [
     "Event",
+    "first_event",
     "Verification",
     "execute_failure",
     "verify",
@@ -223,7 +224,7 @@ class Verification:
         }
 
 
-def _first_event(
+def first_event(
     run: Execution, b: int, tolerance: float, sigma_min: float, joint_names: Sequence[str]
 ) -> Event | None:
     """The earliest offending event of run ``b``, or ``None``."""
@@ -315,7 +316,7 @@ def verify_trajectory(
     tolerated = np.ones((robot.n, len(instants)), dtype=bool)
     for b in range(1, len(failures)):
         j, f = divmod(b - 1, len(instants))
-        event = _first_event(run, b, controller.position_tolerance, sigma_min, robot.joint_names)
+        event = first_event(run, b, controller.position_tolerance, sigma_min, robot.joint_names)
         if event is not None:
             events[(j, f)] = event
             tolerated[j, f] = False
@@ -339,7 +340,7 @@ def verify_trajectory(
         max_position_error=run.max_position_error[1:].reshape(robot.n, len(instants)),
         events=events,
         nominal_error=float(run.max_position_error[0]),
-        nominal_event=_first_event(
+        nominal_event=first_event(
             run, 0, controller.position_tolerance, sigma_min, robot.joint_names
         ),
         rate_hz=controller.rate_hz,

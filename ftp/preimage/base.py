@@ -33,10 +33,11 @@ __all__ = [
     "Landing",
     "RegionSamples",
     "stack_plan_arrays",
+    "torus_box",
 ]
 
 
-def _box(angles: np.ndarray) -> np.ndarray:
+def torus_box(angles: np.ndarray) -> np.ndarray:
     """Angles mapped into the periodic box [0, 2 pi) of the k-d tree."""
     out = np.mod(angles, TWO_PI)
     out[out >= TWO_PI] = 0.0  # mod can round up to exactly 2 pi
@@ -157,7 +158,7 @@ class Preimage(ABC):
 
     @cached_property
     def _tree(self) -> cKDTree:
-        return cKDTree(_box(self.postures), boxsize=TWO_PI)
+        return cKDTree(torus_box(self.postures), boxsize=TWO_PI)
 
     def nearest(self, q_batch: np.ndarray, k: int = 1) -> Nearest:
         """The ``k`` nearest samples on the torus of each posture.
@@ -169,7 +170,7 @@ class Preimage(ABC):
         Returns:
             Distances [rad] and indices, (K,) for ``k = 1``, else (K, k).
         """
-        boxed = _box(np.atleast_2d(np.asarray(q_batch, dtype=float)))
+        boxed = torus_box(np.atleast_2d(np.asarray(q_batch, dtype=float)))
         dist, idx = self._tree.query(boxed, k=k)
         return Nearest(np.asarray(dist), np.asarray(idx))
 

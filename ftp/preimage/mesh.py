@@ -31,7 +31,7 @@ from scipy.spatial import cKDTree
 
 from .. import kernels
 from ..angles import TWO_PI, wrap
-from .base import Landing, Location, Nearest, Preimage, RegionSamples, _box
+from .base import Landing, Location, Nearest, Preimage, RegionSamples, torus_box
 from .polyline import PreimagePolyline, segment_point
 from .tracing import (
     ErrorJacobian,
@@ -475,8 +475,8 @@ def _bridges(
     ids: np.ndarray, other: np.ndarray, postures: np.ndarray, threshold: float
 ) -> np.ndarray:
     """Edges from each vertex of ``ids`` to its nearest vertex of ``other`` within reach."""
-    tree = cKDTree(_box(postures[other]), boxsize=TWO_PI)
-    dist, idx = tree.query(_box(postures[ids]))
+    tree = cKDTree(torus_box(postures[other]), boxsize=TWO_PI)
+    dist, idx = tree.query(torus_box(postures[ids]))
     near = dist < threshold
     return np.column_stack([ids[near], other[idx[near]]])
 
@@ -497,10 +497,10 @@ def _stitch(
         return [], []
     ids2 = np.concatenate([ids for ids, _ in second])
     owner2 = np.concatenate([np.full(len(ids), c) for c, (ids, _) in enumerate(second)])
-    tree = cKDTree(_box(postures[ids2]), boxsize=TWO_PI)
+    tree = cKDTree(torus_box(postures[ids2]), boxsize=TWO_PI)
     matches: dict[int, tuple[float, int]] = {}
     for c, (ids, closed) in enumerate(first):
-        dist, idx = tree.query(_box(postures[ids]))
+        dist, idx = tree.query(torus_box(postures[ids]))
         partner = int(np.bincount(owner2[idx]).argmax())
         median = float(np.median(dist))
         if closed and second[partner][1] and median < threshold:
