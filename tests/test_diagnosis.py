@@ -258,3 +258,7 @@ def test_the_python_api_stops_up_front_too(iiwa_task: Path) -> None:
     assert plan.blocking is not None and plan.blocking.blocking_joints == ["a4"]
     assert "no path can tolerate an a4 failure" in plan.blocking.message
     assert set(plan.timings) == {"structure"}
+    summary = plan.summary()  # no sets: empty per-step lists, not an IndexError
+    assert summary["preimage_samples_per_step"] == [] and summary["max_regions"] == 0
+    assert summary["tolerant_per_joint_step"] == {name: [] for name in plan.joint_names}
+    assert summary["blocking"]["joints"] == ["a4"]

@@ -166,7 +166,9 @@ class Plan:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary."""
-        tol_counts = np.array([s.tolerant.sum(axis=1) for s in self.sets]).T
+        tol_counts = np.zeros((len(self.joint_names), len(self.sets)), dtype=int)
+        for k, s in enumerate(self.sets):
+            tol_counts[:, k] = s.tolerant.sum(axis=1)
         out: dict[str, Any] = {
             "task": self.task_name,
             "fault_tolerant": bool(self.fault_tolerant),
