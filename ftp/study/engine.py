@@ -15,6 +15,13 @@ to ``distributed.scheduler.allowed-failures`` times, 3 by default; then
 :class:`distributed.KilledWorker`), and a job that raises is retried
 ``retries`` times; either way the caller gets one result per job: the value,
 or the exception that ended it.
+
+Connecting to ``scheduler`` is bounded: the TCP connect, the comm handshake
+and the client's registration run under one deadline of
+:data:`CONNECT_TIMEOUT_S` (a peer that accepts and stays silent, or answers
+with garbage, is refused then), and every error on the way is an
+:class:`~ftp.exceptions.FtpError` naming ``--scheduler``. A local cluster has
+at most one worker per CPU of the machine.
 """
 
 from __future__ import annotations
@@ -26,15 +33,27 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from ..exceptions import FtpError
+from ..exceptions import FtpError, one_line
 
 if TYPE_CHECKING:
     from distributed import Client
 
-__all__ = ["DEFAULT_RETRIES", "Job", "check_cluster", "dask_client", "run_jobs"]
+__all__ = [
+    "CONNECT_TIMEOUT_S",
+    "DEFAULT_RETRIES",
+    "Job",
+    "check_cluster",
+    "dask_client",
+    "max_workers",
+    "run_jobs",
+]
 
 #: Retries of a job that raises (a worker that dies is counted by the scheduler).
 DEFAULT_RETRIES = 2
+#: The one deadline of connecting to ``--scheduler``: TCP, handshake, registration [s].
+CONNECT_TIMEOUT_S = 10.0
+#: Longest excerpt of a connection error quoted in a message [characters].
+_MAX_ERROR_CHARS = 200
 
 
 @dataclass(frozen=True)
@@ -50,14 +69,25 @@ class Job:
     args: tuple[Any, ...]
 
 
+def max_workers() -> int:
+    """The most local workers: the machine's CPUs (:func:`os.cpu_count`)."""
+    return os.cpu_count() or 1
+
+
 def check_cluster(workers: int | None, scheduler: str | None) -> None:
-    """Refuse a local cluster size below 1, or a size given with a scheduler.
+    """Refuse a local cluster size below 1 or above :func:`max_workers`, or one with a scheduler.
 
     Raises:
         FtpError: Naming ``--workers`` and ``--scheduler``.
     """
     if workers is not None and workers < 1:
         raise FtpError(f"--workers must be at least 1 (got {workers})")
+    most = max_workers()
+    if workers is not None and workers > most:
+        raise FtpError(
+            f"--workers {workers}: more than the {most} CPUs of this machine (each worker "
+            f"is a process that plans on a core of its own; valid: 1 to {most})"
+        )
     if workers is not None and scheduler is not None:
         raise FtpError("--workers and --scheduler exclude each other (the cluster has its size)")
 
@@ -82,14 +112,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 
     check_cluster(workers, scheduler)
     if scheduler is not None:
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, ValueError) as exc:  # refused, timed out, not an address
-            raise FtpError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+        client = _connect(scheduler)
         try:
             yield client
         finally:
-            client.close()
+            with contextlib.suppress(Exception):  # a peer gone bad cannot hang the exit
+                client.close(timeout=CONNECT_TIMEOUT_S)
         return
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     size = workers or cores or 1
@@ -107,6 +135,47 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
         Client(cluster) as client,
     ):
         yield client
+
+
+def _connect(scheduler: str) -> Client:
+    """A client of the scheduler at ``scheduler``, connected within :data:`CONNECT_TIMEOUT_S`.
+
+    Raises:
+        FtpError: If it is not an address, refuses, stays silent, or answers
+            with something that is not Dask's protocol.
+    """
+    import dask
+    from distributed import Client
+
+    class _BoundedClient(Client):
+        """A client whose start (connect, handshake, registration) has one deadline."""
+
+        def start(self, **kwargs: Any) -> None:
+            # distributed bounds the TCP connect, not the handshake read that
+            # follows: the whole start runs under one deadline instead
+            try:
+                super().start(callback_timeout=CONNECT_TIMEOUT_S, **kwargs)
+            except BaseException:
+                with contextlib.suppress(Exception):  # the half-started client's loop
+                    self.close(timeout=CONNECT_TIMEOUT_S)
+                raise
+
+    config = {  # tcp: the keepalive that drops a peer gone dead (distributed wants >= 11 s)
+        "distributed.comm.timeouts.connect": f"{CONNECT_TIMEOUT_S}s",
+        "distributed.comm.timeouts.tcp": f"{2 * CONNECT_TIMEOUT_S}s",
+    }
+    try:
+        with dask.config.set(config):
+            client = _BoundedClient(scheduler, timeout=CONNECT_TIMEOUT_S)
+    except Exception as exc:  # refused, timed out, not an address, a garbled frame
+        text = one_line(str(exc)) or "no reason given"
+        if len(text) > _MAX_ERROR_CHARS:
+            text = text[:_MAX_ERROR_CHARS] + "..."
+        raise FtpError(
+            f"--scheduler {scheduler}: cannot connect to a Dask scheduler there within "
+            f"{CONNECT_TIMEOUT_S:g} s ({type(exc).__name__}: {text})"
+        ) from None
+    return client
 
 
 def run_jobs(

@@ -4,6 +4,12 @@
 and its completion record; ``DIR/sweep.csv`` has one row per point, in grid
 order, rewritten as points arrive; ``DIR/map.png`` draws the answer at the
 end (:mod:`ftp.study.maps`).
+
+``DIR`` is written only when it is new, empty, or holds an ftp sweep (a
+``sweep.csv`` with this module's header, or nothing but point directories);
+``sweep.csv`` and ``map.png`` there must be regular files, and every point's
+directory passes :meth:`~ftp.study.store.PointStore.inspect`: all of it is
+checked before any work, and nothing is followed through a symbolic link.
 """
 
 from __future__ import annotations
@@ -11,23 +17,26 @@ from __future__ import annotations
 import csv
 import io
 import json
+import os
+import stat
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ..io import dir_lock, write_file
+from ..exceptions import FtpError, ResultFileError
+from ..io import LOCK_NAME, dir_lock, write_file
 from ..model.loaders import robot_text
 from ..progress import Progress
 from .engine import DEFAULT_RETRIES, Job, dask_client, run_jobs
 from .point import PointOutcome, PointRow, plan_point
 from .spec import Sweep, SweepPoint
-from .store import PointStore, point_key
+from .store import POINT_DIR, PointStore, is_temporary, point_key, read_regular
 
 if TYPE_CHECKING:
     from ..task import RobotSpec
 
-__all__ = ["SweepResult", "run_sweep", "sweep_csv"]
+__all__ = ["COLUMNS", "SweepResult", "check_sweep_dir", "run_sweep", "sweep_csv"]
 
 #: The columns after ``id`` and the varied fields.
 COLUMNS = (
@@ -41,6 +50,10 @@ COLUMNS = (
     "plan_s",
     "error",
 )
+#: The files of a sweep in ``DIR`` besides the points' directories.
+TABLE, MAP = "sweep.csv", "map.png"
+#: Most of ``sweep.csv`` read to recognise its header [bytes].
+_HEADER_BYTES = 64 << 10
 
 
 @dataclass(frozen=True)
@@ -94,6 +107,54 @@ def sweep_csv(sweep: Sweep, points: list[SweepPoint], rows: list[PointRow | None
     return buf.getvalue().encode()
 
 
+def _is_sweep_table(path: Path) -> bool:
+    """Whether ``path`` is a regular file whose first line is a ``sweep.csv`` header.
+
+    Raises:
+        FtpError: If it is a symbolic link or not a regular file.
+    """
+    try:
+        head = read_regular(path, _HEADER_BYTES, head=True)
+    except ResultFileError as exc:
+        raise FtpError(
+            f"{exc}; ftp replaces only the {TABLE} it wrote (valid: remove it)"
+        ) from None
+    line = head.split(b"\n", 1)[0].decode("utf-8", "replace")
+    return line.startswith("id,") and line.endswith(",".join(COLUMNS))
+
+
+def check_sweep_dir(out: str | Path) -> None:
+    """Refuse ``out`` unless it is new, empty, or holds an ftp sweep.
+
+    An ftp sweep: a ``sweep.csv`` that ftp wrote (its header), or only
+    point directories (``p007``: a run killed before its first table). Its
+    ``map.png``, if any, must be a regular file.
+
+    Raises:
+        FtpError: Naming ``out`` and what it holds.
+    """
+    out = Path(out)
+    try:
+        mode = os.lstat(out).st_mode
+    except FileNotFoundError:
+        return
+    if stat.S_ISLNK(mode) or not stat.S_ISDIR(mode):
+        what = "a symbolic link" if stat.S_ISLNK(mode) else "not a directory"
+        raise FtpError(f"--out {out}: is {what} (valid: a directory, or a new name)")
+    entries = sorted(n for n in os.listdir(out) if n != LOCK_NAME and not is_temporary(n))
+    if MAP in entries and not stat.S_ISREG(os.lstat(out / MAP).st_mode):
+        raise FtpError(f"{out / MAP}: not a regular file; ftp replaces only the {MAP} it wrote")
+    if TABLE in entries and _is_sweep_table(out / TABLE):
+        return
+    foreign = [n for n in entries if not POINT_DIR.fullmatch(n)]
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise FtpError(
+            f"--out {out}: not empty and not an ftp sweep (it holds {shown}); ftp writes only "
+            "into a new or empty directory or one an ftp sweep wrote (valid: another --out)"
+        )
+
+
 def run_sweep(
     sweep: Sweep,
     out: str | Path,
@@ -119,8 +180,12 @@ def run_sweep(
         points: ``sweep.points()``, when the caller has built them already.
 
     Raises:
-        TaskFileError: If a point's task is invalid (before any work).
-        FtpError: If the cluster cannot be set up or reached.
+        TaskFileError: If a point's task or robot is invalid (before any
+            work; a robot's error names the sweep file and the field).
+        FtpError: If the cluster cannot be set up or reached, or ``out`` or
+            a point's directory holds what ftp did not write
+            (:func:`check_sweep_dir`, :meth:`PointStore.inspect`; before any
+            work).
         ResultBusy: If another process is writing ``out``.
     """
     out = Path(out)
@@ -129,10 +194,15 @@ def run_sweep(
     texts: dict[RobotSpec, str | None] = {}  # each robot expanded once, here
     for point in points:
         if point.task.robot not in texts:
-            texts[point.task.robot] = robot_text(point.task.robot)
+            try:
+                texts[point.task.robot] = robot_text(point.task.robot)
+            except FtpError as exc:  # a xacro argument it cannot expand with, say
+                raise sweep.robot_error(exc, point) from None
     keys = [point_key(p.task, texts[p.task.robot]) for p in points]
     store = PointStore(out)
+    check_sweep_dir(out)  # no lock taken through a link
     with dir_lock(out):
+        check_sweep_dir(out)
         rows: list[PointRow | None] = [store.done(p.id, k) for p, k in zip(points, keys)]
         skipped = sum(r is not None for r in rows)
         if report is not None:

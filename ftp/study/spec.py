@@ -20,6 +20,13 @@ Every point is a complete task document, parsed and validated by
 :func:`ftp.task.parse_task` when the grid is built (:meth:`Sweep.points`), so
 that a bad grid is refused before any work. Every problem raises
 :class:`~ftp.exceptions.TaskFileError` naming the sweep file and the field.
+
+A sweep file may be hostile: a field has at most :data:`MAX_FIELD_PARTS`
+parts and :data:`MAX_FIELD_CHARS` characters, a value nests at most
+:data:`MAX_VALUE_DEPTH` levels, and a bare dotted key of more than
+:data:`MAX_KEY_PARTS` parts is refused before the TOML parser sees it (it
+takes quadratic time in them), so that reading one costs time linear in
+its size.
 """
 
 from __future__ import annotations
@@ -27,13 +34,14 @@ from __future__ import annotations
 import copy
 import itertools
 import math
+import re
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import TaskFileError
+from ..exceptions import FtpError, TaskFileError
 from ..task import MAX_FILE_BYTES, Task, load_task, parse_task
 
 if sys.version_info >= (3, 11):
@@ -41,10 +49,32 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Axis", "MAX_POINTS", "Mark", "Sweep", "SweepPoint", "load_sweep", "parse_sweep"]
+__all__ = [
+    "Axis",
+    "MAX_FIELD_CHARS",
+    "MAX_FIELD_PARTS",
+    "MAX_KEY_PARTS",
+    "MAX_POINTS",
+    "MAX_VALUE_DEPTH",
+    "Mark",
+    "Sweep",
+    "SweepPoint",
+    "load_sweep",
+    "parse_sweep",
+]
 
 #: Most points a sweep may have (a typo in ``linspace`` should not queue a million plans).
 MAX_POINTS = 10_000
+#: Most parts of a dotted field (a task file nests a few levels: ``obstacles.0.center.0``).
+MAX_FIELD_PARTS = 16
+#: Longest dotted field [characters].
+MAX_FIELD_CHARS = 256
+#: Deepest nesting of arrays and tables in a value of ``[set]`` or ``values``.
+MAX_VALUE_DEPTH = 16
+#: Most parts of a bare dotted key anywhere in the file (checked before parsing).
+MAX_KEY_PARTS = 64
+#: Longest excerpt of a value or a field quoted in a message [characters].
+_MAX_SHOWN = 60
 _TOP_KEYS = ("task", "set", "vary", "mark")
 _MARK_KEYS = ("label", "at")
 #: Longest label of a mark [characters].
@@ -54,7 +84,73 @@ _VARY_KEYS = ("field", "values", "linspace")
 
 def _parts(name: str) -> tuple[str | int, ...]:
     """A dotted field as keys and array indices: ``"a.0.b"`` -> ``("a", 0, "b")``."""
-    return tuple(int(p) if p.isdigit() else p for p in name.split("."))
+    return tuple(int(p) if p.isascii() and p.isdigit() else p for p in name.split("."))
+
+
+#: Where a string or a comment starts, and the rest of a one-line basic string.
+_QUOTE_OR_COMMENT = re.compile(r"[\"'#]")
+_BASIC_REST = re.compile(r'(?:[^"\\\n]|\\.)*"')
+#: A run of the characters a dotted key is made of once its strings are blanked.
+_KEY_RUN = re.compile(r"[A-Za-z0-9_\-. \t]+")
+
+
+def _blank_strings(text: str) -> str:
+    """``text`` with every string as ``s`` and every comment dropped, in linear time."""
+    out: list[str] = []
+    i = 0
+    while (found := _QUOTE_OR_COMMENT.search(text, i)) is not None:
+        j = found.start()
+        out.append(text[i:j])
+        char = text[j]
+        if char == "#":
+            end = text.find("\n", j)
+        elif text.startswith(char * 3, j):
+            end = text.find(char * 3, j + 3)
+            end = -1 if end < 0 else end + 3
+        elif char == '"':
+            rest = _BASIC_REST.match(text, j + 1)
+            end = -1 if rest is None else rest.end()
+        else:
+            end = text.find("'", j + 1)
+            end = -1 if end < 0 else end + 1
+        if end < 0:  # unterminated: the TOML parser says where
+            return "".join(out)
+        out.append("" if char == "#" else "s")
+        i = end
+    out.append(text[i:])
+    return "".join(out)
+
+
+def _long_dotted_key(text: str) -> bool:
+    """Whether a dotted key or table header of ``text`` has over :data:`MAX_KEY_PARTS` parts."""
+    if text.count(".") < MAX_KEY_PARTS:
+        return False
+    for run in _KEY_RUN.findall(_blank_strings(text)):
+        if run.count(".") >= MAX_KEY_PARTS:
+            if sum(1 for part in run.split(".") if part.strip()) > MAX_KEY_PARTS:
+                return True
+    return False
+
+
+def _shown(value: Any) -> str:
+    """``repr(value)``, cut to :data:`_MAX_SHOWN` characters, for a message."""
+    text = repr(value)
+    return text if len(text) <= _MAX_SHOWN else text[:_MAX_SHOWN] + "..."
+
+
+def _depth(value: Any) -> int:
+    """Nesting depth of arrays and tables in ``value`` (a scalar is 0), without recursion."""
+    deepest = 0
+    stack = [(value, 1)]
+    while stack:
+        item, level = stack.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, level)
+            if deepest > MAX_VALUE_DEPTH:
+                break
+            children = item.values() if isinstance(item, dict) else item
+            stack.extend((child, level + 1) for child in children)
+    return deepest
 
 
 @dataclass(frozen=True)
@@ -211,20 +307,36 @@ class Sweep:
             seen[text] = point.id
         return points
 
+    def robot_error(self, exc: FtpError, point: SweepPoint) -> TaskFileError:
+        """A point's robot error (its xacro does not expand, say) as the sweep file's.
+
+        Names the ``[set]`` or ``[[vary]]`` field of the robot's table
+        (``robot.args.link3_length``), or ``task`` when no field changes the
+        template's robot.
+        """
+        return self._blame(exc, point.id, point.values, "robot", "task")
+
     def _blame(
-        self, exc: TaskFileError, point_id: str, values: tuple[tuple[str, Any], ...]
+        self,
+        exc: FtpError,
+        point_id: str,
+        values: tuple[tuple[str, Any], ...],
+        bad: str | None = None,
+        fallback: str = "vary",
     ) -> TaskFileError:
         """A point's task error as the sweep file's, naming the field responsible."""
-        bad = exc.field.replace("[", ".").replace("]", "")
+        if bad is None:
+            field = exc.field if isinstance(exc, TaskFileError) else ""
+            bad = field.replace("[", ".").replace("]", "")
         where = next(
             (
                 w
                 for w, (name, _) in self._located(values)
                 if bad == name or bad.startswith(name + ".") or name.startswith(bad + ".")
             ),
-            "vary",
+            fallback,
         )
-        shown = ", ".join(f"{n} = {v!r}" for n, v in values)
+        shown = ", ".join(f"{n} = {_shown(v)}" for n, v in values)
         return TaskFileError(self.file, where, f"makes point {point_id} ({shown}) invalid: {exc}")
 
 
@@ -234,7 +346,10 @@ def _assign(doc: dict[str, Any], name: str, value: Any, file: str, where: str) -
     node: Any = doc
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
-        reached = ".".join(str(p) for p in parts[:depth]) or "the task"
+        if not isinstance(node, (dict, list)) or isinstance(node, dict) == isinstance(part, int):
+            reached = ".".join(str(p) for p in parts[:depth]) or "the task"  # only to fail
+        else:
+            reached = ""
         if isinstance(node, dict):
             if isinstance(part, int):
                 raise TaskFileError(
@@ -250,6 +365,7 @@ def _assign(doc: dict[str, Any], name: str, value: Any, file: str, where: str) -
                     file, where, f"{name!r}: {reached} is an array; index it with an integer"
                 )
             if part >= len(node):
+                reached = ".".join(str(p) for p in parts[:depth]) or "the task"
                 raise TaskFileError(
                     file,
                     where,
@@ -266,20 +382,55 @@ def _assign(doc: dict[str, Any], name: str, value: Any, file: str, where: str) -
 
 
 def _field_name(value: Any, file: str, where: str) -> str:
+    """A dotted field, checked: non-empty parts, at most so many parts and characters."""
+    if isinstance(value, str) and len(value) > MAX_FIELD_CHARS:
+        raise TaskFileError(
+            file, where, f"{_shown(value)}: longer than {MAX_FIELD_CHARS} characters"
+        )
     if not isinstance(value, str) or not value or any(not p for p in value.split(".")):
-        raise TaskFileError(file, where, f"must be a dotted key into the task, got {value!r}")
+        raise TaskFileError(file, where, f"must be a dotted key into the task, got {_shown(value)}")
+    if value.count(".") >= MAX_FIELD_PARTS:
+        raise TaskFileError(
+            file, where, f"{_shown(value)}: more than {MAX_FIELD_PARTS} dotted parts"
+        )
     return value
 
 
-def _flatten(table: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    """``[set]``'s leaves as ``(dotted field, value)`` (nested tables and quoted dotted keys)."""
+def _set_where(name: str) -> str:
+    """``set.<field>``, the field cut short when it is too long to be one."""
+    return f"set.{name}" if len(name) <= MAX_FIELD_CHARS else f"set.{name[:_MAX_SHOWN]}..."
+
+
+def _value(value: Any, file: str, where: str) -> Any:
+    """A value of ``[set]`` or ``values``, its nesting checked (it is copied into every point)."""
+    if _depth(value) > MAX_VALUE_DEPTH:
+        raise TaskFileError(file, where, f"nests arrays or tables deeper than {MAX_VALUE_DEPTH}")
+    return value
+
+
+def _flatten(table: dict[str, Any], file: str) -> list[tuple[str, Any]]:
+    """``[set]``'s leaves as ``(dotted field, value)`` (nested tables and quoted dotted keys).
+
+    In the file's order, without recursion, and no deeper than a field may
+    be (:data:`MAX_FIELD_PARTS`).
+    """
     out: list[tuple[str, Any]] = []
-    for key, value in table.items():
-        name = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, dict):
-            out += _flatten(value, name)
+    stack: list[tuple[str, Iterator[tuple[str, Any]]]] = [("", iter(table.items()))]
+    while stack:
+        prefix, items = stack[-1]
+        for key, value in items:
+            name = f"{prefix}.{key}" if prefix else key
+            if not isinstance(value, dict):
+                out.append((name, value))
+                continue
+            if len(stack) >= MAX_FIELD_PARTS:
+                raise TaskFileError(
+                    file, _set_where(name), f"more than {MAX_FIELD_PARTS} dotted parts"
+                )
+            stack.append((name, iter(value.items())))
+            break
         else:
-            out.append((name, value))
+            stack.pop()
     return out
 
 
@@ -313,7 +464,8 @@ def _axis(item: Any, i: int, file: str) -> Axis:
             raise TaskFileError(
                 file, f"{where}.values", f"{name!r}: must be a non-empty array, got {values!r}"
             )
-        return Axis(name, tuple(values))
+        where = f"{where}.values"
+        return Axis(name, tuple(_value(v, file, f"{where}.{k}") for k, v in enumerate(values)))
     spec = item["linspace"]
     if not (
         isinstance(spec, list)
@@ -378,10 +530,18 @@ def parse_sweep(data: dict[str, Any], file: str, base: Path) -> Sweep:
             raise TaskFileError(file, key, "unknown key", _TOP_KEYS)
     if not isinstance(data.get("task"), str):
         raise TaskFileError(file, "task", 'missing the template task file (task = "path.toml")')
-    task_path = (base / data["task"]).resolve()
-    if not task_path.is_file():
+    try:
+        task_path = (base / data["task"]).resolve()
+        found = task_path.is_file()
+        size = task_path.stat().st_size if found else 0
+    except (OSError, ValueError) as exc:  # a NUL character, a name too long
+        reason = getattr(exc, "strerror", None) or exc
+        raise TaskFileError(
+            file, "task", f"not a usable path: {_shown(data['task'])} ({reason})"
+        ) from None
+    if not found:
         raise TaskFileError(file, "task", f"task file not found: {task_path}")
-    if task_path.stat().st_size > MAX_FILE_BYTES:
+    if size > MAX_FILE_BYTES:
         raise TaskFileError(file, "task", f"{task_path}: larger than {MAX_FILE_BYTES >> 20} MiB")
     load_task(task_path)  # the template itself must be a valid task (its own errors name it)
     with task_path.open("rb") as stream:
@@ -389,7 +549,10 @@ def parse_sweep(data: dict[str, Any], file: str, base: Path) -> Sweep:
     fixed_table = data.get("set", {})
     if not isinstance(fixed_table, dict):
         raise TaskFileError(file, "set", "must be a table of fields fixed at every point")
-    fixed = tuple((_field_name(n, file, f"set.{n}"), v) for n, v in _flatten(fixed_table))
+    fixed = tuple(
+        (_field_name(n, file, _set_where(n)), _value(v, file, _set_where(n)))
+        for n, v in _flatten(fixed_table, file)
+    )
     raw = data.get("vary", [])
     if not isinstance(raw, list):
         raise TaskFileError(file, "vary", "must be an array of tables ([[vary]])")
@@ -417,7 +580,12 @@ def load_sweep(path: str | Path) -> Sweep:
         raw = path.read_bytes()
         if len(raw) > MAX_FILE_BYTES:
             raise TaskFileError(name, "file", f"larger than {MAX_FILE_BYTES >> 20} MiB")
-        data = tomllib.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
+        if _long_dotted_key(text):  # the TOML parser's time is quadratic in them
+            raise TaskFileError(name, "file", f"a dotted key of more than {MAX_KEY_PARTS} parts")
+        data = tomllib.loads(text)
+    except RecursionError:
+        raise TaskFileError(name, "file", "arrays or tables nested too deeply to parse") from None
     except tomllib.TOMLDecodeError as exc:
         raise TaskFileError(name, "file", f"not valid TOML: {exc}") from None
     except UnicodeDecodeError as exc:
