@@ -41,8 +41,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import FtpError, TaskFileError
+from ..exceptions import FtpError, ResultFileError, TaskFileError
 from ..task import MAX_FILE_BYTES, Task, load_task, parse_task
+from .store import read_regular
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -573,13 +574,18 @@ def load_sweep(path: str | Path) -> Sweep:
     """
     path = Path(path)
     name = str(path)
-    if not path.is_file():
+    if path.is_dir() or not path.exists():  # a FIFO or a device: refused as it is read
         what = "a directory, not a sweep file" if path.is_dir() else "sweep file not found"
         raise TaskFileError(name, "file", what)
     try:
-        raw = path.read_bytes()
-        if len(raw) > MAX_FILE_BYTES:
+        if path.stat().st_size > MAX_FILE_BYTES:
             raise TaskFileError(name, "file", f"larger than {MAX_FILE_BYTES >> 20} MiB")
+        raw = read_regular(path, MAX_FILE_BYTES, follow=True)  # a FIFO cannot hang it
+    except OSError as exc:
+        raise TaskFileError(name, "file", f"cannot be read: {exc.strerror or exc}") from None
+    except ResultFileError as exc:  # not a regular file, or grown since
+        raise TaskFileError(name, "file", exc.reason) from None
+    try:
         text = raw.decode("utf-8")
         if _long_dotted_key(text):  # the TOML parser's time is quadratic in them
             raise TaskFileError(name, "file", f"a dotted key of more than {MAX_KEY_PARTS} parts")
@@ -590,6 +596,4 @@ def load_sweep(path: str | Path) -> Sweep:
         raise TaskFileError(name, "file", f"not valid TOML: {exc}") from None
     except UnicodeDecodeError as exc:
         raise TaskFileError(name, "file", f"not UTF-8 text: {exc.reason}") from None
-    except OSError as exc:
-        raise TaskFileError(name, "file", f"cannot be read: {exc.strerror or exc}") from None
     return parse_sweep(data, name, path.parent)

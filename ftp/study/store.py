@@ -78,8 +78,9 @@ def is_temporary(name: str) -> bool:
 
 
 def _kind(mode: int) -> str:
-    """What a file that is not a regular one is, for a message."""
+    """What kind of file ``mode`` (``lstat``'s) says, for a message."""
     kinds = (
+        (stat.S_ISREG, "a regular file"),
         (stat.S_ISLNK, "a symbolic link"),
         (stat.S_ISDIR, "a directory"),
         (stat.S_ISFIFO, "a FIFO"),
@@ -87,7 +88,7 @@ def _kind(mode: int) -> str:
         (stat.S_ISCHR, "a character device"),
         (stat.S_ISBLK, "a block device"),
     )
-    return next((what for test, what in kinds if test(mode)), "not a regular file")
+    return next((what for test, what in kinds if test(mode)), "of an unknown kind")
 
 
 def read_regular(path: str | Path, limit: int, follow: bool = False, head: bool = False) -> bytes:
