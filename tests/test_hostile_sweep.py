@@ -395,6 +395,15 @@ def test_a_fifo_sweep_file_is_refused_without_blocking(tmp_path: Path) -> None:
     assert str(result["error"]) == f"{fifo}: [file] is a FIFO, not a regular file"
 
 
+@pytest.mark.parametrize(
+    ("name", "reason"),
+    [("a" * 300 + ".toml", "cannot be read: File name too long"), ("a\0b.toml", "not found")],
+)
+def test_an_unusable_sweep_file_name_is_one_error(tmp_path: Path, name: str, reason: str) -> None:
+    with pytest.raises(TaskFileError, match=reason):
+        load_sweep(tmp_path / name)
+
+
 # ------------------------------------------------------------------------- fuzz
 
 

@@ -574,15 +574,16 @@ def load_sweep(path: str | Path) -> Sweep:
     """
     path = Path(path)
     name = str(path)
-    if path.is_dir() or not path.exists():  # a FIFO or a device: refused as it is read
-        what = "a directory, not a sweep file" if path.is_dir() else "sweep file not found"
-        raise TaskFileError(name, "file", what)
     try:
+        if path.is_dir() or not path.exists():  # a FIFO or a device: refused as it is read
+            what = "a directory, not a sweep file" if path.is_dir() else "sweep file not found"
+            raise TaskFileError(name, "file", what)
         if path.stat().st_size > MAX_FILE_BYTES:
             raise TaskFileError(name, "file", f"larger than {MAX_FILE_BYTES >> 20} MiB")
         raw = read_regular(path, MAX_FILE_BYTES, follow=True)  # a FIFO cannot hang it
-    except OSError as exc:
-        raise TaskFileError(name, "file", f"cannot be read: {exc.strerror or exc}") from None
+    except (OSError, ValueError) as exc:  # a name too long, a NUL character
+        reason = getattr(exc, "strerror", None) or exc
+        raise TaskFileError(name, "file", f"cannot be read: {reason}") from None
     except ResultFileError as exc:  # not a regular file, or grown since
         raise TaskFileError(name, "file", exc.reason) from None
     try:
