@@ -1,5 +1,10 @@
 """Typed reading of a TOML table that names the dotted field of every problem.
 
+Also the two checks made of a TOML file before and after the parser sees it,
+so that reading one costs time linear in its size: :func:`long_dotted_key`
+(Python's TOML parser takes time quadratic in the parts of a dotted key) and
+:func:`nesting_depth`.
+
 :class:`TableReader` is how task files (:mod:`ftp.task`) and the task-file
 tables of task spaces and obstacles are read: each accessor checks a value's
 type, size and range and raises :class:`~ftp.exceptions.TaskFileError` naming
@@ -9,13 +14,24 @@ choices where there are some.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
 
 from .exceptions import TaskFileError
 
-__all__ = ["LIMIT", "MAX_MAGNITUDE", "MAX_STRING", "SHOWN", "TableReader", "shown"]
+__all__ = [
+    "LIMIT",
+    "MAX_KEY_PARTS",
+    "MAX_MAGNITUDE",
+    "MAX_STRING",
+    "SHOWN",
+    "TableReader",
+    "long_dotted_key",
+    "nesting_depth",
+    "shown",
+]
 
 
 #: Largest magnitude of any number of a task file (coordinates [m], durations
@@ -160,3 +176,75 @@ class TableReader:
         for key in self.table:
             if key not in allowed:
                 raise self.error(key, "unknown key", sorted(allowed))
+
+
+#: Most parts of a bare dotted key anywhere in the file (checked before parsing).
+MAX_KEY_PARTS = 64
+
+
+#: Where a string or a comment starts, and the rest of a one-line basic string.
+_QUOTE_OR_COMMENT = re.compile(r"[\"'#]")
+
+
+_BASIC_REST = re.compile(r'(?:[^"\\\n]|\\.)*"')
+
+
+#: A run of the characters a dotted key is made of once its strings are blanked.
+_KEY_RUN = re.compile(r"[A-Za-z0-9_\-. \t]+")
+
+
+def _blank_strings(text: str) -> str:
+    """``text`` with every string as ``s`` and every comment dropped, in linear time."""
+    out: list[str] = []
+    i = 0
+    while (found := _QUOTE_OR_COMMENT.search(text, i)) is not None:
+        j = found.start()
+        out.append(text[i:j])
+        char = text[j]
+        if char == "#":
+            end = text.find("\n", j)
+        elif text.startswith(char * 3, j):
+            end = text.find(char * 3, j + 3)
+            end = -1 if end < 0 else end + 3
+        elif char == '"':
+            rest = _BASIC_REST.match(text, j + 1)
+            end = -1 if rest is None else rest.end()
+        else:
+            end = text.find("'", j + 1)
+            end = -1 if end < 0 else end + 1
+        if end < 0:  # unterminated: the TOML parser says where
+            return "".join(out)
+        out.append("" if char == "#" else "s")
+        i = end
+    out.append(text[i:])
+    return "".join(out)
+
+
+def long_dotted_key(text: str) -> bool:
+    """Whether a dotted key or table header of ``text`` has over :data:`MAX_KEY_PARTS` parts."""
+    if text.count(".") < MAX_KEY_PARTS:
+        return False
+    for run in _KEY_RUN.findall(_blank_strings(text)):
+        if run.count(".") >= MAX_KEY_PARTS:
+            if sum(1 for part in run.split(".") if part.strip()) > MAX_KEY_PARTS:
+                return True
+    return False
+
+
+def nesting_depth(value: Any, limit: int) -> int:
+    """Nesting depth of tables and arrays (a scalar is 0, ``[]`` is 1), without recursion.
+
+    Counting stops once the depth exceeds ``limit`` (the value returned is
+    then ``limit + 1``), so a hostile value costs no more than the check needs.
+    """
+    deepest = 0
+    stack: list[tuple[Any, int]] = [(value, 1)]
+    while stack:
+        item, level = stack.pop()
+        if isinstance(item, (dict, list)):
+            deepest = max(deepest, level)
+            if deepest > limit:
+                break
+            children = item.values() if isinstance(item, dict) else item
+            stack.extend((child, level + 1) for child in children)
+    return deepest

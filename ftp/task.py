@@ -58,7 +58,7 @@ from .model.robot import Robot
 from .model.task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
 from .path import CartesianPath, CirclePath, PolylinePath
 from .settings import ControllerSettings, PlannerSettings
-from .tables import SHOWN, TableReader, shown
+from .tables import MAX_KEY_PARTS, SHOWN, TableReader, long_dotted_key, nesting_depth, shown
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -467,6 +467,8 @@ def load_task(path: str | Path) -> Task:
         if len(raw) > MAX_FILE_BYTES:
             raise TaskFileError(name, "file", f"larger than {MAX_FILE_BYTES >> 20} MiB")
         text = raw.decode("utf-8")
+        if long_dotted_key(text):  # the TOML parser's time is quadratic in its parts
+            raise TaskFileError(name, "file", f"a dotted key of more than {MAX_KEY_PARTS} parts")
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise TaskFileError(name, "file", f"not valid TOML: {exc}") from None
@@ -478,23 +480,6 @@ def load_task(path: str | Path) -> Task:
     except (OSError, ValueError) as exc:  # a NUL byte, a name too long, no permission
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise TaskFileError(name, "file", f"cannot be read: {reason}") from None
-    depth = _depth(data)
-    if depth > MAX_DEPTH:
-        raise TaskFileError(name, "file", f"nested {depth} deep (at most {MAX_DEPTH})")
+    if nesting_depth(data, MAX_DEPTH) > MAX_DEPTH:
+        raise TaskFileError(name, "file", f"nested more than {MAX_DEPTH} deep")
     return parse_task(data, str(path), path.parent)
-
-
-def _depth(value: Any, limit: int = 64) -> int:
-    """Nesting depth of tables and arrays, counted up to ``limit + 1`` (iterative)."""
-    deepest = 0
-    stack: list[tuple[Any, int]] = [(value, 0)]
-    while stack:
-        item, depth = stack.pop()
-        deepest = max(deepest, depth)
-        if deepest > limit:
-            break
-        if isinstance(item, dict):
-            stack.extend((v, depth + 1) for v in item.values())
-        elif isinstance(item, list):
-            stack.extend((v, depth + 1) for v in item)
-    return deepest

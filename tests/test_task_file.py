@@ -351,3 +351,25 @@ def test_limits_of_the_wrong_length_name_the_field_once(tmp_path: Path) -> None:
     message = str(info.value)
     assert "[limits.lower] must have shape (3,) (one per joint), got (2,)" in message
     assert message.count("limits.lower") == 1
+
+
+def test_a_long_dotted_key_is_refused_before_the_toml_parser(tmp_path: Path) -> None:
+    """Python's TOML parser is quadratic in a dotted key's parts: 100k parts are refused first."""
+    path = tmp_path / "dotted.toml"
+    path.write_text(".".join(["a"] * 100_000) + " = 1\n")
+    with pytest.raises(ftp.TaskFileError, match="a dotted key of more than 64 parts"):
+        ftp.load_task(path)
+    path.write_text(".".join(["a"] * 5) + " = 1\n")  # non-vacuity: a short one is parsed
+    with pytest.raises(ftp.TaskFileError, match=r"\[a\] unknown key"):
+        ftp.load_task(path)
+    path.write_text('x = "' + ".".join(["a"] * 100_000) + '"\n')  # dots inside a string: no key
+    with pytest.raises(ftp.TaskFileError, match=r"\[x\] unknown key"):
+        ftp.load_task(path)
+
+
+def test_a_task_file_nested_too_deep_is_refused() -> None:
+    from ftp.tables import nesting_depth
+
+    assert nesting_depth({"a": [[1]]}, 8) == 3  # by hand: table, array, array
+    assert nesting_depth(1, 8) == 0 and nesting_depth([], 8) == 1
+    assert nesting_depth([[[[[[[[[[]]]]]]]]]], 8) == 9  # counting stops past the limit

@@ -34,7 +34,6 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-import re
 import sys
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -42,6 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import FtpError, ResultFileError, TaskFileError
+from ..tables import MAX_KEY_PARTS, long_dotted_key, nesting_depth
 from ..task import MAX_FILE_BYTES, Task, load_task, parse_task
 from .store import read_regular
 
@@ -72,8 +72,6 @@ MAX_FIELD_PARTS = 16
 MAX_FIELD_CHARS = 256
 #: Deepest nesting of arrays and tables in a value of ``[set]`` or ``values``.
 MAX_VALUE_DEPTH = 16
-#: Most parts of a bare dotted key anywhere in the file (checked before parsing).
-MAX_KEY_PARTS = 64
 #: Longest excerpt of a value or a field quoted in a message [characters].
 _MAX_SHOWN = 60
 _TOP_KEYS = ("task", "set", "vary", "mark")
@@ -88,70 +86,10 @@ def _parts(name: str) -> tuple[str | int, ...]:
     return tuple(int(p) if p.isascii() and p.isdigit() else p for p in name.split("."))
 
 
-#: Where a string or a comment starts, and the rest of a one-line basic string.
-_QUOTE_OR_COMMENT = re.compile(r"[\"'#]")
-_BASIC_REST = re.compile(r'(?:[^"\\\n]|\\.)*"')
-#: A run of the characters a dotted key is made of once its strings are blanked.
-_KEY_RUN = re.compile(r"[A-Za-z0-9_\-. \t]+")
-
-
-def _blank_strings(text: str) -> str:
-    """``text`` with every string as ``s`` and every comment dropped, in linear time."""
-    out: list[str] = []
-    i = 0
-    while (found := _QUOTE_OR_COMMENT.search(text, i)) is not None:
-        j = found.start()
-        out.append(text[i:j])
-        char = text[j]
-        if char == "#":
-            end = text.find("\n", j)
-        elif text.startswith(char * 3, j):
-            end = text.find(char * 3, j + 3)
-            end = -1 if end < 0 else end + 3
-        elif char == '"':
-            rest = _BASIC_REST.match(text, j + 1)
-            end = -1 if rest is None else rest.end()
-        else:
-            end = text.find("'", j + 1)
-            end = -1 if end < 0 else end + 1
-        if end < 0:  # unterminated: the TOML parser says where
-            return "".join(out)
-        out.append("" if char == "#" else "s")
-        i = end
-    out.append(text[i:])
-    return "".join(out)
-
-
-def _long_dotted_key(text: str) -> bool:
-    """Whether a dotted key or table header of ``text`` has over :data:`MAX_KEY_PARTS` parts."""
-    if text.count(".") < MAX_KEY_PARTS:
-        return False
-    for run in _KEY_RUN.findall(_blank_strings(text)):
-        if run.count(".") >= MAX_KEY_PARTS:
-            if sum(1 for part in run.split(".") if part.strip()) > MAX_KEY_PARTS:
-                return True
-    return False
-
-
 def _shown(value: Any) -> str:
     """``repr(value)``, cut to :data:`_MAX_SHOWN` characters, for a message."""
     text = repr(value)
     return text if len(text) <= _MAX_SHOWN else text[:_MAX_SHOWN] + "..."
-
-
-def _depth(value: Any) -> int:
-    """Nesting depth of arrays and tables in ``value`` (a scalar is 0), without recursion."""
-    deepest = 0
-    stack = [(value, 1)]
-    while stack:
-        item, level = stack.pop()
-        if isinstance(item, (dict, list)):
-            deepest = max(deepest, level)
-            if deepest > MAX_VALUE_DEPTH:
-                break
-            children = item.values() if isinstance(item, dict) else item
-            stack.extend((child, level + 1) for child in children)
-    return deepest
 
 
 @dataclass(frozen=True)
@@ -404,7 +342,7 @@ def _set_where(name: str) -> str:
 
 def _value(value: Any, file: str, where: str) -> Any:
     """A value of ``[set]`` or ``values``, its nesting checked (it is copied into every point)."""
-    if _depth(value) > MAX_VALUE_DEPTH:
+    if nesting_depth(value, MAX_VALUE_DEPTH) > MAX_VALUE_DEPTH:
         raise TaskFileError(file, where, f"nests arrays or tables deeper than {MAX_VALUE_DEPTH}")
     return value
 
@@ -588,7 +526,7 @@ def load_sweep(path: str | Path) -> Sweep:
         raise TaskFileError(name, "file", exc.reason) from None
     try:
         text = raw.decode("utf-8")
-        if _long_dotted_key(text):  # the TOML parser's time is quadratic in them
+        if long_dotted_key(text):  # the TOML parser's time is quadratic in them
             raise TaskFileError(name, "file", f"a dotted key of more than {MAX_KEY_PARTS} parts")
         data = tomllib.loads(text)
     except RecursionError:
