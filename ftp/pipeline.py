@@ -17,7 +17,9 @@ points and :func:`ftp.plan`::
    (:func:`~ftp.planner.solve`) and, unless switched off, certification by
    failure injection (:func:`~ftp.certification.certify`), which is what
    lets a plan be called fault tolerant.
-3. The result files: :func:`ftp.results.save_plan` writes them atomically.
+3. The result files: :meth:`Outcome.files` (name -> bytes, for a worker that
+   writes nothing itself), or :func:`ftp.results.save_plan`, which writes
+   them atomically.
 
 Like pink's ``solve_ik``, the pipeline only combines: each stage is its
 module's own function, and callers keep their own reporting.
@@ -37,6 +39,7 @@ from .model.arm import Arm
 from .planner import Budget, Plan, PlanningProblem, PlanObserver, solve
 from .planner.structure import Structure, check_structure
 from .progress import Progress
+from .results import plan_files
 from .settings import PlannerSettings
 from .task import Task
 
@@ -96,6 +99,10 @@ class Outcome(NamedTuple):
     structure: Structure
     plan: Plan
     elapsed_s: float
+
+    def files(self, figures: bool = True) -> dict[str, bytes]:
+        """The result files, name -> bytes, manifest last (:func:`ftp.results.plan_files`)."""
+        return plan_files(self.plan, figures=figures)
 
 
 def build_problem(

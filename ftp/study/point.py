@@ -124,19 +124,19 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
             on this machine; ``None`` reads the file (or for a model).
 
     Returns:
-        The row and the files of :func:`ftp.results.plan_files` (no figures).
+        The row and the result files (:meth:`ftp.pipeline.Outcome.files`, no figures).
     """
     from ..pipeline import PlanOptions, plan_task
-    from ..results import plan_files
 
     clock = time.perf_counter()
     try:
-        result = plan_task(task, PlanOptions(best_effort=True), worker_arm(task, urdf_text)).plan
+        outcome = plan_task(task, PlanOptions(best_effort=True), worker_arm(task, urdf_text))
     except FtpError as exc:
         return PointOutcome(
             PointRow(None, plan_s=time.perf_counter() - clock, error=one_line(str(exc)))
         )
     plan_s = time.perf_counter() - clock
+    result = outcome.plan
     share: float | None = None
     source = ""
     margin = sigma = None
@@ -150,7 +150,7 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
     elif result.best_effort is not None:
         share, source = float(result.best_effort.predicted_tolerated), "best_effort"
     blocking = tuple(result.blocking.blocking_joints) if result.blocking is not None else ()
-    files = plan_files(result, figures=False)
+    files = outcome.files(figures=False)
     row = PointRow(
         bool(result.fault_tolerant),
         bool(result.certified),
