@@ -298,7 +298,7 @@ class _BatchPathOnly:
 def test_compiled_projection_of_one_posture_is_the_batch_loop(name):
     """project() of a single posture runs compiled; it takes the very same
     steps as the numpy loop (bit for bit), on the arm and with a joint held."""
-    from ftp.preimage.mesh import FixedJointMap
+    from ftp.preimage.slicing import FixedJointMap
 
     problem = PlanningProblem.from_task(ftp.load_task(TASKS / f"{name}.toml"))
     rng = np.random.default_rng(0)

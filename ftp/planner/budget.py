@@ -14,7 +14,7 @@ The samples per step are not known before the preimages are traced; the
 estimate takes each preimage as two loops of one full turn of every joint
 (:data:`LOOPS`), which covers the shipped tasks (measured: the planar 3R
 arm's preimages are 0.7 of that on average, at most 0.85), and a mesh
-(r = 2) as :func:`~ftp.preimage.mesh.slice_values` slices of such loops of
+(r = 2) as :func:`~ftp.preimage.slicing.slice_values` slices of such loops of
 the other joints.
 """
 

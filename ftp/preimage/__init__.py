@@ -6,8 +6,9 @@ polylines (:class:`PreimagePolyline`) for r = 1, triangle meshes
 """
 
 from .base import Landing, Location, Nearest, Preimage, RegionSamples
-from .mesh import PreimageMesh, SlicedMesh, find_preimage_mesh
+from .mesh import PreimageMesh
 from .polyline import PreimagePolyline
+from .slicing import SlicedMesh, find_preimage_mesh
 from .tracing import (
     ErrorJacobian,
     ForwardMap,

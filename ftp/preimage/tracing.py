@@ -60,7 +60,7 @@ class ForwardMap(Protocol):
     """A batched forward map :math:`f: T^n \\to` task space (what tracing needs).
 
     :class:`KinematicMap` is the arm's own; the mesh builder's
-    :class:`~ftp.preimage.mesh.FixedJointMap` holds one joint fixed.
+    :class:`~ftp.preimage.slicing.FixedJointMap` holds one joint fixed.
     """
 
     @property
