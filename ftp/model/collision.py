@@ -27,6 +27,7 @@ model. 1,000 obstacles load in about a second.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import coal
 import numpy as np
@@ -37,7 +38,7 @@ from ..kernels import thread_count
 from .kinematics import check_batch
 from .obstacles import Obstacle
 
-__all__ = ["CollisionWorld", "MAX_OBSTACLES"]
+__all__ = ["CollisionWorld", "FixedContact", "MAX_OBSTACLES"]
 
 #: Most obstacles a collision world takes (their loading is cubic, see above).
 MAX_OBSTACLES = 1000
@@ -46,6 +47,24 @@ MAX_OBSTACLES = 1000
 #: Postures per thread below which a batch's collisions stay on one thread
 #: (a posture costs microseconds in coal: far more than a kernel row).
 COLLISION_ROWS = 64
+
+
+@dataclass(frozen=True)
+class FixedContact:
+    """A link no joint moves that touches an obstacle, or comes within the clearance.
+
+    Attributes:
+        link: The link (frame) its geometry hangs on.
+        geometry: The geometry's name.
+        obstacle: The obstacle's index in :attr:`CollisionWorld.obstacles`.
+        inside: Whether the geometry penetrates the obstacle (not only comes
+            within the clearance).
+    """
+
+    link: str
+    geometry: str
+    obstacle: int
+    inside: bool
 
 
 class CollisionWorld:
@@ -172,6 +191,51 @@ class CollisionWorld:
                 for i in pairs
             )
         )
+
+    def fixed_contacts(self) -> list[FixedContact]:
+        """The links no joint moves that touch an obstacle or come within the clearance.
+
+        A geometry fixed to the world (its parent joint is the universe: its
+        link hangs on the base, directly or through fixed joints) is where
+        it is at every posture, so one posture (the neutral one) decides
+        whether it collides, and then every posture does. Each robot-obstacle
+        pair of such a geometry is checked with the clearance as margin, and
+        a hit again with margin 0 (inside, or only within the clearance).
+
+        Returns:
+            One :class:`FixedContact` per (link, obstacle) found, in the order
+            of the pairs (the arm's geometries, then the obstacles).
+        """
+        objects = self.collision_model.geometryObjects
+        pairs = self.collision_model.collisionPairs
+        fixed = []
+        for index in range(self._self_pair_count, len(pairs)):
+            pair = pairs[index]
+            robot_id, obstacle_id = pair.first, pair.second
+            if robot_id in self._obstacle_of:
+                robot_id, obstacle_id = obstacle_id, robot_id
+            if objects[robot_id].parentJoint == 0:
+                fixed.append((index, robot_id, self._obstacle_of[obstacle_id]))
+        if not fixed:
+            return []
+        gdata = self.collision_model.createData()
+        pin.updateGeometryPlacements(
+            self.model, self.data, self.collision_model, gdata, pin.neutral(self.model)
+        )
+        near, touching = coal.CollisionRequest(), coal.CollisionRequest()
+        near.security_margin = self.clearance
+        found: dict[tuple[str, int], FixedContact] = {}
+        for index, robot_id, obstacle in fixed:
+            if not pin.computeCollision(self.collision_model, gdata, index, near):
+                continue
+            inside = bool(pin.computeCollision(self.collision_model, gdata, index, touching))
+            source = objects[self._twin_of.get(robot_id, robot_id)]
+            frame = int(source.parentFrame)
+            link = self.model.frames[frame].name if frame > 0 else source.name
+            known = found.get((link, obstacle))
+            if known is None or (inside and not known.inside):
+                found[(link, obstacle)] = FixedContact(link, source.name, obstacle, inside)
+        return list(found.values())
 
     # -- batches --------------------------------------------------------------
 

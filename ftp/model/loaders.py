@@ -84,6 +84,7 @@ __all__ = [
     "MAX_ROBOT_FILE_BYTES",
     "MAX_URDF_BYTES",
     "RobotSource",
+    "check_fixed_links",
     "example_arm",
     "example_robot_names",
     "expand_xacro",
@@ -551,8 +552,9 @@ def load_robot(
     Raises:
         TaskFileError: If the robot cannot be loaded (wraps the cause; the
             field is ``robot.tip``, ``limits.lower``/``limits.upper`` or
-            ``robot.<source>``), or has no more joints than task dimensions
-            (``task.space``).
+            ``robot.<source>``), has no more joints than task dimensions
+            (``task.space``), or a link no joint moves lies in an obstacle or
+            within its clearance (``obstacles[i]``, :func:`check_fixed_links`).
     """
     arm = task_arm(spec, file, urdf_text) if arm is None else arm
     try:
@@ -572,4 +574,43 @@ def load_robot(
             f"only {robot.n} joints: it needs at least {robot.m + 1} for "
             f"redundancy; {redundancy_hint(robot.n)}",
         )
+    check_fixed_links(robot, file)
     return robot
+
+
+def check_fixed_links(robot: Robot, file: str | None = None) -> None:
+    """Refuse a link no joint moves that lies in an obstacle or within its clearance.
+
+    Such a link collides at every posture, so no trajectory exists; one
+    posture decides it (:meth:`~ftp.model.collision.CollisionWorld.fixed_contacts`),
+    in milliseconds, before any planning.
+
+    Args:
+        robot: The arm in the task's world.
+        file: The task file, for messages.
+
+    Raises:
+        TaskFileError: Field ``obstacles[i]`` (the first offending obstacle),
+            naming the link and the obstacle and what to move.
+    """
+    contacts = robot.world.fixed_contacts()
+    if not contacts:
+        return
+    first = contacts[0]
+    obstacle = robot.world.obstacles[first.obstacle]
+    clearance = robot.world.clearance
+    if first.inside:
+        where = f"lies inside obstacle {obstacle.name!r}"
+    else:
+        where = f"lies within the clearance ({clearance:g} m) of obstacle {obstacle.name!r}"
+    others = [
+        f"link {c.link!r} and obstacle {robot.world.obstacles[c.obstacle].name!r}"
+        for c in contacts[1:]
+    ]
+    also = f" (also: {'; '.join(others)})" if others else ""
+    raise TaskFileError(
+        file,
+        f"obstacles[{first.obstacle}]",
+        f"link {first.link!r} is fixed to the base and {where} at every posture: "
+        f"{obstacle.remedy('the obstacle')}, or move the robot's base{also}",
+    )

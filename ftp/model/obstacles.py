@@ -120,6 +120,14 @@ class Obstacle(ABC):
             if np.linalg.norm(values[key]) < 1e-12:
                 raise table.error(key, "must be a non-zero vector")
 
+    def remedy(self, subject: str) -> str:
+        """What takes it off a link, for messages: ``"move or shrink <subject>"``.
+
+        Args:
+            subject: How the message names it, e.g. ``"obstacle 'post'"``.
+        """
+        return f"move or shrink {subject}"
+
     @abstractmethod
     def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
         """The coal geometry and its placement in the world frame."""
@@ -253,6 +261,25 @@ class HalfSpace(Obstacle):
     point: tuple[float, ...]
     normal: tuple[float, ...]
     nonzero_keys: ClassVar[tuple[str, ...]] = ("normal",)
+
+    def remedy(self, subject: str) -> str:
+        """What takes it off a link: a half-space is moved (its point, against its normal).
+
+        ``"move <subject> (a half-space: lower its point)"`` when its normal
+        points up (a table), ``raise`` when it points down, else ``move its
+        point against its normal``; it cannot be shrunk.
+
+        Args:
+            subject: How the message names it, e.g. ``"obstacle 'table'"``.
+        """
+        up = float(_unit(self.normal)[2])
+        if up > 0.9:
+            how = "lower its point"
+        elif up < -0.9:
+            how = "raise its point"
+        else:
+            how = "move its point against its normal"
+        return f"move {subject} (a half-space: {how})"
 
     def collision_geometry(self) -> tuple[coal.CollisionGeometry, pin.SE3]:
         """The coal geometry and its placement in the world frame."""

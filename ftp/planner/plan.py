@@ -227,7 +227,8 @@ def _why_none(problem: PlanningProblem, sets: list[StepSets], graph: nx.DiGraph)
     closest = closest_intersection([s.tolerant for s in sets], blocking, names)
     blocking = replace(blocking, closest=closest)  # explain examines the closest miss's steps
     causes = tuple(explain(problem, sets, blocking))
-    return replace(blocking, causes=causes, sigma_min=problem.settings.sigma_min)
+    remedies = {o.name: o.remedy(f"obstacle {o.name!r}") for o in problem.robot.world.obstacles}
+    return replace(blocking, causes=causes, sigma_min=problem.settings.sigma_min, remedies=remedies)
 
 
 class PlanObserver(Protocol):

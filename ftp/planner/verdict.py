@@ -13,7 +13,7 @@ rendered from the fields when asked. The logic that fills them lives apart:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -220,12 +220,17 @@ def _steps_text(steps: list[int]) -> str:
     return ", ".join(str(k) for k in steps)
 
 
-def causes_text(causes: Sequence[StepCauses], sigma_min: float) -> str:
+def causes_text(
+    causes: Sequence[StepCauses], sigma_min: float, remedies: Mapping[str, str] | None = None
+) -> str:
     """The lines of the blocking message: per joint, the shares and what could help.
 
     Args:
         causes: :func:`~ftp.planner.causes.explain`'s counts.
         sigma_min: The ``sigma_min`` setting, for the suggestion to lower it.
+        remedies: Per obstacle name, what takes it off the arm
+            (:meth:`~ftp.model.obstacles.Obstacle.remedy`); ``"move or
+            shrink obstacle 'name'"`` for an obstacle not in it.
     """
     totals: dict[str, _Total] = {}
     for c in causes:
@@ -250,13 +255,13 @@ def causes_text(causes: Sequence[StepCauses], sigma_min: float) -> str:
             f"  Why {joint}'s failure is not tolerated at steps {_steps_text(total.steps)} "
             f"({samples} preimage samples): " + ", ".join(parts) + "."
         )
-        hints = _hints(total, samples, sigma_min)
+        hints = _hints(total, samples, sigma_min, remedies or {})
         if hints:
             lines.append("    Could help: " + "; ".join(hints) + ".")
     return "\n".join(lines)
 
 
-def _hints(total: _Total, samples: int, sigma_min: float) -> list[str]:
+def _hints(total: _Total, samples: int, sigma_min: float, remedies: Mapping[str, str]) -> list[str]:
     """What could help, for each cause that takes at least :data:`HINT_SHARE`."""
 
     def big(count: int) -> bool:
@@ -269,7 +274,7 @@ def _hints(total: _Total, samples: int, sigma_min: float) -> list[str]:
         named = [n for n in ranked if big(total.limits_by_joint[n])] or ranked[:1]
         hints.append("widen the limits of " + ", ".join(named))
     hints.extend(
-        f"move or shrink obstacle {name!r}"
+        remedies.get(name, f"move or shrink obstacle {name!r}")
         for name, count in sorted(total.obstacles.items(), key=lambda item: -item[1])
         if big(count)
     )
@@ -342,6 +347,8 @@ class Blocking:
         causes: Per blocking joint and step, the preimage samples lost to
             each cause (:func:`ftp.planner.causes.explain`).
         sigma_min: The ``sigma_min`` setting, for the causes' suggestions.
+        remedies: Per obstacle name, what takes it off the arm, for the
+            causes' suggestions (a half-space is moved, not shrunk).
         recheck: The re-check at a refined resolution, or ``None``.
         no_best_effort: Whether a best effort was asked for and not even a
             failure-free trajectory spans the path.
@@ -356,6 +363,7 @@ class Blocking:
     closest: Closest | None = None
     causes: tuple[StepCauses, ...] = ()
     sigma_min: float = 0.0
+    remedies: dict[str, str] = field(default_factory=dict)
     recheck: Recheck | None = None
     no_best_effort: bool = False
     times: tuple[float, ...] = field(default=(), repr=False, compare=False)
@@ -377,7 +385,7 @@ class Blocking:
         if self.closest is not None:
             lines.append("  " + self.closest.text(self.times))
         if self.causes:
-            lines.append(causes_text(self.causes, self.sigma_min))
+            lines.append(causes_text(self.causes, self.sigma_min, self.remedies))
         if self.recheck is not None:
             lines.append(self.recheck.text())
         if self.no_best_effort:
