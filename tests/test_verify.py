@@ -9,6 +9,7 @@ must be caught, and the command line must report all of it with its exit codes.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -225,6 +226,49 @@ def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: 
     assert rmms_plan.times[30] < v.nominal_event.time < rmms_plan.times[60]
     assert not v.all_tolerated
     assert (~v.tolerated).sum() > 0
+
+
+def test_a_limit_event_names_the_joint_its_limit_and_the_excess(rmms_plan: ftp.Plan) -> None:
+    problem = rmms_plan.problem
+    robot = problem.robot
+    broken = rmms_plan.trajectory.copy()
+    broken[30:41, 1] = np.linspace(broken[30, 1], np.deg2rad(200.0), 11)  # joint2 past 165 deg
+    broken[40:60, 1] = np.deg2rad(200.0)
+    v = verify_trajectory(problem, rmms_plan.times, broken, failure_times=np.array([0.0]))
+    event = v.nominal_event
+    assert event is not None and event.kind == "joint_limit"
+    # by hand: the first control instant where a joint of the nominal run is beyond a limit
+    q = v.nominal.postures[0]
+    beyond = (q > robot.upper) | (q < robot.lower)
+    tick = int(np.argmax(beyond.any(axis=1)))
+    assert beyond[tick].tolist() == [False, True, False, False]  # joint2 alone
+    assert event.time == pytest.approx(v.times[tick])
+    angle, limit = np.rad2deg(q[tick, 1]), np.rad2deg(robot.upper[1])
+    assert limit == pytest.approx(165.0)
+    named = re.fullmatch(r"joint2 ([\d.]+) deg > upper ([\d.]+) deg by ([\d.]+) deg", event.detail)
+    assert named is not None, event.detail
+    shown = [float(x) for x in named.groups()]
+    decimals = len(named.group(3).split(".")[1])
+    assert shown[0] == pytest.approx(angle, abs=0.6 * 10.0**-decimals)
+    assert shown[1] == pytest.approx(limit, abs=0.6 * 10.0**-decimals)
+    assert shown[2] == pytest.approx(angle - limit, abs=0.6 * 10.0**-decimals)
+    assert shown[2] > 0.0  # the excess is shown, not rounded to nothing
+    for other in ("joint1", "joint3", "joint4"):
+        assert other not in event.detail
+
+
+def test_limits_detail_names_every_joint_beyond_and_only_those() -> None:
+    from ftp.execution.verification import limits_detail
+
+    lower, upper = np.deg2rad([-90.0, -90.0, -45.0]), np.deg2rad([90.0, 90.0, 45.0])
+    q = np.deg2rad([10.0, 91.3, -50.0])
+    detail = limits_detail(q, lower, upper, ["a", "b", "c"])
+    assert (
+        detail == "b 91.3 deg > upper 90.0 deg by 1.3 deg; c -50.0 deg < lower -45.0 deg by 5.0 deg"
+    )
+    tiny = limits_detail(np.deg2rad([0.0, 90.004, 0.0]), lower, upper, ["a", "b", "c"])
+    assert tiny == "b 90.0040 deg > upper 90.0000 deg by 0.0040 deg"
+    assert limits_detail(np.zeros(3), lower, upper, ["a", "b", "c"]) == "no joint beyond its limits"
 
 
 def test_broken_trajectory_off_the_path(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:

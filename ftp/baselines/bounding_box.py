@@ -198,7 +198,7 @@ def figure14_search(
     tol = controller.position_tolerance
     out = []
     for b, q in enumerate(picks):
-        event = first_event(run, b, tol, problem.settings.sigma_min, robot.joint_names)
+        event = first_event(run, b, tol, problem.settings.sigma_min, robot)
         error = float(run.position_error[b, -1])
         out.append(BoxCounterexample(q, float(q[index]), event is None, error, event))
     return out

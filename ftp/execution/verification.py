@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import FtpError, ShapeError
+from ..model.robot import Robot
 from ..planner.problem import PlanningProblem
 from ..progress import Progress
 from ..settings import ControllerSettings
@@ -33,6 +34,7 @@ from .resolution import DampedLeastSquares
 __all__ = [
     "Event",
     "first_event",
+    "limits_detail",
     "Verification",
     "execute_failure",
     "verify",
@@ -225,9 +227,14 @@ class Verification:
 
 
 def first_event(
-    run: Execution, b: int, tolerance: float, sigma_min: float, joint_names: Sequence[str]
+    run: Execution, b: int, tolerance: float, sigma_min: float, robot: Robot
 ) -> Event | None:
-    """The earliest offending event of run ``b``, or ``None``."""
+    """The earliest offending event of run ``b``, or ``None``.
+
+    A joint-limit event names the joints beyond their limits (``robot``'s,
+    which the executor checked), each with its angle, the limit and the
+    excess in degrees (:func:`limits_detail`).
+    """
     checks = {
         "tracking": run.position_error[b] > tolerance,
         "joint_limit": ~run.within_limits[b],
@@ -243,15 +250,52 @@ def first_event(
     if kind == "tracking":
         detail = f"position error {run.position_error[b, tick]:.3g} m > {tolerance:g} m"
     elif kind == "joint_limit":
-        q = np.rad2deg(run.postures[b, tick])
-        detail = "outside its limits: " + ", ".join(
-            f"{joint_names[j]} at {q[j]:.1f} deg" for j in range(len(q))
-        )
+        detail = limits_detail(run.postures[b, tick], robot.lower, robot.upper, robot.joint_names)
     elif kind == "collision":
         detail = "a link touches an obstacle"
     else:
         detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
     return Event(t, kind, detail)
+
+
+def _decimals(excess_deg: float) -> int:
+    """Decimals that show an excess [deg]: one from 0.1 deg, more below (at most 6)."""
+    if not excess_deg < 0.1:
+        return 1
+    if excess_deg <= 0.0:
+        return 6
+    return int(min(6, np.ceil(-np.log10(excess_deg)) + 1))
+
+
+def limits_detail(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, joint_names: Sequence[str]
+) -> str:
+    """The joints of posture ``q`` beyond their limits, by name, with the limit and the excess.
+
+    E.g. ``"shoulder_lift_joint 181.3 deg > upper 180.0 deg by 1.3 deg"``
+    (joints within their limits are not named; several are joined by ``"; "``).
+
+    Args:
+        q: The posture [rad], (n,).
+        lower: Lower limits [rad], (n,).
+        upper: Upper limits [rad], (n,).
+        joint_names: The joints' names (n,).
+    """
+    q_deg, lower_deg, upper_deg = np.rad2deg(q), np.rad2deg(lower), np.rad2deg(upper)
+    parts = []
+    for j, name in enumerate(joint_names):
+        if q[j] > upper[j]:
+            sign, label, limit = ">", "upper", upper_deg[j]
+        elif q[j] < lower[j]:
+            sign, label, limit = "<", "lower", lower_deg[j]
+        else:
+            continue
+        excess = abs(float(q_deg[j] - limit))
+        d = _decimals(excess)
+        parts.append(
+            f"{name} {q_deg[j]:.{d}f} deg {sign} {label} {limit:.{d}f} deg by {excess:.{d}f} deg"
+        )
+    return "; ".join(parts) or "no joint beyond its limits"
 
 
 def verify_trajectory(
@@ -316,7 +360,7 @@ def verify_trajectory(
     tolerated = np.ones((robot.n, len(instants)), dtype=bool)
     for b in range(1, len(failures)):
         j, f = divmod(b - 1, len(instants))
-        event = first_event(run, b, controller.position_tolerance, sigma_min, robot.joint_names)
+        event = first_event(run, b, controller.position_tolerance, sigma_min, robot)
         if event is not None:
             events[(j, f)] = event
             tolerated[j, f] = False
@@ -340,9 +384,7 @@ def verify_trajectory(
         max_position_error=run.max_position_error[1:].reshape(robot.n, len(instants)),
         events=events,
         nominal_error=float(run.max_position_error[0]),
-        nominal_event=first_event(
-            run, 0, controller.position_tolerance, sigma_min, robot.joint_names
-        ),
+        nominal_event=first_event(run, 0, controller.position_tolerance, sigma_min, robot),
         rate_hz=controller.rate_hz,
         tolerance=controller.position_tolerance,
         times=run.times,
