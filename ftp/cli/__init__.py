@@ -1,9 +1,10 @@
-"""The ``ftp`` command line: ``info``, ``plan``, ``verify``, ``view``, ``batch`` and ``sweep``.
+"""The ``ftp`` command line: info, plan, verify, compare, batch, sweep, view and arms.
 
 ``ftp info TASK`` describes a task, ``ftp plan TASK --out DIR`` plans it and
 certifies the trajectory by failure injection (``--no-certify`` skips that),
-and ``ftp verify DIR`` injects every single-joint failure into the trajectory
-file of a result directory.
+``ftp verify DIR`` injects every single-joint failure into the trajectory
+file of a result directory, and ``ftp arms`` lists the example-robot-data
+arms (joints, tip frames, plannable task spaces).
 
 Exit codes (``ftp batch --help`` too): 0 success (a certified fault-tolerant trajectory, or with
 ``--no-certify`` a fault-tolerant one; every injected failure was
@@ -17,7 +18,7 @@ could not be read, else 3 when a task has no fault-tolerant trajectory.
 bad sweep file (nothing is run), 1 when some point could not be run.
 
 One module per command (``info``, ``plan``, ``verify``, ``compare``, ``batch``,
-``sweep``, ``view``): its ``add_command`` adds the sub-parser and registers its
+``sweep``, ``view``, ``arms``): its ``add_command`` adds the sub-parser and registers its
 ``run`` with ``set_defaults(func=...)``. They import the heavy libraries only in
 ``run``, so that ``ftp --help`` stays fast.
 """
@@ -30,7 +31,7 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import FtpError
-from . import batch, compare, info, plan, sweep, verify, view
+from . import arms, batch, compare, info, plan, sweep, verify, view
 from .exit_codes import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -53,7 +54,7 @@ __all__ = [
 ]
 
 #: The commands, in the order ``ftp --help`` lists them.
-COMMANDS = (info, plan, verify, compare, batch, sweep, view)
+COMMANDS = (info, plan, verify, compare, batch, sweep, view, arms)
 
 
 def build_parser() -> argparse.ArgumentParser:
