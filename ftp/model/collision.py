@@ -204,7 +204,7 @@ class CollisionWorld:
 
         Returns:
             One :class:`FixedContact` per (link, obstacle) found, in the order
-            of the pairs (the arm's geometries, then the obstacles).
+            of the obstacles.
         """
         objects = self.collision_model.geometryObjects
         pairs = self.collision_model.collisionPairs
