@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
     from ..io import check_out_dir, write_files
 
     check_out_dir(args.out)  # before any work (and the imports below)
-    from ..planner import PlanningProblem
+    from ..pipeline import build_problem
     from ..progress import progress_bar
     from ..study.compare import compare, comparison_csv, comparison_markdown
     from ..task import load_task
@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from ..viz.verification import figure_comparison
 
     task = trusting(load_task(args.task), args)
-    problem = PlanningProblem.from_task(task)  # the one robot build of this command
+    problem = build_problem(task)  # the one robot build of this command
     names = list(problem.robot.joint_names)
     progress, close = progress_bar(not args.quiet)
     try:

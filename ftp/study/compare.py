@@ -28,7 +28,8 @@ import numpy as np
 from ..angles import wrap
 from ..baselines import bounding_box, kfm_ascent, pseudo_inverse
 from ..execution.verification import Verification, verify_trajectory
-from ..planner import Plan, PlanningProblem, solve
+from ..pipeline import PlanOptions, run
+from ..planner import Plan, PlanningProblem
 from ..progress import Progress
 
 __all__ = [
@@ -96,7 +97,8 @@ def compare(
         problem: The task and its robot.
         progress: Called as ``progress("methods", done, total)``.
         planned: The planner's plan of ``problem`` (with its best effort),
-            or ``None`` to plan it here (``solve(problem, best_effort=True)``).
+            or ``None`` to plan it here by the pipeline, with a best effort and
+            without certification (:func:`ftp.pipeline.run`).
 
     Returns:
         The planner's row, then, when it found no fault-tolerant trajectory,
@@ -104,7 +106,7 @@ def compare(
     """
     rates = problem.failure_rates
     if planned is None:
-        planned = solve(problem, best_effort=True)
+        planned = run(problem, PlanOptions(certify=False, best_effort=True)).plan
     elapsed = planned.elapsed_s
     start = typical_start(planned)
     makers: list[tuple[str, Callable[[], np.ndarray]]] = [
