@@ -5,8 +5,15 @@ A result directory can be copied, edited or made by hand, and its
 is safe to read. Everything here bounds what a file can cost before the cost
 is paid:
 
-* :func:`read_bounded` reads at most ``limit`` bytes (the size on disk is
-  checked first and the read stops after the limit all the same).
+* :func:`read_in_dir` is the one way a file of a result directory is read:
+  opened relative to the directory with ``O_NOFOLLOW`` (a symbolic link is
+  refused, never followed), a regular file only (a FIFO, device or directory
+  is refused without blocking), its size checked before any byte is read, the
+  read stopped after the limit all the same. Its name must be a plain name
+  (:func:`is_plain_name`). :func:`entry_exists` says whether a name is there
+  (a link counts, it is not followed).
+* :func:`read_bounded` reads a file the user named (a link there is the
+  user's own) with the same size and regular-file checks.
 * :func:`parse_json` parses JSON and refuses nesting deeper than
   :data:`MAX_JSON_DEPTH` (and the parser's own ``RecursionError``).
 * :func:`read_npz` opens an ``.npz`` archive with :mod:`zipfile` and, for
@@ -21,14 +28,18 @@ Every refusal is a :class:`~ftp.exceptions.ResultFileError` naming the file
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import io
 import json
 import math
+import os
+import stat
 import zipfile
-from collections.abc import Collection, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -39,6 +50,12 @@ __all__ = [
     "MAX_NPY_HEADER_BYTES",
     "MAX_NPZ_MEMBER_BYTES",
     "ArraySpec",
+    "OpenFile",
+    "is_plain_name",
+    "entry_exists",
+    "open_in_dir",
+    "read_open",
+    "read_in_dir",
     "read_bounded",
     "parse_json",
     "read_npz",
@@ -54,11 +71,163 @@ _READ_CHUNK_BYTES = 1 << 20
 _NPY_MAGIC = b"\x93NUMPY"
 
 
+def is_plain_name(name: str) -> bool:
+    """Whether ``name`` names an entry of a directory itself: no separator, not ``.`` or ``..``."""
+    if not isinstance(name, str) or name in ("", ".", "..") or "/" in name or "\0" in name:
+        return False
+    try:
+        return len(os.fsencode(name)) <= 255
+    except UnicodeError:  # a lone surrogate: no file system name
+        return False
+
+
+def _kind(mode: int) -> str:
+    """What a non-regular file is, for a message."""
+    if stat.S_ISDIR(mode):
+        return "a directory"
+    if stat.S_ISLNK(mode):
+        return "a symbolic link"
+    if stat.S_ISFIFO(mode):
+        return "a FIFO"
+    if stat.S_ISSOCK(mode):
+        return "a socket"
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "not a regular file"
+
+
+class OpenFile(NamedTuple):
+    """A regular file opened for reading (:func:`open_in_dir`).
+
+    Attributes:
+        path: Its path, for messages.
+        fd: The open descriptor (closed when the ``with`` block ends).
+        size: Its size when it was opened [bytes].
+    """
+
+    path: Path
+    fd: int
+    size: int
+
+
+def _checked(fd: int, path: Path) -> OpenFile:
+    """``fd`` as an :class:`OpenFile` if it is a regular file."""
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        raise ResultFileError(path, f"is {_kind(info.st_mode)}, not a regular file")
+    return OpenFile(path, fd, info.st_size)
+
+
+def read_open(file: OpenFile, limit: int, what: str) -> bytes:
+    """At most ``limit`` bytes of an open regular file, its size checked before reading.
+
+    Raises:
+        ResultFileError: If it is (or grows) larger than ``limit``, or cannot be read.
+    """
+    if file.size > limit:
+        raise ResultFileError(file.path, f"{file.size} bytes, more than the {limit} {what} allows")
+    parts = []
+    left = limit + 1
+    try:
+        while left > 0:
+            chunk = os.read(file.fd, min(left, _READ_CHUNK_BYTES))
+            if not chunk:
+                break
+            parts.append(chunk)
+            left -= len(chunk)
+    except OSError as exc:
+        raise ResultFileError(file.path, f"cannot read it: {exc.strerror or exc}") from None
+    data = b"".join(parts)
+    if len(data) > limit:
+        raise ResultFileError(file.path, f"more than the {limit} bytes {what} allows")
+    return data
+
+
+_READ_FLAGS = os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC
+
+
+@contextlib.contextmanager
+def open_in_dir(directory: str | Path, name: str, missing: str = "missing") -> Iterator[OpenFile]:
+    """Open the regular file ``directory/name`` for the ``with`` block, never through a link.
+
+    The file is opened relative to the directory (``openat``) with
+    ``O_NOFOLLOW`` and ``O_NONBLOCK``: a link is refused, whatever it points
+    to (a dangling one too); a FIFO, device, socket or directory is refused
+    without waiting on it.
+
+    Args:
+        directory: The directory (the user named it: the path itself may be a link).
+        name: A plain file name (:func:`is_plain_name`).
+        missing: The reason given when there is no such entry.
+
+    Raises:
+        ResultFileError: Naming ``directory/name``: not a plain name, missing,
+            a link, not a regular file, or unreadable. Nothing of the file's
+            content is in the message.
+    """
+    path = Path(directory) / name
+    if not is_plain_name(name):
+        raise ResultFileError(path, "not a plain file name of this directory")
+    try:
+        dir_fd = os.open(directory, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+    except (OSError, ValueError) as exc:
+        reason = getattr(exc, "strerror", None) or exc
+        raise ResultFileError(directory, f"cannot open the directory: {reason}") from None
+    try:
+        fd = os.open(name, _READ_FLAGS | os.O_NOFOLLOW, dir_fd=dir_fd)
+    except FileNotFoundError:
+        raise ResultFileError(path, missing) from None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise ResultFileError(
+                path, "is a symbolic link; links in a result directory are not followed"
+            ) from None
+        raise ResultFileError(path, f"cannot read it: {exc.strerror or exc}") from None
+    finally:
+        os.close(dir_fd)
+    try:
+        yield _checked(fd, path)
+    finally:
+        os.close(fd)
+
+
+def read_in_dir(
+    directory: str | Path, name: str, limit: int, what: str, missing: str = "missing"
+) -> bytes:
+    """The bytes of the regular file ``directory/name`` (:func:`open_in_dir`), size-capped.
+
+    The size is checked before reading and the read stops one byte past ``limit``.
+
+    Args:
+        directory: The directory.
+        name: A plain file name.
+        limit: Largest size accepted [bytes].
+        what: What sets the limit, for the message.
+        missing: The reason given when there is no such entry.
+
+    Raises:
+        ResultFileError: As :func:`open_in_dir`, or if the file is larger than ``limit``.
+    """
+    with open_in_dir(directory, name, missing) as file:
+        return read_open(file, limit, what)
+
+
+def entry_exists(directory: str | Path, name: str) -> bool:
+    """Whether ``directory`` has an entry ``name`` of any kind (a link is not followed)."""
+    try:
+        os.lstat(Path(directory) / name)
+    except (OSError, ValueError):
+        return False
+    return True
+
+
 def read_bounded(path: str | Path, limit: int, what: str) -> bytes:
     """The bytes of ``path``, refused when there are more than ``limit``.
 
-    The size on disk is checked before reading, and the read stops one byte
-    past the limit (a file that grows meanwhile is refused too).
+    For a file the user named (a task's SRDF); a result directory's own files
+    are read with :func:`read_in_dir`. The file is opened without blocking and
+    must be a regular file; its size is checked before reading, and the read
+    stops one byte past the limit (a file that grows meanwhile is refused too).
 
     Args:
         path: The file.
@@ -66,20 +235,17 @@ def read_bounded(path: str | Path, limit: int, what: str) -> bytes:
         what: What sets the limit, for the message (``"a manifest"``).
 
     Raises:
-        ResultFileError: If the file is larger, or cannot be read.
+        ResultFileError: If the file is larger, not a regular file, or cannot be read.
     """
     path = Path(path)
     try:
-        size = path.stat().st_size
-        if size > limit:
-            raise ResultFileError(path, f"{size} bytes, more than the {limit} {what} allows")
-        with open(path, "rb") as fh:
-            data = fh.read(limit + 1)
+        fd = os.open(path, _READ_FLAGS)
     except OSError as exc:
         raise ResultFileError(path, f"cannot read it: {exc.strerror or exc}") from None
-    if len(data) > limit:
-        raise ResultFileError(path, f"more than the {limit} bytes {what} allows")
-    return data
+    try:
+        return read_open(_checked(fd, path), limit, what)
+    finally:
+        os.close(fd)
 
 
 def _depth(value: Any) -> int:

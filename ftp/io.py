@@ -16,6 +16,16 @@ kernel releases it when its holder dies.
 named (``--out``, ``--html``) before any work starts: a command that would
 fail to write its result after minutes of planning fails at once instead.
 Symbolic links are refused, not followed: the destination is the path given.
+
+Inside a result directory nothing is followed: the lock file and every
+file written or removed are named relative to the directory's descriptor
+(``openat``, ``unlinkat``, ``renameat``), the lock file is opened with
+``O_NOFOLLOW`` (created with ``O_EXCL``) and must be a regular file with one
+link. Each set write leaves a marker while it runs: its staging directory
+holds ``.ftp-names``, the names it removes and moves in, so the next writer
+can tell what an interrupted write of ftp's own left (:func:`interrupted_names`)
+and remove the staging directories ftp made (by name and owner, never
+through a link).
 """
 
 from __future__ import annotations
@@ -28,7 +38,7 @@ import hashlib
 import io
 import json
 import os
-import shutil
+import stat
 import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -36,10 +46,16 @@ from typing import Any
 
 import numpy as np
 
+from .bounded import is_plain_name, parse_json, read_in_dir
 from .exceptions import FtpError, ResultBusy
 
 __all__ = [
     "LOCK_NAME",
+    "STAGING_PREFIX",
+    "STAGING_INDEX",
+    "staging_dirs",
+    "interrupted_names",
+    "clean_staging",
     "check_out_dir",
     "check_out_file",
     "dir_lock",
@@ -52,6 +68,13 @@ __all__ = [
 ]
 
 LOCK_NAME = ".ftp-lock"
+#: Names of the staging directories :func:`write_files` makes inside a destination.
+STAGING_PREFIX = ".ftp-staging-"
+#: The marker inside a staging directory: the names its write removes and moves in.
+STAGING_INDEX = ".ftp-names"
+_STAGING_INDEX_MAX_BYTES = 1 << 20
+#: Attempts at opening (or creating) the lock file while others create and remove it.
+_LOCK_ATTEMPTS = 100
 
 # directories this process holds the lock of: resolved path -> [descriptor, depth]
 _held: dict[Path, list[int]] = {}
@@ -128,14 +151,158 @@ def check_out_file(path: str | Path, option: str) -> Path:
     return path
 
 
-def _fsync_dir(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
+def _open_dir(path: Path) -> int:
+    """A descriptor of the directory ``path`` (the path the user named: it is followed)."""
+    return os.open(path, os.O_RDONLY | os.O_DIRECTORY | os.O_CLOEXEC)
+
+
+def _lstat_at(dir_fd: int, name: str) -> os.stat_result | None:
+    """The entry ``name`` of the directory ``dir_fd``, not followed; ``None`` if missing."""
+    try:
+        return os.stat(name, dir_fd=dir_fd, follow_symlinks=False)
+    except FileNotFoundError:
+        return None
+
+
+def _write_at(dir_fd: int, name: str, content: bytes) -> None:
+    """Create the new file ``name`` in ``dir_fd`` (never through a link), write and sync it."""
+    fd = os.open(
+        name,
+        os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
+        0o666,
+        dir_fd=dir_fd,
+    )
+    try:
+        view = memoryview(content)
+        while view:
+            view = view[os.write(fd, view) :]
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def _fsync(fd: int) -> None:
     try:
         os.fsync(fd)
     except OSError:  # some file systems cannot sync a directory
         pass
+
+
+def staging_dirs(out_dir: str | Path) -> list[str]:
+    """The staging directories ftp left in ``out_dir``: by name, real directories, ours.
+
+    An entry counts only if its name starts with :data:`STAGING_PREFIX`, it is
+    a directory itself (not a link to one) and this user owns it.
+    """
+    try:
+        entries = list(os.scandir(out_dir))
+    except OSError:
+        return []
+    found = []
+    for entry in entries:
+        if not entry.name.startswith(STAGING_PREFIX):
+            continue
+        try:
+            info = entry.stat(follow_symlinks=False)
+        except OSError:
+            continue
+        if stat.S_ISDIR(info.st_mode) and info.st_uid == os.geteuid():
+            found.append(entry.name)
+    return sorted(found)
+
+
+def interrupted_names(out_dir: str | Path) -> set[str]:
+    """The names that writes of ftp's own interrupted in ``out_dir`` were removing or moving in.
+
+    Read from the :data:`STAGING_INDEX` of each of :func:`staging_dirs` (a
+    write killed before its index was whole had touched nothing). Only plain
+    names are returned.
+    """
+    names: set[str] = set()
+    for staging in staging_dirs(out_dir):
+        try:
+            index = parse_json(
+                STAGING_INDEX,
+                read_in_dir(
+                    Path(out_dir) / staging, STAGING_INDEX, _STAGING_INDEX_MAX_BYTES, "an index"
+                ),
+            )
+        except FtpError:
+            continue
+        if isinstance(index, dict):
+            for key in ("remove", "files"):
+                listed = index.get(key)
+                if isinstance(listed, list):
+                    names.update(n for n in listed if isinstance(n, str) and is_plain_name(n))
+    return names
+
+
+def _remove_staging(dir_fd: int, name: str) -> None:
+    """Remove the staging directory ``name`` of ``dir_fd``: its files, then itself (best effort).
+
+    A staging directory holds plain files only; every entry is removed
+    relative to the staging directory's descriptor, a link as a link (never
+    its target), and a directory inside (ftp makes none) is left, with the
+    staging directory.
+    """
+    try:
+        fd = os.open(
+            name, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=dir_fd
+        )
+    except OSError:
+        return
+    try:
+        for entry in os.listdir(fd):
+            with contextlib.suppress(OSError):
+                info = _lstat_at(fd, entry)
+                if info is not None and not stat.S_ISDIR(info.st_mode):
+                    os.unlink(entry, dir_fd=fd)
+    except OSError:
+        pass
     finally:
         os.close(fd)
+    with contextlib.suppress(OSError):
+        os.rmdir(name, dir_fd=dir_fd)
+
+
+def clean_staging(out_dir: str | Path) -> None:
+    """Remove the staging directories ftp left in ``out_dir`` (:func:`staging_dirs`).
+
+    Each is removed relative to the directory's descriptor, following no
+    link (best effort).
+    """
+    try:
+        dir_fd = _open_dir(Path(out_dir))
+    except OSError:
+        return
+    try:
+        for name in staging_dirs(out_dir):
+            info = _lstat_at(dir_fd, name)
+            if info is not None and stat.S_ISDIR(info.st_mode) and info.st_uid == os.geteuid():
+                _remove_staging(dir_fd, name)
+    finally:
+        os.close(dir_fd)
+
+
+def _check_names(out: Path, dir_fd: int, names: Sequence[str]) -> None:
+    """Refuse, before anything is touched, names ftp may not write or that are directories."""
+    for name in names:
+        if not is_plain_name(name) or name.startswith(".ftp-"):
+            raise FtpError(f"{out / name}: not a file name ftp writes (valid: a plain name)")
+        info = _lstat_at(dir_fd, name)
+        if info is not None and stat.S_ISDIR(info.st_mode):
+            raise FtpError(
+                f"{out / name}: is a directory; ftp replaces only files (move it away, or "
+                "choose another directory)"
+            )
+
+
+def _holds_lock(out: Path) -> bool:
+    """Whether this process holds :func:`dir_lock` on ``out``."""
+    try:
+        return out.resolve() in _held
+    except OSError:
+        return False
 
 
 def write_files(
@@ -143,9 +310,16 @@ def write_files(
 ) -> list[Path]:
     """Write ``{name: content}`` into ``out_dir`` atomically, file by file.
 
-    Every file is staged (and synced) first; only then are the names in
+    Every name is checked first (a plain name, not a directory there);
+    every file is then staged (and synced) with the staging directory's index
+    (:data:`STAGING_INDEX`) written before it; only then are the names in
     ``remove`` deleted, in that order, and the staged files moved in, in the
-    order of ``files``. An error while staging leaves ``out_dir`` untouched.
+    order of ``files``. An error while checking or staging leaves
+    ``out_dir`` untouched. Nothing is followed: names are removed and
+    replaced relative to the directory, so a link there is removed or
+    replaced itself, never its target. When this process holds the
+    directory's lock, staging directories an earlier ftp left are removed
+    first (:func:`clean_staging`).
 
     Args:
         out_dir: The destination directory (created if missing).
@@ -155,25 +329,42 @@ def write_files(
 
     Returns:
         The paths written.
+
+    Raises:
+        FtpError: If a name is not a plain file name, or names a directory.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".ftp-staging-", dir=out))
+    dir_fd = _open_dir(out)
     written = []
     try:
-        for name, content in files.items():
-            with open(staging / name, "wb") as fh:
-                fh.write(content)
-                fh.flush()
-                os.fsync(fh.fileno())
-        for name in remove:
-            (out / name).unlink(missing_ok=True)
-        for name in files:
-            os.replace(staging / name, out / name)
-            written.append(out / name)
-        _fsync_dir(out)
+        _check_names(out, dir_fd, [*files, *remove])
+        if _holds_lock(out):
+            clean_staging(out)
+        staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX, dir=out)).name
+        try:
+            staging_fd = os.open(
+                staging, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW | os.O_CLOEXEC, dir_fd=dir_fd
+            )
+            try:
+                index = {"remove": list(remove), "files": list(files)}
+                _write_at(staging_fd, STAGING_INDEX, json_bytes(index))
+                for name, content in files.items():
+                    _write_at(staging_fd, name, content)
+                _fsync(staging_fd)
+                for name in remove:
+                    with contextlib.suppress(FileNotFoundError):
+                        os.unlink(name, dir_fd=dir_fd)
+                for name in files:
+                    os.replace(name, name, src_dir_fd=staging_fd, dst_dir_fd=dir_fd)
+                    written.append(out / name)
+                _fsync(dir_fd)
+            finally:
+                os.close(staging_fd)
+        finally:
+            _remove_staging(dir_fd, staging)
     finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        os.close(dir_fd)
     return written
 
 
@@ -186,13 +377,72 @@ def _holder(fd: int) -> int | None:
     return int(text) if text.isdigit() else None
 
 
+def _refuse_lock(path: Path, what: str) -> FtpError:
+    return FtpError(
+        f"{path}: the lock file {what}; ftp follows no link and writes no other file there "
+        "(valid: a regular file ftp made, or none; remove it)"
+    )
+
+
+_LOCK_FLAGS = os.O_RDWR | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+
+
+def _open_lock(dir_fd: int, path: Path) -> int:
+    """Open ``LOCK_NAME`` in ``dir_fd``, or create it (``O_EXCL``): never a link, a regular file.
+
+    Raises:
+        FtpError: If it is a symbolic link (dangling or not), not a regular
+            file, or has other hard links.
+        OSError: If it cannot be opened or created (permissions).
+    """
+    for _ in range(_LOCK_ATTEMPTS):
+        found = _lstat_at(dir_fd, LOCK_NAME)  # nothing but a regular file is even opened
+        if found is not None and stat.S_ISLNK(found.st_mode):
+            raise _refuse_lock(path, "is a symbolic link")
+        if found is not None and not stat.S_ISREG(found.st_mode):
+            raise _refuse_lock(path, "is not a regular file")
+        try:
+            fd = os.open(LOCK_NAME, _LOCK_FLAGS, dir_fd=dir_fd)
+        except FileNotFoundError:
+            try:
+                fd = os.open(LOCK_NAME, _LOCK_FLAGS | os.O_CREAT | os.O_EXCL, 0o644, dir_fd=dir_fd)
+            except FileExistsError:  # made meanwhile, or a dangling link: look again
+                continue
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:
+                raise _refuse_lock(path, "is a symbolic link") from None
+            if exc.errno in (errno.EISDIR, errno.ENXIO, errno.EOPNOTSUPP):
+                raise _refuse_lock(path, "is not a regular file") from None
+            raise
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode) or info.st_nlink != 1:
+            os.close(fd)
+            what = "has other hard links" if stat.S_ISREG(info.st_mode) else "is not a regular file"
+            raise _refuse_lock(path, what)
+        return fd
+    raise ResultBusy(path.parent, None)
+
+
+def _same_file(dir_fd: int, fd: int) -> bool:
+    """Whether ``LOCK_NAME`` in ``dir_fd`` is still the file open as ``fd``."""
+    try:
+        named = _lstat_at(dir_fd, LOCK_NAME)
+    except OSError:
+        return False
+    held = os.fstat(fd)
+    return named is not None and (named.st_dev, named.st_ino) == (held.st_dev, held.st_ino)
+
+
 @contextlib.contextmanager
 def dir_lock(out_dir: str | Path, create: bool = True) -> Iterator[Path]:
     """Hold the advisory lock of a result directory for the ``with`` block.
 
     The lock is ``fcntl.flock`` on ``out_dir/.ftp-lock``, which holds the pid
     of its holder; the kernel releases it when the holder dies, however it
-    dies. The lock is reentrant within a process. On release the lock file is
+    dies. The lock file is opened relative to the directory with
+    ``O_NOFOLLOW`` (created with ``O_EXCL``): a link there, dangling or
+    not, is refused, and so is anything but a regular file with one link.
+    The lock is reentrant within a process. On release the lock file is
     removed, and so is ``out_dir`` when this call created it and it is empty.
     A reader (``create=False``) of a directory it may not write goes on
     without the lock: the manifest's digests still catch a concurrent write.
@@ -207,7 +457,8 @@ def dir_lock(out_dir: str | Path, create: bool = True) -> Iterator[Path]:
 
     Raises:
         ResultBusy: If another process holds the lock (its pid in the message).
-        FtpError: If ``out_dir`` is missing and ``create`` is false.
+        FtpError: If ``out_dir`` is missing and ``create`` is false, or its
+            lock file is a link or not a regular file (naming it).
     """
     out = Path(out_dir)
     key = out.resolve()
@@ -225,40 +476,41 @@ def dir_lock(out_dir: str | Path, create: bool = True) -> Iterator[Path]:
         out.mkdir(parents=True)
         created = True
     path = out / LOCK_NAME
-    while True:
-        try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            if create or exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS):
-                raise
-            yield out  # a read-only directory: nobody writes it through ftp either
-            return
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            pid = _holder(fd)
-            os.close(fd)
-            raise ResultBusy(out, pid) from None
-        try:  # the file we locked may have been removed by a holder releasing it
-            current = os.stat(path).st_ino == os.fstat(fd).st_ino
-        except FileNotFoundError:
-            current = False
-        if current:
-            break
-        os.close(fd)
-    os.ftruncate(fd, 0)
-    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-    _held[key] = [fd, 1]
+    dir_fd = _open_dir(out)
     try:
-        yield out
+        while True:
+            try:
+                fd = _open_lock(dir_fd, path)
+            except OSError as exc:
+                if create or exc.errno not in (errno.EACCES, errno.EPERM, errno.EROFS):
+                    raise
+                yield out  # a read-only directory: nobody writes it through ftp either
+                return
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                pid = _holder(fd)
+                os.close(fd)
+                raise ResultBusy(out, pid) from None
+            if _same_file(dir_fd, fd):  # a holder releasing it may have removed the file we locked
+                break
+            os.close(fd)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        _held[key] = [fd, 1]
+        try:
+            yield out
+        finally:
+            del _held[key]
+            if _same_file(dir_fd, fd):
+                with contextlib.suppress(OSError):
+                    os.unlink(LOCK_NAME, dir_fd=dir_fd)  # still locked: a waiting opener re-checks
+            os.close(fd)
+            if created:
+                with contextlib.suppress(OSError):
+                    out.rmdir()  # only if nothing was written
     finally:
-        del _held[key]
-        with contextlib.suppress(OSError):
-            path.unlink()  # still locked: a waiting opener re-checks the inode
-        os.close(fd)
-        if created:
-            with contextlib.suppress(OSError):
-                out.rmdir()  # only if nothing was written
+        os.close(dir_fd)
 
 
 def _umask() -> int:

@@ -141,7 +141,10 @@ def test_csv_with_a_nan_is_refused(copy: Path, consistent: bool) -> None:
     code, _, err = run_captured(["verify", copy, *QUICK])
     assert code == 2
     line = one_error(err)
-    assert "trajectory.csv: line 7, column joint3: 'nan' is not finite" in line
+    if consistent:
+        assert "trajectory.csv: line 7, column joint3: 'nan' is not finite" in line
+    else:  # the digest is checked before parsing: nothing of a changed file is quoted
+        assert "trajectory.csv: changed since it was planned" in line and "'nan'" not in line
     assert not (copy / "verify.json").exists()
 
 

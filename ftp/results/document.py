@@ -21,21 +21,10 @@ from ..model.self_collision import MAX_SRDF_BYTES
 from ..planner import Plan
 from ..preimage.base import stack_plan_arrays
 from ..task import Task
-from .manifest import MANIFEST, manifest_bytes
+from .manifest import manifest_bytes
+from .names import MANIFEST, PLAN_FIGURES, PLAN_FILES
 
 __all__ = ["PLAN_FILES", "task_document", "plan_arrays", "plan_files"]
-
-#: Files of an earlier plan that :func:`ftp.results.save_plan` removes when it does not
-#: write them (and those the earlier ``manifest.json`` lists).
-PLAN_FILES = (
-    "trajectory.csv",
-    "plan.npz",
-    "task.json",
-    "robot.urdf",
-    "robot.srdf",
-    "summary.json",
-    "best_effort.png",
-)
 
 
 def task_document(task: Task) -> dict[str, Any]:
@@ -123,7 +112,11 @@ def plan_files(plan: Plan, *, figures: bool = True) -> dict[str, bytes]:
     if figures:
         from ..viz.figures import plan_figures
 
-        files.update(plan_figures(plan))
+        figures_made = plan_figures(plan)
+        unknown = sorted(set(figures_made) - set(PLAN_FIGURES))
+        if unknown:  # a name no reader or writer of result directories would accept
+            raise FtpError(f"figure {unknown[0]!r} is not one of PLAN_FIGURES")
+        files.update(figures_made)
     if plan.task.document is not None:
         files["task.json"] = json_bytes(task_document(plan.task))
         urdf_text = plan.problem.robot.urdf_text

@@ -6,8 +6,11 @@
      "files": {"plan.npz": {"sha256": "<64 hex>", "bytes": 12345}, ...}}
 
 :func:`manifest_bytes` makes it for a set of files; :func:`read_manifest`
-reads it back, checked, and :func:`read_listed` reads a file it lists,
-bounded and checked against its size and digest.
+reads it back, checked (every name one of :data:`ftp.results.names.LISTED_NAMES`),
+and :func:`read_listed` reads a file it lists, bounded and checked against
+its size and digest before anything parses it. Every file is read with
+:func:`ftp.bounded.read_in_dir`: relative to the directory, no link followed,
+regular files only.
 """
 
 from __future__ import annotations
@@ -16,23 +19,23 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple, cast
 
-from ..bounded import parse_json, read_bounded
+from ..bounded import entry_exists, open_in_dir, parse_json, read_in_dir, read_open
 from ..exceptions import FtpError, ResultFileError
 from ..io import json_bytes, sha256_hex
+from ..tables import shown
 from .limits import MANIFEST_MAX_BYTES
+from .names import LISTED_NAMES, MANIFEST
 
 __all__ = [
     "MANIFEST",
     "MANIFEST_FORMAT",
     "Manifest",
     "manifest_bytes",
-    "listed_files",
     "read_manifest",
     "check_digest",
     "read_listed",
 ]
 
-MANIFEST = "manifest.json"
 MANIFEST_FORMAT = "ftp-result/1"
 
 
@@ -57,37 +60,28 @@ def manifest_bytes(files: Mapping[str, bytes]) -> bytes:
     return json_bytes({"format": MANIFEST_FORMAT, "files": listed})
 
 
-def listed_files(out: Path) -> list[str]:
-    """The plain file names an earlier manifest here lists (best effort)."""
-    try:
-        doc = parse_json(out / MANIFEST, read_bounded(out / MANIFEST, MANIFEST_MAX_BYTES, ""))
-        listed = doc["files"]
-        return [n for n in listed if isinstance(n, str) and n == Path(n).name]
-    except (FtpError, KeyError, TypeError):
-        return []
-
-
 def read_manifest(out: Path) -> Manifest:
     """The files ``manifest.json`` lists and the manifest's own digest.
 
     Raises:
-        FtpError: If the directory holds no plan, or its manifest is missing
-            or malformed (a :class:`~ftp.exceptions.ResultFileError`).
+        FtpError: If the directory holds no plan, or its manifest is missing,
+            not a regular file, malformed or lists a name that is not a file
+            of a plan (a :class:`~ftp.exceptions.ResultFileError`).
     """
     path = out / MANIFEST
-    if not path.is_file():
-        if not (out / "plan.npz").is_file():
+    if not entry_exists(out, MANIFEST):
+        if not entry_exists(out, "plan.npz"):
             raise FtpError(f"{out}: no plan.npz here (valid: a directory written by ftp plan)")
         raise ResultFileError(
             path,
             "missing: the directory was written by an older ftp or its writing was "
             "interrupted; plan again",
         )
-    data = read_bounded(path, MANIFEST_MAX_BYTES, "a manifest")
+    data = read_in_dir(out, MANIFEST, MANIFEST_MAX_BYTES, "a manifest")
     doc = parse_json(path, data)
     if not isinstance(doc, dict) or doc.get("format") != MANIFEST_FORMAT:
         found = doc.get("format") if isinstance(doc, dict) else None
-        raise ResultFileError(path, f"format is {found!r}", [MANIFEST_FORMAT])
+        raise ResultFileError(path, f"format is {shown(found)}", [MANIFEST_FORMAT])
     listed = doc.get("files")
     ok = isinstance(listed, dict) and all(
         isinstance(entry, dict)
@@ -98,6 +92,12 @@ def read_manifest(out: Path) -> Manifest:
     )
     if not ok:
         raise ResultFileError(path, "files must map each name to {sha256, bytes}")
+    assert isinstance(listed, dict)
+    for name in listed:
+        if name not in LISTED_NAMES:
+            raise ResultFileError(
+                path, f"lists {shown(name)}, not a file of a plan", sorted(LISTED_NAMES)
+            )
     return Manifest(cast(dict[str, dict[str, Any]], listed), sha256_hex(data))
 
 
@@ -122,32 +122,33 @@ def read_listed(
 ) -> bytes | None:
     """A file the manifest lists, checked against its digest; ``None`` if not listed.
 
-    Files larger than ``limit`` [bytes] are refused unread, whatever the
-    manifest lists.
+    The file is opened relative to ``out`` (no link followed, a regular file
+    only); files larger than ``limit`` [bytes] are refused unread, whatever
+    the manifest lists, and so is a size other than the one it lists. The
+    bytes returned have passed their digest: parse them only now.
 
     Raises:
         ResultFileError: If the file is there but not listed, listed but
-            missing, larger than ``limit`` or changed since planning.
+            missing, a link or not a regular file, larger than ``limit`` or
+            changed since planning.
     """
     path = out / name
     if name not in listed:
-        if path.exists():
+        if entry_exists(out, name):
             raise ResultFileError(path, f"not listed in {MANIFEST}: not written with this plan")
         return None
-    if not path.is_file():
-        raise ResultFileError(path, f"missing (listed in {MANIFEST})")
     entry = listed[name]
     if entry["bytes"] > limit:
         raise ResultFileError(
             path, f"{MANIFEST} lists {entry['bytes']} bytes, more than the {limit} it may have"
         )
-    size = path.stat().st_size
-    if size != entry["bytes"]:
-        raise ResultFileError(
-            path,
-            f"changed since it was planned ({size} bytes, {MANIFEST} lists {entry['bytes']}); "
-            "plan again",
-        )
-    data = read_bounded(path, int(entry["bytes"]), f"size {MANIFEST} lists")
+    with open_in_dir(out, name, missing=f"missing (listed in {MANIFEST})") as file:
+        if file.size != entry["bytes"]:
+            raise ResultFileError(
+                path,
+                f"changed since it was planned ({file.size} bytes, {MANIFEST} lists "
+                f"{entry['bytes']}); plan again",
+            )
+        data = read_open(file, int(entry["bytes"]), f"size {MANIFEST} lists")
     check_digest(path, data, entry)
     return data

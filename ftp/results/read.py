@@ -7,10 +7,13 @@ loaded. :func:`load_saved_plan` checks ``plan.npz``, ``task.json``,
 trajectory from ``trajectory.csv`` (the file a controller runs), validated
 against the robot's joint names and the plan's step times.
 
-Every file is read as data that may be hostile: each read is bounded
-(:mod:`ftp.results.limits`), JSON nesting is bounded, and ``plan.npz`` is
-opened member by member with :func:`ftp.bounded.read_npz`, never with
-:func:`numpy.load`.
+Every file is read as data that may be hostile: opened relative to the
+directory, never through a link, regular files only
+(:func:`ftp.bounded.read_in_dir`); each read is bounded
+(:mod:`ftp.results.limits`) and checked against its digest before it is
+parsed; JSON nesting is bounded, ``summary.json``'s fields are checked for
+their types (:mod:`ftp.results.summary`), and ``plan.npz`` is opened member
+by member with :func:`ftp.bounded.read_npz`, never with :func:`numpy.load`.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..bounded import parse_json, read_bounded, read_npz
+from ..bounded import entry_exists, parse_json, read_in_dir, read_npz
 from ..exceptions import FtpError, ResultFileError
 from ..io import dir_lock
 from ..model.robot import Robot
@@ -37,7 +40,9 @@ from .limits import (
     steps_of,
     trajectory_limit,
 )
-from .manifest import MANIFEST, check_digest, read_listed, read_manifest
+from .manifest import read_listed, read_manifest
+from .names import MANIFEST
+from .summary import check_summary
 from .trajectory import parse_trajectory
 from .verification import remove_stale_verification
 
@@ -55,16 +60,16 @@ def load_plan_arrays(out_dir: str | Path) -> dict[str, np.ndarray]:
     """
     out = Path(out_dir)
     task_doc = parse_json(
-        out / "task.json", read_bounded(out / "task.json", TASK_MAX_BYTES, "task.json")
+        out / "task.json", read_in_dir(out, "task.json", TASK_MAX_BYTES, "task.json")
     )
     summary = out / "summary.json"
-    size = plan_size(
-        summary,
-        parse_json(summary, read_bounded(summary, SUMMARY_MAX_BYTES, "summary.json")),
-        steps_of(out / "task.json", task_doc),
+    steps = steps_of(out / "task.json", task_doc)
+    summary_doc = parse_json(
+        summary, read_in_dir(out, "summary.json", SUMMARY_MAX_BYTES, "summary.json")
     )
+    size = plan_size(summary, check_summary(summary, summary_doc, steps), steps)
     path = out / "plan.npz"
-    data = read_bounded(path, size.npz_limit(), "plan of this task")
+    data = read_in_dir(out, "plan.npz", size.npz_limit(), "plan of this task")
     return read_npz(path, data, size.specs())
 
 
@@ -219,8 +224,10 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         summary_data = read_listed(out, "summary.json", listed, SUMMARY_MAX_BYTES)
         assert task_data is not None and summary_data is not None
         doc = parse_json(out / "task.json", task_data)
-        summary = parse_json(out / "summary.json", summary_data)
-        size = plan_size(out / "summary.json", summary, steps_of(out / "task.json", doc))
+        steps = steps_of(out / "task.json", doc)
+        summary_path = out / "summary.json"
+        summary = check_summary(summary_path, parse_json(summary_path, summary_data), steps)
+        size = plan_size(summary_path, summary, steps)
         npz_data = read_listed(out, "plan.npz", listed, size.npz_limit())
         urdf_data = read_listed(out, "robot.urdf", listed, URDF_MAX_BYTES)
         srdf_data = read_listed(out, "robot.srdf", listed, MAX_SRDF_BYTES)
@@ -256,14 +263,12 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
         csv_path = out / "trajectory.csv"
         trajectory = trajectory_digest = None
         if "trajectory.csv" in listed:
-            if not csv_path.is_file():
-                raise ResultFileError(csv_path, f"missing (listed in {MANIFEST})")
-            data = read_bounded(
-                csv_path, trajectory_limit(names, len(times)), "trajectory of this plan"
-            )
+            # the digest is checked before a byte of it is parsed
+            data = read_listed(out, "trajectory.csv", listed, trajectory_limit(names, len(times)))
+            assert data is not None
             times, trajectory = parse_trajectory(csv_path, data, names, times)
-            trajectory_digest = check_digest(csv_path, data, listed["trajectory.csv"])
-        elif csv_path.exists():
+            trajectory_digest = str(listed["trajectory.csv"]["sha256"])
+        elif entry_exists(out, "trajectory.csv"):
             raise ResultFileError(
                 csv_path, f"not listed in {MANIFEST}: the plan found no trajectory"
             )

@@ -2,7 +2,9 @@
 
 The header must be ``t,<joint names>`` in the robot's order, every row
 ``1 + n`` finite numbers, and the times the plan's step times; every refusal
-is a :class:`~ftp.exceptions.ResultFileError` naming the line and column.
+is a :class:`~ftp.exceptions.ResultFileError` naming the line and column,
+quoting at most a short, escaped excerpt (:func:`ftp.tables.shown`) of the
+file, which has passed its digest before it is parsed.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..exceptions import ResultFileError
+from ..tables import shown
 
 __all__ = ["TIME_TOLERANCE_S", "TrajectoryTable", "parse_trajectory"]
 
@@ -64,7 +67,7 @@ def parse_trajectory(
     if rows[0] != expected:
         raise ResultFileError(
             path,
-            f"header {','.join(rows[0])!r} does not match the robot's joints",
+            f"header {shown(','.join(rows[0]))} does not match the robot's joints",
             [",".join(expected)],
         )
     body = rows[1:]
@@ -82,11 +85,11 @@ def parse_trajectory(
                 x = float(cell)
             except ValueError:
                 raise ResultFileError(
-                    path, f"line {line}, column {expected[c]}: {cell!r} is not a number"
+                    path, f"line {line}, column {expected[c]}: {shown(cell)} is not a number"
                 ) from None
             if not math.isfinite(x):
                 raise ResultFileError(
-                    path, f"line {line}, column {expected[c]}: {cell!r} is not finite"
+                    path, f"line {line}, column {expected[c]}: {shown(cell)} is not finite"
                 )
             values[r, c] = x
     t = values[:, 0]

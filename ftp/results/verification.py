@@ -12,11 +12,12 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from ..bounded import parse_json, read_bounded
+from ..bounded import entry_exists, parse_json, read_in_dir
 from ..exceptions import FtpError, ResultFileError
 from ..io import dir_lock, json_bytes, sha256_hex, write_files
 from .limits import VERIFY_MAX_BYTES
-from .manifest import MANIFEST, read_manifest
+from .manifest import read_manifest
+from .names import MANIFEST, VERIFY_FILES
 
 __all__ = [
     "VERIFY_FILES",
@@ -26,20 +27,12 @@ __all__ = [
     "save_verification",
 ]
 
-VERIFY_FILES = (
-    "verify.json",
-    "verify_errors.png",
-    "verify_tolerated.png",
-    "failure_joints.png",
-    "failure_error.png",
-)
-
 
 def verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
     """``verify.json`` if it verified the plan with this manifest and its figures are whole."""
     path = out / "verify.json"
     try:
-        doc = parse_json(path, read_bounded(path, VERIFY_MAX_BYTES, "a verification"))
+        doc = parse_json(path, read_in_dir(out, "verify.json", VERIFY_MAX_BYTES, "a verification"))
     except FtpError:
         return None
     if not isinstance(doc, dict) or doc.get("manifest_sha256") != manifest_digest:
@@ -51,7 +44,7 @@ def verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
         try:
             if name not in VERIFY_FILES or name == "verify.json":
                 return None
-            figure = read_bounded(out / name, VERIFY_MAX_BYTES, "a verification figure")
+            figure = read_in_dir(out, name, VERIFY_MAX_BYTES, "a verification figure")
             if sha256_hex(figure) != digest:
                 return None
         except FtpError:
@@ -61,7 +54,7 @@ def verification_of(out: Path, manifest_digest: str) -> dict[str, Any] | None:
 
 def remove_stale_verification(out: Path, manifest_digest: str) -> None:
     """Remove the verification files if ``verify.json`` verified another plan (best effort)."""
-    if (out / "verify.json").exists() and verification_of(out, manifest_digest) is None:
+    if entry_exists(out, "verify.json") and verification_of(out, manifest_digest) is None:
         for name in VERIFY_FILES:
             try:
                 (out / name).unlink(missing_ok=True)
