@@ -668,8 +668,15 @@ def _classify(code: int, out: str, err: str) -> str:
             "must be",
             "member",
             "header",
+            "rows, the plan has",
             "line ",
+            "format is",
+            "files must map",
+            "is a directory",
+            "not UTF-8",
+            "not an .npz",
             "URDF",
+            "[",
         ):
             if key in reason:
                 return f"exit 2: {key}"
