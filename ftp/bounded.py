@@ -44,6 +44,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from .exceptions import ResultFileError
+from .tables import nesting_depth
 
 __all__ = [
     "MAX_JSON_DEPTH",
@@ -248,25 +249,6 @@ def read_bounded(path: str | Path, limit: int, what: str) -> bytes:
         os.close(fd)
 
 
-def _depth(value: Any) -> int:
-    """Nesting depth of parsed JSON (a scalar is 0), without recursion."""
-    deepest = 0
-    stack = [(value, 1)]
-    while stack:
-        item, level = stack.pop()
-        if isinstance(item, dict):
-            children: Collection[Any] = item.values()
-        elif isinstance(item, list):
-            children = item
-        else:
-            continue
-        deepest = max(deepest, level)
-        if deepest > MAX_JSON_DEPTH:
-            break
-        stack.extend((child, level + 1) for child in children)
-    return deepest
-
-
 def parse_json(path: str | Path, data: bytes) -> Any:
     """JSON of a file whose bytes were read (bounded) already.
 
@@ -280,7 +262,7 @@ def parse_json(path: str | Path, data: bytes) -> Any:
         raise ResultFileError(path, f"nested deeper than {MAX_JSON_DEPTH} levels") from None
     except ValueError as exc:  # JSONDecodeError, UnicodeDecodeError, a too long integer
         raise ResultFileError(path, f"not JSON: {exc}") from None
-    if _depth(doc) > MAX_JSON_DEPTH:
+    if nesting_depth(doc, MAX_JSON_DEPTH) > MAX_JSON_DEPTH:
         raise ResultFileError(path, f"nested deeper than {MAX_JSON_DEPTH} levels")
     return doc
 

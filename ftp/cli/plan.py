@@ -66,6 +66,9 @@ def run(args: argparse.Namespace) -> int:
     from ..task import load_task
 
     out = check_out_dir(args.out or Path("out") / args.task.stem)  # before any work
+    from ..results import check_result_dir
+
+    check_result_dir(out)  # a foreign directory is refused before planning, not after
     task = trusting(load_task(args.task), args)
     if args.steps is not None and args.steps < 3:
         raise FtpError("--steps must be at least 3")
