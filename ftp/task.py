@@ -52,9 +52,9 @@ import numpy as np
 from .exceptions import InvalidSetting, TaskFileError
 from .model.arm import Arm
 from .model.collision import MAX_OBSTACLES
-from .model.loaders import load_robot, task_arm
 from .model.obstacles import OBSTACLE_KINDS, Obstacle
 from .model.robot import Robot
+from .model.task_robot import load_robot, task_arm
 from .model.task_space import TASK_SPACE_KINDS, TASK_SPACES, TaskSpace
 from .path import CartesianPath, CirclePath, PolylinePath
 from .settings import ControllerSettings, PlannerSettings
@@ -165,7 +165,7 @@ class Task:
 
         Args:
             urdf_text: The robot file as URDF text
-                (:func:`ftp.model.loaders.robot_text`), loaded instead of
+                (:func:`ftp.model.task_robot.robot_text`), loaded instead of
                 reading the file (a worker on another machine); ``None``
                 reads it.
 

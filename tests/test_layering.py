@@ -27,6 +27,7 @@ LAYERS: list[set[str]] = [
     {"execution.control", "planner"},
     {"preimage"},
     {"task"},
+    {"model.task_robot"},
     {"model.loaders", "model.catalog"},
     {"model.expansion", "model.example"},
     {"model.xacro_safe", "model.self_collision", "model.dh", "model.places", "model.native"},

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import ftp
-from ftp.model.loaders import robot_text
 from ftp.model.obstacles import Sphere
+from ftp.model.task_robot import robot_text
 from ftp.pipeline import PlanOptions, build_problem, plan_task
 from ftp.planner import structure
 from ftp.planner.verdict import StructuralLoss

@@ -304,7 +304,7 @@ def test_marks_are_placed_at_their_values(tmp_path: Path) -> None:
 
 def test_a_point_travels_with_its_robot_as_text(tmp_path: Path) -> None:
     """A worker needs no robot file: the point carries the robot as URDF text."""
-    from ftp.model.loaders import robot_text
+    from ftp.model.task_robot import robot_text
     from ftp.study.point import plan_point
 
     urdf = tmp_path / "arm.urdf"

@@ -119,7 +119,7 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
 
     Args:
         task: The point's task.
-        urdf_text: Its robot as URDF text (:func:`ftp.model.loaders.robot_text`,
+        urdf_text: Its robot as URDF text (:func:`ftp.model.task_robot.robot_text`,
             made where the sweep runs), so that the robot file need not be
             on this machine; ``None`` reads the file (or for a model).
 

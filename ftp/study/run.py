@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 from ..exceptions import FtpError, ResultFileError
 from ..io import LOCK_NAME, dir_lock, write_file
-from ..model.loaders import robot_text
+from ..model.task_robot import robot_text
 from ..progress import Progress
 from .engine import DEFAULT_RETRIES, Job, dask_client, run_jobs
 from .point import PointOutcome, PointRow, plan_point

@@ -147,7 +147,7 @@ def point_key(task: Task, urdf_text: str | None) -> str:
 
     Args:
         task: The point's task.
-        urdf_text: Its robot as URDF text (:func:`ftp.model.loaders.robot_text`:
+        urdf_text: Its robot as URDF text (:func:`ftp.model.task_robot.robot_text`:
             a xacro file's includes and arguments expanded), or ``None`` for
             an example-robot-data model (named by the task document).
     """
