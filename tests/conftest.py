@@ -12,8 +12,9 @@ import io
 import json
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -72,6 +73,27 @@ def trajectory_csv(times: np.ndarray, trajectory: np.ndarray, names: Sequence[st
     from ftp.io import csv_bytes
 
     return csv_bytes(["t", *names], np.column_stack([times, trajectory]))
+
+
+def document_paths(value: Any, prefix: tuple[Any, ...] = ()) -> Iterator[tuple[Any, ...]]:
+    """Every key path into a parsed TOML document (tables and arrays), for fuzzers."""
+    if isinstance(value, dict):
+        for k, v in value.items():
+            yield (*prefix, k)
+            yield from document_paths(v, (*prefix, k))
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            yield (*prefix, i)
+            yield from document_paths(v, (*prefix, i))
+
+
+def document_copy(value: Any) -> Any:
+    """A deep copy of a parsed TOML document (tables and arrays copied, scalars shared)."""
+    if isinstance(value, dict):
+        return {k: document_copy(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [document_copy(v) for v in value]
+    return value
 
 
 def wrap(x: np.ndarray) -> np.ndarray:

@@ -15,13 +15,12 @@ import os
 import subprocess
 import sys
 from collections import Counter
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
 import tomllib
-from conftest import ROOT, TASKS, run_captured
+from conftest import ROOT, TASKS, document_copy, document_paths, run_captured
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -64,32 +63,12 @@ HOSTILE = st.one_of(
 )
 
 
-def _paths(value: Any, prefix: tuple[Any, ...] = ()) -> Iterator[tuple[Any, ...]]:
-    """Every key path into a document (tables and arrays)."""
-    if isinstance(value, dict):
-        for k, v in value.items():
-            yield (*prefix, k)
-            yield from _paths(v, (*prefix, k))
-    elif isinstance(value, list):
-        for i, v in enumerate(value):
-            yield (*prefix, i)
-            yield from _paths(v, (*prefix, i))
-
-
-def _copy(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _copy(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_copy(v) for v in value]
-    return value
-
-
 @st.composite
 def mutated(draw: st.DrawFn) -> dict[str, Any]:
     """A shipped task with a few of its values dropped or replaced."""
-    document = _copy(draw(st.sampled_from(DOCUMENTS)))
+    document = document_copy(draw(st.sampled_from(DOCUMENTS)))
     for _ in range(draw(st.integers(1, 3))):
-        paths = list(_paths(document))
+        paths = list(document_paths(document))
         if not paths:
             break
         path = draw(st.sampled_from(paths))
@@ -99,10 +78,12 @@ def mutated(draw: st.DrawFn) -> dict[str, Any]:
         if draw(st.booleans()) and isinstance(parent, dict):
             del parent[path[-1]]
         else:
-            parent[path[-1]] = _copy(draw(HOSTILE))  # st.just values are shared
+            parent[path[-1]] = document_copy(draw(HOSTILE))  # st.just values are shared
     if draw(st.booleans()):
         table = draw(st.dictionaries(st.text(max_size=12), HOSTILE, max_size=3))
-        document[draw(st.sampled_from(["task", "planner", "controller", "extra"]))] = _copy(table)
+        document[draw(st.sampled_from(["task", "planner", "controller", "extra"]))] = document_copy(
+            table
+        )
     return document
 
 

@@ -22,7 +22,16 @@ from typing import Any
 
 import pytest
 import tomllib
-from conftest import ROOT, SHIPPED, TASKS, run_captured, stderr_lines, sweep_file
+from conftest import (
+    ROOT,
+    SHIPPED,
+    TASKS,
+    document_copy,
+    document_paths,
+    run_captured,
+    stderr_lines,
+    sweep_file,
+)
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -429,38 +438,19 @@ HOSTILE = st.one_of(
 )
 
 
-def _paths(value: Any, prefix: tuple[Any, ...] = ()) -> Iterator[tuple[Any, ...]]:
-    if isinstance(value, dict):
-        for k, v in value.items():
-            yield (*prefix, k)
-            yield from _paths(v, (*prefix, k))
-    elif isinstance(value, list):
-        for i, v in enumerate(value):
-            yield (*prefix, i)
-            yield from _paths(v, (*prefix, i))
-
-
-def _copy(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {k: _copy(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_copy(v) for v in value]
-    return value
-
-
 @st.composite
 def mutated_sweep(draw: st.DrawFn) -> dict[str, Any]:
     """A shipped sweep with values retyped, keys renamed or dropped, fields dotted deeply."""
-    document = _copy(draw(st.sampled_from(SWEEP_DOCUMENTS)))
+    document = document_copy(draw(st.sampled_from(SWEEP_DOCUMENTS)))
     for _ in range(draw(st.integers(0, 3))):
-        paths = list(_paths(document))
+        paths = list(document_paths(document))
         path = draw(st.sampled_from(paths))
         parent = document
         for key in path[:-1]:
             parent = parent[key]
         action = draw(st.sampled_from(["retype", "rename", "drop", "dot"]))
         if action == "retype" or not isinstance(parent, dict):
-            parent[path[-1]] = _copy(draw(HOSTILE))
+            parent[path[-1]] = document_copy(draw(HOSTILE))
         elif action == "rename":
             parent[draw(st.text(max_size=10))] = parent.pop(path[-1])
         elif action == "drop":
