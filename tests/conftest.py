@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -94,6 +95,30 @@ def document_copy(value: Any) -> Any:
     if isinstance(value, list):
         return [document_copy(v) for v in value]
     return value
+
+
+def document_toml(document: dict[str, Any]) -> str:
+    """A parsed document written back as TOML, every value inline (strings escaped)."""
+
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, float):
+            if math.isnan(v):
+                return "nan"
+            return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
+        if isinstance(v, int):
+            return str(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict):
+            return "{" + ", ".join(f"{key(k)} = {value(x)}" for k, x in v.items()) + "}"
+        return key(v)
+
+    def key(k: Any) -> str:
+        return '"' + str(k).encode("unicode_escape").decode().replace('"', '\\"') + '"'
+
+    return "\n".join(f"{key(k)} = {value(v)}" for k, v in document.items()) + "\n"
 
 
 def wrap(x: np.ndarray) -> np.ndarray:

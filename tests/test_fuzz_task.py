@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 import tomllib
-from conftest import ROOT, TASKS, document_copy, document_paths, run_captured
+from conftest import ROOT, TASKS, document_copy, document_paths, document_toml, run_captured
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
@@ -113,37 +113,15 @@ def test_parse_and_build_raise_only_ftp_errors(document: dict[str, Any]) -> None
     event(outcome)
 
 
-def _toml(document: dict[str, Any]) -> str:
-    """A document written as TOML (values that TOML cannot say written as strings)."""
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{key(k)} = {value(x)}" for k, x in v.items()) + "}"
-        return '"' + str(v).encode("unicode_escape").decode().replace('"', '\\"') + '"'
-
-    def key(k: Any) -> str:
-        return '"' + str(k).encode("unicode_escape").decode().replace('"', '\\"') + '"'
-
-    return "\n".join(f"{key(k)} = {value(v)}" for k, v in document.items()) + "\n"
-
-
 @settings(PROFILE, max_examples=max(PROFILE.max_examples // 10, 20))
 @given(document=mutated(), extra=st.sampled_from(["", "\0", "\n[[[", "\xff"]))
 def test_ftp_info_exits_0_or_2_in_one_line(
     tmp_path_factory: pytest.TempPathFactory, document: dict[str, Any], extra: str
 ) -> None:
     path = tmp_path_factory.mktemp("fuzz") / "task.toml"
-    path.write_bytes(_toml(document).encode("utf-8", "surrogatepass") + extra.encode("latin-1"))
+    path.write_bytes(
+        document_toml(document).encode("utf-8", "surrogatepass") + extra.encode("latin-1")
+    )
     code, _, err = run_captured(["info", path])
     assert code in (0, 2), err
     if code == 2:

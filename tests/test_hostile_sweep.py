@@ -10,7 +10,6 @@ sweeps. ~100 fuzz examples by default, 2,000 with ``CI=true``.
 from __future__ import annotations
 
 import json
-import math
 import os
 import socket
 import threading
@@ -28,6 +27,7 @@ from conftest import (
     TASKS,
     document_copy,
     document_paths,
+    document_toml,
     run_captured,
     stderr_lines,
     sweep_file,
@@ -461,30 +461,6 @@ def mutated_sweep(draw: st.DrawFn) -> dict[str, Any]:
     return document
 
 
-def _toml(document: dict[str, Any]) -> str:
-    """A document as TOML, every value inline."""
-
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, float):
-            if math.isnan(v):
-                return "nan"
-            return ("inf" if v > 0 else "-inf") if math.isinf(v) else repr(v)
-        if isinstance(v, int):
-            return str(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        if isinstance(v, dict):
-            return "{" + ", ".join(f"{key(k)} = {value(x)}" for k, x in v.items()) + "}"
-        return key(v)
-
-    def key(k: Any) -> str:
-        return '"' + str(k).encode("unicode_escape").decode().replace('"', '\\"') + '"'
-
-    return "\n".join(f"{key(k)} = {value(v)}" for k, v in document.items()) + "\n"
-
-
 TEXT_MUTATIONS = st.sampled_from(
     [
         "",
@@ -506,7 +482,7 @@ TEXT_MUTATIONS = st.sampled_from(
 def test_mutated_sweeps_load_or_raise_ftp_errors(
     tmp_path_factory: pytest.TempPathFactory, document: dict[str, Any], extra: str, cut: int
 ) -> None:
-    text = _toml(document) + extra
+    text = document_toml(document) + extra
     if cut == 1:  # sometimes cut short
         text = text[: len(text) // 2]
     path = tmp_path_factory.mktemp("fuzz") / "sweep.toml"
