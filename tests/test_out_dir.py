@@ -8,13 +8,13 @@ parent that is a file or not writable) must fail in about no time with one
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from conftest import SHIPPED, TASKS, run_captured, stderr_lines
 
+import ftp.pipeline
 from ftp.io import check_out_dir, check_out_file
 
 SLOW_TASK = TASKS / "rmms_circle.toml"  # several seconds to plan and certify
@@ -62,7 +62,11 @@ def one_error(err: str) -> str:
 @pytest.mark.parametrize(("make", "reason"), CASES, ids=[c[0].__name__ for c in CASES])
 @pytest.mark.parametrize("command", ["plan", "batch", "compare"])
 def test_a_bad_out_is_refused_before_planning(
-    tmp_path: Path, make: Callable[[Path], Path], reason: str, command: str
+    tmp_path: Path,
+    make: Callable[[Path], Path],
+    reason: str,
+    command: str,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     out = make(tmp_path)
     before = _tree(tmp_path)
@@ -71,13 +75,19 @@ def test_a_bad_out_is_refused_before_planning(
         "batch": ["batch", str(SLOW_TASK), "--out", out, "-q"],
         "compare": ["compare", SLOW_TASK, "--out", out, "-q"],
     }[command]
-    clock = time.perf_counter()
+    built: list[object] = []
+    real_build = ftp.pipeline.build_problem
+
+    def counted_build(*args: object, **kwargs: object) -> object:
+        built.append(args)
+        return real_build(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(ftp.pipeline, "build_problem", counted_build)
     code, stdout, err = run_captured(argv)
-    elapsed = time.perf_counter() - clock
     assert code == 2
     line = one_error(err)
     assert line.startswith(f"ftp: error: --out {out}: ") and reason in line
-    assert elapsed < 2.0  # planning this task takes several seconds
+    assert built == []  # refused before the robot was built, not after planning
     assert stdout == ""
     assert _tree(tmp_path) == before  # nothing written, nothing followed
     if out.is_symlink() and out.exists():

@@ -452,8 +452,12 @@ def test_axes_at_the_bounds_turn_like_the_unit_axis(norm: float) -> None:
     )
 
 
-def test_a_5_mb_file_is_scanned_well_under_a_second() -> None:
-    """A URDF padded to 5 MB with ignored elements passes; a 5 MB hostile one is refused."""
+def test_a_5_mb_file_is_scanned_within_seconds() -> None:
+    """A URDF padded to 5 MB with ignored elements passes; a 5 MB hostile one is refused.
+
+    The bound is the rule's ("refused within seconds"), not a speed figure: on a quiet machine the
+    scan takes about 0.3 s, on a loaded CI runner about 1 s; the printed times are the measurement.
+    """
     filler = (
         '<gazebo reference="link1">Gazebo/Grey, mu1 0.2, mu2 0.2, kp 1e6</gazebo>\n'  # 1 element
     )
@@ -471,7 +475,7 @@ def test_a_5_mb_file_is_scanned_well_under_a_second() -> None:
     print(
         f"\n5 MB pre-scan (CPU): passed in {passed:.3f} s, hostile refused in {refused_after:.3f} s"
     )
-    assert passed < 1.0 and refused_after < 1.0
+    assert passed < 5.0 and refused_after < 5.0
 
 
 # -- fuzzing the planar arm -----------------------------------------------------
