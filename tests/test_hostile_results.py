@@ -51,6 +51,9 @@ from ftp.results import MANIFEST, check_result_dir, load_saved_plan, write_plan_
 from ftp.results.summary import SUMMARY_FIELDS
 
 QUICK = ["--instants", "1", "--no-figures", "-q"]
+# the fuzz's verification: at 50 Hz (the task's 150 Hz tracks to 6e-5 m, 50 Hz to 2e-4 m, both
+# within the tolerance) a third of the control ticks; the fuzz is about the directory, not the law
+FUZZ_VERIFY = ["--instants", "1", "--rate", "50", "--no-figures", "-q"]
 TINY = ["--steps", "5", "--spacing", "3", "--no-certify", "--no-figures", "-q"]
 SECRET = "SECRET-7f3a9c"  # in every file outside the result directory: never printed
 JOINTS = "t,joint1,joint2,joint3"
@@ -699,7 +702,7 @@ def test_fuzz_verify_on_a_hostile_directory(
             _relist_all(tree)
         before = tree.snapshot()
         with alarm(120):
-            code, out, err = run_captured(["verify", tree.result, *QUICK])
+            code, out, err = run_captured(["verify", tree.result, *FUZZ_VERIFY])
         outcome = _classify(code, out, err)
         assert SECRET not in out + err, err
         assert tree.snapshot() == before  # nothing written outside the directory
