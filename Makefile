@@ -26,13 +26,15 @@ lint: $(STAMP)
 	$(BIN)/ruff check ftp tests bench
 	$(BIN)/mypy
 
+# One pytest worker per core (pytest-xdist), each kernel on its worker's thread:
+# the suite's CPU time is ~9 min, so ~5 min on 2 cores instead of ~15 serial.
 test: lint chromium
-	$(BIN)/python -m pytest -q --durations=15
+	FTP_THREADS=1 $(BIN)/python -m pytest -q -n auto --durations=15
 
 # Every shipped task at its own settings, planned, certified and compared with
 # its expected verdict, and the slow end-to-end cases (CI runs this too).
 golden: $(STAMP)
-	$(BIN)/python -m pytest -q -m "golden or slow" --durations=0
+	FTP_THREADS=1 $(BIN)/python -m pytest -q -n auto -m "golden or slow" --durations=0
 
 # Debian's chromium renders the viewer's saved page in a test; installed only
 # when missing, and the test is skipped (saying why) when it cannot be.
