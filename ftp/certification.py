@@ -18,7 +18,7 @@ again, a bounded number of rounds:
 - a joint-limit event moves S's limits inward by 2° more;
 - a tracking or collision event, or any event after a first repair,
   refines the alternate trajectories (``substeps`` doubled) and the
-  preimages (spacing times 0.7).
+  preimages (spacing times 0.7; the sampled method's ``samples`` times 1.5).
 
 The resolution law is never changed, so planner and executor keep one law.
 The verdicts: *certified* (the trajectory passed), *not certified* (a
@@ -87,7 +87,9 @@ def _repaired(problem: PlanningProblem, kinds: tuple[str, ...], repeated: bool) 
         margins = replace(margins, limit_rad=margins.limit_rad + float(np.deg2rad(2.0)))
     if repeated or "tracking" in kinds or "collision" in kinds or not kinds:
         settings = settings.updated(
-            substeps=settings.substeps * 2, spacing_deg=settings.spacing_deg * 0.7
+            substeps=settings.substeps * 2,
+            spacing_deg=settings.spacing_deg * 0.7,
+            samples=int(settings.samples * 1.5),  # the sampled method's N
         )
     return problem.refined(settings, margins)
 

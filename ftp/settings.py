@@ -15,22 +15,32 @@ from typing import Any
 
 from .exceptions import InvalidSetting
 
-__all__ = ["ControllerSettings", "PlannerSettings"]
+__all__ = ["ControllerSettings", "PlannerSettings", "METHODS"]
+
+#: The planner's methods (``[planner] method``).
+METHODS = ("auto", "exact", "sampled")
 
 
-def _validate(settings: Any, minimum: dict[str, float]) -> None:
+def _validate(
+    settings: Any, minimum: dict[str, float], choices: dict[str, tuple[str, ...]] | None = None
+) -> None:
     """Check every field of a settings dataclass against its lower bound.
 
     Args:
         settings: The dataclass instance.
         minimum: Per integer field, its smallest allowed value; real fields
-            (absent here) must be positive and finite.
+            (absent here and from ``choices``) must be positive and finite.
+        choices: Per text field, its valid values.
 
     Raises:
         InvalidSetting: Naming the first field out of range.
     """
     for f in fields(settings):
         value = getattr(settings, f.name)
+        if choices and f.name in choices:
+            if not isinstance(value, str) or value not in choices[f.name]:
+                raise InvalidSetting(f.name, value, f"must be one of {', '.join(choices[f.name])}")
+            continue
         if f.name in minimum:
             bound = int(minimum[f.name])
             if isinstance(value, bool) or not isinstance(value, int):
@@ -69,6 +79,13 @@ class PlannerSettings:
             trajectory is picked inside the regions.
         margin_deg: Boundary distance beyond which a posture counts as fully
             safe [deg].
+        method: How preimages are represented: ``"exact"`` (traced
+            polylines for r = 1, sliced meshes for r = 2), ``"sampled"``
+            (postures sampled on the preimage, any r;
+            :mod:`ftp.planner.sampled`), or ``"auto"``: exact for r <= 2,
+            sampled above.
+        samples: Postures per step N of the sampled method (a refinement
+            doubles it).
     """
 
     spacing_deg: float = 0.5
@@ -81,14 +98,26 @@ class PlannerSettings:
     trace_step_deg: float = 2.0
     smoothness: float = 1.0
     margin_deg: float = 10.0
+    method: str = "auto"
+    samples: int = 120
 
     def __post_init__(self) -> None:
-        _validate(self, {"substeps": 1, "correctors": 1, "seeds": 1, "seed": 0})
+        _validate(
+            self,
+            {"substeps": 1, "correctors": 1, "seeds": 1, "seed": 0, "samples": 8},
+            {"method": METHODS},
+        )
 
     @classmethod
     def names(cls) -> list[str]:
         """Names of all settings."""
         return [f.name for f in fields(cls)]
+
+    def method_for(self, redundancy: int) -> str:
+        """The method that plans redundancy r: ``"exact"`` or ``"sampled"`` (auto: exact to 2)."""
+        if self.method != "auto":
+            return self.method
+        return "exact" if redundancy <= 2 else "sampled"
 
     def updated(self, **changes: Any) -> PlannerSettings:
         """A copy with some settings changed (``None`` values are ignored)."""

@@ -134,6 +134,10 @@ def estimate(
         stored = samples * STORED_BYTES_PER_JOINT * n
     p = _real(steps)
     traced = n * samples  # alternate trajectories of one sweep step
+    if settings.method_for(r) == "sampled":  # N postures, each run to the end of the path
+        samples = _real(settings.samples)
+        stored = samples * (STORED_BYTES_PER_JOINT * n + MESH_BYTES_PER_VERTEX)
+        traced = n * samples * (p + 1.0) / 2.0
     working = traced * (n * m + n) * WORKING_BYTES_PER_ENTRY
     seeds = _real(settings.seeds) * (max(math.ceil(2.0 * math.pi / spacing), 8) if r >= 2 else 1)
     seed_bytes = seeds * (n * m + n) * WORKING_BYTES_PER_ENTRY

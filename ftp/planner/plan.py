@@ -23,6 +23,7 @@ from .certificate import Certificate
 from .graph import closest_intersection, diagnose, region_graph, search
 from .problem import PlanningProblem
 from .regions import Region, find_regions
+from .sampled import is_sampled, sample_preimages, sampled_none_reason, sweep_sampled
 from .structure import Structure, check_structure
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
@@ -164,6 +165,21 @@ class Plan:
                     problems.append(f"step {k}: tip is {np.linalg.norm(e):.2e} m off the path")
         return problems
 
+    @property
+    def method(self) -> str:
+        """The method that planned: ``"exact"`` or ``"sampled"`` (``[planner] method``)."""
+        return self.settings.method_for(self.problem.robot.r)
+
+    def method_summary(self) -> dict[str, Any]:
+        """``method``, and whether the verdict is ``complete``.
+
+        Complete: the search covered the preimages at its resolution (the
+        exact method) or the verdict is the structural proof; a sampled
+        search is not complete (a "none" from it is "none found").
+        """
+        structural = not self.sets and self.blocking is not None
+        return {"method": self.method, "complete": self.method == "exact" or structural}
+
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary."""
         tol_counts = np.zeros((len(self.joint_names), len(self.sets)), dtype=int)
@@ -186,6 +202,7 @@ class Plan:
             "elapsed_s": round(self.elapsed_s, 4),
             "timings_s": {k: round(v, 4) for k, v in self.timings.items()},
             "settings": dict(self.settings.__dict__),
+            **self.method_summary(),
             "certified": self.certified,
             "certification": None if self.certificate is None else self.certificate.summary(),
         }
@@ -249,13 +266,13 @@ ACCURACY = tuple(REFINEMENT)
 
 
 def refined_settings(settings: PlannerSettings) -> PlannerSettings:
-    """The settings of the re-check: spacing halved, sub-steps and corrector cap doubled.
+    """The settings of the re-check: spacing halved, sub-steps, corrector cap and samples doubled.
 
     These settings only buy accuracy (the sampling of each preimage, the
     integration of the alternate trajectories, how far a landing may be
     corrected), so a verdict that is real survives them.
     """
-    changes: dict[str, Any] = {}
+    changes: dict[str, Any] = {"samples": settings.samples * 2}  # the sampled method's N
     for name, factor in REFINEMENT.items():
         value = getattr(settings, name)
         changes[name] = type(value)(value * factor)
@@ -406,12 +423,14 @@ def solve(
     timings: dict[str, float] = {"structure": structure.elapsed_s}
     if losses and not best_effort:  # a proof over all postures: no sweep, no refinement
         return structurally_intolerable(problem, losses, timings)
+    sampled = is_sampled(problem)  # the method: sampled preimages, F_j by simulation
     clock = time.perf_counter()
-    preimages = compute_preimages(problem, progress)
+    preimages = (sample_preimages if sampled else compute_preimages)(problem, progress)
     timings["preimages"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    sets, evaluated = sweep_tolerant_sets(problem, preimages, progress, on_step)
+    sweep = sweep_sampled if sampled else sweep_tolerant_sets
+    sets, evaluated = sweep(problem, preimages, progress, on_step)
     timings["tolerant_sets"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -428,6 +447,9 @@ def solve(
         blocking = Blocking.structural(losses)
     elif sequence is None:
         blocking = _why_none(problem, sets, graph)
+        if sampled:
+            reason = sampled_none_reason(blocking.reason, problem.settings)
+            blocking = replace(blocking, reason=reason)
     else:
         trajectory = select_trajectory(
             [regions[k][i] for k, i in sequence],

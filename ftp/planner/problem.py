@@ -25,18 +25,22 @@ __all__ = ["Margins", "PlanningProblem", "check_failure_rates", "check_redundanc
 
 
 def check_redundancy(task: Task, robot: Robot) -> None:
-    """Refuse a task whose redundancy is not 1 or 2, naming the spaces that would do.
+    """Refuse a task whose redundancy its method does not plan, naming the spaces that would do.
+
+    The exact method plans r = 1 or 2, the sampled method any r >= 1
+    (``[planner] method``; auto picks sampled above r = 2).
 
     Raises:
         TaskFileError: Field ``task.space``, with the task spaces that give
             this arm r = 1 or 2.
     """
-    if robot.r in (1, 2):
+    if robot.r in (1, 2) or (robot.r >= 1 and task.settings.method_for(robot.r) == "sampled"):
         return
     raise TaskFileError(
         task.file or task.name,
         "task.space",
-        f"the planner handles redundancy r = 1 or 2; this task has n = {robot.n}, "
+        f"the exact method ([planner] method = \"exact\") handles redundancy r = 1 or 2 "
+        f"and the sampled method any r >= 1; this task has n = {robot.n}, "
         f"m = {robot.m}, r = {robot.r} (space {robot.space.name}); "
         f"{redundancy_hint(robot.n)}",
     )

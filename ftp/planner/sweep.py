@@ -59,7 +59,8 @@ StepCallback = Callable[[int, "StepSets"], None]
 #: landed on the next path point.
 LANDING_TOLERANCE = 1e-6
 #: Corrector steps every alternate trajectory takes, by redundancy r (capped
-#: by the ``correctors`` setting); more follow only where they have not landed.
+#: by the ``correctors`` setting; r >= 3 takes r = 2's); more follow only where
+#: they have not landed.
 MIN_CORRECTORS = {1: 1, 2: 3}
 
 
@@ -309,7 +310,7 @@ def trace_alternate_causes(
     out_q = np.empty((count, robot.n))
     flags = np.empty((count, 3), dtype=np.bool_)
     margin = problem.margins.limit_rad
-    first = min(MIN_CORRECTORS[robot.r], settings.correctors)
+    first = min(MIN_CORRECTORS.get(robot.r, MIN_CORRECTORS[2]), settings.correctors)
     kernels.run_rows(
         kernels.alternate_kernel,
         count,
@@ -351,7 +352,7 @@ def trace_alternate_reference(
     q = postures.copy()
     limits = np.ones(len(q), dtype=bool)
     floor = np.ones(len(q), dtype=bool)
-    first = min(MIN_CORRECTORS[robot.r], settings.correctors)
+    first = min(MIN_CORRECTORS.get(robot.r, MIN_CORRECTORS[2]), settings.correctors)
     for target in [*path.position(sub_times), *([goal] * first)]:
         err, jac = kmap.error_and_jacobian(q, target)
         dq, sigma = law.step(jac, err, locked)

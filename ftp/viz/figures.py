@@ -349,8 +349,9 @@ def figure_best_effort(plan: Plan) -> Figure:
 def plan_figures(plan: Plan) -> dict[str, bytes]:
     """All figures of a plan as PNG bytes, by file name."""
     figures: dict[str, bytes] = {}
-    if plan.sets and plan.sets[0].preimage.parameter is None:  # r = 2: no (t, alpha) plane
-        figures["preimage_mesh.png"] = figure_png(figure_preimage_mesh(plan))
+    if plan.sets and plan.sets[0].preimage.parameter is None:  # r >= 2: no (t, alpha) plane
+        if isinstance(plan.sets[0].preimage, PreimageMesh):  # not the sampled method's
+            figures["preimage_mesh.png"] = figure_png(figure_preimage_mesh(plan))
         figures["set_sizes.png"] = figure_png(figure_set_sizes(plan))
     else:
         figures["tolerant_sets.png"] = figure_png(figure_tolerant_sets(plan))
