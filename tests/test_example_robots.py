@@ -134,9 +134,10 @@ def test_unknown_frame_lists_the_frames(tmp_path: Path) -> None:
     assert file_info.value.choices is not None and "panda_hand_tcp" in file_info.value.choices
 
 
-def test_position_task_on_the_panda_is_refused_by_the_planner(tmp_path: Path) -> None:
+def test_position_task_on_the_panda_is_refused_by_the_exact_method(tmp_path: Path) -> None:
     text = (TASKS / "panda_pose.toml").read_text()
     text = text.replace('space = "pose"', 'space = "xyz"').replace("rpy_deg = [180, 0, 0]", "")
+    text = text.replace("[planner]", '[planner]\nmethod = "exact"  # r = 1 and 2 only')
     path = tmp_path / "panda_xyz.toml"
     path.write_text(text)
     task = ftp.load_task(path)  # a valid task: 7 joints for m = 3
@@ -144,7 +145,7 @@ def test_position_task_on_the_panda_is_refused_by_the_planner(tmp_path: Path) ->
     with pytest.raises(ftp.FtpError) as info:
         ftp.PlanningProblem.from_task(task)
     message = str(info.value)
-    assert "the planner handles redundancy r = 1" in message
+    assert "the exact method" in message and "handles redundancy r = 1 or 2" in message
     assert "n = 7, m = 3, r = 4" in message
 
 

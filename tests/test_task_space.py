@@ -203,16 +203,26 @@ def test_axis_task_file_refusals(
 
 
 # --- refusing r outside {1, 2} names the spaces that would do ----------------------------------
+def exact_method(path: Path) -> Path:
+    """The task file with ``[planner] method = "exact"`` (which plans r = 1 and 2 only)."""
+    path.write_text(path.read_text() + '\n[planner]\nmethod = "exact"\n')
+    return path
+
+
 def test_info_refuses_a_ur5_position_task_and_points_at_axis(tmp_path: Path) -> None:
-    code, out, err = run_captured(["info", str(write_task(tmp_path, "xyz"))])
+    code, out, err = run_captured(["info", str(exact_method(write_task(tmp_path, "xyz")))])
     lines = stderr_lines(err)
     assert code == 2 and len(lines) == 1 and out == "", err
-    assert "[task.space] the planner handles redundancy r = 1 or 2" in lines[0]
+    assert (
+        '[task.space] the exact method ([planner] method = "exact") handles redundancy r = 1 or 2'
+        in lines[0]
+    )
     assert "n = 6, m = 3, r = 3 (space xyz)" in lines[0]
     assert "spaces that give r = 1 or 2 for n = 6: axis (r = 1)" in lines[0]
     # ftp plan refuses it with the same line, before any work
     out_dir = tmp_path / "out"
-    code, _, plan_err = run_captured(["plan", str(write_task(tmp_path, "xyz")), "--out", out_dir])
+    xyz = exact_method(write_task(tmp_path, "xyz"))
+    code, _, plan_err = run_captured(["plan", str(xyz), "--out", out_dir])
     assert code == 2 and stderr_lines(plan_err) == lines
     # the axis task on the same arm is accepted and says so
     code, out, err = run_captured(["info", str(write_task(tmp_path, "axis"))])

@@ -1,0 +1,138 @@
+"""The sampled method (any r): verdicts against the exact method, F_j by simulation, seeds."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import TASKS, run_captured
+
+import ftp
+from ftp.exceptions import InvalidSetting
+from ftp.pipeline import PlanOptions, build_problem, run
+from ftp.planner.sampled import sample_preimages, sweep_sampled
+from ftp.planner.sweep import feasible, trace_alternate_reference
+from ftp.results import save_plan
+
+
+def problem_of(name: str, steps: int, **settings: object) -> ftp.PlanningProblem:
+    task = ftp.load_task(TASKS / f"{name}.toml")
+    task = replace(task, settings=task.settings.updated(**settings))
+    return build_problem(task, PlanOptions(steps=steps))
+
+
+def simulated_membership(problem: ftp.PlanningProblem, postures: np.ndarray, k: int) -> np.ndarray:
+    """F_j membership (n, N) of postures at step k, one run at a time, in numpy.
+
+    Independent of :func:`sweep_sampled`'s batching and bookkeeping: each run is the
+    numpy reference of the alternate trajectory, step after step, with S checked at
+    the start and at every landing.
+    """
+    n = problem.robot.n
+    out = np.zeros((n, len(postures)), dtype=bool)
+    for s, posture in enumerate(postures):
+        for j in range(n):
+            q = posture[None, :]
+            alive = bool(feasible(problem, q, problem.targets[k]).in_s[j, 0])
+            locked = np.zeros((1, n), dtype=bool)
+            locked[0, j] = True
+            for step in range(k, problem.steps - 1):
+                if not alive:
+                    break
+                ends = trace_alternate_reference(problem, q, locked, step)
+                alive = bool(ends.in_limits[0] and ends.above_floor[0] and ends.landed[0])
+                q = ends.postures
+                alive = alive and bool(feasible(problem, q, problem.targets[step + 1]).in_s[j, 0])
+            out[j, s] = alive
+    return out
+
+
+def test_sampled_membership_is_the_simulated_post_failure_law() -> None:
+    problem = problem_of("ur5_xyz", steps=5, samples=10)
+    preimages = sample_preimages(problem)
+    sets = sweep_sampled(problem, preimages).sets
+    tolerant = np.concatenate([s.tolerant for s in sets[:-1]], axis=1)
+    for k in range(problem.steps - 1):
+        expected = simulated_membership(problem, preimages[k].postures, k)
+        np.testing.assert_array_equal(sets[k].tolerant, expected, err_msg=f"step {k}")
+    # every sample is on its path point, and the check can fail: both verdicts occur
+    for k, pre in enumerate(preimages):
+        err, _ = problem.kmap.error_and_jacobian(pre.postures, problem.targets[k], jacobian=False)
+        assert np.linalg.norm(err, axis=1).max() < 1e-6
+    assert tolerant.any() and not tolerant.all()
+
+
+def test_sampled_membership_matches_failure_injection_on_the_certified_trajectory() -> None:
+    problem = problem_of("ur5_xyz", steps=6, samples=40)
+    plan = ftp.solve(problem, refine=False)
+    assert plan.fault_tolerant and plan.trajectory is not None
+    # the trajectory's postures are samples the sweep called acceptable; failure
+    # injection at those postures (the steps) tolerates every failure
+    check = ftp.execution.verification.verify_trajectory(problem, plan.times, plan.trajectory)
+    assert check.tolerated.all()
+    # non-vacuity: at a posture the sweep calls intolerant to joint j, injection agrees
+    k = 0
+    sets = plan.sets[k]
+    bad = np.argwhere(~sets.tolerant & sets.in_s)
+    assert len(bad), "no intolerant sample in S at step 0"
+    j, s = (int(v) for v in bad[0])
+    start = sets.preimage.postures[s]
+    ends = simulated_membership(problem, start[None, :], k)
+    assert not ends[j, 0]
+
+
+def test_sampled_agrees_with_the_exact_method_on_an_r1_task(tmp_path: Path) -> None:
+    exact = run(problem_of("planar3r_paredis", steps=40, method="exact")).plan
+    sampled = run(problem_of("planar3r_paredis", steps=40, method="sampled", samples=60)).plan
+    assert exact.method == "exact" and sampled.method == "sampled"
+    assert (exact.fault_tolerant, exact.certified) == (sampled.fault_tolerant, sampled.certified)
+    assert sampled.certified and sampled.check(sampled.problem) == []
+    save_plan(sampled, tmp_path / "sampled", figures=False)
+    code, _, err = run_captured(["verify", tmp_path / "sampled", "-q", "--no-figures"])
+    assert code == 0, err
+    summary = json.loads((tmp_path / "sampled" / "summary.json").read_text())
+    assert summary["method"] == "sampled" and summary["complete"] is False
+    assert exact.summary()["complete"] is True
+
+
+def test_the_same_seed_gives_identical_samples_and_sets() -> None:
+    problem = problem_of("ur5_xyz", steps=4, samples=12)
+    first = sweep_sampled(problem, sample_preimages(problem)).sets
+    again = sweep_sampled(problem, sample_preimages(problem)).sets
+    for a, b in zip(first, again, strict=True):
+        assert np.array_equal(a.preimage.postures, b.preimage.postures)
+        assert np.array_equal(a.tolerance, b.tolerance)
+    other = problem.refined(problem.settings.updated(seed=1))
+    moved = sample_preimages(other)
+    assert not np.array_equal(moved[0].postures, first[0].preimage.postures)
+
+
+def test_a_sampled_none_is_none_found_not_none_exists(tmp_path: Path) -> None:
+    # sideways with the shoulder pan locked: only the wrist's 8 cm offset can carry the
+    # flange across, so no posture tolerates that failure over a 0.3 m line
+    text = (TASKS / "ur5_xyz.toml").read_text()
+    text = text.replace(
+        "[[0.45, 0.0, 0.15], [0.45, 0.0, 0.35]]", "[[0.45, -0.15, 0.2], [0.45, 0.15, 0.2]]"
+    )
+    path = tmp_path / "sideways.toml"
+    path.write_text(text)
+    task = ftp.load_task(path)
+    task = replace(task, settings=task.settings.updated(samples=16))
+    plan = ftp.solve(build_problem(task, PlanOptions(steps=4)), refine=False)
+    assert not plan.fault_tolerant and plan.blocking is not None
+    message = plan.blocking.message
+    assert "no fault-tolerant trajectory found with 16 postures per step" in message
+    assert "no fault-tolerant trajectory exists" not in message
+    assert plan.summary()["complete"] is False
+
+
+def test_method_setting_is_validated() -> None:
+    with pytest.raises(InvalidSetting) as info:
+        ftp.PlannerSettings(method="guess")
+    assert "auto, exact, sampled" in str(info.value)
+    assert ftp.PlannerSettings().method_for(2) == "exact"
+    assert ftp.PlannerSettings().method_for(3) == "sampled"
+    assert ftp.PlannerSettings(method="sampled").method_for(1) == "sampled"
