@@ -47,6 +47,9 @@ GOLDEN: dict[str, str] = {
     # a radial line: no posture tolerates an elbow (panda_joint4) failure over
     # its first 11.5 cm (the task file says why); the best effort is checked
     "panda_radial": "none",
+    # position tasks (r = 3 and 4), the sampled method (tests/test_sampled.py)
+    "ur5_xyz": "certified",
+    "panda_xyz": "certified",
 }
 
 

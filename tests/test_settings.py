@@ -14,11 +14,12 @@ from hypothesis import strategies as st
 import ftp
 
 SETTINGS = [ftp.PlannerSettings, ftp.ControllerSettings]
-INTEGER_MINIMUM = {"substeps": 1, "correctors": 1, "seeds": 1, "seed": 0}
+INTEGER_MINIMUM = {"substeps": 1, "correctors": 1, "seeds": 1, "seed": 0, "samples": 8}
+TEXT = {"method"}  # one of ftp.settings.METHODS (tests/test_sampled.py)
 
 
 def real_fields(kind: type) -> list[str]:
-    return [f.name for f in fields(kind) if f.name not in INTEGER_MINIMUM]
+    return [f.name for f in fields(kind) if f.name not in INTEGER_MINIMUM and f.name not in TEXT]
 
 
 @pytest.mark.parametrize("kind", SETTINGS)
