@@ -96,9 +96,7 @@ def _usable(problem: PlanningProblem, postures: np.ndarray, converged: np.ndarra
     return np.asarray(ok)
 
 
-def _fresh(
-    problem: PlanningProblem, k: int, count: int, rng: np.random.Generator
-) -> np.ndarray:
+def _fresh(problem: PlanningProblem, k: int, count: int, rng: np.random.Generator) -> np.ndarray:
     """Random restarts projected onto :math:`f(\\theta) = p_k`, usable ones only (M, n)."""
     starts = _random_postures(problem, count, rng)
     moved, converged = project(problem.kmap, starts, problem.targets[k], iterations=30)
