@@ -328,9 +328,9 @@ class Executor:
                 break
             period = float(times[tick + 1] - t)
             qdot = self.resolution.velocity(
-                jac, err, task_velocity=self._task_velocity(float(t), period), locked=locked
+                jac, err, task_velocity=self.task_velocity(float(t), period), locked=locked
             )
-            qdot = qdot + self._nullspace(
+            qdot = qdot + self.nullspace_term(
                 locked_jac, q_live, locked, float(t), period, reference, drive
             )
             q[rows] = q_live + period * qdot
@@ -338,7 +338,7 @@ class Executor:
                 q[followers] = q[nominal]
         return record.finish(times, self.rate_hz)
 
-    def _nullspace(
+    def nullspace_term(
         self,
         locked_jac: np.ndarray,
         q: np.ndarray,
@@ -377,7 +377,7 @@ class Executor:
             term[free] = np.einsum("nij,nj->ni", projector, command[free])
         return term
 
-    def _task_velocity(self, t: float, period: float) -> np.ndarray:
+    def task_velocity(self, t: float, period: float) -> np.ndarray:
         """Feed-forward :math:`\\dot p` over the coming period, in task coordinates.
 
         The chord velocity :math:`(p(t + T) - p(t)) / T` of the control period

@@ -16,19 +16,18 @@ instant, the extra joint-space path length, and the smallest margins
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from ..exceptions import FtpError, ShapeError
-from ..model.robot import Robot
 from ..planner.problem import PlanningProblem
 from ..progress import Progress
 from ..settings import ControllerSettings
 from .after_failure import CLEARANCE_INSTANTS, AfterFailure
 from .control import Execution, Executor, Failure, JointReference
+from .events import Event, first_event, limits_detail
 from .resolution import DampedLeastSquares
 
 __all__ = [
@@ -40,21 +39,6 @@ __all__ = [
     "verify",
     "verify_trajectory",
 ]
-
-
-@dataclass(frozen=True)
-class Event:
-    """The first thing that went wrong in a run.
-
-    Attributes:
-        time: When [s].
-        kind: ``"tracking"``, ``"joint_limit"``, ``"collision"`` or ``"singularity"``.
-        detail: A sentence for people.
-    """
-
-    time: float
-    kind: str
-    detail: str
 
 
 @dataclass
@@ -224,78 +208,6 @@ class Verification:
             else after.summary(self.joint_names, self.failure_times, self.tolerated),
             "elapsed_s": round(self.elapsed_s, 3),
         }
-
-
-def first_event(
-    run: Execution, b: int, tolerance: float, sigma_min: float, robot: Robot
-) -> Event | None:
-    """The earliest offending event of run ``b``, or ``None``.
-
-    A joint-limit event names the joints beyond their limits (``robot``'s,
-    which the executor checked), each with its angle, the limit and the
-    excess in degrees (:func:`limits_detail`).
-    """
-    checks = {
-        "tracking": run.position_error[b] > tolerance,
-        "joint_limit": ~run.within_limits[b],
-        "collision": run.collision[b],
-        "singularity": run.sigma_min[b] < sigma_min,
-    }
-    first = {kind: int(np.argmax(bad)) for kind, bad in checks.items() if bad.any()}
-    if not first:
-        return None
-    kind = min(first, key=lambda k: first[k])
-    tick = first[kind]
-    t = float(run.times[tick])
-    if kind == "tracking":
-        detail = f"position error {run.position_error[b, tick]:.3g} m > {tolerance:g} m"
-    elif kind == "joint_limit":
-        detail = limits_detail(run.postures[b, tick], robot.lower, robot.upper, robot.joint_names)
-    elif kind == "collision":
-        detail = "a link touches an obstacle"
-    else:
-        detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
-    return Event(t, kind, detail)
-
-
-def _decimals(excess_deg: float) -> int:
-    """Decimals that show an excess [deg]: one from 0.1 deg, more below (at most 6)."""
-    if not excess_deg < 0.1:
-        return 1
-    if excess_deg <= 0.0:
-        return 6
-    return int(min(6, np.ceil(-np.log10(excess_deg)) + 1))
-
-
-def limits_detail(
-    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, joint_names: Sequence[str]
-) -> str:
-    """The joints of posture ``q`` beyond their limits, by name, with the limit and the excess.
-
-    E.g. ``"shoulder_lift_joint 181.3 deg > upper 180.0 deg by 1.3 deg"``
-    (joints within their limits are not named; several are joined by ``"; "``).
-
-    Args:
-        q: The posture [rad], (n,).
-        lower: Lower limits [rad], (n,).
-        upper: Upper limits [rad], (n,).
-        joint_names: The joints' names (n,).
-    """
-    q_deg, lower_deg, upper_deg = np.rad2deg(q), np.rad2deg(lower), np.rad2deg(upper)
-    parts = []
-    for j, name in enumerate(joint_names):
-        if q[j] > upper[j]:
-            sign, label, limit = ">", "upper", upper_deg[j]
-        elif q[j] < lower[j]:
-            sign, label, limit = "<", "lower", lower_deg[j]
-        else:
-            continue
-        excess = abs(float(q_deg[j] - limit))
-        d = _decimals(excess)
-        parts.append(
-            f"{name} {q_deg[j]:.{d}f} deg {sign} {label} {limit:.{d}f} deg by {excess:.{d}f} deg"
-        )
-    return "; ".join(parts) or "no joint beyond its limits"
 
 
 def verify_trajectory(

@@ -8,14 +8,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import networkx as nx
 import numpy as np
 
 from ..angles import wrap
+from ..exceptions import FtpError
 from ..progress import Progress
-from ..settings import PlannerSettings
+from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
 from .best_effort import BestEffort, most_tolerant
 from .causes import explain
@@ -27,6 +28,9 @@ from .structure import Structure, check_structure
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
 from .verdict import Blocking, Recheck, StructuralLoss
+
+if TYPE_CHECKING:
+    from ..execution.recovery import Recovery
 
 __all__ = [
     "Plan",
@@ -117,6 +121,38 @@ class Plan:
     def elapsed_s(self) -> float:
         """Total planning wall time [s]."""
         return float(sum(self.timings.values()))
+
+    def recovery(
+        self, joint: int | str, t: float, controller: ControllerSettings | None = None
+    ) -> Recovery:
+        """The executor's run with ``joint`` locking at ``t`` [s] (``ftp verify``'s run for it).
+
+        See :func:`ftp.execution.recovery.recover`.
+
+        Args:
+            joint: Index from 0 or URDF name.
+            t: Failure instant [s].
+            controller: Executor settings; the task's by default.
+
+        Raises:
+            FtpError: If the plan has no trajectory, the joint is unknown or
+                ``t`` lies outside the path.
+        """
+        from ..execution.recovery import recover
+
+        if self.trajectory is None:
+            raise FtpError("this plan has no trajectory to recover from")
+        task = self.problem.task
+        return recover(
+            self.problem.robot,
+            task.path,
+            self.times,
+            self.trajectory,
+            joint,
+            t,
+            task.settings,
+            controller or task.controller,
+        )
 
     def check(self, problem: PlanningProblem | None = None) -> list[str]:
         """Self-check the result; returns a list of problems (empty when sound).

@@ -27,10 +27,12 @@ import numpy as np
 
 from ..bounded import entry_exists, parse_json, read_in_dir, read_npz
 from ..exceptions import FtpError, ResultFileError
+from ..execution.recovery import Recovery, recover
 from ..io import dir_lock
 from ..model.robot import Robot
 from ..model.self_collision import MAX_SRDF_BYTES
 from ..planner import Budget, PlanningProblem
+from ..settings import ControllerSettings
 from ..task import Task, parse_task
 from .limits import (
     SUMMARY_MAX_BYTES,
@@ -141,6 +143,31 @@ class SavedPlan:
     def task(self) -> Task:
         """The task as planned."""
         return self.problem.task
+
+    def recovery(
+        self, joint: int | str, t: float, controller: ControllerSettings | None = None
+    ) -> Recovery:
+        """The executor's run with ``joint`` locking at ``t`` [s] (``ftp verify``'s run for it).
+
+        See :func:`ftp.execution.recovery.recover` and :meth:`ftp.Plan.recovery`.
+
+        Raises:
+            FtpError: If the directory holds no trajectory, the joint is
+                unknown or ``t`` lies outside the path.
+        """
+        if self.trajectory is None:
+            raise FtpError("this result directory holds no trajectory to recover from")
+        task = self.task
+        return recover(
+            self.problem.robot,
+            task.path,
+            self.times,
+            self.trajectory,
+            joint,
+            t,
+            task.settings,
+            controller or task.controller,
+        )
 
 
 #: The budget of a problem read back for verification or viewing, not planned again.
