@@ -1,4 +1,4 @@
-"""The ``ftp`` command line: info, plan, verify, compare, batch, sweep, view and arms.
+"""The ``ftp`` command line: info, plan, verify, export, compare, batch, sweep, view and arms.
 
 ``ftp info TASK`` describes a task, ``ftp plan TASK --out DIR`` plans it and
 certifies the trajectory by failure injection (``--no-certify`` skips that),
@@ -31,7 +31,7 @@ import sys
 from collections.abc import Sequence
 
 from ..exceptions import FtpError
-from . import arms, batch, compare, info, plan, sweep, verify, view
+from . import arms, batch, compare, export, info, plan, sweep, verify, view
 from .exit_codes import (
     EXIT_BAD_INPUT,
     EXIT_INTERRUPTED,
@@ -54,7 +54,7 @@ __all__ = [
 ]
 
 #: The commands, in the order ``ftp --help`` lists them.
-COMMANDS = (info, plan, verify, compare, batch, sweep, view, arms)
+COMMANDS = (info, plan, verify, export, compare, batch, sweep, view, arms)
 
 
 def build_parser() -> argparse.ArgumentParser:
