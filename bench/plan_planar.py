@@ -38,7 +38,7 @@ def main() -> None:
         f"task                          {task.name}  (P = {task.steps}, "
         f"spacing {task.settings.spacing_deg} deg)"
     )
-    print(f"fault tolerant                {plan.fault_tolerant}")
+    print(f"candidate found (uncertified) {plan.found}")
     print(
         f"plan wall time (median of {args.repeats})  {wall:.3f} s   "
         f"[runs: {', '.join(f'{w:.2f}' for w in walls)}]"

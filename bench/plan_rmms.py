@@ -62,7 +62,7 @@ def main() -> None:
         f"task                          {task.name}  (P = {task.steps}, "
         f"spacing {task.settings.spacing_deg} deg)"
     )
-    print(f"fault tolerant                {plan.fault_tolerant}")
+    print(f"candidate found (uncertified) {plan.found}")
     print(f"plan wall time (median of {args.repeats})  {wall:.3f} s   {runs_text(plan_walls)}")
     phases = {k: statistics.median(p.timings[k] for p in plans) for k in plan.timings}
     print("  phases (median)             " + ", ".join(f"{k} {v:.2f} s" for k, v in phases.items()))

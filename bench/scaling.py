@@ -119,7 +119,7 @@ def measure_point(task_name: str, steps: int | None, spacing: float, repeats: in
         "runs": walls,
         "alternate_steps": int(plan.alternate_steps),
         "timings": {k: float(v) for k, v in plan.timings.items()},
-        "fault_tolerant": bool(plan.fault_tolerant),
+        "found": bool(plan.found),
         "refined": bool(getattr(plan, "refinements", None)),
         "base_mib": base,
         "peak_mib": peak,
@@ -209,7 +209,7 @@ def print_tables(rows: list[dict[str, Any]], fitted: list[dict[str, Any]]) -> No
     print("|" + "|".join("---" for _ in head) + "|")
     for r in rows:
         note = []
-        if not r["fault_tolerant"]:
+        if not r["found"]:
             note.append("no trajectory")
         if r["refined"]:
             note.append("refined (not fitted)")

@@ -141,7 +141,7 @@ def measure_task(name: str, repeats: int, slow_s: float, warm: bool) -> dict[str
         "task": name,
         "steps": task.steps,
         "spacing_deg": task.settings.spacing_deg,
-        "fault_tolerant": bool(plan.fault_tolerant),
+        "found": bool(plan.found),
         "alternate_steps": int(plan.alternate_steps),
         "timings": {k: round(float(v), 4) for k, v in plan.timings.items()},
         "refined": bool(getattr(plan, "refinements", None)),
@@ -151,7 +151,7 @@ def measure_task(name: str, repeats: int, slow_s: float, warm: bool) -> dict[str
         "verify_s": math.nan,
         "warm_up_s": warm_up_s,
     }
-    if plan.fault_tolerant and plan.trajectory is not None:
+    if plan.found and plan.trajectory is not None:
         verify_runs, check = repeated(lambda: ftp.verify(plan), repeats, slow_s)
         row["verify_runs"] = verify_runs
         row["verify_s"] = median(verify_runs)
@@ -170,7 +170,7 @@ def warm_up(name: str) -> float:
     task = with_settings(load_shipped(name), steps=WARM_UP_STEPS)
     start = time.perf_counter()
     plan = ftp.plan(task, certified=False)
-    if plan.fault_tolerant and plan.trajectory is not None:
+    if plan.found and plan.trajectory is not None:
         ftp.verify(plan)
     return time.perf_counter() - start
 
@@ -247,7 +247,7 @@ def table_rows(args: argparse.Namespace, chosen: list[str], want_help: bool) -> 
         m = measure_task(name, args.repeats, args.slow, not args.no_warm_up)
         print(f"  warm-up (P = {WARM_UP_STEPS}) {m['warm_up_s']:.2f} s", file=sys.stderr)
         target = TARGETS.get(name, Target())
-        plan_note = "" if m["fault_tolerant"] else " no trajectory"
+        plan_note = "" if m["found"] else " no trajectory"
         plan_note += " (refined)" if m["refined"] else ""
         rows.append(
             {

@@ -21,9 +21,10 @@ again, a bounded number of rounds:
   preimages (spacing times 0.7).
 
 The resolution law is never changed, so planner and executor keep one law.
-The verdicts: *certified* (the trajectory passed), *not certified* (a
-trajectory was found and no round passed: the best one is kept), or *none
-exists* (the planner found no trajectory).
+The verdicts: *certified* (the trajectory passed: the plan's
+``fault_tolerant`` is true), *not certified* (a candidate was found and no
+round passed: the best one is kept, ``found`` true and ``fault_tolerant``
+false), or *none* (the planner found no candidate).
 """
 
 from __future__ import annotations
@@ -113,7 +114,7 @@ def certify(
         viewer: Shown the first round's sweep, then the plan kept.
         max_rounds: Rounds at most (>= 1).
         instants_per_step: Failure instants per planner step interval.
-        best_effort: When no fault-tolerant trajectory exists, return the
+        best_effort: When no candidate is found, return the
             most tolerant one (:func:`~ftp.planner.solve`'s ``best_effort``;
             it is not certified: there is nothing to certify it for).
         structure: The structural check of ``problem.robot``, already done
@@ -123,7 +124,7 @@ def certify(
     Returns:
         The plan with its :class:`~ftp.planner.Certificate`: the first
         passing round's, else the round that tolerated the most failures,
-        else (no fault-tolerant trajectory in the first round) the planner's
+        else (no candidate in the first round) the planner's
         verdict.
 
     Raises:
@@ -152,7 +153,7 @@ def certify(
         )
         current = result.problem  # a refined re-check may have made the plan at finer settings
         spacing, substeps = current.settings.spacing_deg, current.settings.substeps
-        if not result.fault_tolerant:
+        if not result.found:
             elapsed = time.perf_counter() - clock
             rounds.append(
                 CertificationRound(current.margins, spacing, substeps, False, elapsed_s=elapsed)
@@ -162,7 +163,7 @@ def certify(
                 return replace(result, certificate=certificate)
             break
         trajectory = result.trajectory
-        assert trajectory is not None  # a fault-tolerant plan has one
+        assert trajectory is not None  # a candidate has one
         check = verify_trajectory(problem, result.times, trajectory, instants, None, progress)
         kinds = check.event_kinds
         rounds.append(
@@ -170,7 +171,7 @@ def certify(
                 current.margins,
                 spacing,
                 substeps,
-                fault_tolerant=True,
+                found=True,
                 injected=int(check.tolerated.size),
                 tolerated=int(check.tolerated.sum()),
                 nominal_ok=check.nominal_event is None,
@@ -184,7 +185,7 @@ def certify(
             break
         current = _repaired(current, kinds, repeated=index > 0)
     passed = [i for i, r in enumerate(rounds) if r.passed]
-    tried = [i for i, r in enumerate(rounds) if r.fault_tolerant]
+    tried = [i for i, r in enumerate(rounds) if r.found]
     best = max(tried, key=lambda i: (rounds[i].nominal_ok, rounds[i].tolerated))
     chosen = passed[0] if passed else best
     certificate = _certificate(rounds, instants, instants_per_step, chosen, bool(passed))

@@ -16,7 +16,8 @@ points and :func:`ftp.plan`::
    which sweeps all the same). Otherwise the planner
    (:func:`~ftp.planner.solve`) and, unless switched off, certification by
    failure injection (:func:`~ftp.certification.certify`), which is what
-   lets a plan be called fault tolerant.
+   lets a plan be called fault tolerant: the planner's trajectory is a
+   candidate (``plan.found``) until it passes (``plan.fault_tolerant``).
 3. The result files: :meth:`Outcome.files` (name -> bytes, for a worker that
    writes nothing itself), or :func:`ftp.results.save_plan`, which writes
    them atomically.
@@ -57,9 +58,9 @@ class PlanOptions:
             ``[planner] spacing_deg`` (> 0), or ``None``.
         certify: Inject every single-joint failure and repair
             (:func:`~ftp.certification.certify`); without it the plan is not
-            certified (for speed studies).
-        best_effort: When no fault-tolerant trajectory exists, plan the one
-            tolerating the largest share of failures.
+            certified, a candidate at most (for speed studies).
+        best_effort: When no candidate is found, plan the one tolerating
+            the largest share of failures.
         budget: The most memory and work the problem may take (4 GB by
             default).
 
@@ -89,8 +90,10 @@ class Outcome(NamedTuple):
     Attributes:
         problem: The built problem.
         structure: The structural check (done once, before planning).
-        plan: The plan: certified, not certified, a best effort, or "none"
-            with its reasons (``plan.blocking``).
+        plan: The plan (``plan.verdict``): certified (``plan.fault_tolerant``),
+            a candidate not certified (``plan.found``, not
+            ``plan.fault_tolerant``), a best effort, or "none" with its
+            reasons (``plan.blocking``).
         elapsed_s: Time planning and certifying took [s] (not building, not
             the structural check).
     """
@@ -190,7 +193,7 @@ def plan(
     Builds the problem (the robot is loaded once), runs the structural
     check, then :func:`~ftp.certification.certify` (or only
     :func:`~ftp.solve` with ``certified=False``, for speed studies: the plan
-    then says ``certified = False``).
+    is then a candidate at most, ``found`` but never ``fault_tolerant``).
 
     Args:
         task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
@@ -199,16 +202,17 @@ def plan(
         viewer: A :class:`ftp.viz.viewer.Viewer` to stream the sweep and then
             the chosen trajectory to, or ``None``.
         certified: Run failure injection and repair rounds (default).
-        best_effort: When no fault-tolerant trajectory exists, plan the one
+        best_effort: When no candidate is found, plan the one
             tolerating the largest share of failures, weighted by the task's
             ``[failures] rate`` (``plan.trajectory`` is then set,
-            ``plan.fault_tolerant`` stays false, ``plan.best_effort`` gives
+            ``plan.found`` stays false, ``plan.best_effort`` gives
             the predicted share; :func:`ftp.verify` measures it).
 
     Returns:
-        The :class:`~ftp.Plan`: ``plan.fault_tolerant`` says whether a
-        trajectory was found (``plan.blocking`` says why not), and
-        ``plan.certified`` whether it passed failure injection.
+        The :class:`~ftp.Plan`: ``plan.found`` says whether a candidate
+        trajectory was found (``plan.blocking`` says why not),
+        ``plan.certified`` whether it passed failure injection, and
+        ``plan.fault_tolerant`` both.
     """
     if settings is not None:
         task = replace(task, settings=settings)

@@ -34,8 +34,12 @@ def test_batch_covers_every_shipped_task(shipped_batch: tuple[int, list[dict[str
     assert list(rows[0]) == list(COLUMNS)
     for row in rows:  # each row names its result folder; CSV booleans as in Markdown
         assert row["dir"] == Path(row["file"]).stem
-        assert row["fault_tolerant"] in ("true", "false", "")
-    assert all((r["error"] == "") == (r["fault_tolerant"] != "false") for r in rows)
+        assert row["found"] in ("true", "false", "")
+        # fault tolerant means found and certified; "" (an error) stays ""
+        found, certified = row["found"] == "true", row["certified"] == "true"
+        expected = "" if row["found"] == "" else str(found and certified).lower()
+        assert row["fault_tolerant"] == expected, row
+    assert all((r["error"] == "") == (r["found"] != "false") for r in rows)
 
 
 @pytest.mark.slow
@@ -43,10 +47,10 @@ def test_batch_exit_code_gates_on_verification(
     shipped_batch: tuple[int, list[dict[str, str]]],
 ) -> None:
     code, rows = shipped_batch
-    planned = [r for r in rows if r["fault_tolerant"] == "true"]
+    planned = [r for r in rows if r["found"] == "true"]
     failed = [r for r in planned if int(r["tolerated"]) < int(r["injected"])]
     uncertified = [r for r in planned if r["certified"] != "true"]
-    no_plan = [r for r in rows if r["fault_tolerant"] == "false"]
+    no_plan = [r for r in rows if r["found"] == "false"]
     assert code == (4 if failed or uncertified else 3 if no_plan else 0)
     # a quick, coarse CI run never reports a false claim: every trajectory it
     # plans is certified (and then passes its verification), or it says none

@@ -173,9 +173,9 @@ def test_the_brute_force_can_tell_a_worse_path() -> None:
 def test_edge_task_has_no_fault_tolerant_trajectory_but_a_best_effort(
     edge_plan: ftp.Plan,
 ) -> None:
-    assert not edge_plan.fault_tolerant and edge_plan.blocking is not None
+    assert not edge_plan.found and edge_plan.blocking is not None
     assert "also none" in edge_plan.blocking.message  # the refinement agrees
-    assert [r["fault_tolerant"] for r in edge_plan.refinements] == [False, False]
+    assert [r["found"] for r in edge_plan.refinements] == [False, False]
     best = edge_plan.best_effort
     assert best is not None and edge_plan.trajectory is not None
     assert edge_plan.trajectory.shape == (30, 3)
@@ -185,7 +185,7 @@ def test_edge_task_has_no_fault_tolerant_trajectory_but_a_best_effort(
     assert 0.0 < best.per_joint[2] < 0.3
     assert best.predicted_tolerated == pytest.approx(best.per_joint.mean())
     summary = edge_plan.summary()
-    assert summary["best_effort"] is True and summary["fault_tolerant"] is False
+    assert summary["best_effort"] is True and summary["fault_tolerant"] is summary["found"] is False
     assert summary["predicted_tolerated"]["overall"] == pytest.approx(best.predicted_tolerated)
     assert [w["joint"] for w in summary["intolerant_windows"]] == ["joint3"]
 
@@ -258,7 +258,7 @@ def test_a_fault_tolerant_plan_is_not_changed_by_asking(
     planar_problem: ftp.PlanningProblem, planar_plan: ftp.Plan
 ) -> None:
     asked = ftp.solve(planar_problem, best_effort=True)
-    assert asked.fault_tolerant and asked.best_effort is None
+    assert asked.found and asked.best_effort is None
     assert asked.trajectory is not None and planar_plan.trajectory is not None
     np.testing.assert_array_equal(asked.trajectory, planar_plan.trajectory)
 
@@ -344,7 +344,7 @@ def test_best_effort_on_a_mesh(tmp_path: Path) -> None:
     problem = ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=10.0))
     plan = ftp.solve(problem, refine=False, best_effort=True)
     best = plan.best_effort
-    assert not plan.fault_tolerant and best is not None
+    assert not plan.found and best is not None
     assert plan.check(problem) == []
     # joint4 (the last) only at the end, the others everywhere
     assert best.per_joint[:3].tolist() == [1.0, 1.0, 1.0] and best.per_joint[3] < 0.2

@@ -124,7 +124,7 @@ def test_uncertifiable_trajectory_is_kept_and_says_so(
 
     monkeypatch.setattr(certification, "verify_trajectory", always_fails)
     result = ftp.certify(small_planar, max_rounds=2)
-    assert result.fault_tolerant and not result.certified
+    assert result.found and not result.certified and not result.fault_tolerant
     assert result.certificate is not None and len(result.certificate.rounds) == 2
     # a collision refines the resolution: substeps doubled, spacing finer
     assert result.certificate.rounds[1].substeps == 2 * small_planar.settings.substeps

@@ -204,7 +204,7 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
     code = run(["plan", str(SHIPPED), "--out", str(out), "--steps", "60", "--spacing", "1.0", "-q"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert "fault_tolerant = true" in captured.out
+    assert "fault_tolerant = true, found = true, certified = true" in captured.out
     assert captured.err == ""
 
     rows = (out / "trajectory.csv").read_text().splitlines()
@@ -217,7 +217,7 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert np.all(np.diff(data[:, 0]) > 0)
 
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["fault_tolerant"] is True
+    assert summary["fault_tolerant"] is summary["found"] is summary["certified"] is True
     assert summary["steps"] == 60
     assert summary["joints"] == list(JOINTS)
     assert len(summary["regions_per_step"]) == 60
@@ -226,7 +226,7 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
     with np.load(out / "plan.npz", allow_pickle=False) as npz:
         assert npz["trajectory"].shape == (60, 3)
-        assert bool(npz["fault_tolerant"])
+        assert bool(npz["found"])
     for name in FIGURES:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     assert no_staging_left(out)
@@ -241,13 +241,13 @@ def test_plan_no_fault_tolerant_trajectory(
     code = run(["plan", str(task), "--out", str(out), "--no-figures", "-q"])
     captured = capsys.readouterr()
     assert code == 3, captured.err
-    assert "fault_tolerant = false" in captured.out
+    assert "fault_tolerant = false, found = false, P = 40" in captured.out
     assert "no fault-tolerant trajectory" in captured.err
     assert any(joint in captured.err for joint in JOINTS)
     assert "Traceback" not in captured.err
 
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["fault_tolerant"] is False
+    assert summary["fault_tolerant"] is summary["found"] is False
     assert summary["steps"] == 40
     blocking = summary["blocking"]
     assert "no fault-tolerant trajectory" in blocking["message"]
@@ -286,7 +286,7 @@ def test_verify_reads_the_robot_from_the_directory_unless_trusted(tmp_path: Path
     task_file.write_text(text)
     task = ftp.load_task(task_file)
     plan = ftp.plan(replace(task, steps=60), task.settings.updated(spacing_deg=1.0))
-    assert plan.fault_tolerant
+    assert plan.found
     save_plan(plan, tmp_path / "plan", figures=False)
     assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
     urdf.write_text(urdf.read_text().replace('radius="0.01"', 'radius="0.02"'))

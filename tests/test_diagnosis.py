@@ -245,7 +245,7 @@ def test_batch_reports_it_as_none_without_a_sweep(iiwa_task: Path, tmp_path: Pat
     code, _, err = run_captured(["batch", iiwa_task, "--out", tmp_path / "out", "-q"])
     assert code == 3, err
     (row,) = list(csv.DictReader(open(tmp_path / "out" / "batch.csv")))
-    assert row["fault_tolerant"] == "false"
+    assert row["found"] == row["fault_tolerant"] == "false"
     assert "locking a4 leaves this arm unable to move in 1 task direction" in row["error"]
     assert time.perf_counter() - clock < 20
 
@@ -253,7 +253,7 @@ def test_batch_reports_it_as_none_without_a_sweep(iiwa_task: Path, tmp_path: Pat
 def test_the_python_api_stops_up_front_too(iiwa_task: Path) -> None:
     """ftp.plan (and ftp.solve under it) give the structural verdict without a sweep."""
     plan = ftp.plan(ftp.load_task(iiwa_task))
-    assert not plan.fault_tolerant and not plan.certified
+    assert not plan.found and not plan.fault_tolerant and not plan.certified
     assert plan.trajectory is None and plan.sets == [] and plan.alternate_steps == 0
     assert plan.blocking is not None and plan.blocking.blocking_joints == ["a4"]
     assert "no path can tolerate an a4 failure" in plan.blocking.message

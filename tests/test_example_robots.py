@@ -321,10 +321,10 @@ def test_user_urdf_arm_plans_through_a_task_file(tmp_path: Path) -> None:
     assert (robot.n, robot.m, robot.r, robot.name) == (4, 3, 1, "my_arm")
     assert robot.world.self_pairs_origin.startswith("computed from 3000 random postures")
     plan = ftp.plan(task)
-    if plan.fault_tolerant:
+    if plan.found:
         assert plan.check() == []
         result = ftp.verify(plan)
-        assert result.all_tolerated, result.events[:3]
+        assert result.all_tolerated, result.event_lines(3)
     else:  # a clear report: which steps and which joints
         assert plan.blocking is not None and plan.blocking.empty_steps
         assert any(name in str(plan.blocking) for name in robot.joint_names)

@@ -59,9 +59,8 @@ def test_the_table_covers_every_shipped_task() -> None:
 def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
     clock = time.perf_counter()
     plan = ftp.plan(ftp.load_task(TASKS / f"{name}.toml"), best_effort=True)
-    verdict = (
-        "certified" if plan.certified else "none" if not plan.fault_tolerant else "not certified"
-    )
+    verdict = plan.verdict  # fault tolerant (certified), a candidate not certified, or none
+    assert plan.fault_tolerant == (verdict == "certified")
     certificate = plan.certificate
     rounds = [] if certificate is None else [r.summary() for r in certificate.rounds]
     print(f"{name}: {verdict} in {time.perf_counter() - clock:.1f} s, rounds {rounds}")

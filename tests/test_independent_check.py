@@ -194,7 +194,7 @@ def dense_times(times: np.ndarray) -> np.ndarray:
 
 
 def test_planar_plan_is_fault_tolerant_independent_check(planar_task, planar_plan):
-    assert planar_plan.fault_tolerant
+    assert planar_plan.found
     traj = np.asarray(planar_plan.trajectory, dtype=float)
     times = np.asarray(planar_plan.times, dtype=float)
     assert traj.shape == (200, 3)

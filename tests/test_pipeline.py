@@ -53,7 +53,7 @@ def test_a_limits_override_is_the_worlds_not_the_arms(planar_task: ftp.Task) -> 
 def test_a_plan_on_a_shared_arm_equals_one_on_its_own(planar_task: ftp.Task) -> None:
     shared = plan_task(planar_task, QUICK, arm=planar_task.build_arm()).plan
     own = plan_task(planar_task, QUICK).plan
-    assert shared.fault_tolerant and own.fault_tolerant
+    assert shared.found and own.found
     assert shared.trajectory is not None and own.trajectory is not None
     assert np.array_equal(shared.trajectory, own.trajectory)
 

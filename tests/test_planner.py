@@ -16,7 +16,7 @@ from ftp.preimage.polyline import _runs
 
 
 def test_demo_plan_is_fault_tolerant(planar_plan):
-    assert planar_plan.fault_tolerant
+    assert planar_plan.found
     assert planar_plan.check() == []
     assert planar_plan.trajectory.shape == (200, 3)
     # the paper reports at most six disjoint regions per step for this example
@@ -76,7 +76,7 @@ def test_verdicts_do_not_change_when_sampling_is_refined(planar_task):
     task = replace(planar_task, steps=60)
     coarse = ftp.plan(task, planar_task.settings.updated(spacing_deg=1.0))
     fine = ftp.plan(task, planar_task.settings.updated(spacing_deg=0.25))
-    assert coarse.fault_tolerant and fine.fault_tolerant
+    assert coarse.found and fine.found
     disagreements = total = 0
     for sc, sf in zip(coarse.sets, fine.sets):
         a, b, s, dist = sf.preimage.locate(sc.preimage.postures)
@@ -109,7 +109,7 @@ def test_no_solution_near_the_outer_workspace_boundary(tmp_path, planar_task):
     path = CirclePath(np.zeros(2), 2.9, np.array([0, 0, 1.0]), np.array([2.9, 0.0]), 10.0)
     task = replace(planar_task, path=path, steps=40)
     plan = ftp.plan(task, planar_task.settings.updated(spacing_deg=1.0))
-    assert not plan.fault_tolerant
+    assert not plan.found
     assert plan.trajectory is None and plan.blocking is not None
     assert plan.blocking.blocking_joints
     assert "no fault-tolerant trajectory" in plan.blocking.message
@@ -151,7 +151,7 @@ def test_dls_nullspace_term_moves_toward_reference_without_task_motion():
 @pytest.mark.parametrize("field", ["steps"])
 def test_plan_summary_fields(planar_plan, field):
     summary = planar_plan.summary()
-    for key in ("fault_tolerant", "steps", "joints", "regions_per_step", "elapsed_s"):
+    for key in ("found", "fault_tolerant", "steps", "joints", "regions_per_step", "elapsed_s"):
         assert key in summary
     assert summary[field] == 200
 

@@ -466,7 +466,8 @@ def _with(name: str, array: np.ndarray):  # type: ignore[no-untyped-def]
         (_with("times.npy", np.zeros(200, dtype=complex)), "member 'times.npy': dtype '<c16'"),
         (_with("times.npy", np.zeros(201)), "member 'times.npy': shape (201,): 201 elements"),
         (_with("trajectory.npy", np.zeros((200, 4))), "shape (200, 4), expected 3 columns"),
-        (_with("fault_tolerant.npy", np.array([True])), "shape (1,), expected 0 dimensions"),
+        (_with("found.npy", np.array([True])), "shape (1,), expected 0 dimensions"),
+        (lambda m: {k: v for k, v in m.items() if k != "found.npy"}, "no member 'found.npy'"),
         (lambda m: {k: v for k, v in m.items() if k != "times.npy"}, "no member 'times.npy'"),
         (lambda m: {"times.npy": b"\x93NUMPY\x01\x00" + b"\xff\xff" + b"{" * 40}, "times.npy"),
     ],
@@ -579,3 +580,47 @@ def test_a_relative_result_directory_verifies(copy: Path, monkeypatch: pytest.Mo
     monkeypatch.chdir(copy.parent)
     code, _, err = run_captured(["verify", copy.name, *QUICK])
     assert code == 0, err
+
+
+# -- a result directory written before ``found`` existed ----------------------------------------
+
+
+def _as_before_found(out: Path) -> None:
+    """Rewrite ``out`` as ftp wrote it before ``found``: its verdict as ``fault_tolerant``."""
+    members = members_of(out)
+    members["fault_tolerant.npy"] = members.pop("found.npy")
+    rewrite_result_file(out, "plan.npz", npz_of(members))
+    summary = json.loads((out / "summary.json").read_text())
+    summary["fault_tolerant"] = summary.pop("found")
+    rewrite_result_file(out, "summary.json", json.dumps(summary).encode())
+
+
+def test_a_directory_from_before_found_is_still_verified(copy: Path) -> None:
+    summary = json.loads((copy / "summary.json").read_text())
+    # the planar plan is the planner's alone: a candidate, not called fault tolerant
+    assert (summary["found"], summary["certified"], summary["fault_tolerant"]) == (
+        True,
+        False,
+        False,
+    )
+    _as_before_found(copy)
+    saved = load_saved_plan(copy)
+    assert saved.found and not saved.certified and not saved.fault_tolerant
+    assert saved.trajectory is not None
+    assert run_captured(["verify", copy, *QUICK])[0] == 0
+
+
+def test_a_summary_whose_verdicts_disagree_is_refused(copy: Path) -> None:
+    summary = json.loads((copy / "summary.json").read_text())
+    rewrite_result_file(
+        copy, "summary.json", json.dumps({**summary, "fault_tolerant": True}).encode()
+    )
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2
+    assert "[fault_tolerant] is true, but [found] is true and [certified] false" in one_error(err)
+    # plan.npz and summary.json must agree on whether a candidate was found
+    rewrite_result_file(copy, "summary.json", json.dumps({**summary, "found": False}).encode())
+    code, _, err = run_captured(["verify", copy, *QUICK])
+    assert code == 2 and "member 'found.npy' is true, summary.json says false" in one_error(err)
+    rewrite_result_file(copy, "summary.json", json.dumps(summary).encode())  # non-vacuity
+    assert run_captured(["verify", copy, *QUICK])[0] == 0

@@ -142,8 +142,9 @@ def test_verdicts_equal_plan_of_each_point_alone(mixed_run: tuple[Path, Path, in
     for point, row in zip(load_sweep(path).points(), rows):
         alone = ftp.plan(point.task, best_effort=True)
         assert row["fault_tolerant"] == str(alone.fault_tolerant).lower()
+        assert row["found"] == str(alone.found).lower()
         assert row["certified"] == str(alone.certified).lower()
-        if alone.fault_tolerant:
+        if alone.found:
             chosen = alone.certificate.rounds[alone.certificate.chosen_round]
             share = chosen.tolerated / chosen.injected
         else:

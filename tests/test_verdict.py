@@ -194,12 +194,12 @@ def test_refinement_rescues_a_coarse_none(monkeypatch, planar_task: ftp.Task) ->
     monkeypatch.setattr(plan_module, "sweep_tolerant_sets", sabotaged)
     problem = PlanningProblem.from_task(task, settings)
     plan = solve(problem)
-    assert plan.fault_tolerant and plan.blocking is None
+    assert plan.found and plan.blocking is None
     assert plan.settings == refined_settings(settings)
     assert plan.check(plan.problem) == []
     coarse, refined = plan.refinements
-    assert (coarse["spacing_deg"], coarse["fault_tolerant"]) == (4.0, False)
-    assert (refined["spacing_deg"], refined["substeps"], refined["fault_tolerant"]) == (
+    assert (coarse["spacing_deg"], coarse["found"]) == (4.0, False)
+    assert (refined["spacing_deg"], refined["substeps"], refined["found"]) == (
         2.0,
         6,
         True,
@@ -222,8 +222,8 @@ def test_impossible_task_stays_none_after_refinement(planar_task: ftp.Task) -> N
     path = CirclePath(np.zeros(2), 2.9, np.array([0, 0, 1.0]), np.array([2.9, 0.0]), 10.0)
     task = replace(planar_task, path=path, steps=40)
     plan = ftp.plan(task, planar_task.settings.updated(spacing_deg=2.0))
-    assert not plan.fault_tolerant and plan.blocking is not None
-    assert [r["fault_tolerant"] for r in plan.refinements] == [False, False]
+    assert not plan.found and plan.blocking is not None
+    assert [r["found"] for r in plan.refinements] == [False, False]
     assert [r["spacing_deg"] for r in plan.refinements] == [2.0, 1.0]
     message = plan.blocking.message
     assert "no fault-tolerant trajectory" in message
@@ -246,8 +246,8 @@ def test_refinement_rescues_xarm7_with_one_corrector() -> None:
     """The 5206043 rule (one corrector step) says none; the refined re-check does not."""
     task = ftp.load_task(TASKS / "xarm7_pose.toml")
     plan = ftp.plan(task, task.settings.updated(correctors=1), certified=False)
-    assert [r["fault_tolerant"] for r in plan.refinements] == [False, True]
-    assert plan.fault_tolerant and plan.settings.correctors == 2
+    assert [r["found"] for r in plan.refinements] == [False, True]
+    assert plan.found and plan.settings.correctors == 2
     assert plan.check(plan.problem) == []
 
 

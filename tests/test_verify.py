@@ -443,7 +443,7 @@ def test_cli_plan_then_verify_end_to_end(
 ) -> None:
     out = tmp_path / "rmms"
     assert run(["plan", RMMS_TASK, "--out", out, "-q"]) == 0
-    assert "fault_tolerant = true" in capsys.readouterr().out
+    assert "fault_tolerant = true, found = true, certified = true" in capsys.readouterr().out
     assert run(["verify", out, "-q"]) == 0
     captured = capsys.readouterr()
     assert "1192 of 1192 injected failures tolerated" in captured.out

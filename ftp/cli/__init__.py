@@ -7,8 +7,8 @@ file of a result directory, and ``ftp arms`` lists the example-robot-data
 arms (joints, tip frames, plannable task spaces).
 
 Exit codes (``ftp batch --help`` too): 0 success (a certified fault-tolerant trajectory, or with
-``--no-certify`` a fault-tolerant one; every injected failure was
-tolerated), 2 bad input (one line on standard error, no
+``--no-certify`` a candidate, not certified and so not called fault tolerant; every injected
+failure was tolerated), 2 bad input (one line on standard error, no
 traceback), 3 no fault-tolerant trajectory exists (the reason on standard
 error), 4 some injected failure was not tolerated (for ``ftp plan``: a
 trajectory was found but could not be certified). ``ftp batch`` returns 4

@@ -87,6 +87,6 @@ def run(args: argparse.Namespace) -> int:
         return EXIT_NOT_TOLERATED
     if any(r.bad_input for r in rows):
         return EXIT_BAD_INPUT
-    if any(r.fault_tolerant is False for r in rows):
+    if any(r.found is False for r in rows):
         return EXIT_NO_SOLUTION
     return EXIT_OK

@@ -40,7 +40,8 @@ def add_command(commands: Subparsers) -> None:
     plan.add_argument(
         "--no-certify",
         action="store_true",
-        help="skip failure injection and repair (the plan is then reported not certified)",
+        help="skip failure injection and repair (a trajectory found is then a candidate, "
+        "reported not certified and not fault tolerant; still exit 0)",
     )
     plan.add_argument(
         "--best-effort",
@@ -136,9 +137,11 @@ def _plan_and_report(
             f"({chosen.tolerated} of {chosen.injected} failures tolerated, "
             f"{len(certificate.rounds)} round{'s' if len(certificate.rounds) > 1 else ''})"
         )
+    # fault tolerant only once certified: an uncertified trajectory is a candidate (found)
     print(
-        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}"
-        + (f", {verdict}" if result.fault_tolerant else "")
+        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}, "
+        f"found = {str(result.found).lower()}"
+        + (f", {verdict}" if result.found else "")
         + f", P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
         f"{result.alternate_steps} alternate-trajectory steps, {elapsed:.2f} s -> {out}"
     )
@@ -146,7 +149,7 @@ def _plan_and_report(
         wait_for_interrupt(viewer.url())
     if result.best_effort is not None:
         print(_prediction_line(result.best_effort, result.joint_names))
-    if not result.fault_tolerant:
+    if not result.found:
         assert result.blocking is not None
         print(result.blocking.message, file=sys.stderr)
         return EXIT_NO_SOLUTION

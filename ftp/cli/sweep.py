@@ -66,10 +66,10 @@ def run(args: argparse.Namespace) -> int:
         close()
     rows = [r for r in result.rows if r is not None]
     counts = {
-        "certified": sum(bool(r.fault_tolerant and r.certified) for r in rows),
-        "not certified": sum(bool(r.fault_tolerant and not r.certified) for r in rows),
-        "no fault-tolerant trajectory": sum(r.fault_tolerant is False for r in rows),
-        "error": sum(r.fault_tolerant is None for r in rows),
+        "certified": sum(bool(r.fault_tolerant) for r in rows),
+        "candidates not certified": sum(bool(r.found and not r.certified) for r in rows),
+        "no fault-tolerant trajectory": sum(r.found is False for r in rows),
+        "error": sum(r.found is None for r in rows),
     }
     print(
         f"{len(rows)} of {len(result.points)} points: "

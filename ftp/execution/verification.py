@@ -67,8 +67,12 @@ class Verification:
         failure_times: Failure instants (F,) [s].
         tolerated: Verdict per (joint, instant), (n, F).
         max_position_error: Largest position error per (joint, instant) (n, F) [m].
-        events: First offending event of each failure not tolerated, by
-            ``(joint, instant index)``.
+        events: A mapping (a ``dict``, not a list): ``(j, f)`` -> the first
+            offending :class:`Event` of the run with joint ``j`` (index in
+            ``joint_names``) failing at ``failure_times[f]``, for each failure
+            not tolerated, in joint then instant order; a tolerated failure
+            has no entry (``events.get((j, f))`` is ``None``).
+            :meth:`event_lines` gives them as sentences.
         nominal_error: Largest position error of the run without failure [m].
         nominal_event: First offending event of that run, or ``None``.
         rate_hz: Control rate [Hz].

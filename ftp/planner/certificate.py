@@ -25,7 +25,7 @@ class CertificationRound:
         margins: The margins of S the round planned with.
         spacing_deg: Preimage spacing of the round [deg].
         substeps: Sub-steps per path step of its alternate trajectories.
-        fault_tolerant: Whether the planner found a trajectory.
+        found: Whether the planner found a candidate trajectory.
         injected: Failures injected (joints x instants; 0 without a trajectory).
         tolerated: Failures tolerated.
         nominal_ok: Whether the run without failure passed.
@@ -38,7 +38,7 @@ class CertificationRound:
     margins: Margins
     spacing_deg: float
     substeps: int
-    fault_tolerant: bool
+    found: bool
     injected: int = 0
     tolerated: int = 0
     nominal_ok: bool = True
@@ -49,7 +49,7 @@ class CertificationRound:
     @property
     def passed(self) -> bool:
         """Whether the round's trajectory tolerated every injected failure."""
-        return self.fault_tolerant and self.nominal_ok and self.tolerated == self.injected
+        return self.found and self.nominal_ok and self.tolerated == self.injected
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready record of the round."""
@@ -58,7 +58,7 @@ class CertificationRound:
             "limit_margin_deg": float(np.rad2deg(self.margins.limit_rad)),
             "spacing_deg": self.spacing_deg,
             "substeps": self.substeps,
-            "fault_tolerant": self.fault_tolerant,
+            "found": self.found,
             "injected": self.injected,
             "tolerated": self.tolerated,
             "nominal_ok": self.nominal_ok,

@@ -47,11 +47,14 @@ class Plan:
         joint_names: Joint names in model order.
         times: Step times ``t_k`` (P,) [s].
         targets: Path points ``p_k`` (P, d) [m].
-        fault_tolerant: Whether a fault-tolerant trajectory was found.
-        trajectory: The trajectory (P, n) [rad], or ``None``: the
-            fault-tolerant one, or, when there is none and a best effort was
-            asked for, the most tolerant one (``best_effort`` says what it
-            tolerates).
+        found: Whether the planner found a candidate: a trajectory in A at
+            every step whose regions are linked step to step (the paper's
+            fault-tolerant trajectory, as decided at the planner's samples).
+            A candidate is called fault tolerant only once it passed failure
+            injection (:attr:`fault_tolerant`).
+        trajectory: The trajectory (P, n) [rad], or ``None``: the candidate,
+            or, when there is none and a best effort was asked for, the most
+            tolerant one (``best_effort`` says what it tolerates).
         sets: Preimage, S and F_j per step (Part 1).
         regions: Regions of A per step.
         graph: Region connectivity graph (nodes ``(k, i)``).
@@ -68,12 +71,12 @@ class Plan:
             (:func:`ftp.certification.certify`), or ``None`` when the plan
             was not certified.
         refinements: The attempts made before the verdict, in order, when
-            the first one found no fault-tolerant trajectory: per attempt the
+            the first one found no candidate: per attempt the
             accuracy settings tried (``spacing_deg``, ``substeps``,
-            ``correctors``), ``fault_tolerant``, ``elapsed_s`` and, where it
+            ``correctors``), ``found``, ``elapsed_s`` and, where it
             found none, ``closest`` (:class:`~ftp.planner.verdict.Closest` as a
             dict). Empty when the first attempt found one.
-        best_effort: When no fault-tolerant trajectory exists and
+        best_effort: When no candidate was found and
             :func:`solve` was asked for one, which failures the most tolerant
             trajectory (``trajectory``) is predicted to tolerate
             (:mod:`ftp.planner.best_effort`); else ``None``.
@@ -83,7 +86,7 @@ class Plan:
     joint_names: list[str]
     times: np.ndarray
     targets: np.ndarray
-    fault_tolerant: bool
+    found: bool
     trajectory: np.ndarray | None
     sets: list[StepSets]
     regions: list[list[Region]]
@@ -102,6 +105,22 @@ class Plan:
     def certified(self) -> bool:
         """Whether the trajectory passed failure injection (never without a certificate)."""
         return self.certificate is not None and self.certificate.certified
+
+    @property
+    def fault_tolerant(self) -> bool:
+        """Whether the plan holds a fault-tolerant trajectory: a candidate that passed injection.
+
+        :func:`solve` alone never certifies, so its plans are candidates
+        (:attr:`found`) and not fault tolerant; :func:`ftp.plan` certifies.
+        """
+        return bool(self.found and self.certified)
+
+    @property
+    def verdict(self) -> str:
+        """``"certified"``, ``"not certified"`` (a candidate) or ``"none"`` (no candidate)."""
+        if not self.found:
+            return "none"
+        return "certified" if self.certified else "not certified"
 
     @property
     def task(self) -> Task:
@@ -132,8 +151,8 @@ class Plan:
         problems: list[str] = []
         traj = self.trajectory
         if traj is None:
-            return [] if not self.fault_tolerant else ["a plan without a trajectory"]
-        if not self.fault_tolerant and self.best_effort is None:
+            return [] if not self.found else ["a plan without a trajectory"]
+        if not self.found and self.best_effort is None:
             return ["trajectory without a plan"]
         if traj.shape[0] != len(self.times):
             problems.append(f"trajectory has {traj.shape[0]} rows, expected {len(self.times)}")
@@ -165,13 +184,21 @@ class Plan:
         return problems
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary."""
+        """JSON-ready summary (``summary.json``).
+
+        ``found`` says whether the planner found a candidate, ``certified``
+        whether it passed failure injection, and ``fault_tolerant`` is both
+        (:attr:`fault_tolerant`). A ``summary.json`` written before
+        ``found`` existed holds the planner's verdict as ``fault_tolerant``
+        (:func:`ftp.results.summary.found_of` reads either).
+        """
         tol_counts = np.zeros((len(self.joint_names), len(self.sets)), dtype=int)
         for k, s in enumerate(self.sets):
             tol_counts[:, k] = s.tolerant.sum(axis=1)
         out: dict[str, Any] = {
             "task": self.task_name,
-            "fault_tolerant": bool(self.fault_tolerant),
+            "found": bool(self.found),
+            "fault_tolerant": self.fault_tolerant,
             "steps": len(self.times),
             "joints": list(self.joint_names),
             "regions_per_step": self.regions_per_step,
@@ -265,7 +292,7 @@ def refined_settings(settings: PlannerSettings) -> PlannerSettings:
 def _attempt(plan: Plan) -> dict[str, Any]:
     """One entry of :attr:`Plan.refinements`."""
     entry: dict[str, Any] = {name: getattr(plan.settings, name) for name in ACCURACY}
-    entry["fault_tolerant"] = bool(plan.fault_tolerant)
+    entry["found"] = bool(plan.found)
     entry["elapsed_s"] = round(plan.elapsed_s, 3)
     if plan.blocking is not None and plan.blocking.closest is not None:
         entry["closest"] = plan.blocking.closest.as_dict()
@@ -281,7 +308,7 @@ def _refine(
 ) -> Plan:
     """Re-plan ``problem`` at :func:`refined_settings` after ``coarse`` found nothing.
 
-    Returns the refined plan when it is fault tolerant (its problem carries
+    Returns the refined plan when it found a candidate (its problem carries
     the refined settings, so executing and verifying it uses them), else
     ``coarse`` with the refinement's agreement and closest miss added to its
     blocking message; with ``best``, the refined plan with that message and
@@ -296,7 +323,7 @@ def _refine(
         relay = lambda phase, done, total: outer(f"{phase} (refined)", done, total)  # noqa: E731
     refined = solve(finer, relay, refine=False, structure=structure)  # the same robot
     attempts = [_attempt(coarse), _attempt(refined)]
-    if refined.fault_tolerant:
+    if refined.found:
         refined.refinements = attempts
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return refined
@@ -321,7 +348,7 @@ def _accuracy(settings: PlannerSettings) -> dict[str, float]:
 
 
 def _with_best_effort(plan: Plan) -> Plan:
-    """``plan`` (which found no fault-tolerant trajectory) with the most tolerant one.
+    """``plan`` (which found no candidate) with the most tolerant one.
 
     Leaves the plan without a trajectory when not even a failure-free one
     spans the path (:func:`~ftp.planner.best_effort.most_tolerant`), and says so
@@ -348,7 +375,7 @@ def structurally_intolerable(
         joint_names=problem.robot.joint_names,
         times=problem.times,
         targets=problem.targets,
-        fault_tolerant=False,
+        found=False,
         trajectory=None,
         sets=[],
         regions=[],
@@ -376,10 +403,15 @@ def solve(
     First the structural check (:func:`ftp.planner.structure.structural_losses`): when
     some joint's failure leaves the arm unable to move in a task direction at
     every posture, no path can tolerate it, and the plan says so at once
-    (``fault_tolerant`` false, no sets, the reason in ``blocking.message``);
+    (``found`` false, no sets, the reason in ``blocking.message``);
     with ``best_effort`` the sets are swept all the same, for the best effort.
 
-    When no fault-tolerant trajectory is found, and ``refine`` is set, the
+    The plan is never certified here: a trajectory found is a candidate
+    (``found`` true, ``fault_tolerant`` false) until failure injection
+    passes it (:func:`ftp.certification.certify`, which :func:`ftp.plan`
+    runs).
+
+    When no candidate is found, and ``refine`` is set, the
     verdict is re-checked by planning again at :func:`refined_settings`:
     "none exists" is reported only if the refinement agrees (with the closest
     miss, :func:`~ftp.planner.graph.closest_intersection`, in the blocking
@@ -392,10 +424,10 @@ def solve(
         viewer: Shown each swept step, then the plan (a
             :class:`ftp.viz.viewer.Viewer`, say), or ``None``.
         refine: Re-check a "none" verdict at a refined resolution.
-        best_effort: When no fault-tolerant trajectory exists, plan the one that
+        best_effort: When no candidate is found, plan the one that
             tolerates the largest share of failures, weighted by the task's
             failure rates (:mod:`ftp.planner.best_effort`): ``trajectory``
-            is then set, ``fault_tolerant`` stays false and ``best_effort``
+            is then set, ``found`` stays false and ``best_effort``
             says what it tolerates.
         structure: The structural check of ``problem.robot``, already done
             (:func:`ftp.planner.structure.check_structure`); done here when ``None``.
@@ -444,7 +476,7 @@ def solve(
         joint_names=names,
         times=problem.times,
         targets=problem.targets,
-        fault_tolerant=sequence is not None,
+        found=sequence is not None,
         trajectory=trajectory,
         sets=sets,
         regions=regions,

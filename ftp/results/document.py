@@ -81,7 +81,7 @@ def plan_arrays(plan: Plan) -> dict[str, np.ndarray]:
         "acceptable": np.concatenate([s.acceptable for s in sets]),
         "regions": np.array(regions, dtype=int).reshape(-1, 6),
         "edges": np.array(edges, dtype=int).reshape(-1, 3),
-        "fault_tolerant": np.array(plan.fault_tolerant),
+        "found": np.array(plan.found),
     }
     # the preimages' own: alpha (r = 1), or triangles indexing the stacked
     # postures and their triangle_offsets (r = 2)

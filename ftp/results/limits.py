@@ -74,7 +74,8 @@ class PlanSize:
             "acceptable": ArraySpec(b, s, 1),
             "regions": ArraySpec(i, 6 * self.regions, 2, 6),
             "edges": ArraySpec(i, 3 * self.edges, 2, 3),
-            "fault_tolerant": ArraySpec(b, 1, 0),
+            "found": ArraySpec(b, 1, 0),
+            "fault_tolerant": ArraySpec(b, 1, 0),  # ``found``, as written before it existed
             "alpha": ArraySpec(f, s, 1),  # curves (r = 1)
             # surfaces (r = 2): a triangulated surface has about 2 triangles a vertex
             "triangles": ArraySpec(i, 3 * (4 * s + p), 2, 3),

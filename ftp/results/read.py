@@ -42,7 +42,7 @@ from .limits import (
 )
 from .manifest import read_listed, read_manifest
 from .names import MANIFEST
-from .summary import check_summary
+from .summary import check_summary, found_of
 from .trajectory import parse_trajectory
 from .verification import remove_stale_verification
 
@@ -118,9 +118,13 @@ class SavedPlan:
         problem: The task as planned and its robot, built once.
         times: Step times (P,) [s], as ``trajectory.csv`` gives them (the
             plan's own when there is no trajectory).
-        trajectory: The fault-tolerant trajectory (P, n) [rad] read from
-            ``trajectory.csv``, or ``None``.
-        fault_tolerant: The planner's verdict.
+        trajectory: The trajectory (P, n) [rad] read from
+            ``trajectory.csv`` (a candidate or a best effort), or ``None``.
+        found: Whether the planner found a candidate (``plan.npz``'s
+            ``found``; its ``fault_tolerant`` in a directory written before
+            ``found`` existed, which meant the same).
+        certified: Whether the candidate passed failure injection
+            (``summary.json``'s ``certified``).
         manifest_sha256: SHA-256 of the ``manifest.json`` the files were
             checked against.
         trajectory_sha256: SHA-256 of ``trajectory.csv``, or ``None``.
@@ -132,7 +136,8 @@ class SavedPlan:
     problem: PlanningProblem
     times: np.ndarray
     trajectory: np.ndarray | None
-    fault_tolerant: bool
+    found: bool
+    certified: bool = False
     manifest_sha256: str = ""
     trajectory_sha256: str | None = None
     predicted_tolerated: Prediction | None = None
@@ -141,6 +146,11 @@ class SavedPlan:
     def task(self) -> Task:
         """The task as planned."""
         return self.problem.task
+
+    @property
+    def fault_tolerant(self) -> bool:
+        """Whether the plan's trajectory is fault tolerant: a candidate that passed injection."""
+        return self.found and self.certified
 
 
 #: The budget of a problem read back for verification or viewing, not planned again.
@@ -237,11 +247,21 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
             npz_path,
             npz_data,
             size.specs(),
-            required=("times", "fault_tolerant"),
-            read=("times", "fault_tolerant"),
+            required=("times",),
+            read=("times", "found", "fault_tolerant"),
         )
         times = arrays["times"].astype(float)
-        fault_tolerant = bool(arrays["fault_tolerant"])
+        # ``found``; written as ``fault_tolerant`` before it existed (the same verdict)
+        verdict = arrays.get("found", arrays.get("fault_tolerant"))
+        if verdict is None:
+            raise ResultFileError(npz_path, "no member 'found.npy'")
+        found = bool(verdict)
+        if found != found_of(summary):
+            raise ResultFileError(
+                npz_path,
+                f"member 'found.npy' is {str(found).lower()}, summary.json says "
+                f"{str(found_of(summary)).lower()}",
+            )
         if not np.all(np.isfinite(times)):
             raise ResultFileError(npz_path, "member 'times.npy': not all finite")
         if not trust_robot_files:
@@ -279,7 +299,8 @@ def load_saved_plan(out_dir: str | Path, trust_robot_files: bool = False) -> Sav
             problem,
             times,
             trajectory,
-            fault_tolerant,
+            found,
+            bool(summary["certified"]) and found,
             manifest_digest,
             trajectory_digest,
             predicted,

@@ -5,6 +5,12 @@ with a manifest of its own making: a reader takes nothing from it on
 trust, so each field is checked for its JSON type (``"steps": "20"`` is
 refused, not read as 20) and the counts per step against the task's steps.
 Fields a newer ftp may add are left alone.
+
+``found`` (the planner found a candidate), ``certified`` (it passed failure
+injection) and ``fault_tolerant`` (both) must agree. A ``summary.json``
+written before ``found`` existed has none: its ``fault_tolerant`` was the
+planner's verdict, a candidate found, certified or not; :func:`found_of`
+reads either, so such directories are still verified.
 """
 
 from __future__ import annotations
@@ -16,7 +22,7 @@ from typing import Any
 
 from ..exceptions import ResultFileError
 
-__all__ = ["SUMMARY_FIELDS", "check_summary"]
+__all__ = ["SUMMARY_FIELDS", "check_summary", "found_of"]
 
 
 def _whole(x: Any) -> bool:
@@ -67,6 +73,7 @@ SUMMARY_FIELDS: dict[str, tuple[Callable[[Any], bool], str]] = {
 
 #: Fields only some plans write (blocked or best-effort ones).
 _OPTIONAL_FIELDS: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "found": (lambda x: type(x) is bool, "true or false"),  # absent before it existed
     "blocking": (_table, "a table"),
     "refinements": (lambda x: isinstance(x, list), "a list"),
     "best_effort": (lambda x: type(x) is bool, "true or false"),
@@ -111,4 +118,20 @@ def check_summary(path: Path, doc: Any, steps: int) -> dict[str, Any]:
             raise ResultFileError(path, f"[{field}] must be {what}, not {_type_name(doc[field])}")
     if doc["steps"] != steps:
         raise ResultFileError(path, f"[steps] is {doc['steps']}, task.json has {steps} steps")
+    if "found" in doc and doc["fault_tolerant"] != (doc["found"] and doc["certified"]):
+        raise ResultFileError(
+            path,
+            f"[fault_tolerant] is {str(doc['fault_tolerant']).lower()}, but [found] is "
+            f"{str(doc['found']).lower()} and [certified] {str(doc['certified']).lower()} "
+            "(fault tolerant means found and certified)",
+        )
     return doc
+
+
+def found_of(doc: dict[str, Any]) -> bool:
+    """Whether the plan of a checked ``summary.json`` (:func:`check_summary`) found a candidate.
+
+    ``found`` where it is written; in a ``summary.json`` written before it
+    existed, ``fault_tolerant``, which then meant a candidate found.
+    """
+    return bool(doc["found"] if "found" in doc else doc["fault_tolerant"])

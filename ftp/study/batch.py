@@ -6,6 +6,10 @@ A task file that cannot be read (or whose problem is refused: a value out of
 range, over the memory budget) is a row with its error, not the end of the
 run; so is a task with no fault-tolerant trajectory, whose ``error`` is the
 planner's reason.
+
+The table's ``found`` says whether the planner found a candidate,
+``certified`` whether it passed failure injection, and ``fault_tolerant``
+both: a trajectory is called fault tolerant only once certified.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ COLUMNS = (
     "task",
     "file",
     "dir",
+    "found",
     "fault_tolerant",
     "certified",
     "tolerated",
@@ -52,7 +57,8 @@ class BatchRow:
         file: The task file; its results are in ``OUT/<file stem>/`` (the
             table's ``dir`` column), named by the file, not by the task name
             a file may set to anything.
-        fault_tolerant: The planner's verdict (``None`` after an error).
+        found: Whether the planner found a candidate trajectory (``None``
+            after an error).
         certified: Whether the trajectory passed the plan's certification
             (failure injection between the steps too, with repair rounds).
         tolerated: Injected failures tolerated (0 when not verified).
@@ -60,14 +66,14 @@ class BatchRow:
         max_position_error: Largest position error over all runs [m], or ``None``.
         plan_s: Planning and certification wall time [s].
         verify_s: Verification wall time [s].
-        error: The error that stopped this task (``fault_tolerant`` is then
+        error: The error that stopped this task (``found`` is then
             ``None``), or why no fault-tolerant trajectory exists
-            (``fault_tolerant`` is ``False``), or ``""``.
+            (``found`` is ``False``), or ``""``.
     """
 
     task: str
     file: str
-    fault_tolerant: bool | None
+    found: bool | None
     certified: bool = False
     tolerated: int = 0
     injected: int = 0
@@ -77,14 +83,22 @@ class BatchRow:
     error: str = ""
 
     @property
+    def fault_tolerant(self) -> bool | None:
+        """Whether the task has a fault-tolerant trajectory: a certified candidate.
+
+        ``None`` after an error.
+        """
+        return None if self.found is None else self.found and self.certified
+
+    @property
     def bad_input(self) -> bool:
         """Whether the task could not be read or its problem was refused."""
-        return self.fault_tolerant is None
+        return self.found is None
 
     @property
     def failed_verification(self) -> bool:
         """Whether a planned trajectory failed certification or verification (CI gates on this)."""
-        return bool(self.fault_tolerant and (not self.certified or self.tolerated < self.injected))
+        return bool(self.found and (not self.certified or self.tolerated < self.injected))
 
     def values(self) -> list[object]:
         """The row's cells, in :data:`COLUMNS` order."""
@@ -93,8 +107,9 @@ class BatchRow:
             self.task,
             self.file,
             Path(self.file).stem,
+            self.found,
             self.fault_tolerant,
-            self.certified if self.fault_tolerant else None,
+            self.certified if self.found else None,
             self.tolerated,
             self.injected,
             None if fraction is None else round(fraction, 4),
@@ -155,7 +170,7 @@ def _run_one(
         plan_s = time.perf_counter() - clock
         with dir_lock(out / path.stem):  # the plan and its verification as one writer
             save_plan(result, out / path.stem, figures=figures)
-            if not result.fault_tolerant:
+            if not result.found:
                 reason = result.blocking.message if result.blocking is not None else ""
                 return BatchRow(task.name, str(path), False, plan_s=plan_s, error=one_line(reason))
             clock = time.perf_counter()

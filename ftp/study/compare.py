@@ -101,7 +101,7 @@ def compare(
             without certification (:func:`ftp.pipeline.run`).
 
     Returns:
-        The planner's row, then, when it found no fault-tolerant trajectory,
+        The planner's row (its candidate, verified here), then, when it found none,
         its best effort's, then each baseline's.
     """
     rates = problem.failure_rates
@@ -115,7 +115,7 @@ def compare(
         ("bounding boxes", lambda: bounding_box(problem).trajectory),
     ]
     results = []
-    if planned.fault_tolerant:
+    if planned.found:  # a candidate: not certified here, verified as the baselines are
         assert planned.trajectory is not None
         check = verify_trajectory(problem, planned.times, planned.trajectory)
         results.append(MethodResult(PLANNER, planned.trajectory, check, elapsed, rates))

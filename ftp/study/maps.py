@@ -1,8 +1,8 @@
 """``map.png``: where the task is fault tolerant, drawn over the sweep's axes.
 
 Each point is coloured by its verdict (FT: a certified fault-tolerant
-trajectory; FT?: fault tolerant, not certified; BE: none exists, the best
-effort's predicted share; NO: not even a failure-free trajectory follows
+trajectory; CAND: a candidate, not certified, so not called fault tolerant;
+BE: none exists, the best effort's predicted share; NO: not even a failure-free trajectory follows
 the path; ERR: the point could not be planned) and labelled
 with the tolerated share. Two numeric axes: a grid of cells. One numeric
 axis: a bar chart of the share. One axis of 2- or 3-vectors (a placement
@@ -28,7 +28,7 @@ __all__ = ["sweep_map"]
 
 _COLOURS = {
     "FT": "tab:green",
-    "FT?": "tab:olive",
+    "CAND": "tab:olive",
     "BE": "tab:orange",
     "NO": "tab:red",
     "ERR": "tab:gray",
@@ -36,11 +36,11 @@ _COLOURS = {
 
 
 def _mark(row: PointRow | None) -> str:
-    """FT (certified), FT? (not certified), BE (best effort), NO (no trajectory), ERR."""
-    if row is None or row.fault_tolerant is None:
+    """FT (certified), CAND (a candidate, not certified), BE (best effort), NO (none), ERR."""
+    if row is None or row.found is None:
         return "ERR"
-    if row.fault_tolerant:
-        return "FT" if row.certified else "FT?"
+    if row.found:
+        return "FT" if row.fault_tolerant else "CAND"
     return "BE" if row.tolerated_share is not None else "NO"
 
 
@@ -58,7 +58,7 @@ def _label(value: object) -> str:
 
 _MEANING = {
     "FT": "FT: certified fault tolerant",
-    "FT?": "FT?: fault tolerant, not certified",
+    "CAND": "CAND: candidate, not certified",
     "BE": "BE: none; best effort's share",
     "NO": "NO: not even a failure-free trajectory",
     "ERR": "ERR: not planned (error)",

@@ -34,23 +34,24 @@ class PointRow:
     """What planning one point found.
 
     Attributes:
-        fault_tolerant: Whether a fault-tolerant trajectory exists (``None``
-            when the point could not be planned: ``error`` says why).
+        found: Whether the planner found a candidate trajectory (``None``
+            when the point could not be planned: ``error`` says why); it is
+            fault tolerant (:attr:`fault_tolerant`) once certified.
         certified: Whether its trajectory passed failure injection.
         tolerated_share: Share of single-joint failures tolerated: the
             certificate's chosen round (tolerated / injected) when a
-            fault-tolerant trajectory was found, else the best effort's
+            candidate was found, else the best effort's
             predicted share, else ``None``.
         share_source: ``"certificate"``, ``"best_effort"`` or ``""``.
         blocking_joints: The joints (URDF names) whose tolerant sets block
-            every path, when no fault-tolerant trajectory exists.
+            every path, when no candidate was found.
         limit_margin_deg: Joint-limit margin of the chosen certification round [deg].
         sigma_factor: Singular-value margin factor of the chosen round.
         plan_s: Planning and certification wall time [s].
         error: Why the point could not be planned, or ``""``.
     """
 
-    fault_tolerant: bool | None
+    found: bool | None
     certified: bool = False
     tolerated_share: float | None = None
     share_source: str = ""
@@ -59,6 +60,11 @@ class PointRow:
     sigma_factor: float | None = None
     plan_s: float = 0.0
     error: str = ""
+
+    @property
+    def fault_tolerant(self) -> bool | None:
+        """Whether the point has a fault-tolerant trajectory: a certified candidate."""
+        return None if self.found is None else self.found and self.certified
 
     def record(self) -> dict[str, Any]:
         """JSON-ready record (``point.json``'s ``row``)."""
@@ -70,12 +76,18 @@ class PointRow:
     def from_record(cls, record: Any) -> PointRow:
         """The row of :meth:`record`, its fields' types checked.
 
+        A record written before ``found`` existed holds it as
+        ``fault_tolerant`` (which then meant a candidate found) and is read
+        the same.
+
         Raises:
             ValueError: If ``record`` is not such a row (a damaged ``point.json``).
         """
         optional_number = (type(None), int, float)
+        if isinstance(record, dict) and "found" not in record and "fault_tolerant" in record:
+            record = {("found" if k == "fault_tolerant" else k): v for k, v in record.items()}
         types = {
-            "fault_tolerant": (type(None), bool),
+            "found": (type(None), bool),
             "certified": (bool,),
             "tolerated_share": optional_number,
             "share_source": (str,),
@@ -141,7 +153,7 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
     source = ""
     margin = sigma = None
     certificate = result.certificate
-    if result.fault_tolerant and certificate is not None:
+    if result.found and certificate is not None:
         chosen = certificate.rounds[certificate.chosen_round]
         share = chosen.tolerated / chosen.injected if chosen.injected else None
         source = "certificate"
@@ -152,7 +164,7 @@ def plan_point(task: Task, urdf_text: str | None = None) -> PointOutcome:
     blocking = tuple(result.blocking.blocking_joints) if result.blocking is not None else ()
     files = outcome.files(figures=False)
     row = PointRow(
-        bool(result.fault_tolerant),
+        bool(result.found),
         bool(result.certified),
         None if share is None else round(share, 6),
         source,

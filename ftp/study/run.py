@@ -38,8 +38,10 @@ if TYPE_CHECKING:
 
 __all__ = ["COLUMNS", "SweepResult", "check_sweep_dir", "run_sweep", "sweep_csv"]
 
-#: The columns after ``id`` and the varied fields.
+#: The columns after ``id`` and the varied fields: ``found`` (a candidate), ``fault_tolerant``
+#: (a candidate certified by failure injection), ``certified``, ...
 COLUMNS = (
+    "found",
     "fault_tolerant",
     "certified",
     "tolerated_share",
@@ -50,6 +52,8 @@ COLUMNS = (
     "plan_s",
     "error",
 )
+#: The columns of a ``sweep.csv`` written before ``found`` existed (recognised, then rewritten).
+_OLD_COLUMNS = COLUMNS[1:]
 #: The files of a sweep in ``DIR`` besides the points' directories.
 TABLE, MAP = "sweep.csv", "map.png"
 #: Most of ``sweep.csv`` read to recognise its header [bytes].
@@ -93,8 +97,9 @@ def sweep_csv(sweep: Sweep, points: list[SweepPoint], rows: list[PointRow | None
         if row is None:
             continue
         cells = [
+            row.found,
             row.fault_tolerant,
-            row.certified if row.fault_tolerant is not None else None,
+            row.certified if row.found is not None else None,
             row.tolerated_share,
             row.share_source,
             ";".join(row.blocking_joints),
@@ -120,7 +125,9 @@ def _is_sweep_table(path: Path) -> bool:
             f"{exc}; ftp replaces only the {TABLE} it wrote (valid: remove it)"
         ) from None
     line = head.split(b"\n", 1)[0].decode("utf-8", "replace")
-    return line.startswith("id,") and line.endswith(",".join(COLUMNS))
+    return line.startswith("id,") and (
+        line.endswith("," + ",".join(COLUMNS)) or line.endswith("," + ",".join(_OLD_COLUMNS))
+    )
 
 
 def check_sweep_dir(out: str | Path) -> None:

@@ -174,6 +174,13 @@ def _trajectory_alpha(plan: Plan) -> np.ndarray:
     )
 
 
+def _trajectory_kind(plan: Plan) -> str:
+    """What the plan's trajectory is called: fault tolerant only once certified."""
+    if plan.fault_tolerant:
+        return "fault-tolerant"
+    return "candidate (not certified)" if plan.found else "best-effort"
+
+
 def figure_acceptable_set(plan: Plan) -> Figure:
     """Figure 8: the acceptable set A and the chosen trajectory (dashed)."""
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -181,7 +188,7 @@ def figure_acceptable_set(plan: Plan) -> Figure:
         plan, lambda s: np.where(s.acceptable, 2, np.where(s.in_s.all(axis=0), 1, 0))
     )
     title = "acceptable set $A = \\cap_j F_j$"
-    title += "" if plan.fault_tolerant else " (no fault-tolerant trajectory)"
+    title += "" if plan.found else " (no fault-tolerant trajectory)"
     _draw_plane(ax, plan, image, comps, title)
     if plan.trajectory is not None:
         _plot_curve(
@@ -190,7 +197,7 @@ def figure_acceptable_set(plan: Plan) -> Figure:
             _trajectory_alpha(plan),
             "k--",
             lw=1.5,
-            label="fault-tolerant trajectory" if plan.fault_tolerant else "best-effort trajectory",
+            label=_trajectory_kind(plan) + " trajectory",
         )
         ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
@@ -240,7 +247,7 @@ def figure_joint_trajectories(plan: Plan) -> Figure:
         ax.text(0.5, 0.5, "no fault-tolerant trajectory", ha="center", transform=ax.transAxes)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(r"$\theta_j$ [deg]")
-    kind = "fault-tolerant" if plan.fault_tolerant or plan.trajectory is None else "best-effort"
+    kind = "fault-tolerant" if plan.trajectory is None else _trajectory_kind(plan)
     ax.set_title(f"{kind} joint trajectories", fontsize=10)
     ax.grid(alpha=0.3)
     fig.tight_layout()
