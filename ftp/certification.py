@@ -101,6 +101,7 @@ def certify(
     instants_per_step: int = INSTANTS_PER_STEP,
     best_effort: bool = False,
     structure: Structure | None = None,
+    refine: bool = True,
 ) -> Plan:
     """Plan, inject every single-joint failure, and repair until the trajectory passes.
 
@@ -120,6 +121,9 @@ def certify(
         structure: The structural check of ``problem.robot``, already done
             (:func:`ftp.planner.structure.check_structure`); done here, once for
             every round, when ``None``.
+        refine: Re-check a first round's "none" at a refined resolution
+            (:func:`~ftp.planner.solve`'s ``refine``); without it the
+            verdict says none was found at this resolution.
 
     Returns:
         The plan with its :class:`~ftp.planner.Certificate`: the first
@@ -147,7 +151,7 @@ def certify(
             current,
             progress,
             viewer if first else None,
-            refine=first,
+            refine=first and refine,
             best_effort=best_effort and first,
             structure=structure,
         )

@@ -63,6 +63,10 @@ class PlanOptions:
             the largest share of failures.
         budget: The most memory and work the problem may take (4 GB by
             default).
+        refine: Re-check a "none" verdict at a refined resolution (spacing
+            halved, sub-steps and corrector cap doubled); without it the
+            verdict says none was found at this resolution, not that none
+            exists (``ftp plan --no-refine``).
 
     Raises:
         InvalidSetting: If ``steps`` is below 3 or ``spacing_deg`` is not
@@ -74,6 +78,7 @@ class PlanOptions:
     certify: bool = True
     best_effort: bool = False
     budget: Budget | None = None
+    refine: bool = True
 
     def __post_init__(self) -> None:
         if self.steps is not None and self.steps < 3:
@@ -160,11 +165,21 @@ def run(
     clock = time.perf_counter()
     if options.certify:
         result = certify(
-            problem, progress, viewer, best_effort=options.best_effort, structure=structure
+            problem,
+            progress,
+            viewer,
+            best_effort=options.best_effort,
+            structure=structure,
+            refine=options.refine,
         )
     else:
         result = solve(
-            problem, progress, viewer, best_effort=options.best_effort, structure=structure
+            problem,
+            progress,
+            viewer,
+            refine=options.refine,
+            best_effort=options.best_effort,
+            structure=structure,
         )
     return Outcome(problem, structure, result, time.perf_counter() - clock)
 

@@ -258,6 +258,28 @@ def test_plan_no_fault_tolerant_trajectory(
     assert no_staging_left(out)
 
 
+def test_plan_no_refine_says_none_found_not_none_exists(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    task = tmp_path / "outer_circle.toml"
+    task.write_text(CIRCLE_TASK)
+    out = tmp_path / "result"
+    argv = ["plan", str(task), "--out", str(out), "--no-figures", "-q", "--steps", "20"]
+    code = run([*argv, "--no-refine"])
+    captured = capsys.readouterr()
+    assert code == 3, captured.err  # a none all the same
+    assert "no fault-tolerant trajectory found at this resolution" in captured.err
+    assert "trajectory exists" not in captured.err and "Not re-checked" in captured.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["blocking"]["not_rechecked"] is True and "refinements" not in summary
+    # non-vacuity: without --no-refine the verdict is re-checked and says none exists
+    assert run(argv) == 3
+    captured = capsys.readouterr()
+    assert "no fault-tolerant trajectory exists" in captured.err and "Re-checked" in captured.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["blocking"]["not_rechecked"] is False and len(summary["refinements"]) == 2
+
+
 def test_damaged_or_unwritable_results_give_one_line(tmp_path: Path, capsys, planar_plan) -> None:
     from ftp.results import save_plan
 

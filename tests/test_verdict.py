@@ -23,7 +23,15 @@ from ftp.planner import sweep as sweep_module
 from ftp.planner.graph import closest_intersection
 from ftp.planner.plan import refined_settings
 from ftp.planner.sweep import LANDING_TOLERANCE, compute_preimages, sweep_tolerant_sets
-from ftp.planner.verdict import Blocking, Closest, Recheck, StepCauses
+from ftp.planner.verdict import (
+    NONE_EXISTS,
+    NONE_FOUND,
+    NOT_RECHECKED,
+    Blocking,
+    Closest,
+    Recheck,
+    StepCauses,
+)
 
 # the module (ftp.planner.plan is also the name of the function)
 plan_module = importlib.import_module("ftp.planner.plan")
@@ -239,6 +247,28 @@ def test_impossible_task_stays_none_after_refinement(planar_task: ftp.Task) -> N
     summary = plan.summary()
     assert summary["blocking"]["closest"]["step"] == closest.step
     assert len(summary["refinements"]) == 2
+
+
+def test_a_none_not_rechecked_claims_none_found_not_none_exists(planar_task: ftp.Task) -> None:
+    """Without the re-check (``refine=False``, ``ftp plan --no-refine``) "none" is "found"."""
+    path = CirclePath(np.zeros(2), 2.9, np.array([0, 0, 1.0]), np.array([2.9, 0.0]), 10.0)
+    task = replace(planar_task, path=path, steps=20)
+    problem = PlanningProblem.from_task(task, planar_task.settings.updated(spacing_deg=2.0))
+    plan = solve(problem, refine=False)
+    assert not plan.found and plan.blocking is not None and plan.refinements == []
+    assert plan.blocking.not_rechecked and plan.blocking.recheck is None
+    message = plan.blocking.message
+    assert message.startswith(NONE_FOUND) and NONE_EXISTS not in message
+    assert message.endswith(NOT_RECHECKED)
+    assert plan.summary()["blocking"]["not_rechecked"] is True
+    # non-vacuity: the re-checked verdict on the same problem does claim "none exists"
+    rechecked = solve(problem)
+    assert rechecked.blocking is not None and not rechecked.blocking.not_rechecked
+    assert rechecked.blocking.message.startswith(NONE_EXISTS)
+    assert NOT_RECHECKED not in rechecked.blocking.message
+    assert rechecked.summary()["blocking"]["not_rechecked"] is False
+    # a structural verdict is a proof: it never needs the re-check
+    assert not Blocking.structural([]).not_rechecked
 
 
 @pytest.mark.slow

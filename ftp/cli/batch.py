@@ -31,6 +31,11 @@ def add_command(commands: Subparsers) -> None:
         "--spacing-scale", type=float, default=1.0, help="factor on every task's spacing"
     )
     batch.add_argument("--figures", action="store_true", help="also write each plan's figures")
+    batch.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="do not re-check a 'none' verdict at a refined resolution (as ftp plan --no-refine)",
+    )
     add_quiet(batch)
     add_max_memory(batch)
     batch.add_argument(
@@ -74,6 +79,7 @@ def run(args: argparse.Namespace) -> int:
             budget(args),
             args.workers,
             args.scheduler,
+            refine=not args.no_refine,
         )
     finally:
         close()

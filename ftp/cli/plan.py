@@ -49,6 +49,12 @@ def add_command(commands: Subparsers) -> None:
         help="when no fault-tolerant trajectory exists, write the one tolerating the largest "
         "share of failures (weighted by the task's [failures] rate; still exit 3)",
     )
+    plan.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="do not re-check a 'none' verdict at a refined resolution (faster; the verdict "
+        "then says none was found at this resolution, not that none exists; still exit 3)",
+    )
     add_quiet(plan)
     add_max_memory(plan)
     plan.add_argument(
@@ -81,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         certify=not args.no_certify,
         best_effort=args.best_effort,
         budget=budget(args),
+        refine=not args.no_refine,
     )
     problem = build_problem(task, options)  # the one robot build
     structure = check_structure(problem.robot)  # a proof over all postures: no sweep needed

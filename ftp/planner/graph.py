@@ -15,7 +15,7 @@ import numpy as np
 from .problem import PlanningProblem
 from .regions import Region, link_regions, region_labels
 from .sweep import StepSets
-from .verdict import Blocking, Closest
+from .verdict import NONE_EXISTS, Blocking, Closest
 
 __all__ = [
     "RegionGraph",
@@ -185,7 +185,7 @@ def diagnose(
             seen |= nx.descendants(graph, s) | {s}
         reach = max(graph.nodes[v]["step"] for v in seen)
     blocking = [name for name, steps in joints_empty.items() if steps]
-    lines = ["no fault-tolerant trajectory exists for this task."]
+    lines = [NONE_EXISTS]
     if empty:
         lines.append(f"The acceptable set A is empty at steps {_ranges(empty, times)}.")
         for name in blocking:

@@ -226,6 +226,7 @@ class Plan:
             if self.blocking.closest is not None:
                 out["blocking"]["closest"] = self.blocking.closest.as_dict()
             out["blocking"]["causes"] = [c.as_dict() for c in self.blocking.causes]
+            out["blocking"]["not_rechecked"] = self.blocking.not_rechecked
         if self.refinements:
             out["refinements"] = list(self.refinements)
         if self.best_effort is not None:
@@ -331,7 +332,7 @@ def _refine(
     tried = _accuracy(settings)
     if best:  # the refined plan's sets, reasons and closest miss, and a word on the first
         recheck = Recheck(tried, first=_accuracy(problem.settings))
-        refined.blocking = replace(refined.blocking, recheck=recheck)
+        refined.blocking = replace(refined.blocking, recheck=recheck, not_rechecked=False)
         refined.refinements = attempts
         refined.timings = {"unrefined attempt": coarse.elapsed_s, **refined.timings}
         return _with_best_effort(refined)
@@ -423,7 +424,9 @@ def solve(
         progress: Called as ``progress(phase, done, total)``.
         viewer: Shown each swept step, then the plan (a
             :class:`ftp.viz.viewer.Viewer`, say), or ``None``.
-        refine: Re-check a "none" verdict at a refined resolution.
+        refine: Re-check a "none" verdict at a refined resolution; without
+            it such a verdict says none was found at this resolution
+            (``blocking.not_rechecked``), not that none exists.
         best_effort: When no candidate is found, plan the one that
             tolerates the largest share of failures, weighted by the task's
             failure rates (:mod:`ftp.planner.best_effort`): ``trajectory``
@@ -488,6 +491,9 @@ def solve(
         alternate_steps=evaluated,
         settings=problem.settings,
     )
+    if sequence is None and not refine and not losses:  # no claim that none exists
+        assert result.blocking is not None
+        result.blocking = replace(result.blocking, not_rechecked=True)
     if sequence is None and refine and not losses:
         result = _refine(problem, result, progress, best_effort, structure)
     elif sequence is None and best_effort:

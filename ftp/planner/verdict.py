@@ -21,7 +21,10 @@ import numpy as np
 
 __all__ = [
     "HINT_SHARE",
+    "NONE_EXISTS",
+    "NONE_FOUND",
     "NO_BEST_EFFORT",
+    "NOT_RECHECKED",
     "Blocking",
     "Closest",
     "Recheck",
@@ -31,6 +34,16 @@ __all__ = [
     "structural_message",
 ]
 
+#: The first words of a "none" verdict from the sweep (re-checked, or a proof).
+NONE_EXISTS = "no fault-tolerant trajectory exists for this task."
+#: ... and of one that was not re-checked at a refined resolution: no claim that none exists.
+NONE_FOUND = "no fault-tolerant trajectory found at this resolution."
+#: The line a verdict not re-checked ends with.
+NOT_RECHECKED = (
+    "Not re-checked at a refined resolution (refine off, --no-refine), so none is said to be "
+    "found, not to exist: the re-check halves spacing_deg, doubles substeps and correctors, "
+    "and may still find one."
+)
 #: Share of the samples above which a cause earns a suggestion.
 HINT_SHARE = 0.2
 #: The last line of the message when not even a failure-free trajectory spans the path.
@@ -352,6 +365,11 @@ class Blocking:
         recheck: The re-check at a refined resolution, or ``None``.
         no_best_effort: Whether a best effort was asked for and not even a
             failure-free trajectory spans the path.
+        not_rechecked: Whether a verdict of the sweep was left without its
+            re-check at a refined resolution (``solve(..., refine=False)``,
+            ``ftp plan --no-refine``): the message then says none was *found
+            at this resolution* (:data:`NONE_FOUND`), not that none exists.
+            Never set on a structural verdict (a proof needs no re-check).
         times: Step times [s], for ``closest``.
     """
 
@@ -366,6 +384,7 @@ class Blocking:
     remedies: dict[str, str] = field(default_factory=dict)
     recheck: Recheck | None = None
     no_best_effort: bool = False
+    not_rechecked: bool = False
     times: tuple[float, ...] = field(default=(), repr=False, compare=False)
 
     @classmethod
@@ -379,15 +398,21 @@ class Blocking:
         """One paragraph for the user.
 
         The reason, then the closest miss, the causes and what could help,
-        the re-check and the missing best effort, each where there is one.
+        the re-check (or that there was none) and the missing best effort,
+        each where there is one.
         """
-        lines = [self.reason]
+        reason = self.reason
+        if self.not_rechecked and reason.startswith(NONE_EXISTS):
+            reason = NONE_FOUND + reason[len(NONE_EXISTS) :]
+        lines = [reason]
         if self.closest is not None:
             lines.append("  " + self.closest.text(self.times))
         if self.causes:
             lines.append(causes_text(self.causes, self.sigma_min, self.remedies))
         if self.recheck is not None:
             lines.append(self.recheck.text())
+        elif self.not_rechecked:
+            lines.append(NOT_RECHECKED)
         if self.no_best_effort:
             lines.append(NO_BEST_EFFORT)
         return "\n".join(lines)

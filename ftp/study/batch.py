@@ -142,6 +142,7 @@ def _run_one(
     spacing_scale: float,
     figures: bool,
     budget: Budget | None,
+    refine: bool = True,
 ) -> BatchRow:
     from ..certification import certification_instants
     from ..execution.verification import verify
@@ -158,6 +159,7 @@ def _run_one(
             steps=None if steps is None else min(task.steps, steps),
             spacing_deg=task.settings.spacing_deg * spacing_scale,
             budget=budget,
+            refine=refine,
         )
         clock = time.perf_counter()
         problem = build_problem(task, options)
@@ -202,6 +204,7 @@ def run_batch(
     budget: Budget | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
+    refine: bool = True,
 ) -> list[BatchRow]:
     """Plan and verify every task; write the table; return its rows.
 
@@ -220,6 +223,8 @@ def run_batch(
             the other, when neither this nor ``scheduler`` is given.
         scheduler: Run the tasks on the Dask cluster at this address (the
             workers must see the task files and ``out``: they write there).
+        refine: Re-check each "none" verdict at a refined resolution
+            (:class:`~ftp.pipeline.PlanOptions`' ``refine``).
     """
     if spacing_scale <= 0:
         raise FtpError(f"spacing_scale must be positive (got {spacing_scale})")
@@ -227,12 +232,12 @@ def run_batch(
     if workers is None and scheduler is None:
         rows = []
         for i, path in enumerate(paths):
-            rows.append(_run_one(path, out, steps, spacing_scale, figures, budget))
+            rows.append(_run_one(path, out, steps, spacing_scale, figures, budget, refine))
             if progress is not None:
                 progress("tasks", i + 1, len(paths))
     else:
         rows = _run_on_dask(
-            paths, out, steps, spacing_scale, figures, budget, workers, scheduler, progress
+            paths, out, steps, spacing_scale, figures, budget, workers, scheduler, progress, refine
         )
     write_files(out, {"batch.csv": table_csv(rows), "batch.md": table_markdown(rows)})
     return rows
@@ -248,6 +253,7 @@ def _run_on_dask(
     workers: int | None,
     scheduler: str | None,
     progress: Progress | None,
+    refine: bool = True,
 ) -> list[BatchRow]:
     """:func:`run_batch`'s tasks on Dask: one job per task file, rows in the files' order."""
     from ..io import sha256_hex
@@ -255,7 +261,7 @@ def _run_on_dask(
 
     jobs = []
     for path in paths:  # absolute paths: a worker's directory may differ
-        args = (path.resolve(), out.resolve(), steps, spacing_scale, figures, budget)
+        args = (path.resolve(), out.resolve(), steps, spacing_scale, figures, budget, refine)
         jobs.append(Job(f"ftp-batch-{sha256_hex(repr(args).encode())[:32]}", args))
     results: dict[str, BatchRow] = {}
 
