@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, SHIPPED, run, stderr_lines
 
+import ftp
 from ftp.cli import main
 
 URDF = ROOT / "robots" / "planar3r.urdf"
@@ -86,6 +87,15 @@ def test_info_shipped_task(capsys: pytest.CaptureFixture[str]) -> None:
     assert "r = 1" in captured.out
     assert "tip" in captured.out
     assert captured.err == ""
+    # the estimate is the budget's, computed here from the task independently of the command
+    from ftp.planner.budget import SECONDS_PER_EVALUATION, estimate
+
+    task = ftp.load_task(SHIPPED)
+    size = estimate(3, 2, task.steps, task.duration, task.settings, task.controller)
+    (line,) = [x for x in captured.out.splitlines() if x.startswith("estimate")]
+    assert f"about {size.evaluations:.2g} posture evaluations" in line
+    seconds = size.evaluations * SECONDS_PER_EVALUATION
+    assert f"~{seconds / 60:.2g} min" in line or f"~{seconds:.2g} s" in line
 
 
 @pytest.mark.parametrize("command", ["info", "plan"])
@@ -265,9 +275,10 @@ def test_plan_no_refine_says_none_found_not_none_exists(
     task.write_text(CIRCLE_TASK)
     out = tmp_path / "result"
     argv = ["plan", str(task), "--out", str(out), "--no-figures", "-q", "--steps", "20"]
-    code = run([*argv, "--no-refine"])
+    code = run([a for a in argv if a != "-q"] + ["--no-refine"])  # not quiet: the estimate
     captured = capsys.readouterr()
     assert code == 3, captured.err  # a none all the same
+    assert captured.err.startswith("cli-case: estimated about ")
     assert "no fault-tolerant trajectory found at this resolution" in captured.err
     assert "trajectory exists" not in captured.err and "Not re-checked" in captured.err
     summary = json.loads((out / "summary.json").read_text())

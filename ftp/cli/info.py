@@ -13,7 +13,7 @@ __all__ = ["add_command", "run"]
 
 
 def add_command(commands: Subparsers) -> None:
-    """Add ``ftp info`` to ``commands``."""
+    """Add ``ftp info`` to ``commands``."""  # its last line: the estimated work and time
     info = commands.add_parser(
         "info",
         help="describe a task: robot, n, m, r, path, obstacles (exit 2 unless r = 1 or 2)",
@@ -25,6 +25,7 @@ def add_command(commands: Subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the task's description; exit 2 (an error) unless it is plannable."""
+    from ..planner.budget import estimate, estimate_text
     from ..planner.problem import check_failure_rates, check_redundancy
     from ..task import load_task
 
@@ -46,6 +47,10 @@ def run(args: argparse.Namespace) -> int:
         f"self-collision: {len(robot.world.self_collision_pairs)} pairs "
         f"{robot.world.self_pairs_origin}",
         _structural_line(robot),
+        "estimate    "
+        + estimate_text(
+            estimate(robot.n, robot.m, task.steps, task.duration, task.settings, task.controller)
+        ),
     ]
     print("\n".join(lines))
     return EXIT_OK

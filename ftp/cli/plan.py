@@ -98,6 +98,18 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_NO_SOLUTION
+    if not args.quiet:  # before the long phases: how long this may take
+        from ..planner.budget import estimate, estimate_text
+
+        size = estimate(
+            problem.robot.n,
+            problem.robot.m,
+            problem.steps,
+            problem.task.duration,
+            problem.settings,
+            problem.task.controller,
+        )
+        print(f"{task.name}: estimated {estimate_text(size)}", file=sys.stderr, flush=True)
     viewer = None
     if args.view:
         from ..viz.viewer import Viewer

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from ..exceptions import BudgetExceeded, FtpError
 from ..settings import ControllerSettings, PlannerSettings
 
-__all__ = ["Budget", "Estimate", "estimate", "check_budget"]
+__all__ = ["Budget", "Estimate", "estimate", "estimate_text", "check_budget"]
 
 #: Default memory budget [bytes] (``ftp plan --max-memory``).
 DEFAULT_MAX_MEMORY_BYTES = 4_000_000_000
@@ -35,6 +35,9 @@ DEFAULT_MAX_MEMORY_BYTES = 4_000_000_000
 DEFAULT_MAX_EVALUATIONS = 10_000_000_000
 #: Seconds per posture evaluation, measured on the planar 3R task (for messages).
 SECONDS_PER_EVALUATION = 5e-6
+#: How far the wall time of the certified shipped tasks (README, ``make golden``) falls from
+#: ``evaluations x SECONDS_PER_EVALUATION``: 0.1 (rmms5_circle) to 2.6 (panda_axis) times it.
+TIME_SCALE_RANGE = (0.1, 3.0)
 #: Loops of one full turn of every joint assumed per preimage.
 LOOPS = 2.0
 #: Bytes kept per preimage sample, per joint, for every step of the plan:
@@ -155,6 +158,33 @@ def estimate(
         f"{controller.rate_hz:g} Hz"
     )
     return Estimate(samples, max(plan_bytes, record), evaluations, fields)
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.2g} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.2g} min"
+    return f"{seconds / 3600:.2g} h"
+
+
+def estimate_text(size: Estimate) -> str:
+    """The estimate for people: work, memory and a rough time (``ftp info``, ``ftp plan``).
+
+    The time is ``evaluations x`` :data:`SECONDS_PER_EVALUATION`; a scale, not
+    a forecast: the certified shipped tasks take :data:`TIME_SCALE_RANGE`
+    times it (the cost of an evaluation differs between the sweep, a mesh and
+    the failure injection), and a "none" re-checked at a refined resolution
+    plans a second time at twice the samples.
+    """
+    seconds = size.evaluations * SECONDS_PER_EVALUATION
+    low, high = TIME_SCALE_RANGE
+    return (
+        f"about {size.evaluations:.2g} posture evaluations and {_bytes(size.memory_bytes)} "
+        f"(planning and certification): ~{_duration(seconds)} at "
+        f"{SECONDS_PER_EVALUATION * 1e6:g} us an evaluation (a scale, not a forecast: "
+        f"shipped tasks take {low:g} to {high:g} times it)"
+    )
 
 
 def check_budget(where: str, size: Estimate, budget: Budget) -> None:
