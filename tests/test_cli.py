@@ -94,8 +94,9 @@ def test_info_shipped_task(capsys: pytest.CaptureFixture[str]) -> None:
     size = estimate(3, 2, task.steps, task.duration, task.settings, task.controller)
     (line,) = [x for x in captured.out.splitlines() if x.startswith("estimate")]
     assert f"about {size.evaluations:.2g} posture evaluations" in line
-    seconds = size.evaluations * SECONDS_PER_EVALUATION
-    assert f"~{seconds / 60:.2g} min" in line or f"~{seconds:.2g} s" in line
+    value, unit = line.split("~")[1].split()[:2]
+    shown = float(value) * {"s": 1, "min": 60, "h": 3600}[unit.rstrip(",")]
+    assert shown == pytest.approx(size.evaluations * SECONDS_PER_EVALUATION, rel=0.01)
 
 
 @pytest.mark.parametrize("command", ["info", "plan"])

@@ -161,11 +161,14 @@ def estimate(
 
 
 def _duration(seconds: float) -> str:
-    if seconds < 120:
+    """``2.6 s``, ``93 s``, ``6 min``, ``14.0 h``."""
+    if seconds < 10:
         return f"{seconds:.2g} s"
+    if seconds < 120:
+        return f"{seconds:.0f} s"
     if seconds < 7200:
-        return f"{seconds / 60:.2g} min"
-    return f"{seconds / 3600:.2g} h"
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
 
 
 def estimate_text(size: Estimate) -> str:
