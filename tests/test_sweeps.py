@@ -324,3 +324,24 @@ def test_a_point_travels_with_its_robot_as_text(tmp_path: Path) -> None:
     there = plan_point(task, urdf_text)
     assert there.row.error == "" and there.row.fault_tolerant == here.row.fault_tolerant
     assert replace(there.row, plan_s=0.0) == replace(here.row, plan_s=0.0)
+
+
+def test_a_sweep_from_before_found_is_read_and_resumed(tmp_path: Path) -> None:
+    """Its point records and sweep.csv header said ``fault_tolerant`` for a candidate found."""
+    from ftp.study.point import PointRow
+    from ftp.study.run import COLUMNS, check_sweep_dir
+
+    row = PointRow(True, False, 0.9, "certificate", (), 0.0, 1.0, 2.0)
+    assert (row.found, row.certified, row.fault_tolerant) == (True, False, False)
+    old = {("fault_tolerant" if k == "found" else k): v for k, v in row.record().items()}
+    assert PointRow.from_record(old) == row == PointRow.from_record(row.record())
+    with pytest.raises(ValueError):  # non-vacuity: a damaged record is still refused
+        PointRow.from_record({**old, "fault_tolerant": "yes"})
+    assert COLUMNS[:3] == ("found", "fault_tolerant", "certified")
+    out = tmp_path / "old"
+    out.mkdir()
+    (out / "sweep.csv").write_text("id,x," + ",".join(COLUMNS[1:]) + "\n")
+    check_sweep_dir(out)  # an ftp sweep: accepted
+    (out / "sweep.csv").write_text("id,x,fault_tolerant,something_else\n")
+    with pytest.raises(ftp.FtpError, match="not an ftp sweep"):
+        check_sweep_dir(out)
