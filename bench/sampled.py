@@ -36,13 +36,7 @@ def main() -> None:
             problem = build_problem(task)
             plan = run(problem).plan
             total = time.perf_counter() - clock
-            verdict = (
-                "certified"
-                if plan.certified
-                else "none"
-                if not plan.fault_tolerant
-                else "not cert."
-            )
+            verdict = "certified" if plan.certified else "none" if not plan.found else "not cert."
             t = plan.timings
             certify_s = total - sum(t.values())
             print(

@@ -16,7 +16,8 @@ points and :func:`ftp.plan`::
    which sweeps all the same). Otherwise the planner
    (:func:`~ftp.planner.solve`) and, unless switched off, certification by
    failure injection (:func:`~ftp.certification.certify`), which is what
-   lets a plan be called fault tolerant.
+   lets a plan be called fault tolerant: the planner's trajectory is a
+   candidate (``plan.found``) until it passes (``plan.fault_tolerant``).
 3. The result files: :meth:`Outcome.files` (name -> bytes, for a worker that
    writes nothing itself), or :func:`ftp.results.save_plan`, which writes
    them atomically.
@@ -57,11 +58,15 @@ class PlanOptions:
             ``[planner] spacing_deg`` (> 0), or ``None``.
         certify: Inject every single-joint failure and repair
             (:func:`~ftp.certification.certify`); without it the plan is not
-            certified (for speed studies).
-        best_effort: When no fault-tolerant trajectory exists, plan the one
-            tolerating the largest share of failures.
+            certified, a candidate at most (for speed studies).
+        best_effort: When no candidate is found, plan the one tolerating
+            the largest share of failures.
         budget: The most memory and work the problem may take (4 GB by
             default).
+        refine: Re-check a "none" verdict at a refined resolution (spacing
+            halved, sub-steps and corrector cap doubled); without it the
+            verdict says none was found at this resolution, not that none
+            exists (``ftp plan --no-refine``).
 
     Raises:
         InvalidSetting: If ``steps`` is below 3 or ``spacing_deg`` is not
@@ -73,6 +78,7 @@ class PlanOptions:
     certify: bool = True
     best_effort: bool = False
     budget: Budget | None = None
+    refine: bool = True
 
     def __post_init__(self) -> None:
         if self.steps is not None and self.steps < 3:
@@ -89,8 +95,10 @@ class Outcome(NamedTuple):
     Attributes:
         problem: The built problem.
         structure: The structural check (done once, before planning).
-        plan: The plan: certified, not certified, a best effort, or "none"
-            with its reasons (``plan.blocking``).
+        plan: The plan (``plan.verdict``): certified (``plan.fault_tolerant``),
+            a candidate not certified (``plan.found``, not
+            ``plan.fault_tolerant``), a best effort, or "none" with its
+            reasons (``plan.blocking``).
         elapsed_s: Time planning and certifying took [s] (not building, not
             the structural check).
     """
@@ -157,11 +165,21 @@ def run(
     clock = time.perf_counter()
     if options.certify:
         result = certify(
-            problem, progress, viewer, best_effort=options.best_effort, structure=structure
+            problem,
+            progress,
+            viewer,
+            best_effort=options.best_effort,
+            structure=structure,
+            refine=options.refine,
         )
     else:
         result = solve(
-            problem, progress, viewer, best_effort=options.best_effort, structure=structure
+            problem,
+            progress,
+            viewer,
+            refine=options.refine,
+            best_effort=options.best_effort,
+            structure=structure,
         )
     return Outcome(problem, structure, result, time.perf_counter() - clock)
 
@@ -190,7 +208,7 @@ def plan(
     Builds the problem (the robot is loaded once), runs the structural
     check, then :func:`~ftp.certification.certify` (or only
     :func:`~ftp.solve` with ``certified=False``, for speed studies: the plan
-    then says ``certified = False``).
+    is then a candidate at most, ``found`` but never ``fault_tolerant``).
 
     Args:
         task: A task from :func:`ftp.load_task` or :func:`ftp.task.parse_task`.
@@ -199,16 +217,17 @@ def plan(
         viewer: A :class:`ftp.viz.viewer.Viewer` to stream the sweep and then
             the chosen trajectory to, or ``None``.
         certified: Run failure injection and repair rounds (default).
-        best_effort: When no fault-tolerant trajectory exists, plan the one
+        best_effort: When no candidate is found, plan the one
             tolerating the largest share of failures, weighted by the task's
             ``[failures] rate`` (``plan.trajectory`` is then set,
-            ``plan.fault_tolerant`` stays false, ``plan.best_effort`` gives
+            ``plan.found`` stays false, ``plan.best_effort`` gives
             the predicted share; :func:`ftp.verify` measures it).
 
     Returns:
-        The :class:`~ftp.Plan`: ``plan.fault_tolerant`` says whether a
-        trajectory was found (``plan.blocking`` says why not), and
-        ``plan.certified`` whether it passed failure injection.
+        The :class:`~ftp.Plan`: ``plan.found`` says whether a candidate
+        trajectory was found (``plan.blocking`` says why not),
+        ``plan.certified`` whether it passed failure injection, and
+        ``plan.fault_tolerant`` both.
     """
     if settings is not None:
         task = replace(task, settings=settings)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 from conftest import ROOT, SHIPPED, run, stderr_lines
 
+import ftp
 from ftp.cli import main
 
 URDF = ROOT / "robots" / "planar3r.urdf"
@@ -86,6 +87,16 @@ def test_info_shipped_task(capsys: pytest.CaptureFixture[str]) -> None:
     assert "r = 1" in captured.out
     assert "tip" in captured.out
     assert captured.err == ""
+    # the estimate is the budget's, computed here from the task independently of the command
+    from ftp.planner.budget import SECONDS_PER_EVALUATION, estimate
+
+    task = ftp.load_task(SHIPPED)
+    size = estimate(3, 2, task.steps, task.duration, task.settings, task.controller)
+    (line,) = [x for x in captured.out.splitlines() if x.startswith("estimate")]
+    assert f"about {size.evaluations:.2g} posture evaluations" in line
+    value, unit = line.split("~")[1].split()[:2]
+    shown = float(value) * {"s": 1, "min": 60, "h": 3600}[unit.rstrip(",")]
+    assert shown == pytest.approx(size.evaluations * SECONDS_PER_EVALUATION, rel=0.01)
 
 
 @pytest.mark.parametrize("command", ["info", "plan"])
@@ -204,7 +215,7 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
     code = run(["plan", str(SHIPPED), "--out", str(out), "--steps", "60", "--spacing", "1.0", "-q"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
-    assert "fault_tolerant = true" in captured.out
+    assert "fault_tolerant = true, found = true, certified = true" in captured.out
     assert captured.err == ""
 
     rows = (out / "trajectory.csv").read_text().splitlines()
@@ -217,7 +228,7 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert np.all(np.diff(data[:, 0]) > 0)
 
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["fault_tolerant"] is True
+    assert summary["fault_tolerant"] is summary["found"] is summary["certified"] is True
     assert summary["steps"] == 60
     assert summary["joints"] == list(JOINTS)
     assert len(summary["regions_per_step"]) == 60
@@ -226,7 +237,7 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
     with np.load(out / "plan.npz", allow_pickle=False) as npz:
         assert npz["trajectory"].shape == (60, 3)
-        assert bool(npz["fault_tolerant"])
+        assert bool(npz["found"])
     for name in FIGURES:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
     assert no_staging_left(out)
@@ -241,13 +252,13 @@ def test_plan_no_fault_tolerant_trajectory(
     code = run(["plan", str(task), "--out", str(out), "--no-figures", "-q"])
     captured = capsys.readouterr()
     assert code == 3, captured.err
-    assert "fault_tolerant = false" in captured.out
+    assert "fault_tolerant = false, found = false, P = 40" in captured.out
     assert "no fault-tolerant trajectory" in captured.err
     assert any(joint in captured.err for joint in JOINTS)
     assert "Traceback" not in captured.err
 
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["fault_tolerant"] is False
+    assert summary["fault_tolerant"] is summary["found"] is False
     assert summary["steps"] == 40
     blocking = summary["blocking"]
     assert "no fault-tolerant trajectory" in blocking["message"]
@@ -256,6 +267,29 @@ def test_plan_no_fault_tolerant_trajectory(
     assert (out / "plan.npz").exists()
     assert not any((out / name).exists() for name in FIGURES)
     assert no_staging_left(out)
+
+
+def test_plan_no_refine_says_none_found_not_none_exists(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    task = tmp_path / "outer_circle.toml"
+    task.write_text(CIRCLE_TASK)
+    out = tmp_path / "result"
+    argv = ["plan", str(task), "--out", str(out), "--no-figures", "-q", "--steps", "20"]
+    code = run([a for a in argv if a != "-q"] + ["--no-refine"])  # not quiet: the estimate
+    captured = capsys.readouterr()
+    assert code == 3, captured.err  # a none all the same
+    assert captured.err.startswith("cli-case: estimated about ")
+    assert "no fault-tolerant trajectory found at this resolution" in captured.err
+    assert "trajectory exists" not in captured.err and "Not re-checked" in captured.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["blocking"]["not_rechecked"] is True and "refinements" not in summary
+    # non-vacuity: without --no-refine the verdict is re-checked and says none exists
+    assert run(argv) == 3
+    captured = capsys.readouterr()
+    assert "no fault-tolerant trajectory exists" in captured.err and "Re-checked" in captured.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["blocking"]["not_rechecked"] is False and len(summary["refinements"]) == 2
 
 
 def test_damaged_or_unwritable_results_give_one_line(tmp_path: Path, capsys, planar_plan) -> None:
@@ -286,7 +320,7 @@ def test_verify_reads_the_robot_from_the_directory_unless_trusted(tmp_path: Path
     task_file.write_text(text)
     task = ftp.load_task(task_file)
     plan = ftp.plan(replace(task, steps=60), task.settings.updated(spacing_deg=1.0))
-    assert plan.fault_tolerant
+    assert plan.found
     save_plan(plan, tmp_path / "plan", figures=False)
     assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
     urdf.write_text(urdf.read_text().replace('radius="0.01"', 'radius="0.02"'))

@@ -68,7 +68,7 @@ def test_sampled_membership_is_the_simulated_post_failure_law() -> None:
 def test_sampled_membership_matches_failure_injection_on_the_certified_trajectory() -> None:
     problem = problem_of("ur5_xyz", steps=6, samples=40)
     plan = ftp.solve(problem, refine=False)
-    assert plan.fault_tolerant and plan.trajectory is not None
+    assert plan.found and plan.trajectory is not None
     # the trajectory's postures are samples the sweep called acceptable; failure
     # injection at those postures (the steps) tolerates every failure
     check = ftp.execution.verification.verify_trajectory(problem, plan.times, plan.trajectory)
@@ -88,7 +88,7 @@ def test_sampled_agrees_with_the_exact_method_on_an_r1_task(tmp_path: Path) -> N
     exact = run(problem_of("planar3r_paredis", steps=40, method="exact")).plan
     sampled = run(problem_of("planar3r_paredis", steps=40, method="sampled", samples=60)).plan
     assert exact.method == "exact" and sampled.method == "sampled"
-    assert (exact.fault_tolerant, exact.certified) == (sampled.fault_tolerant, sampled.certified)
+    assert (exact.found, exact.certified) == (sampled.found, sampled.certified)
     assert sampled.certified and sampled.check(sampled.problem) == []
     save_plan(sampled, tmp_path / "sampled", figures=False)
     code, _, err = run_captured(["verify", tmp_path / "sampled", "-q", "--no-figures"])
@@ -122,7 +122,7 @@ def test_a_sampled_none_is_none_found_not_none_exists(tmp_path: Path) -> None:
     task = ftp.load_task(path)
     task = replace(task, settings=task.settings.updated(samples=16))
     plan = ftp.solve(build_problem(task, PlanOptions(steps=4)), refine=False)
-    assert not plan.fault_tolerant and plan.blocking is not None
+    assert not plan.found and plan.blocking is not None
     message = plan.blocking.message
     assert "no fault-tolerant trajectory found with 16 postures per step" in message
     assert "no fault-tolerant trajectory exists" not in message

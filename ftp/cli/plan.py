@@ -40,13 +40,20 @@ def add_command(commands: Subparsers) -> None:
     plan.add_argument(
         "--no-certify",
         action="store_true",
-        help="skip failure injection and repair (the plan is then reported not certified)",
+        help="skip failure injection and repair (a trajectory found is then a candidate, "
+        "reported not certified and not fault tolerant; still exit 0)",
     )
     plan.add_argument(
         "--best-effort",
         action="store_true",
         help="when no fault-tolerant trajectory exists, write the one tolerating the largest "
         "share of failures (weighted by the task's [failures] rate; still exit 3)",
+    )
+    plan.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="do not re-check a 'none' verdict at a refined resolution (faster; the verdict "
+        "then says none was found at this resolution, not that none exists; still exit 3)",
     )
     add_quiet(plan)
     add_max_memory(plan)
@@ -80,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
         certify=not args.no_certify,
         best_effort=args.best_effort,
         budget=budget(args),
+        refine=not args.no_refine,
     )
     problem = build_problem(task, options)  # the one robot build
     structure = check_structure(problem.robot)  # a proof over all postures: no sweep needed
@@ -90,6 +98,18 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_NO_SOLUTION
+    if not args.quiet:  # before the long phases: how long this may take
+        from ..planner.budget import estimate, estimate_text
+
+        size = estimate(
+            problem.robot.n,
+            problem.robot.m,
+            problem.steps,
+            problem.task.duration,
+            problem.settings,
+            problem.task.controller,
+        )
+        print(f"{task.name}: estimated {estimate_text(size)}", file=sys.stderr, flush=True)
     viewer = None
     if args.view:
         from ..viz.viewer import Viewer
@@ -136,9 +156,11 @@ def _plan_and_report(
             f"({chosen.tolerated} of {chosen.injected} failures tolerated, "
             f"{len(certificate.rounds)} round{'s' if len(certificate.rounds) > 1 else ''})"
         )
+    # fault tolerant only once certified: an uncertified trajectory is a candidate (found)
     print(
-        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}"
-        + (f", {verdict}" if result.fault_tolerant else "")
+        f"{task.name}: fault_tolerant = {str(result.fault_tolerant).lower()}, "
+        f"found = {str(result.found).lower()}"
+        + (f", {verdict}" if result.found else "")
         + f", P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
         f"{result.alternate_steps} alternate-trajectory steps, {elapsed:.2f} s -> {out}"
     )
@@ -146,7 +168,7 @@ def _plan_and_report(
         wait_for_interrupt(viewer.url())
     if result.best_effort is not None:
         print(_prediction_line(result.best_effort, result.joint_names))
-    if not result.fault_tolerant:
+    if not result.found:
         assert result.blocking is not None
         print(result.blocking.message, file=sys.stderr)
         return EXIT_NO_SOLUTION
