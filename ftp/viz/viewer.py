@@ -8,8 +8,12 @@ inlined, no CDN) of the scene and its animation. In Jupyter,
 :meth:`Viewer.jupyter_cell` shows the live scene inline.
 
 The robot's visual geometry (from its URDF or xacro) is loaded through
-Pinocchio's ``MeshcatVisualizer``; animations are meshcat keyframes of every
-visual geometry's placement, so they play in the saved page too.
+Pinocchio's ``MeshcatVisualizer``, its meshes as compact binary buffers
+(:mod:`ftp.viz.meshes`: read once, decimated, the file's colours kept) and
+without Pinocchio's hidden second copy for the collision group. Animations are
+meshcat keyframes of every visual geometry's placement (poses, the geometry
+sent once), so they play in the saved page too; a UR10's page with its ghost
+arm is under 2 MB (25 MB and 49 MB before, as the README measures).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import coal
 import meshcat
 import meshcat.geometry as mg
 import numpy as np
@@ -36,8 +41,9 @@ from ..path import CartesianPath
 from ..planner.problem import PlanningProblem
 from ..planner.sweep import StepSets
 from .meshcat_server import start_server
+from .meshes import CompactMeshGeometry, load_compact_mesh
 
-__all__ = ["Viewer", "STATUS_COLORS"]
+__all__ = ["Viewer", "CompactMeshcatVisualizer", "STATUS_COLORS"]
 
 #: Colours of preimage postures by membership: acceptable, tolerant to some
 #: failures only, in S but tolerant to none, outside S.
@@ -47,6 +53,49 @@ STATUS_COLORS = {
     "none": (0.55, 0.55, 0.55),
     "outside": (0.85, 0.10, 0.10),
 }
+
+
+def _hex_color(rgba: Sequence[float]) -> int:
+    """An RGB(A) colour in [0, 1] as three.js's integer 0xRRGGBB."""
+    red, green, blue = (int(float(c) * 255) for c in rgba[:3])
+    return red * 256**2 + green * 256 + blue
+
+
+class CompactMeshcatVisualizer(MeshcatVisualizer):
+    """Pinocchio's meshcat visualizer with meshes sent as :class:`CompactMeshGeometry`.
+
+    Primitives (boxes, cylinders, spheres...) are drawn by Pinocchio as before;
+    a geometry with a mesh file is sent once, decimated, as binary buffers. As
+    in Pinocchio's viewer, a COLLADA file keeps its own material colours unless
+    the URDF overrides them, any other file takes the URDF colour, and a
+    ``color`` given (the ghost's) replaces both.
+    """
+
+    def loadViewerGeometryObject(
+        self, geometry_object: pin.GeometryObject, geometry_type: Any, color: Any = None
+    ) -> None:
+        """Draw one geometry object (a mesh compactly, anything else as Pinocchio does)."""
+        path = geometry_object.meshPath
+        if isinstance(geometry_object.geometry, coal.ShapeBase) or not (
+            path and Path(path).is_file()
+        ):
+            super().loadViewerGeometryObject(geometry_object, geometry_type, color)
+            return
+        file_colors = (
+            color is None
+            and Path(path).suffix.lower() == ".dae"
+            and not geometry_object.overrideMaterial
+        )
+        rgba = geometry_object.meshColor if color is None else color
+        mesh = load_compact_mesh(path, file_colors=file_colors)
+        material = mg.MeshPhongMaterial(
+            color=0xFFFFFF if file_colors else _hex_color(rgba), vertexColors=file_colors
+        )
+        if float(rgba[3]) != 1.0 and not file_colors:
+            material.transparent = True
+            material.opacity = float(rgba[3])
+        node = self.viewer[self.getViewerNodeName(geometry_object, geometry_type)]
+        node.set_object(CompactMeshGeometry(mesh, colors=file_colors), material)
 
 
 def _stop_server(proc: Any) -> None:
@@ -93,7 +142,7 @@ class Viewer:
         # the server dies with this object even if close() is never reached
         self._finalizer = weakref.finalize(self, _stop_server, proc)
         self._data = robot.model.createData()
-        self._robots: dict[str, MeshcatVisualizer] = {}
+        self._robots: dict[str, CompactMeshcatVisualizer] = {}
         self._load_robot("robot")
         self.show_scene()
 
@@ -106,11 +155,13 @@ class Viewer:
 
     # -- scene ----------------------------------------------------------------
 
-    def _load_robot(self, name: str, color: Sequence[float] | None = None) -> MeshcatVisualizer:
-        viz = MeshcatVisualizer(self.robot.model, self.robot.visual_model, self.robot.visual_model)
+    def _load_robot(
+        self, name: str, color: Sequence[float] | None = None
+    ) -> CompactMeshcatVisualizer:
+        # no collision model: Pinocchio would send every mesh a second time, hidden
+        viz = CompactMeshcatVisualizer(self.robot.model, None, self.robot.visual_model)
         viz.initViewer(viewer=self.vis)
         viz.loadViewerModel(rootNodeName=name, visual_color=None if color is None else list(color))
-        viz.displayCollisions(False)
         self._robots[name] = viz
         return viz
 
