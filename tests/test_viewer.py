@@ -18,11 +18,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import umsgpack
-from conftest import ROOT, SHIPPED
+from conftest import ROOT, SHIPPED, TASKS
 
 import ftp
 from ftp.cli import main
 from ftp.planner.sweep import StepSets
+from ftp.viz.meshes import MAX_FACES, load_compact_mesh
 from ftp.viz.viewer import STATUS_COLORS, Viewer
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -176,6 +177,118 @@ def test_cli_view_writes_html(tmp_path: Path, planar_plan: ftp.Plan) -> None:
     assert main(["view", str(tmp_path / "nothing"), "--html", str(html)]) == 2
 
 
+#: The most a saved page of a shipped arm may weigh (issue 27: a UR10's was 25 MB).
+PAGE_LIMIT_BYTES = 5_000_000
+
+
+def _dae_diffuse_rgb(path: str) -> set[tuple[int, int, int]]:
+    """The diffuse colours of a COLLADA file's materials, read from its XML (0-255)."""
+    import xml.etree.ElementTree as ET
+
+    found = set()
+    for element in ET.parse(path).iter():
+        if element.tag.endswith("color") and element.get("sid") == "diffuse":
+            rgb = [float(x) for x in (element.text or "").split()[:3]]
+            found.add(tuple(round(c * 255) for c in rgb))
+    return found
+
+
+@pytest.fixture(scope="module")
+def ur5_problem() -> ftp.PlanningProblem:
+    return ftp.PlanningProblem.from_task(ftp.load_task(TASKS / "ur5_axis.toml"))
+
+
+def test_compact_mesh_keeps_the_links_shape_and_colours(ur5_problem: ftp.PlanningProblem) -> None:
+    geoms = ur5_problem.robot.visual_model.geometryObjects
+    (shoulder,) = [g for g in geoms if g.name.startswith("shoulder_link")]
+    mesh = load_compact_mesh(shoulder.meshPath)
+    # decimated toward the budget (13 492 -> 4 094: the decimator keeps open edges)
+    assert mesh.source_faces > 4 * MAX_FACES and len(mesh.faces) < mesh.source_faces / 3
+    assert mesh.faces.max() < len(mesh.vertices)
+    # the shape: the box of the triangles coal loaded for the same link, within 2 mm
+    coal_vertices = shoulder.geometry.vertices()
+    assert np.allclose(mesh.vertices.min(axis=0), coal_vertices.min(axis=0), atol=2e-3)
+    assert np.allclose(mesh.vertices.max(axis=0), coal_vertices.max(axis=0), atol=2e-3)
+    # the colours: the file's materials (the UR blue cap among them), per vertex
+    assert mesh.colors is not None
+    colors = {tuple(int(c) for c in rgb) for rgb in np.unique(mesh.colors, axis=0)}
+    expected = _dae_diffuse_rgb(shoulder.meshPath)
+    assert len(expected) >= 2 and colors == expected
+
+
+def _stand_in_motion(problem: ftp.PlanningProblem) -> tuple[np.ndarray, np.ndarray]:
+    """The task's step times and a motion from the neutral posture through every joint."""
+    times = problem.times
+    s = (times / times[-1])[:, None]
+    return times, pin.neutral(problem.robot.model) + s * np.linspace(0.3, 0.9, problem.robot.n)
+
+
+@pytest.fixture(scope="module")
+def ur5_page(ur5_problem: ftp.PlanningProblem, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The page ``ftp view DIR --html FILE --fail 2@2.0`` saves for the UR5 (ghost, marker)."""
+    times, postures = _stand_in_motion(ur5_problem)
+    page = tmp_path_factory.mktemp("ur5") / "ur5.html"
+    with Viewer.from_problem(ur5_problem) as viewer:
+        viewer.play(times, postures, 1, 2.0, ghost=postures[::-1].copy())
+        viewer.save_html(page)
+    return page
+
+
+def test_saved_page_of_a_shipped_arm_is_small_and_animates(
+    ur5_page: Path, ur5_problem: ftp.PlanningProblem
+) -> None:
+    robot = ur5_problem.robot
+    assert ur5_page.stat().st_size < PAGE_LIMIT_BYTES
+    commands = scene_commands(ur5_page.read_text())
+    meshes = {
+        c["path"]: c["object"]
+        for c in commands
+        if c["type"] == "set_object" and "/visuals/" in c["path"]
+    }
+    for arm in ("robot", "ghost"):
+        for geom in robot.visual_model.geometryObjects:
+            sent = meshes.pop(f"/meshcat/{arm}/visuals/{geom.name}")  # each mesh sent once
+            (geometry,) = sent["geometries"]
+            assert geometry["type"] == "BufferGeometry"
+            assert len(geometry["data"]["attributes"]["position"]["array"].data) > 1000
+    assert not meshes  # and nothing else: no hidden collision copy
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    frames = int(np.floor(ur5_problem.times[-1] * 30 + 1e-9)) + 1
+    tracks = {
+        (a["path"], t["name"]): t for a in animation["animations"] for t in a["clip"]["tracks"]
+    }
+    for arm in ("robot", "ghost"):
+        for geom in robot.visual_model.geometryObjects:
+            for name in (".position", ".quaternion"):
+                keys = tracks[(f"/meshcat/{arm}/visuals/{geom.name}", name)]["keys"]
+                assert [k["time"] for k in keys] == list(range(frames))
+    # the animation is poses only (no geometry per frame), and the robot's are the plan's
+    assert {name for _, name in tracks} <= {".position", ".quaternion", ".scale", ".visible"}
+    times, postures = _stand_in_motion(ur5_problem)
+    frame = 45  # t = 1.5 s
+    q = np.array([np.interp(frame / 30, times, x) for x in postures.T])
+    data, gdata = robot.model.createData(), robot.visual_model.createData()
+    pin.forwardKinematics(robot.model, data, q)
+    pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
+    for gid, geom in enumerate(robot.visual_model.geometryObjects):
+        position = tracks[(f"/meshcat/robot/visuals/{geom.name}", ".position")]["keys"][frame]
+        assert np.allclose(position["value"], gdata.oMg[gid].translation, atol=1e-6)
+
+
+def test_pinocchios_own_meshes_would_make_the_page_too_large(
+    ur5_problem: ftp.PlanningProblem,
+) -> None:
+    """Non-vacuity of the size limit: the same arm sent as Pinocchio sends it exceeds it."""
+    from pinocchio.visualize import MeshcatVisualizer
+
+    robot = ur5_problem.robot
+    with Viewer.from_problem(ur5_problem) as viewer:
+        viz = MeshcatVisualizer(robot.model, robot.visual_model, robot.visual_model)
+        viz.initViewer(viewer=viewer.vis)
+        viz.loadViewerModel(rootNodeName="pinocchio")
+        assert len(viewer.static_html().encode()) > PAGE_LIMIT_BYTES
+
+
 def _screenshot(page: Path, out: Path, tmp_path: Path) -> np.ndarray:
     subprocess.run(
         [
@@ -281,3 +394,21 @@ def test_the_server_dies_with_the_process_that_started_it(how: int, where: str) 
     finally:
         parent.kill()
         parent.wait(timeout=10)
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (make test installs it)")
+def test_saved_page_of_a_shipped_arm_renders_in_headless_chromium(
+    ur5_page: Path, tmp_path: Path
+) -> None:
+    import meshcat
+
+    empty_vis = meshcat.Visualizer()
+    try:
+        empty = tmp_path / "empty.html"
+        empty.write_text(empty_vis.static_html())
+    finally:
+        empty_vis.window.server_proc.kill()
+    scene = _screenshot(ur5_page, tmp_path / "ur5.png", tmp_path)
+    blank = _screenshot(empty, tmp_path / "empty.png", tmp_path)
+    differs = np.abs(scene - blank).sum(axis=2) > 0.1
+    assert differs.sum() > 500  # the arm (its meshes decoded), the obstacles and the path

@@ -29,8 +29,9 @@ import umsgpack
 
 __all__ = ["MAX_FACES", "CompactMesh", "CompactMeshGeometry", "load_compact_mesh"]
 
-#: Most triangles kept of one mesh file (a UR10 link has up to 37 000; 3 000
-#: still show its shape and colours at a viewer's scale).
+#: Triangles aimed at for one mesh file (a UR10 link has up to 37 000; 3 000
+#: still show its shape and colours at a viewer's scale). The decimator keeps
+#: more where a part has many open edges: a UR5 shoulder's 13 492 become 4 094.
 MAX_FACES = 3000
 
 _UINT8, _UINT16, _UINT32, _FLOAT32 = 0x12, 0x14, 0x16, 0x17  # meshcat's msgpack type codes
@@ -74,13 +75,11 @@ def _part_color(mesh: trimesh.Trimesh) -> np.ndarray:
 
 
 def _decimated(vertices: np.ndarray, faces: np.ndarray, keep: int) -> tuple[np.ndarray, np.ndarray]:
-    """Quadric decimation of one part down to about ``keep`` triangles (unchanged if fewer)."""
+    """Quadric decimation of one part toward ``keep`` triangles (unchanged if fewer)."""
     if len(faces) <= keep or len(faces) < 8:
         return vertices, faces
     points, triangles = fast_simplification.simplify(
-        np.asarray(vertices, dtype=np.float32),
-        np.asarray(faces, dtype=np.int64),
-        target_reduction=1.0 - keep / len(faces),
+        np.asarray(vertices, dtype=np.float32), np.asarray(faces, dtype=np.int64), target_count=keep
     )
     if len(triangles) == 0:  # a part too thin to decimate: kept whole
         return vertices, faces
@@ -91,7 +90,7 @@ def _decimated(vertices: np.ndarray, faces: np.ndarray, keep: int) -> tuple[np.n
 def load_compact_mesh(
     path: str, max_faces: int = MAX_FACES, file_colors: bool = True
 ) -> CompactMesh:
-    """Read a mesh file once, decimate it to ``max_faces`` triangles, keep its colours.
+    """Read a mesh file once, decimate it toward ``max_faces`` triangles, keep its colours.
 
     The budget is shared among the file's material parts in proportion to
     their triangles (each keeps at least 12, or all it has), so a small
@@ -99,7 +98,7 @@ def load_compact_mesh(
 
     Args:
         path: The mesh file (COLLADA, STL, OBJ... anything ``trimesh`` reads).
-        max_faces: Most triangles to keep over all parts.
+        max_faces: Triangles to aim at over all parts (see :data:`MAX_FACES`).
         file_colors: Colour the vertices by the file's materials (a COLLADA
             file's; Pinocchio's viewer shows those unless the URDF overrides
             them); ``False`` leaves the colour to the material.
