@@ -24,8 +24,16 @@ import ftp
 from ftp.angles import wrap
 from ftp.baselines import pseudo_inverse
 from ftp.certification import certification_instants
+from ftp.execution.verification import verify_trajectory
 from ftp.planner.best_effort import BestEffort, best_sequence, most_tolerant, step_weights
-from ftp.study.compare import BEST_EFFORT, PLANNER, compare, comparison_markdown, typical_start
+from ftp.study.compare import (
+    BEST_EFFORT,
+    PLANNER,
+    MethodResult,
+    compare,
+    comparison_markdown,
+    typical_start,
+)
 
 EDGE_TASK = f"""name = "planar3r-to-the-edge"
 [robot]
@@ -63,6 +71,12 @@ def edge_plan(edge_file: Path) -> ftp.Plan:
 def edge_check(edge_plan: ftp.Plan) -> ftp.Verification:
     """Its failure injection at the certification's instants."""
     return ftp.verify(edge_plan, certification_instants(edge_plan.times))
+
+
+@pytest.fixture(scope="session")
+def edge_comparison(edge_plan: ftp.Plan) -> list[MethodResult]:
+    """``ftp compare``'s rows of the edge task's plan (its default instants)."""
+    return compare(edge_plan.problem, planned=edge_plan)
 
 
 def predicted_score(plan: ftp.Plan, trajectory: np.ndarray, rates: np.ndarray) -> float:
@@ -224,9 +238,11 @@ def test_no_other_trajectory_is_predicted_to_do_better(edge_plan: ftp.Plan) -> N
     assert predicted_score(edge_plan, np.array(worst), best.rates) < own - 0.1
 
 
-def test_best_effort_beats_every_baseline(edge_plan: ftp.Plan) -> None:
+def test_best_effort_beats_every_baseline(
+    edge_plan: ftp.Plan, edge_comparison: list[MethodResult]
+) -> None:
     """``ftp compare``'s rows: the best effort's measured share against each baseline's."""
-    results = compare(edge_plan.problem, planned=edge_plan)
+    results = edge_comparison
     methods = [r.method for r in results]
     assert methods[:2] == [PLANNER, BEST_EFFORT] and len(methods) == 5
     assert results[0].verification is None  # no fault-tolerant trajectory
@@ -237,6 +253,33 @@ def test_best_effort_beats_every_baseline(edge_plan: ftp.Plan) -> None:
         assert best >= baseline.tolerated_fraction, baseline.method
     table = comparison_markdown(results, edge_plan.joint_names)
     assert "| best effort (ftp) |" in table and "max velocity jump [rad/s]" in table
+
+
+def test_compare_measures_what_verify_measures(
+    edge_plan: ftp.Plan, edge_check: ftp.Verification, edge_comparison: list[MethodResult]
+) -> None:
+    """Same trajectory, same instants (the certification's): the same shares as ``ftp verify``."""
+    row = edge_comparison[1]
+    assert row.method == BEST_EFFORT and row.verification is not None
+    rates = edge_plan.problem.failure_rates
+    np.testing.assert_array_equal(row.verification.failure_times, edge_check.failure_times)
+    np.testing.assert_array_equal(row.verification.tolerated, edge_check.tolerated)
+    assert row.tolerated_fraction == edge_check.tolerated_share(rates)
+    assert row.per_joint() == [float(x) for x in edge_check.per_joint_share()]
+    # every baseline at the same instants too
+    for baseline in edge_comparison[2:]:
+        assert baseline.verification is not None
+        np.testing.assert_array_equal(
+            baseline.verification.failure_times, certification_instants(edge_plan.times)
+        )
+    # non-vacuity: at the planner steps only (compare's old instants) the share differs
+    assert edge_plan.trajectory is not None
+    at_steps = verify_trajectory(edge_plan.problem, edge_plan.times, edge_plan.trajectory)
+    assert at_steps.tolerated_share(rates) != edge_check.tolerated_share(rates)
+    # the table says at which instants, and what a negative extra path means
+    table = comparison_markdown(edge_comparison, edge_plan.joint_names)
+    assert f"Failures injected at {len(edge_check.failure_times)} instants per joint" in table
+    assert "as ftp verify" in table and "negative when the arm" in table
 
 
 def test_failure_rates_weigh_the_choice(edge_plan: ftp.Plan) -> None:

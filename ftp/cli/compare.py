@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..exceptions import FtpError
 from .exit_codes import EXIT_NO_SOLUTION, EXIT_NOT_TOLERATED, EXIT_OK
 from .parser import Subparsers, add_quiet, add_trust_robot_files, trusting
 
@@ -18,6 +19,13 @@ def add_command(commands: Subparsers) -> None:
     )
     versus.add_argument("task", type=Path)
     versus.add_argument("--out", type=Path, required=True, help="result directory")
+    versus.add_argument(
+        "--instants",
+        type=int,
+        default=None,
+        help="failure instants, evenly spaced (default: ftp verify's: every planner step and "
+        "two between each pair)",
+    )
     add_quiet(versus)
     add_trust_robot_files(versus)
     versus.set_defaults(func=run)
@@ -27,7 +35,11 @@ def run(args: argparse.Namespace) -> int:
     """Compare, write ``compare.md``, ``.csv`` and ``.png``; the planner's exit code."""
     from ..io import check_out_dir, write_files
 
+    if args.instants is not None and args.instants < 1:
+        raise FtpError("--instants must be at least 1")
     check_out_dir(args.out)  # before any work (and the imports below)
+    import numpy as np
+
     from ..pipeline import build_problem
     from ..progress import progress_bar
     from ..study.compare import compare, comparison_csv, comparison_markdown
@@ -40,7 +52,10 @@ def run(args: argparse.Namespace) -> int:
     names = list(problem.robot.joint_names)
     progress, close = progress_bar(not args.quiet)
     try:
-        results = compare(problem, progress)
+        instants = None
+        if args.instants is not None:
+            instants = np.linspace(0.0, task.duration, args.instants)
+        results = compare(problem, progress, failure_times=instants)
     finally:
         close()
     table = comparison_markdown(results, names)

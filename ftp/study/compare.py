@@ -8,11 +8,27 @@ preimage posture of the first path point that is within the limits and
 nearest the zero posture (a typical start without planning); the
 bounding-box method picks its own start inside the box.
 
+Every method is judged by the same failure injection as ``ftp verify``: by
+default at the certification's instants
+(:func:`~ftp.certification.certification_instants`: every planner step and two
+between each pair), so that the planner's row gives the share ``ftp verify``
+measures on the same trajectory.
+
 Besides the shares tolerated, the table gives what the failures cost
 (:class:`~ftp.execution.after_failure.AfterFailure`): the largest joint-velocity jump
 at the failure instant over all runs of each method, and over its tolerated
 runs the median extra joint-space path length after it and the smallest
-singular value, obstacle clearance and joint-limit distance met after it.
+singular value, obstacle clearance and joint-limit distance met after it. The
+extra path is signed: the failed run's joint-space path length after
+:math:`t^*` minus the unfailed run's over the same time,
+
+.. math::
+
+    \\int_{t^*}^{t_{end}} \\|\\dot\theta^b\\|\\,dt - \\int_{t^*}^{t_{end}} \\|\\dot\theta^0\\|\\,dt,
+
+negative when the arm with a joint locked travels less in joint space than the
+plan would have (the locked joint's motion is not made up one for one by the
+others); the Markdown table says so under it (:data:`TABLE_NOTES`).
 """
 
 from __future__ import annotations
@@ -27,6 +43,7 @@ import numpy as np
 
 from ..angles import wrap
 from ..baselines import bounding_box, kfm_ascent, pseudo_inverse
+from ..certification import certification_instants
 from ..execution.verification import Verification, verify_trajectory
 from ..pipeline import PlanOptions, run
 from ..planner import Plan, PlanningProblem
@@ -36,6 +53,7 @@ __all__ = [
     "BEST_EFFORT",
     "PLANNER",
     "MethodResult",
+    "TABLE_NOTES",
     "compare",
     "comparison_csv",
     "comparison_markdown",
@@ -89,7 +107,10 @@ def typical_start(result: Plan) -> np.ndarray:
 
 
 def compare(
-    problem: PlanningProblem, progress: Progress | None = None, planned: Plan | None = None
+    problem: PlanningProblem,
+    progress: Progress | None = None,
+    planned: Plan | None = None,
+    failure_times: np.ndarray | None = None,
 ) -> list[MethodResult]:
     """Run and verify every method on one problem.
 
@@ -99,6 +120,10 @@ def compare(
         planned: The planner's plan of ``problem`` (with its best effort),
             or ``None`` to plan it here by the pipeline, with a best effort and
             without certification (:func:`ftp.pipeline.run`).
+        failure_times: Failure instants [s] for every method; by default
+            ``ftp verify``'s, :func:`~ftp.certification.certification_instants`
+            of the trajectory's step times (every planner step and two between
+            each pair).
 
     Returns:
         The planner's row, then, when it found no fault-tolerant trajectory,
@@ -115,14 +140,18 @@ def compare(
         ("bounding boxes", lambda: bounding_box(problem).trajectory),
     ]
     results = []
+    planned_instants = (
+        certification_instants(planned.times) if failure_times is None else failure_times
+    )
+    instants = certification_instants(problem.times) if failure_times is None else failure_times
     if planned.fault_tolerant:
         assert planned.trajectory is not None
-        check = verify_trajectory(problem, planned.times, planned.trajectory)
+        check = verify_trajectory(problem, planned.times, planned.trajectory, planned_instants)
         results.append(MethodResult(PLANNER, planned.trajectory, check, elapsed, rates))
     else:
         results.append(MethodResult(PLANNER, None, None, elapsed, rates))
         if planned.trajectory is not None:  # the best effort
-            check = verify_trajectory(problem, planned.times, planned.trajectory)
+            check = verify_trajectory(problem, planned.times, planned.trajectory, planned_instants)
             results.append(MethodResult(BEST_EFFORT, planned.trajectory, check, elapsed, rates))
     for i, (name, make) in enumerate(makers):
         if progress is not None:
@@ -130,7 +159,7 @@ def compare(
         clock = time.perf_counter()
         trajectory = make()
         elapsed = time.perf_counter() - clock
-        verdict = verify_trajectory(problem, problem.times, trajectory)
+        verdict = verify_trajectory(problem, problem.times, trajectory, instants)
         results.append(MethodResult(name, trajectory, verdict, elapsed, rates))
     if progress is not None:
         progress("methods", len(makers) + 1, len(makers) + 1)
@@ -196,11 +225,29 @@ def _header(joint_names: list[str]) -> list[str]:
     ]
 
 
+#: What the Markdown table says under it: the instants, and the sign of the extra path.
+TABLE_NOTES = (
+    "Failures injected at {instants} instants per joint ({how}), for every method alike. "
+    "Median extra path: the joint-space path length [rad] after the failure minus the "
+    "unfailed run's over the same time; negative when the arm, one joint locked, travels "
+    "less than the plan would have."
+)
+
+
 def comparison_markdown(results: list[MethodResult], joint_names: list[str]) -> str:
-    """The comparison table as Markdown."""
+    """The comparison table as Markdown, with :data:`TABLE_NOTES` under it."""
     header = _header(joint_names)
     lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     lines += ["| " + " | ".join(row) + " |" for row in _rows(results, joint_names)]
+    checked = [r.verification for r in results if r.verification is not None]
+    if checked and checked[0].reference is not None:
+        instants = checked[0].failure_times
+        steps = certification_instants(checked[0].reference.times)
+        as_verify = instants.shape == steps.shape and np.allclose(instants, steps)
+        how = (
+            "as ftp verify: every planner step and two between each pair" if as_verify else "given"
+        )
+        lines += ["", TABLE_NOTES.format(instants=len(instants), how=how)]
     return "\n".join(lines) + "\n"
 
 
