@@ -163,9 +163,12 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
     from ftp.cli import main
 
     out = tmp_path / "cmp"
-    assert main(["compare", str(ROOT / "tasks" / "rmms_circle.toml"), "--out", str(out), "-q"]) == 0
+    task = str(ROOT / "tasks" / "rmms_circle.toml")
+    # 34 instants, a third of the default's (test_best_effort.py checks the default)
+    assert main(["compare", task, "--out", str(out), "-q", "--instants", "34"]) == 0
     table = (out / "compare.md").read_text()
     assert "| global planner (ftp) | 100.0 |" in table
+    assert "Failures injected at 34 instants per joint (given)" in table
     rows = (out / "compare.csv").read_text().splitlines()
     assert len(rows) == 5 and rows[0].startswith("method,tolerated [%]")
     shares = [float(r.split(",")[1]) for r in rows[1:]]
@@ -185,6 +188,8 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
         assert float(cells[jumps]) > 0  # every method's failures make the arm jump
     assert (out / "compare.png").stat().st_size > 10_000
     assert main(["compare", str(tmp_path / "missing.toml"), "--out", str(out)]) == 2
+    assert main(["compare", task, "--out", str(tmp_path / "none"), "--instants", "0"]) == 2
+    assert not (tmp_path / "none").exists()  # refused before any work
 
 
 def test_figure14_search_on_the_rmms_table(
