@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TASKS, run_captured
+from conftest import TASKS
 
 import ftp
 from ftp.exceptions import InvalidSetting
@@ -85,14 +85,17 @@ def test_sampled_membership_matches_failure_injection_on_the_certified_trajector
 
 
 def test_sampled_agrees_with_the_exact_method_on_an_r1_task(tmp_path: Path) -> None:
-    exact = run(problem_of("planar3r_paredis", steps=40, method="exact")).plan
-    sampled = run(problem_of("planar3r_paredis", steps=40, method="sampled", samples=60)).plan
+    # a short version of the shipped planar 3R task (12 steps, where one certification
+    # round passes): both methods find a trajectory and the sampled one passes failure
+    # injection. The full comparison on the shipped tasks, certification of both and
+    # `ftp verify` on the saved results, is the golden suite's (test_golden.py:
+    # test_both_methods_agree_on_the_shipped_task)
+    exact = ftp.solve(problem_of("planar3r_paredis", steps=12, method="exact"), refine=False)
+    sampled = run(problem_of("planar3r_paredis", steps=12, method="sampled", samples=30)).plan
     assert exact.method == "exact" and sampled.method == "sampled"
-    assert (exact.fault_tolerant, exact.certified) == (sampled.fault_tolerant, sampled.certified)
+    assert exact.fault_tolerant and sampled.fault_tolerant
     assert sampled.certified and sampled.check(sampled.problem) == []
     save_plan(sampled, tmp_path / "sampled", figures=False)
-    code, _, err = run_captured(["verify", tmp_path / "sampled", "-q", "--no-figures"])
-    assert code == 0, err
     summary = json.loads((tmp_path / "sampled" / "summary.json").read_text())
     assert summary["method"] == "sampled" and summary["complete"] is False
     assert exact.summary()["complete"] is True
