@@ -82,8 +82,9 @@ class PlannerSettings:
         method: How preimages are represented: ``"exact"`` (traced
             polylines for r = 1, sliced meshes for r = 2), ``"sampled"``
             (postures sampled on the preimage, any r;
-            :mod:`ftp.planner.sampled`), or ``"auto"``: exact for r <= 2,
-            sampled above.
+            :mod:`ftp.planner.sampled`), or ``"auto"``: exact for r = 1,
+            sampled from r = 2 (measured faster with the same verdicts on
+            the shipped r = 2 tasks; README "Any redundancy").
         samples: Postures per step N of the sampled method (a refinement
             doubles it).
     """
@@ -114,10 +115,10 @@ class PlannerSettings:
         return [f.name for f in fields(cls)]
 
     def method_for(self, redundancy: int) -> str:
-        """The method that plans redundancy r: ``"exact"`` or ``"sampled"`` (auto: exact to 2)."""
+        """The method that plans redundancy r: ``"exact"`` or ``"sampled"`` (auto: exact for 1)."""
         if self.method != "auto":
             return self.method
-        return "exact" if redundancy <= 2 else "sampled"
+        return "exact" if redundancy <= 1 else "sampled"
 
     def updated(self, **changes: Any) -> PlannerSettings:
         """A copy with some settings changed (``None`` values are ignored)."""

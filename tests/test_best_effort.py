@@ -341,7 +341,8 @@ def test_best_effort_on_a_mesh(tmp_path: Path) -> None:
     task = ftp.load_task(ROBOTS.parent / "tasks" / "planar4r.toml")
     path = PolylinePath(np.array([[2.0, 0.8], [2.85, 0.8]]), 4.0, False)
     task = replace(task, path=path, steps=10, obstacles=())
-    problem = ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=10.0))
+    settings = task.settings.updated(spacing_deg=10.0, method="exact")  # the mesh method
+    problem = ftp.PlanningProblem.from_task(task, settings)
     plan = ftp.solve(problem, refine=False, best_effort=True)
     best = plan.best_effort
     assert not plan.fault_tolerant and best is not None

@@ -18,12 +18,14 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 from conftest import TASKS, run_captured
 
 import ftp
+from ftp.pipeline import PlanOptions, build_problem, run
 from ftp.results import save_plan
 from ftp.study.compare import BEST_EFFORT, compare
 
@@ -93,3 +95,51 @@ def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
         shares = {r.method: round(r.tolerated_fraction, 4) for r in results[1:]}
         print(f"{name}: tolerated shares (ftp compare) {shares}")
         assert all(shares[BEST_EFFORT] >= share for share in shares.values())
+
+
+#: The shipped tasks of redundancy two: the sampled method plans them by default
+#: (test_shipped_task_verdict checks its verdicts), the exact mesh method stays
+#: selectable (``[planner] method = "exact"``) and must give the same verdicts.
+REDUNDANCY_TWO = ("planar4r", "rmms5_circle", "panda_axis")
+
+
+def verdict_of(plan: ftp.Plan) -> str:
+    """``certified``, ``not certified`` or ``none``, as in :data:`GOLDEN`."""
+    return "certified" if plan.certified else "none" if not plan.fault_tolerant else "not certified"
+
+
+@pytest.mark.golden
+@pytest.mark.parametrize("name", REDUNDANCY_TWO)
+def test_both_methods_agree_on_the_shipped_task(name: str) -> None:
+    task = ftp.load_task(TASKS / f"{name}.toml")
+    assert task.settings.method == "auto" and task.settings.method_for(2) == "sampled"
+    clock = time.perf_counter()
+    exact = ftp.plan(replace(task, settings=task.settings.updated(method="exact")))
+    print(f"{name} (exact): {verdict_of(exact)} in {time.perf_counter() - clock:.1f} s")
+    assert exact.problem.robot.r == 2 and exact.method == "exact"
+    # the default (sampled) method's verdict is the table's: test_shipped_task_verdict
+    assert verdict_of(exact) == GOLDEN[name]
+
+
+@pytest.mark.golden
+def test_both_methods_agree_on_the_planar_3r_task_at_40_steps(tmp_path: Path) -> None:
+    # r = 1, where the exact polyline method is the default; the sampled method at
+    # N = 60 certifies as well and its result passes `ftp verify`
+    task = ftp.load_task(TASKS / "planar3r_paredis.toml")
+    plans = {}
+    for method in ("exact", "sampled"):
+        settings = task.settings.updated(method=method, samples=60)
+        plans[method] = run(
+            build_problem(replace(task, settings=settings), PlanOptions(steps=40))
+        ).plan
+    assert {m: verdict_of(p) for m, p in plans.items()} == {
+        "exact": "certified",
+        "sampled": "certified",
+    }
+    sampled = plans["sampled"]
+    assert sampled.method == "sampled" and sampled.check(sampled.problem) == []
+    save_plan(sampled, tmp_path / "sampled", figures=False)
+    code, _, err = run_captured(["verify", tmp_path / "sampled", "-q", "--no-figures"])
+    assert code == 0, err
+    summary = json.loads((tmp_path / "sampled" / "summary.json").read_text())
+    assert summary["method"] == "sampled" and summary["complete"] is False

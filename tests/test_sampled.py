@@ -136,6 +136,8 @@ def test_method_setting_is_validated() -> None:
     with pytest.raises(InvalidSetting) as info:
         ftp.PlannerSettings(method="guess")
     assert "auto, exact, sampled" in str(info.value)
-    assert ftp.PlannerSettings().method_for(2) == "exact"
+    assert ftp.PlannerSettings().method_for(1) == "exact"
+    assert ftp.PlannerSettings().method_for(2) == "sampled"
+    assert ftp.PlannerSettings(method="exact").method_for(2) == "exact"
     assert ftp.PlannerSettings().method_for(3) == "sampled"
     assert ftp.PlannerSettings(method="sampled").method_for(1) == "sampled"

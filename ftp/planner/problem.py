@@ -28,7 +28,7 @@ def check_redundancy(task: Task, robot: Robot) -> None:
     """Refuse a task whose redundancy its method does not plan, naming the spaces that would do.
 
     The exact method plans r = 1 or 2, the sampled method any r >= 1
-    (``[planner] method``; auto picks sampled above r = 2).
+    (``[planner] method``; auto picks sampled from r = 2).
 
     Raises:
         TaskFileError: Field ``task.space``, with the task spaces that give
