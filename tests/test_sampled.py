@@ -141,3 +141,63 @@ def test_method_setting_is_validated() -> None:
     assert ftp.PlannerSettings(method="exact").method_for(2) == "exact"
     assert ftp.PlannerSettings().method_for(3) == "sampled"
     assert ftp.PlannerSettings(method="sampled").method_for(1) == "sampled"
+
+
+#: Links of robots/planar4r.urdf [m]: with joint1 locked at theta_1 the other three
+#: reach only points within 3 links of the elbow (0.75 cos theta_1, 0.75 sin theta_1).
+LINK = 0.75
+
+
+def arc_problem(span_deg: float, samples: int = 60) -> ftp.PlanningProblem:
+    """The planar 4R on an arc of radius 2.8 m about its base, ``span_deg`` wide, 8 steps."""
+    from ftp.path import PolylinePath
+
+    task = ftp.load_task(TASKS / "planar4r.toml")
+    azimuth = np.deg2rad(np.linspace(-span_deg / 2, span_deg / 2, 25))
+    points = 2.8 * np.stack([np.cos(azimuth), np.sin(azimuth)], axis=1)
+    task = replace(task, path=PolylinePath(points, 4.0, False), steps=8, obstacles=())
+    return ftp.PlanningProblem.from_task(task, task.settings.updated(samples=samples))
+
+
+def reachable_with_joint1_locked(problem: ftp.PlanningProblem, theta1: np.ndarray) -> np.ndarray:
+    """Whether every path point is within 3 links of the elbow, per locked angle (N,).
+
+    A necessary condition for a posture to tolerate a joint1 failure: the reduced arm
+    (joints 2-4) must still reach the rest of the path from where joint1 stopped.
+    """
+    elbow = LINK * np.stack([np.cos(theta1), np.sin(theta1)], axis=1)  # (N, 2)
+    reach = np.linalg.norm(problem.targets[None, :, :] - elbow[:, None, :], axis=2)
+    return np.asarray((reach <= 3 * LINK).all(axis=1))
+
+
+def test_a_joint1_failure_on_an_arc_about_the_base_needs_the_elbow_in_a_window() -> None:
+    # radius 2.8 m: the reduced arm reaches the arc within 37.3 deg of theta_1
+    # (2.8^2 + 0.75^2 - 2 * 2.8 * 0.75 cos d <= 2.25^2), so on a 50 deg arc only
+    # theta_1 in [-12.3, 12.3] deg can tolerate a joint1 failure at the start
+    problem = arc_problem(50.0)
+    assert problem.robot.r == 2 and problem.settings.method_for(2) == "sampled"
+    preimages = sample_preimages(problem)
+    sets = sweep_sampled(problem, preimages).sets
+    theta1 = preimages[0].postures[:, 0]
+    window = reachable_with_joint1_locked(problem, theta1)
+    np.testing.assert_allclose(np.rad2deg(np.abs(theta1[window])).max(), 12.3, atol=3.0)
+    tolerant = sets[0].tolerant[0]
+    assert not (tolerant & ~window).any()  # every F_1 sample has its elbow in the window
+    # non-vacuity: F_1 is not empty, and samples in S outside the window were rejected
+    assert tolerant.any()
+    assert (sets[0].in_s[0] & ~window).sum() > 10
+
+
+def test_a_joint1_failure_on_a_wide_arc_about_the_base_is_intolerable_at_the_start() -> None:
+    # on an 80 deg arc no theta_1 is within 37.3 deg of both ends: F_1 is empty at
+    # step 0 (hand-built), so there is no fault-tolerant trajectory; the sampled
+    # method says none found, not none exists
+    problem = arc_problem(80.0)
+    assert not reachable_with_joint1_locked(
+        problem, np.deg2rad(np.arange(-100.0, 100.0, 0.1))
+    ).any()
+    plan = ftp.solve(problem, refine=False)
+    assert not plan.sets[0].tolerant[0].any() and plan.sets[0].in_s[0].any()
+    assert not plan.fault_tolerant and plan.blocking is not None
+    assert "no fault-tolerant trajectory found with 60 postures per step" in plan.blocking.message
+    assert plan.summary()["complete"] is False
