@@ -45,7 +45,7 @@ GOLDEN: dict[str, str] = {
     "panda_pose": "certified",
     "xarm7_pose": "certified",
     "ur5_axis": "certified",
-    "panda_axis": "certified",  # 7 joints on an axis task (r = 2); ~3 min
+    "panda_axis": "certified",  # 7 joints on an axis task (r = 2); ~1 min (sampled)
     # a radial line: no posture tolerates an elbow (panda_joint4) failure over
     # its first 11.5 cm (the task file says why); the best effort is checked
     "panda_radial": "none",
