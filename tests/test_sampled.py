@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TASKS
+from conftest import TASKS, run_captured
 
 import ftp
 from ftp.exceptions import InvalidSetting
@@ -201,3 +201,14 @@ def test_a_joint1_failure_on_a_wide_arc_about_the_base_is_intolerable_at_the_sta
     assert not plan.fault_tolerant and plan.blocking is not None
     assert "no fault-tolerant trajectory found with 60 postures per step" in plan.blocking.message
     assert plan.summary()["complete"] is False
+
+
+def test_info_names_the_method_and_its_work() -> None:
+    code, out, _ = run_captured(["info", TASKS / "panda_xyz.toml"])
+    assert code == 0
+    # n N P(P-1)/2 with n = 7, N = 120, P = 12: 55 440 alternate-trajectory steps at most
+    assert "r = 4: plannable by the sampled method" in out
+    assert "N = 120 postures per step" in out and "= 5.54e+04 alternate-trajectory steps" in out
+    code, out, _ = run_captured(["info", TASKS / "planar3r_paredis.toml"])
+    assert code == 0 and "r = 1: plannable by the exact method" in out
+    assert "preimage samples per step at spacing_deg = 0.5" in out

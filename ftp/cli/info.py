@@ -38,7 +38,9 @@ def run(args: argparse.Namespace) -> int:
         f"tip frame   {robot.tip}",
         f"joints      n = {robot.n}: {', '.join(robot.joint_names)}",
         f"task space  {robot.space.describe()}",
-        f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
+        f"redundancy  r = {robot.r}: plannable by the {task.settings.method_for(robot.r)} method "
+        f'([planner] method = "{task.settings.method}"; exact: r = 1 or 2, sampled: any r)',
+        f"work        {_work_line(task, robot)}",
         f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
         f"duration {task.duration:g} s, P = {task.steps} steps",
         f"obstacles   {len(task.obstacles)}"
@@ -63,3 +65,21 @@ def _structural_line(robot: Any) -> str:
             f"(each reduced arm has full rank at some of {POSTURES} random postures)"
         )
     return "structure   " + structural_message(losses).replace("\n", "\n            ")
+
+
+def _work_line(task: Any, robot: Any) -> str:
+    """``ftp info``'s line on the chosen method's size: samples per step, alternate runs."""
+    from ..planner.budget import estimate
+
+    size = estimate(robot.n, robot.m, task.steps, task.duration, task.settings, task.controller)
+    if task.settings.method_for(robot.r) == "sampled":
+        runs = robot.n * task.settings.samples * task.steps * (task.steps - 1) / 2
+        return (
+            f"N = {task.settings.samples} postures per step; F_j by simulation: at most "
+            f"n N P(P-1)/2 = {runs:.3g} alternate-trajectory steps; "
+            f"~{size.evaluations:.2g} posture evaluations in all"
+        )
+    return (
+        f"~{size.samples_per_step:.3g} preimage samples per step at spacing_deg = "
+        f"{task.settings.spacing_deg:g}; ~{size.evaluations:.2g} posture evaluations in all"
+    )
