@@ -16,7 +16,7 @@ def add_command(commands: Subparsers) -> None:
     """Add ``ftp info`` to ``commands``."""
     info = commands.add_parser(
         "info",
-        help="describe a task: robot, n, m, r, path, obstacles (exit 2 unless r = 1 or 2)",
+        help="describe a task: robot, n, m, r, method, work, path, obstacles (2: unplannable)",
     )
     info.add_argument("task", type=Path)
     add_trust_robot_files(info)
