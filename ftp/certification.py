@@ -34,6 +34,7 @@ from dataclasses import replace
 import numpy as np
 
 from .exceptions import FtpError
+from .execution.velocity import check_duration
 from .execution.verification import verify_trajectory
 from .planner import (
     Certificate,
@@ -46,7 +47,7 @@ from .planner import (
 from .planner.structure import Structure, check_structure
 from .progress import Progress
 
-__all__ = ["certify", "certification_instants"]
+__all__ = ["certify", "certification_instants", "refuse_too_fast"]
 
 #: Rounds of plan-and-inject before a trajectory is reported not certified.
 MAX_ROUNDS = 3
@@ -163,6 +164,7 @@ def certify(
             break
         trajectory = result.trajectory
         assert trajectory is not None  # a fault-tolerant plan has one
+        refuse_too_fast(current, result.times, trajectory)
         check = verify_trajectory(problem, result.times, trajectory, instants, None, progress)
         kinds = check.event_kinds
         rounds.append(
@@ -208,3 +210,19 @@ def _certificate(
         instants_per_step=per_step,
         chosen_round=chosen,
     )
+
+
+def refuse_too_fast(problem: PlanningProblem, times: np.ndarray, trajectory: np.ndarray) -> None:
+    """Refuse, before failure injection, a trajectory the task's duration makes too fast.
+
+    The velocity limits are part of S, and the planned trajectory's chord
+    velocities :math:`|\\Delta\\theta| / \\Delta t` are known only once it is
+    found: a task whose duration is too short for them is refused here, with
+    the shortest duration for this trajectory
+    (:func:`~ftp.execution.velocity.check_duration`).
+
+    Raises:
+        DurationTooShort: If some chord velocity exceeds its joint's limit.
+    """
+    robot = problem.robot
+    check_duration(times, trajectory, robot.velocity_limit, robot.joint_names)

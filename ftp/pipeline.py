@@ -34,7 +34,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .certification import certify
-from .exceptions import InvalidSetting
+from .exceptions import InvalidSetting, TaskFileError
+from .execution.velocity import shortest_duration
 from .model.arm import Arm
 from .planner import Budget, Plan, PlanningProblem, PlanObserver, solve
 from .planner.structure import Structure, check_structure
@@ -43,7 +44,15 @@ from .results import plan_files
 from .settings import PlannerSettings
 from .task import Task
 
-__all__ = ["Outcome", "PlanOptions", "build_problem", "plan", "plan_task", "run"]
+__all__ = [
+    "Outcome",
+    "PlanOptions",
+    "build_problem",
+    "plan",
+    "plan_task",
+    "run",
+    "with_shortest_duration",
+]
 
 
 @dataclass(frozen=True)
@@ -155,6 +164,8 @@ def run(
     options = options or PlanOptions()
     structure = check_structure(problem.robot) if structure is None else structure
     clock = time.perf_counter()
+    if problem.task.duration_shortest:
+        problem = with_shortest_duration(problem, options, structure, progress)
     if options.certify:
         result = certify(
             problem, progress, viewer, best_effort=options.best_effort, structure=structure
@@ -214,3 +225,52 @@ def plan(
         task = replace(task, settings=settings)
     options = PlanOptions(certify=certified, best_effort=best_effort)
     return plan_task(task, options, progress=progress, viewer=viewer).plan
+
+
+def with_shortest_duration(
+    problem: PlanningProblem,
+    options: PlanOptions,
+    structure: Structure,
+    progress: Progress | None = None,
+) -> PlanningProblem:
+    """A ``duration = "shortest"`` task's problem with the shortest duration for its trajectory.
+
+    Plans once at the placeholder duration (the planner's trajectory, a
+    sequence of postures at the path's steps, does not depend on the
+    duration), then sets the duration to
+    :math:`T^* = (P - 1) \\max_{k, j} |\\Delta\\theta_{k j}| / v_j`
+    (:func:`~ftp.execution.velocity.shortest_duration`) rounded up to the
+    millisecond, in the task and in its saved document. The problem is then
+    planned again at :math:`T^*` and certified as any other; when the first
+    plan finds no trajectory, the problem is returned as it is (that verdict
+    does not depend on the duration).
+
+    Raises:
+        TaskFileError: If no joint has a velocity limit (``task.duration``).
+    """
+    task, robot = problem.task, problem.robot
+    if not np.isfinite(robot.velocity_limit).any():
+        raise TaskFileError(
+            task.file,
+            "task.duration",
+            '"shortest" needs a velocity limit, and no joint has one '
+            "(give [limits] velocity_deg_s, or a number of seconds)",
+        )
+    first = solve(problem, progress, best_effort=options.best_effort, structure=structure)
+    if first.trajectory is None:
+        return problem
+    shortest = shortest_duration(first.times, first.trajectory, robot.velocity_limit)
+    duration = max(np.ceil(shortest * 1000.0) / 1000.0, 1e-3)  # [s], rounded up to the ms
+    document = None
+    if task.document is not None:
+        document = {
+            **task.document,
+            "task": {**task.document.get("task", {}), "duration": duration},
+        }
+    task = replace(
+        task,
+        path=replace(task.path, duration=duration),  # type: ignore[type-var]
+        duration_shortest=False,
+        document=document,
+    )
+    return PlanningProblem.from_task(task, problem.settings, robot, problem.budget)

@@ -13,7 +13,7 @@ A task file is TOML. The keys below are a user-facing contract::
     # args = {link3_length = 0.35}  # a xacro file's <xacro:arg> values
     [task]
     space = "xy"        # "xy" | "xyz" | "axis" | "pose" (see ftp.model.task_space)
-    duration = 10.0     # [s]
+    duration = 10.0     # [s], or "shortest": the shortest the velocity limits allow
     steps = 200         # path discretisation P (optional)
     rpy_deg = [0, 0, 0] # tool orientation for space = "pose" (optional)
     tool_axis = [0, 0, 1]   # for space = "axis": tool axis in the tip frame
@@ -28,6 +28,7 @@ A task file is TOML. The keys below are a user-facing contract::
     [limits]            # optional override [deg]
     lower = [...]
     upper = [...]
+    velocity_deg_s = 90.0   # or one per joint [deg/s]; the URDF's <limit velocity> by default
     [planner]           # optional, see PlannerSettings
     spacing_deg = 0.5
     [controller]        # optional, see ControllerSettings (eq. 8 executor)
@@ -45,7 +46,7 @@ import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -65,13 +66,25 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Task", "RobotSpec", "load_task", "parse_task"]
+__all__ = [
+    "Limits",
+    "Task",
+    "RobotSpec",
+    "load_task",
+    "parse_task",
+    "PLACEHOLDER_DURATION",
+    "SHORTEST",
+]
 
 PATH_KINDS = ("polyline", "circle")
 #: Longest task file [bytes]: read in full, so bounded.
 MAX_FILE_BYTES = 64 << 20
 #: Deepest nesting of tables and arrays in a task file (the format needs 3).
 MAX_DEPTH = 8
+#: ``[task] duration`` asking for the shortest duration the velocity limits allow.
+SHORTEST = "shortest"
+#: The path's duration [s] of a ``duration = "shortest"`` task before it is set.
+PLACEHOLDER_DURATION = 1.0
 SettingsT = TypeVar("SettingsT", PlannerSettings, ControllerSettings)
 ROBOT_SOURCES = ("urdf", "xacro", "model")
 
@@ -115,6 +128,14 @@ class Task:
         obstacles: Obstacles.
         lower: Joint-limit override [rad], or ``None``.
         upper: Joint-limit override [rad], or ``None``.
+        velocity_limit: ``[limits] velocity_deg_s`` [rad/s], one per joint
+            or one for all (checked against the robot when it is built), or
+            ``None``: the URDF's ``<limit velocity>``.
+        duration_shortest: ``[task] duration = "shortest"``: the path's
+            duration is a placeholder (:data:`PLACEHOLDER_DURATION`) until the
+            pipeline plans once and sets the shortest duration the velocity
+            limits allow for the trajectory found
+            (:func:`ftp.execution.velocity.shortest_duration`).
         clearance: Margin between links and obstacles [m].
         settings: Planner settings.
         controller: Settings of the eq. (8) executor.
@@ -134,6 +155,8 @@ class Task:
     obstacles: tuple[Obstacle, ...] = ()
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
+    velocity_limit: np.ndarray | None = None
+    duration_shortest: bool = False
     clearance: float = 0.0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
@@ -194,6 +217,7 @@ class Task:
             space=self.task_space,
             lower=self.lower,
             upper=self.upper,
+            velocity_limit=self.velocity_limit,
             obstacles=self.obstacles,
             clearance=self.clearance,
         )
@@ -361,19 +385,56 @@ def _parse_obstacles(top: TableReader) -> tuple[Obstacle, ...]:
     return tuple(obstacles)
 
 
-def _parse_limits(top: TableReader) -> tuple[np.ndarray | None, np.ndarray | None]:
-    """The ``[limits]`` override [deg] as (lower, upper) [rad], or ``(None, None)``."""
+class Limits(NamedTuple):
+    """The ``[limits]`` overrides, ``None`` where the robot file's hold.
+
+    Attributes:
+        lower: Lower joint limits [rad].
+        upper: Upper joint limits [rad].
+        velocity: Joint velocity limits [rad/s], (1,) for all joints or (n,).
+    """
+
+    lower: np.ndarray | None
+    upper: np.ndarray | None
+    velocity: np.ndarray | None
+
+
+def _parse_limits(top: TableReader) -> Limits:
+    """The ``[limits]`` overrides: ``lower`` and ``upper`` [deg], ``velocity_deg_s`` [deg/s]."""
     if not top.has("limits"):
-        return None, None
+        return Limits(None, None, None)
     lim = top.subtable("limits")
-    lim.reject_unknown({"lower", "upper"})
+    lim.reject_unknown({"lower", "upper", "velocity_deg_s"})
+    velocity = None
+    if lim.has("velocity_deg_s"):
+        raw = lim.get("velocity_deg_s")
+        if isinstance(raw, list):
+            values = lim.array("velocity_deg_s", (None,))
+        else:
+            values = np.array([lim.number("velocity_deg_s", positive=True)])
+        if len(values) == 0 or np.any(values <= 0):
+            raise lim.error(
+                "velocity_deg_s",
+                "must be positive numbers [deg/s]: one for all joints or one per joint",
+            )
+        velocity = np.deg2rad(values)
+    if not (lim.has("lower") or lim.has("upper")):
+        return Limits(None, None, velocity)
     lower = np.deg2rad(lim.array("lower", (None,)))
     upper = np.deg2rad(lim.array("upper", (None,)))
     if lower.shape != upper.shape:
         raise lim.error("upper", f"must have as many entries as lower ({len(lower)})")
     if np.any(lower >= upper):
         raise lim.error("upper", "every upper limit must exceed its lower limit")
-    return lower, upper
+    return Limits(lower, upper, velocity)
+
+
+def _parse_duration(t: TableReader) -> tuple[float, bool]:
+    """``[task] duration`` [s]: a positive number, or ``"shortest"`` (a placeholder and True)."""
+    if isinstance(t.get("duration"), str):
+        t.string("duration", choices=(SHORTEST,))
+        return PLACEHOLDER_DURATION, True
+    return t.number("duration", positive=True), False
 
 
 def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None = None) -> Task:
@@ -410,14 +471,14 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         raise TaskFileError(file, "robot", f"the robot file cannot be read: {reason}") from None
     t = top.subtable("task")
     task_space = _parse_task_space(t)
-    duration = t.number("duration", positive=True)
+    duration, shortest = _parse_duration(t)
     steps = t.integer("steps", 200, minimum=3)
     clearance = t.number("clearance", 0.0)
     if clearance < 0:
         raise t.error("clearance", "must not be negative")
     path = _parse_path(top.subtable("path"), task_space.position_dim, duration)
     obstacles = _parse_obstacles(top)
-    lower, upper = _parse_limits(top)
+    limits = _parse_limits(top)
     settings = _parse_settings(top.subtable("planner", required=False), PlannerSettings)
     controller = _parse_settings(top.subtable("controller", required=False), ControllerSettings)
     failure_rates = _parse_failures(top.subtable("failures", required=False))
@@ -429,8 +490,10 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         path=path,
         steps=steps,
         obstacles=obstacles,
-        lower=lower,
-        upper=upper,
+        lower=limits.lower,
+        upper=limits.upper,
+        velocity_limit=limits.velocity,
+        duration_shortest=shortest,
         clearance=clearance,
         settings=settings,
         controller=controller,

@@ -29,6 +29,7 @@ LAYERS: list[set[str]] = [
         "execution.controller",
         "execution.dense",
         "execution.events",
+        "execution.velocity",
         "execution.recovery",
         "planner",
     },

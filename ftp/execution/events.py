@@ -1,8 +1,11 @@
 """What went wrong in a run of the executor: the first offending event.
 
 A run is checked tick by tick: the end-effector position error against the
-tolerance, the joint limits, the collisions and the smallest singular value
-of the active task Jacobian against the planner's margin. The earliest
+tolerance, the joint limits, the collisions, the smallest singular value
+of the active task Jacobian against the planner's margin, and the joint
+velocities the executor held over each control period against the velocity
+limits (:mod:`ftp.execution.velocity`; the event's instant is the period's
+start). The earliest
 offence is the run's :class:`Event`; a run without one completes.
 """
 
@@ -15,6 +18,7 @@ import numpy as np
 
 from ..model.robot import Robot
 from .control import Execution
+from .velocity import chord_velocities, velocity_detail, velocity_ratios
 
 __all__ = ["Event", "first_event", "limits_detail"]
 
@@ -25,7 +29,8 @@ class Event:
 
     Attributes:
         time: When [s].
-        kind: ``"tracking"``, ``"joint_limit"``, ``"collision"`` or ``"singularity"``.
+        kind: ``"tracking"``, ``"joint_limit"``, ``"collision"``, ``"singularity"``
+            or ``"velocity"``.
         detail: A sentence for people.
     """
 
@@ -41,13 +46,18 @@ def first_event(
 
     A joint-limit event names the joints beyond their limits (``robot``'s,
     which the executor checked), each with its angle, the limit and the
-    excess in degrees (:func:`limits_detail`).
+    excess in degrees (:func:`limits_detail`); a velocity event names the
+    joints over their limits with :math:`|\\dot\\theta|` and
+    :math:`|\\dot\\theta| / v` (:func:`~ftp.execution.velocity.velocity_detail`).
     """
+    ratios = velocity_ratios(run.times, run.postures[b], robot.velocity_limit)  # (T - 1, n)
+    too_fast = np.append(ratios.max(axis=1, initial=0.0) > 1.0, False)
     checks = {
         "tracking": run.position_error[b] > tolerance,
         "joint_limit": ~run.within_limits[b],
         "collision": run.collision[b],
         "singularity": run.sigma_min[b] < sigma_min,
+        "velocity": too_fast,
     }
     first = {kind: int(np.argmax(bad)) for kind, bad in checks.items() if bad.any()}
     if not first:
@@ -61,6 +71,9 @@ def first_event(
         detail = limits_detail(run.postures[b, tick], robot.lower, robot.upper, robot.joint_names)
     elif kind == "collision":
         detail = "a link touches an obstacle"
+    elif kind == "velocity":
+        velocities = chord_velocities(run.times[tick : tick + 2], run.postures[b, tick : tick + 2])
+        detail = velocity_detail(ratios[tick], velocities[0], robot.joint_names)
     else:
         detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
     return Event(t, kind, detail)

@@ -4,8 +4,9 @@ For every joint j and every failure instant :math:`t^*` (by default each
 planner step), the eq. (8) executor runs the trajectory with joint j locked
 from :math:`t^*` on. A failure is *tolerated* when, over the whole run, the
 end-effector position error stays under the tolerance, no joint limit is
-crossed, no link touches an obstacle and the smallest singular value of the
-active task Jacobian stays above the planner's singularity margin. One run
+crossed, no link touches an obstacle, the smallest singular value of the
+active task Jacobian stays above the planner's singularity margin and no
+joint moves faster than its velocity limit (:mod:`ftp.execution.velocity`). One run
 without any failure (the nominal run) is checked the same way.
 
 Beyond the verdict, :class:`~ftp.execution.after_failure.AfterFailure`
@@ -29,6 +30,7 @@ from .after_failure import CLEARANCE_INSTANTS, AfterFailure
 from .control import Execution, Executor, Failure, JointReference
 from .events import Event, first_event, limits_detail
 from .resolution import DampedLeastSquares
+from .velocity import VelocityMaxima
 
 __all__ = [
     "Event",
@@ -64,6 +66,8 @@ class Verification:
         reference: The trajectory that was executed, as a reference.
         after_failure: What each failure costs (velocity jump, extra path,
             margins after it), or ``None`` when not computed.
+        velocity: The largest :math:`|\\dot\\theta| / v` per joint, nominal
+            and after failure, or ``None`` when not computed.
     """
 
     task_name: str
@@ -82,6 +86,7 @@ class Verification:
     elapsed_s: float = 0.0
     reference: JointReference | None = field(default=None, repr=False)
     after_failure: AfterFailure | None = field(default=None, repr=False)
+    velocity: VelocityMaxima | None = field(default=None, repr=False)
 
     @property
     def all_tolerated(self) -> bool:
@@ -206,6 +211,7 @@ class Verification:
             "after_failure": None
             if after is None
             else after.summary(self.joint_names, self.failure_times, self.tolerated),
+            "velocity": None if self.velocity is None else self.velocity.summary(self.joint_names),
             "elapsed_s": round(self.elapsed_s, 3),
         }
 
@@ -305,6 +311,7 @@ def verify_trajectory(
         elapsed_s=time.perf_counter() - clock,
         reference=reference,
         after_failure=after,
+        velocity=VelocityMaxima.of(run, robot.velocity_limit),
     )
 
 

@@ -47,6 +47,9 @@ class Arm:
         joint_names: The joints' URDF names, in model order.
         lower: The model's lower joint limits [rad], shape (n,).
         upper: The model's upper joint limits [rad], shape (n,).
+        velocity_limit: The model's joint velocity limits [rad/s], shape (n,)
+            (the URDF's ``<limit velocity>``; ``inf`` where the URDF gives 0
+            or none: no limit for that joint).
 
     Raises:
         FrameNotFound: If ``tip`` is not a frame of the model.
@@ -78,6 +81,8 @@ class Arm:
         self.joint_names = [model.names[j] for j in range(1, model.njoints)]
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
+        velocity = np.array(model.velocityLimit, dtype=float)  # [rad/s], 0: none given
+        self.velocity_limit = np.where(velocity > 0, velocity, np.inf)
         self.visual_model = (collision_model if visual_model is None else visual_model).copy()
         q_ref = pin.neutral(model) if reference_posture is None else reference_posture
         self.reference_posture = np.array(q_ref, dtype=float)

@@ -45,6 +45,8 @@ class Robot:
         obstacles: Obstacles the links must not touch.
         clearance: Security margin added to every robot-obstacle pair [m]
             (self pairs use margin 0).
+        velocity_limit: Joint velocity limits [rad/s], one per joint or one
+            for all (``inf``: no limit); the arm's when ``None``.
 
     The arm's collision model, the obstacles and the clearance become
     :attr:`world`, a :class:`~ftp.model.collision.CollisionWorld`: the arm's
@@ -57,6 +59,8 @@ class Robot:
         space: The task space.
         lower: Lower joint limits [rad], shape (n,).
         upper: Upper joint limits [rad], shape (n,).
+        velocity_limit: Joint velocity limits [rad/s], shape (n,) (``inf``:
+            no limit for that joint).
         world: The arm's collision geometry and obstacles.
         data: Pinocchio data of the arm's model, this robot's own.
 
@@ -74,6 +78,7 @@ class Robot:
         upper: Sequence[float] | None = None,
         obstacles: Sequence[Obstacle] = (),
         clearance: float = 0.0,
+        velocity_limit: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         if not isinstance(space, TaskSpace):
             try:
@@ -88,6 +93,12 @@ class Robot:
         for label, lim in (("lower", self.lower), ("upper", self.upper)):
             if lim.shape != (self.n,):
                 raise ShapeError(f"limits.{label}", f"({self.n},)", lim.shape)
+        velocity = np.array(arm.velocity_limit if velocity_limit is None else velocity_limit)
+        if velocity.shape == (1,):
+            velocity = np.full(self.n, velocity[0])
+        if velocity.shape != (self.n,):
+            raise ShapeError("limits.velocity_deg_s", f"({self.n},) or (1,)", velocity.shape)
+        self.velocity_limit = velocity.astype(float)
         self.world = CollisionWorld(
             arm.model, arm.collision_model, obstacles, clearance, arm.self_pairs_origin
         )

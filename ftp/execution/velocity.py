@@ -1,0 +1,203 @@
+"""Joint velocity limits: the executor's velocities against them, and the shortest duration.
+
+The executor holds each joint velocity for one control period
+(:math:`\\theta_{k+1} = \\theta_k + T_k \\dot\\theta_k`), so the velocities it
+commanded are exactly the chords of its record,
+
+.. math::
+
+    \\dot\\theta_k = (\\theta_{k+1} - \\theta_k) / (t_{k+1} - t_k),
+
+and a run keeps the limits when :math:`|\\dot\\theta_{k j}| \\le v_j` for every
+period k and joint j (:func:`velocity_ratios`: :math:`|\\dot\\theta_{k j}| / v_j`,
+0 for a joint without a limit, :math:`v_j = \\infty`).
+
+A planned trajectory :math:`\\theta_k` at the path's instants
+:math:`t_k = k T / (P - 1)` asks for the chord velocities
+:math:`|\\Delta\\theta_{k j}| (P - 1) / T`; the shortest duration the limits
+allow for it is therefore
+
+.. math::
+
+    T^* = (P - 1) \\max_{k, j} |\\Delta\\theta_{k j}| / v_j
+
+(:func:`shortest_duration`). It is a property of the trajectory found, so it
+is known after planning, not before: a lower bound from the path and the arm
+would not be the shortest duration of any trajectory. The executor's
+feedback adds to the chords, so a run at :math:`T^*` can exceed the limit
+slightly; certification checks what the executor ran.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import FtpError
+from .control import Execution
+
+__all__ = [
+    "DurationTooShort",
+    "VelocityMaxima",
+    "chord_velocities",
+    "shortest_duration",
+    "check_duration",
+    "velocity_ratios",
+    "velocity_detail",
+]
+
+
+class DurationTooShort(FtpError):
+    """The task's duration asks the planned trajectory to move faster than the velocity limits."""
+
+
+def chord_velocities(times: np.ndarray, postures: np.ndarray) -> np.ndarray:
+    """Velocities held over each interval, (..., K - 1, n) [rad/s]: the chords.
+
+    Angle differences are wrapped to :math:`(-\\pi, \\pi]` (a continuous
+    joint's record may jump by :math:`2\\pi`; a revolute joint's never moves
+    by :math:`\\pi` in one period).
+
+    Args:
+        times: Instants (K,) [s], increasing.
+        postures: Postures (..., K, n) [rad].
+    """
+    delta = np.diff(np.asarray(postures, dtype=float), axis=-2)
+    delta = (delta + np.pi) % (2 * np.pi) - np.pi
+    return np.asarray(delta / np.diff(np.asarray(times, dtype=float))[:, None])
+
+
+def velocity_ratios(times: np.ndarray, postures: np.ndarray, limit: np.ndarray) -> np.ndarray:
+    """:math:`|\\dot\\theta| / v` of every held velocity (..., K - 1, n); 0 where there is no limit.
+
+    Args:
+        times: Instants (K,) [s].
+        postures: Postures (..., K, n) [rad].
+        limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+    """
+    return np.abs(chord_velocities(times, postures)) / np.asarray(limit, dtype=float)
+
+
+def shortest_duration(times: np.ndarray, trajectory: np.ndarray, limit: np.ndarray) -> float:
+    """The shortest duration for a trajectory [s]: :math:`T \\max_{k j} |\\dot\\theta_{k j}| / v_j`.
+
+    The trajectory's samples at instants scaled from ``times`` to
+    :math:`[0, T^*]` move at most at the limits on their chords (0 when no
+    joint has a limit).
+
+    Args:
+        times: The trajectory's instants (P,) [s], from 0 to the duration T.
+        trajectory: Postures (P, n) [rad].
+        limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+    """
+    times = np.asarray(times, dtype=float)
+    ratios = velocity_ratios(times, trajectory, limit)
+    return float((times[-1] - times[0]) * ratios.max(initial=0.0))
+
+
+def check_duration(
+    times: np.ndarray,
+    trajectory: np.ndarray,
+    limit: np.ndarray,
+    joint_names: Sequence[str],
+) -> None:
+    """Refuse a planned trajectory whose chords break the velocity limits, naming :math:`T^*`.
+
+    Raises:
+        DurationTooShort: If some :math:`|\\Delta\\theta_{k j}| / \\Delta t_k > v_j`;
+            the message gives the duration, the shortest duration for this
+            trajectory, and the joint and interval that bind.
+    """
+    times = np.asarray(times, dtype=float)
+    ratios = velocity_ratios(times, trajectory, limit)
+    if not ratios.size or ratios.max() <= 1.0:
+        return
+    k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratios)), ratios.shape))
+    duration = float(times[-1] - times[0])
+    raise DurationTooShort(
+        f"duration {duration:g} s is too short for the velocity limits: the planned trajectory "
+        f"needs {shortest_duration(times, trajectory, limit):.6g} s at least "
+        f"({joint_names[j]} at {ratios[k, j]:.3g} x its limit "
+        f"{np.rad2deg(limit[j]):.4g} deg/s between t = {times[k]:.3f} and {times[k + 1]:.3f} s); "
+        'give that duration, or duration = "shortest"'
+    )
+
+
+def velocity_detail(ratios: np.ndarray, velocities: np.ndarray, joint_names: Sequence[str]) -> str:
+    """The joints over their velocity limits in one period, by name, with the ratio.
+
+    E.g. ``"elbow |theta_dot| 95.1 deg/s = 1.06 x its limit"``.
+
+    Args:
+        ratios: :math:`|\\dot\\theta_j| / v_j` (n,).
+        velocities: :math:`\\dot\\theta_j` (n,) [rad/s].
+        joint_names: The joints' names (n,).
+    """
+    parts = [
+        f"{name} |theta_dot| {abs(np.rad2deg(v)):.4g} deg/s = {r:.3g} x its limit"
+        for name, r, v in zip(joint_names, ratios, velocities, strict=True)
+        if r > 1.0
+    ]
+    return "; ".join(parts) or "no joint over its velocity limit"
+
+
+#: Runs whose velocities are reduced at once (bounds the memory of :meth:`VelocityMaxima.of`).
+RUNS_AT_ONCE = 64
+
+
+@dataclass(frozen=True)
+class VelocityMaxima:
+    """The largest :math:`|\\dot\\theta_j| / v_j` of a verification, per joint.
+
+    Attributes:
+        limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+        nominal: Over the run without failure (n,).
+        after_failure: Over every failure run, the periods from its failure
+            on (a joint locked at the period's start) (n,); 0 without failure runs.
+    """
+
+    limit: np.ndarray
+    nominal: np.ndarray
+    after_failure: np.ndarray
+
+    @classmethod
+    def of(cls, run: Execution, limit: np.ndarray, nominal_row: int = 0) -> VelocityMaxima:
+        """The maxima of a batch ``run`` whose row ``nominal_row`` has no failure."""
+        limit = np.asarray(limit, dtype=float)
+        n = len(limit)
+        nominal = velocity_ratios(run.times, run.postures[nominal_row], limit).max(
+            axis=0, initial=0.0
+        )
+        after = np.zeros(n)
+        rows = [b for b in range(run.postures.shape[0]) if b != nominal_row]
+        for start in range(0, len(rows), RUNS_AT_ONCE):
+            chunk = rows[start : start + RUNS_AT_ONCE]
+            ratios = velocity_ratios(run.times, run.postures[chunk], limit)  # (c, T - 1, n)
+            failed = np.asarray(run.locked[chunk, :-1].any(axis=2))  # (c, T - 1)
+            ratios = np.where(failed[:, :, None], ratios, 0.0)
+            after = np.maximum(after, ratios.max(axis=(0, 1), initial=0.0))
+        return cls(limit, nominal, after)
+
+    def summary(self, joint_names: Sequence[str]) -> dict[str, Any]:
+        """``verify.json``'s ``"velocity"``: the limits [deg/s] and the largest ratios."""
+
+        def part(ratios: np.ndarray) -> dict[str, Any]:
+            return {
+                "max_ratio": round(float(ratios.max(initial=0.0)), 6),
+                "per_joint": {
+                    name: round(float(r), 6) for name, r in zip(joint_names, ratios, strict=True)
+                },
+            }
+
+        return {
+            "limits_deg_s": {
+                name: None if not np.isfinite(v) else round(float(np.rad2deg(v)), 6)
+                for name, v in zip(joint_names, self.limit, strict=True)
+            },
+            "ratio": "|theta_dot| / limit, the velocity held over each control period",
+            "nominal": part(self.nominal),
+            "after_failure": part(self.after_failure),
+        }
