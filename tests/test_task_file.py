@@ -157,6 +157,42 @@ CASES: list[tuple[str, dict[str, Any], str | tuple[str, ...], list[str] | None]]
     ),
     ("unknown_top_level_key", {"top": 'name = "case"\ncolour = "red"\n'}, "colour", TOP_KEYS),
     (
+        "velocity_limit_zero",
+        {"limits": "[limits]\nvelocity_deg_s = 0\n"},
+        "limits.velocity_deg_s",
+        None,
+    ),
+    (
+        "velocity_limit_negative_entry",
+        {"limits": "[limits]\nvelocity_deg_s = [90, -1, 90]\n"},
+        "limits.velocity_deg_s",
+        None,
+    ),
+    (
+        "velocity_limit_not_a_number",
+        {"limits": '[limits]\nvelocity_deg_s = "fast"\n'},
+        "limits.velocity_deg_s",
+        None,
+    ),
+    (
+        "velocity_limit_wrong_joint_count",
+        {"limits": "[limits]\nvelocity_deg_s = [90, 90]\n"},
+        "limits.velocity_deg_s",
+        None,
+    ),
+    (
+        "unknown_limits_key",
+        {"limits": "[limits]\nacceleration = 3\n"},
+        "limits.acceleration",
+        ["lower", "upper", "velocity_deg_s"],
+    ),
+    (
+        "duration_word_not_shortest",
+        {"task": '[task]\nspace = "xy"\nduration = "fast"\n'},
+        "task.duration",
+        ["shortest"],
+    ),
+    (
         "unknown_planner_key",
         {"planner": "[planner]\nspacing_deg = 1.0\nfrobnicate = 3\n"},
         "planner.frobnicate",

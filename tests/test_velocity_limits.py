@@ -1,0 +1,191 @@
+"""Velocity limits are part of S: read, overridden, checked by verification, and bound the duration.
+
+The limits come from the URDF's ``<limit velocity>`` (Pinocchio's
+``model.velocityLimit``, read here directly) or the task's
+``[limits] velocity_deg_s``. Against a limit tight enough to bind on one joint
+of the planar 3R plan: certification refuses the task with the shortest
+duration, checked against a hand computation from the trajectory; the
+executor's run of the same trajectory has a ``velocity`` event, checked
+against the velocities recomputed from the run's postures; without the tight
+limit (the URDF's 2 rad/s) the same trajectory has none.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import ROOT, TASKS, wrap
+
+import ftp
+from ftp.certification import certify
+from ftp.execution.control import Failure
+from ftp.execution.velocity import DurationTooShort, check_duration
+from ftp.execution.verification import execute_failure, verify_trajectory
+from ftp.pipeline import PlanOptions, plan_task
+from ftp.task import PLACEHOLDER_DURATION
+
+URDF = ROOT / "robots" / "planar3r.urdf"
+
+
+def hand_ratios(times: np.ndarray, postures: np.ndarray, limit_rad_s: np.ndarray) -> np.ndarray:
+    """|d theta / dt| / v of every interval (K - 1, n), by loops (independent of ftp)."""
+    out = np.zeros((len(times) - 1, postures.shape[1]))
+    for k in range(len(times) - 1):
+        for j in range(postures.shape[1]):
+            delta = math.atan2(
+                math.sin(postures[k + 1, j] - postures[k, j]),
+                math.cos(postures[k + 1, j] - postures[k, j]),
+            )
+            out[k, j] = abs(delta) / (times[k + 1] - times[k]) / limit_rad_s[j]
+    return out
+
+
+@pytest.fixture(scope="module")
+def tight_limit(planar_plan: ftp.Plan) -> np.ndarray:
+    """Limits [rad/s] at which the plan's third joint needs twice its limit and the others 1/4.
+
+    So the shortest duration is twice the task's, bound by the third joint.
+    """
+    chords = (
+        np.abs(wrap(np.diff(planar_plan.trajectory, axis=0))) / np.diff(planar_plan.times)[:, None]
+    )
+    fastest = chords.max(axis=0)  # [rad/s]
+    return np.array([4.0 * fastest[0], 4.0 * fastest[1], 0.5 * fastest[2]])
+
+
+@pytest.fixture(scope="module")
+def tight_problem(planar_task: ftp.Task, tight_limit: np.ndarray) -> ftp.PlanningProblem:
+    return ftp.PlanningProblem.from_task(replace(planar_task, velocity_limit=tight_limit))
+
+
+def test_the_arm_reads_the_urdf_velocity_limits_and_zero_means_none(
+    planar_task: ftp.Task,
+) -> None:
+    model = pin.buildModelFromUrdf(str(URDF))
+    arm = planar_task.build_arm()
+    np.testing.assert_array_equal(arm.velocity_limit, model.velocityLimit)
+    assert np.all(arm.velocity_limit == 2.0)  # the planar URDF's velocity="2" [rad/s]
+    text = URDF.read_text()
+    no_limit = planar_task.build_arm(text.replace('velocity="2"', 'velocity="0"', 1))
+    assert no_limit.velocity_limit[0] == np.inf
+    np.testing.assert_array_equal(no_limit.velocity_limit[1:], [2.0, 2.0])
+    absent = planar_task.build_arm(re.sub(r'\s*velocity="2"', "", text, count=1))
+    assert absent.velocity_limit[0] == np.inf
+
+
+def test_the_task_overrides_the_limits_one_for_all_or_one_per_joint(tmp_path: Path) -> None:
+    base = (TASKS / "planar3r_paredis.toml").read_text().replace("../robots", str(ROOT / "robots"))
+    for line, expected_deg_s in [
+        ("velocity_deg_s = 45.0", [45.0, 45.0, 45.0]),
+        ("velocity_deg_s = [10, 20, 30]", [10.0, 20.0, 30.0]),
+    ]:
+        path = tmp_path / "task.toml"
+        path.write_text(base.replace("[limits]", f"[limits]\n{line}", 1))
+        robot = ftp.load_task(path).build_robot()
+        np.testing.assert_allclose(robot.velocity_limit, np.deg2rad(expected_deg_s), rtol=1e-15)
+    robot = ftp.load_task(TASKS / "planar3r_paredis.toml").build_robot()
+    np.testing.assert_array_equal(robot.velocity_limit, [2.0, 2.0, 2.0])  # the URDF's
+
+
+def test_a_too_short_duration_is_refused_with_the_shortest_duration(
+    planar_plan: ftp.Plan, tight_problem: ftp.PlanningProblem
+) -> None:
+    ratios = hand_ratios(
+        planar_plan.times, planar_plan.trajectory, tight_problem.robot.velocity_limit
+    )
+    shortest = planar_plan.problem.task.duration * ratios.max()
+    assert np.argmax(ratios.max(axis=0)) == 2  # the third joint binds
+    assert shortest == pytest.approx(2.0 * planar_plan.problem.task.duration, rel=1e-12)
+    with pytest.raises(DurationTooShort) as info:
+        certify(tight_problem)
+    message = str(info.value)
+    needed = float(re.search(r"needs ([0-9.e+-]+) s at least", message).group(1))
+    assert needed == pytest.approx(shortest, rel=1e-5), message
+    assert tight_problem.robot.joint_names[2] in message
+    # non-vacuity: at the URDF's limits the same plan is not refused
+    check_duration(
+        planar_plan.times,
+        planar_plan.trajectory,
+        planar_plan.problem.robot.velocity_limit,
+        planar_plan.problem.robot.joint_names,
+    )
+
+
+def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_limit(
+    planar_plan: ftp.Plan, planar_problem: ftp.PlanningProblem, tight_problem: ftp.PlanningProblem
+) -> None:
+    instants = planar_plan.times[[50, 120]]
+    check = verify_trajectory(tight_problem, planar_plan.times, planar_plan.trajectory, instants)
+    event = check.nominal_event
+    assert event is not None and event.kind == "velocity", event
+    run = execute_failure(tight_problem, planar_plan.times, planar_plan.trajectory, None)
+    limit = tight_problem.robot.velocity_limit
+    ratios = hand_ratios(run.times, run.postures[0], limit)
+    first = int(np.argmax(ratios.max(axis=1) > 1.0))
+    assert event.time == run.times[first]
+    name = tight_problem.robot.joint_names[2]
+    shown = re.search(rf"{name} \|theta_dot\| [0-9.]+ deg/s = ([0-9.]+) x its limit", event.detail)
+    assert shown is not None, event.detail
+    assert float(shown.group(1)) == pytest.approx(ratios[first, 2], rel=2e-3)
+    velocity = check.summary()["velocity"]
+    assert velocity["nominal"]["max_ratio"] == pytest.approx(ratios.max(), abs=1e-6)
+    assert velocity["nominal"]["max_ratio"] > 1.0
+    # non-vacuity: the same trajectory at the URDF's limits has no velocity event
+    loose = verify_trajectory(planar_problem, planar_plan.times, planar_plan.trajectory, instants)
+    assert "velocity" not in loose.event_kinds
+    summary = loose.summary()["velocity"]
+    assert summary["limits_deg_s"] == {n: round(math.degrees(2.0), 6) for n in loose.joint_names}
+    assert summary["nominal"]["max_ratio"] < 1.0
+    urdf_limit = planar_problem.robot.velocity_limit
+    nominal = hand_ratios(run.times, run.postures[0], urdf_limit)
+    assert summary["nominal"]["max_ratio"] == pytest.approx(nominal.max(), abs=1e-6)
+    # after failure: the largest ratio over the failure runs from their instant on
+    for j, name in enumerate(loose.joint_names):
+        largest = 0.0
+        for t in instants:
+            after = execute_failure(
+                planar_problem, planar_plan.times, planar_plan.trajectory, Failure(j, float(t))
+            )
+            r = hand_ratios(after.times, after.postures[0], urdf_limit)
+            largest = max(largest, r[after.times[:-1] >= t].max())
+        assert summary["after_failure"]["per_joint"][name] == pytest.approx(largest, abs=1e-6)
+
+
+def test_duration_shortest_plans_at_the_shortest_duration_for_the_trajectory(
+    planar_task: ftp.Task, planar_plan: ftp.Plan, tight_limit: np.ndarray
+) -> None:
+    document = dict(planar_task.document or {})
+    document["task"] = {**document["task"], "duration": "shortest"}
+    task = replace(
+        planar_task,
+        path=replace(planar_task.path, duration=PLACEHOLDER_DURATION),
+        duration_shortest=True,
+        velocity_limit=tight_limit,
+        document=document,
+    )
+    outcome = plan_task(task, PlanOptions(certify=False))
+    planned = outcome.plan.problem.task
+    ratios = hand_ratios(planar_plan.times, planar_plan.trajectory, tight_limit)
+    expected = math.ceil(planar_task.duration * ratios.max() * 1000.0) / 1000.0
+    assert planned.duration == pytest.approx(expected, abs=1e-9)
+    assert not planned.duration_shortest
+    assert planned.document is not None and planned.document["task"]["duration"] == planned.duration
+    trajectory = outcome.plan.trajectory
+    assert trajectory is not None
+    at_shortest = hand_ratios(outcome.plan.times, trajectory, tight_limit)
+    assert at_shortest.max() <= 1.0 + 1e-12
+    assert at_shortest.max() > 0.999  # and no longer than it needs to be
+
+
+def test_duration_shortest_is_read_from_the_task_file(tmp_path: Path) -> None:
+    base = (TASKS / "planar3r_paredis.toml").read_text().replace("../robots", str(ROOT / "robots"))
+    path = tmp_path / "task.toml"
+    path.write_text(re.sub(r"duration = 10\.0", 'duration = "shortest"', base, count=1))
+    task = ftp.load_task(path)
+    assert task.duration_shortest and task.duration == PLACEHOLDER_DURATION
