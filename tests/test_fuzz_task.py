@@ -47,6 +47,15 @@ def _absolute(document: dict[str, Any]) -> dict[str, Any]:
 
 
 DOCUMENTS = [_absolute(tomllib.loads(p.read_text())) for p in BASES]
+# the keys no shipped task uses: velocity limits (one for all, one per joint), the shortest duration
+DOCUMENTS.append({**DOCUMENTS[0], "limits": {**DOCUMENTS[0]["limits"], "velocity_deg_s": 90.0}})
+DOCUMENTS.append(
+    {
+        **DOCUMENTS[1],
+        "task": {**DOCUMENTS[1]["task"], "duration": "shortest"},
+        "limits": {"velocity_deg_s": [90.0, 60.0, 45.0, 30.0]},
+    }
+)
 
 HOSTILE = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),

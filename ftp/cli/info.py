@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .exit_codes import EXIT_OK
 from .parser import Subparsers, add_trust_robot_files, trusting
 
@@ -40,7 +42,18 @@ def run(args: argparse.Namespace) -> int:
         f"task space  {robot.space.describe()}",
         f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
         f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
-        f"duration {task.duration:g} s, P = {task.steps} steps",
+        + (
+            'duration "shortest" (set after planning), '
+            if task.duration_shortest
+            else f"duration {task.duration:g} s, "
+        )
+        + f"P = {task.steps} steps",
+        "velocity    "
+        + ", ".join(
+            f"{name} {np.rad2deg(v):.4g}" if np.isfinite(v) else f"{name} none"
+            for name, v in zip(robot.joint_names, robot.velocity_limit, strict=True)
+        )
+        + " deg/s (limits)",
         f"obstacles   {len(task.obstacles)}"
         + "".join(f"\n  - {o.name}: {o.kind} {o.params}" for o in task.obstacles),
         f"self-collision: {len(robot.world.self_collision_pairs)} pairs "
