@@ -3,7 +3,9 @@
      Three revolute joints about z, unit links, tip frame at the end of link 3.
      Limits +-100, +-150, +-150 deg. Collision geometry: each link is a capsule
      of radius 0.01 m, written as a cylinder and two end spheres (their union is
-     exactly the capsule, and every URDF parser reads them). -->
+     exactly the capsule, and every URDF parser reads them). 
+     velocity="0": no velocity limit (the paper gives none; urdfdom needs the
+     attribute, and ftp reads 0 as none). -->
 <robot name="planar3r">
   <link name="base"/>
   <link name="link1">
@@ -31,17 +33,17 @@
   <joint name="joint1" type="revolute">
     <parent link="base"/><child link="link1"/>
     <origin xyz="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1.7453292519943295" upper="1.7453292519943295" effort="10" velocity="2"/>
+    <limit lower="-1.7453292519943295" upper="1.7453292519943295" effort="10" velocity="0"/>
   </joint>
   <joint name="joint2" type="revolute">
     <parent link="link1"/><child link="link2"/>
     <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="0"/>
   </joint>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
     <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="0"/>
   </joint>
   <joint name="tip_joint" type="fixed">
     <parent link="link3"/><child link="tip"/>

@@ -3,7 +3,9 @@
      like the paper's 3R), tip frame at the end of link 4. Limits +-100 deg for
      joint 1, +-150 deg for the others. With an xy task the redundancy is two.
      Collision geometry: each link is a capsule of radius 0.01 m (a cylinder
-     and two end spheres). -->
+     and two end spheres).
+     velocity="0": no velocity limit (this arm has none; urdfdom needs the
+     attribute, and ftp reads 0 as none). -->
 <robot name="planar4r">
   <link name="base"/>
   <link name="link1">
@@ -38,22 +40,22 @@
   <joint name="joint1" type="revolute">
     <parent link="base"/><child link="link1"/>
     <origin xyz="0 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-1.7453292519943295" upper="1.7453292519943295" effort="10" velocity="2"/>
+    <limit lower="-1.7453292519943295" upper="1.7453292519943295" effort="10" velocity="0"/>
   </joint>
   <joint name="joint2" type="revolute">
     <parent link="link1"/><child link="link2"/>
     <origin xyz="0.75 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="0"/>
   </joint>
   <joint name="joint3" type="revolute">
     <parent link="link2"/><child link="link3"/>
     <origin xyz="0.75 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="0"/>
   </joint>
   <joint name="joint4" type="revolute">
     <parent link="link3"/><child link="link4"/>
     <origin xyz="0.75 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="2"/>
+    <limit lower="-2.6179938779914944" upper="2.6179938779914944" effort="10" velocity="0"/>
   </joint>
   <joint name="tip_joint" type="fixed">
     <parent link="link4"/><child link="tip"/>

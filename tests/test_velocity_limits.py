@@ -60,6 +60,13 @@ def tight_limit(planar_plan: ftp.Plan) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
+def loose_problem(planar_task: ftp.Task, tight_limit: np.ndarray) -> ftp.PlanningProblem:
+    """The same task with every joint's limit at 80 times the plan's fastest chord on any joint."""
+    loose = np.full(3, 20.0 * tight_limit.max())
+    return ftp.PlanningProblem.from_task(replace(planar_task, velocity_limit=loose))
+
+
+@pytest.fixture(scope="module")
 def tight_problem(planar_task: ftp.Task, tight_limit: np.ndarray) -> ftp.PlanningProblem:
     return ftp.PlanningProblem.from_task(replace(planar_task, velocity_limit=tight_limit))
 
@@ -67,16 +74,15 @@ def tight_problem(planar_task: ftp.Task, tight_limit: np.ndarray) -> ftp.Plannin
 def test_the_arm_reads_the_urdf_velocity_limits_and_zero_means_none(
     planar_task: ftp.Task,
 ) -> None:
-    model = pin.buildModelFromUrdf(str(URDF))
-    arm = planar_task.build_arm()
+    shipped = pin.buildModelFromUrdf(str(URDF))
+    assert np.all(shipped.velocityLimit == 0.0)  # the planar URDF's velocity="0": none
+    assert np.all(planar_task.build_arm().velocity_limit == np.inf)
+    text = URDF.read_text().replace('velocity="0"', 'velocity="2"')
+    text = text.replace('velocity="2"', 'velocity="3.5"', 1)
+    model = pin.buildModelFromXML(text)
+    arm = planar_task.build_arm(text)
     np.testing.assert_array_equal(arm.velocity_limit, model.velocityLimit)
-    assert np.all(arm.velocity_limit == 2.0)  # the planar URDF's velocity="2" [rad/s]
-    text = URDF.read_text()
-    no_limit = planar_task.build_arm(text.replace('velocity="2"', 'velocity="0"', 1))
-    assert no_limit.velocity_limit[0] == np.inf
-    np.testing.assert_array_equal(no_limit.velocity_limit[1:], [2.0, 2.0])
-    absent = planar_task.build_arm(re.sub(r'\s*velocity="2"', "", text, count=1))
-    assert absent.velocity_limit[0] == np.inf
+    np.testing.assert_array_equal(arm.velocity_limit, [3.5, 2.0, 2.0])  # [rad/s]
 
 
 def test_the_task_overrides_the_limits_one_for_all_or_one_per_joint(tmp_path: Path) -> None:
@@ -90,7 +96,7 @@ def test_the_task_overrides_the_limits_one_for_all_or_one_per_joint(tmp_path: Pa
         robot = ftp.load_task(path).build_robot()
         np.testing.assert_allclose(robot.velocity_limit, np.deg2rad(expected_deg_s), rtol=1e-15)
     robot = ftp.load_task(TASKS / "planar3r_paredis.toml").build_robot()
-    np.testing.assert_array_equal(robot.velocity_limit, [2.0, 2.0, 2.0])  # the URDF's
+    assert np.all(robot.velocity_limit == np.inf)  # the URDF's velocity="0": none
 
 
 def test_a_too_short_duration_is_refused_with_the_shortest_duration(
@@ -108,17 +114,17 @@ def test_a_too_short_duration_is_refused_with_the_shortest_duration(
     needed = float(re.search(r"needs ([0-9.e+-]+) s at least", message).group(1))
     assert needed == pytest.approx(shortest, rel=1e-5), message
     assert tight_problem.robot.joint_names[2] in message
-    # non-vacuity: at the URDF's limits the same plan is not refused
+    # non-vacuity: at twice the tight limits the same plan is not refused
     check_duration(
         planar_plan.times,
         planar_plan.trajectory,
-        planar_plan.problem.robot.velocity_limit,
+        2.5 * tight_problem.robot.velocity_limit,
         planar_plan.problem.robot.joint_names,
     )
 
 
 def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_limit(
-    planar_plan: ftp.Plan, planar_problem: ftp.PlanningProblem, tight_problem: ftp.PlanningProblem
+    planar_plan: ftp.Plan, loose_problem: ftp.PlanningProblem, tight_problem: ftp.PlanningProblem
 ) -> None:
     instants = planar_plan.times[[50, 120]]
     check = verify_trajectory(tight_problem, planar_plan.times, planar_plan.trajectory, instants)
@@ -136,23 +142,25 @@ def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_l
     velocity = check.summary()["velocity"]
     assert velocity["nominal"]["max_ratio"] == pytest.approx(ratios.max(), abs=1e-6)
     assert velocity["nominal"]["max_ratio"] > 1.0
-    # non-vacuity: the same trajectory at the URDF's limits has no velocity event
-    loose = verify_trajectory(planar_problem, planar_plan.times, planar_plan.trajectory, instants)
+    # non-vacuity: the same trajectory at looser limits has no velocity event
+    loose = verify_trajectory(loose_problem, planar_plan.times, planar_plan.trajectory, instants)
     assert "velocity" not in loose.event_kinds
     summary = loose.summary()["velocity"]
-    assert summary["limits_deg_s"] == {n: round(math.degrees(2.0), 6) for n in loose.joint_names}
+    loose_limit = loose_problem.robot.velocity_limit
+    assert summary["limits_deg_s"] == {
+        n: round(math.degrees(v), 6) for n, v in zip(loose.joint_names, loose_limit, strict=True)
+    }
     assert summary["nominal"]["max_ratio"] < 1.0
-    urdf_limit = planar_problem.robot.velocity_limit
-    nominal = hand_ratios(run.times, run.postures[0], urdf_limit)
+    nominal = hand_ratios(run.times, run.postures[0], loose_limit)
     assert summary["nominal"]["max_ratio"] == pytest.approx(nominal.max(), abs=1e-6)
     # after failure: the largest ratio over the failure runs from their instant on
     for j, name in enumerate(loose.joint_names):
         largest = 0.0
         for t in instants:
             after = execute_failure(
-                planar_problem, planar_plan.times, planar_plan.trajectory, Failure(j, float(t))
+                loose_problem, planar_plan.times, planar_plan.trajectory, Failure(j, float(t))
             )
-            r = hand_ratios(after.times, after.postures[0], urdf_limit)
+            r = hand_ratios(after.times, after.postures[0], loose_limit)
             largest = max(largest, r[after.times[:-1] >= t].max())
         assert summary["after_failure"]["per_joint"][name] == pytest.approx(largest, abs=1e-6)
 

@@ -17,7 +17,11 @@ import pinocchio as pin
 from ..exceptions import FrameNotFound, ShapeError
 from .kinematics import SerialChain
 
-__all__ = ["Arm"]
+__all__ = ["Arm", "NO_VELOCITY_LIMIT"]
+
+#: A model's velocity limit from which it means none [rad/s] (a joint without
+#: ``<limit>``: Pinocchio's largest double).
+NO_VELOCITY_LIMIT = 1e30
 
 
 class Arm:
@@ -49,7 +53,7 @@ class Arm:
         upper: The model's upper joint limits [rad], shape (n,).
         velocity_limit: The model's joint velocity limits [rad/s], shape (n,)
             (the URDF's ``<limit velocity>``; ``inf`` where the URDF gives 0
-            or none: no limit for that joint).
+            or has no ``<limit>``: no limit for that joint).
 
     Raises:
         FrameNotFound: If ``tip`` is not a frame of the model.
@@ -82,7 +86,8 @@ class Arm:
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
         velocity = np.array(model.velocityLimit, dtype=float)  # [rad/s], 0: none given
-        self.velocity_limit = np.where(velocity > 0, velocity, np.inf)
+        given = (velocity > 0) & (velocity < NO_VELOCITY_LIMIT)
+        self.velocity_limit = np.where(given, velocity, np.inf)
         self.visual_model = (collision_model if visual_model is None else visual_model).copy()
         q_ref = pin.neutral(model) if reference_posture is None else reference_posture
         self.reference_posture = np.array(q_ref, dtype=float)
