@@ -1,4 +1,4 @@
-"""The README's velocity table: largest |theta_dot| / limit of shipped tasks, nominal and after failure.
+"""The README's velocity table: the largest |theta_dot| / limit, nominal and after failure.
 
 Plans and certifies each task named on the command line (all shipped tasks by
 default), verifies the plan at the task's rate and prints one JSON line per
