@@ -31,7 +31,7 @@ from ftp.execution.verification import Verification, verify, verify_trajectory
 from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
 
 RMMS_TASK = ROOT / "tasks" / "rmms_circle.toml"
-KINDS = {"tracking", "joint_limit", "collision", "singularity"}
+KINDS = {"tracking", "joint_limit", "collision", "singularity", "velocity"}
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
