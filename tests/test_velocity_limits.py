@@ -77,8 +77,8 @@ def test_the_arm_reads_the_urdf_velocity_limits_and_zero_means_none(
     shipped = pin.buildModelFromUrdf(str(URDF))
     assert np.all(shipped.velocityLimit == 0.0)  # the planar URDF's velocity="0": none
     assert np.all(planar_task.build_arm().velocity_limit == np.inf)
-    text = URDF.read_text().replace('velocity="0"', 'velocity="2"')
-    text = text.replace('velocity="2"', 'velocity="3.5"', 1)
+    text = URDF.read_text().replace('effort="10" velocity="0"', 'effort="10" velocity="2"')
+    text = text.replace('effort="10" velocity="2"', 'effort="10" velocity="3.5"', 1)
     model = pin.buildModelFromXML(text)
     arm = planar_task.build_arm(text)
     np.testing.assert_array_equal(arm.velocity_limit, model.velocityLimit)
