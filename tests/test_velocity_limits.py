@@ -138,7 +138,7 @@ def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_l
     name = tight_problem.robot.joint_names[2]
     shown = re.search(rf"{name} \|theta_dot\| [0-9.]+ deg/s = ([0-9.]+) x its limit", event.detail)
     assert shown is not None, event.detail
-    assert float(shown.group(1)) == pytest.approx(ratios[first, 2], rel=2e-3)
+    assert float(shown.group(1)) == pytest.approx(ratios[first, 2], rel=1e-3)
     velocity = check.summary()["velocity"]
     assert velocity["nominal"]["max_ratio"] == pytest.approx(ratios.max(), abs=1e-6)
     assert velocity["nominal"]["max_ratio"] > 1.0

@@ -137,7 +137,7 @@ def velocity_detail(ratios: np.ndarray, velocities: np.ndarray, joint_names: Seq
         joint_names: The joints' names (n,).
     """
     parts = [
-        f"{name} |theta_dot| {abs(np.rad2deg(v)):.4g} deg/s = {r:.3g} x its limit"
+        f"{name} |theta_dot| {abs(np.rad2deg(v)):.4g} deg/s = {r:.4g} x its limit"
         for name, r, v in zip(joint_names, ratios, velocities, strict=True)
         if r > 1.0
     ]
