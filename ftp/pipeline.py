@@ -260,7 +260,7 @@ def with_shortest_duration(
     if first.trajectory is None:
         return problem
     shortest = shortest_duration(first.times, first.trajectory, robot.velocity_limit)
-    duration = max(np.ceil(shortest * 1000.0) / 1000.0, 1e-3)  # [s], rounded up to the ms
+    duration = max(np.ceil(shortest * 1000.0 - 1e-6) / 1000.0, 1e-3)  # [s], up to the ms
     document = None
     if task.document is not None:
         document = {

@@ -153,16 +153,17 @@ def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_l
     assert summary["nominal"]["max_ratio"] < 1.0
     nominal = hand_ratios(run.times, run.postures[0], loose_limit)
     assert summary["nominal"]["max_ratio"] == pytest.approx(nominal.max(), abs=1e-6)
-    # after failure: the largest ratio over the failure runs from their instant on
-    for j, name in enumerate(loose.joint_names):
-        largest = 0.0
+    # after failure: each joint's largest ratio over the failure runs, from their instant on
+    largest = np.zeros(3)
+    for j in range(3):
         for t in instants:
             after = execute_failure(
                 loose_problem, planar_plan.times, planar_plan.trajectory, Failure(j, float(t))
             )
             r = hand_ratios(after.times, after.postures[0], loose_limit)
-            largest = max(largest, r[after.times[:-1] >= t].max())
-        assert summary["after_failure"]["per_joint"][name] == pytest.approx(largest, abs=1e-6)
+            largest = np.maximum(largest, r[after.times[:-1] >= t].max(axis=0))
+    for i, name in enumerate(loose.joint_names):
+        assert summary["after_failure"]["per_joint"][name] == pytest.approx(largest[i], abs=1e-6)
 
 
 def test_duration_shortest_plans_at_the_shortest_duration_for_the_trajectory(
@@ -180,14 +181,14 @@ def test_duration_shortest_plans_at_the_shortest_duration_for_the_trajectory(
     outcome = plan_task(task, PlanOptions(certify=False))
     planned = outcome.plan.problem.task
     ratios = hand_ratios(planar_plan.times, planar_plan.trajectory, tight_limit)
-    expected = math.ceil(planar_task.duration * ratios.max() * 1000.0) / 1000.0
+    expected = math.ceil(planar_task.duration * ratios.max() * 1000.0 - 1e-6) / 1000.0
     assert planned.duration == pytest.approx(expected, abs=1e-9)
     assert not planned.duration_shortest
     assert planned.document is not None and planned.document["task"]["duration"] == planned.duration
     trajectory = outcome.plan.trajectory
     assert trajectory is not None
     at_shortest = hand_ratios(outcome.plan.times, trajectory, tight_limit)
-    assert at_shortest.max() <= 1.0 + 1e-12
+    assert at_shortest.max() <= 1.0 + 1e-9
     assert at_shortest.max() > 0.999  # and no longer than it needs to be
 
 

@@ -113,7 +113,7 @@ def check_duration(
     """
     times = np.asarray(times, dtype=float)
     ratios = velocity_ratios(times, trajectory, limit)
-    if not ratios.size or ratios.max() <= 1.0:
+    if not ratios.size or ratios.max() <= 1.0 + 1e-9:  # rounding of a duration set to T*
         return
     k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratios)), ratios.shape))
     duration = float(times[-1] - times[0])
