@@ -83,26 +83,27 @@ def alternate_kernel(
             q[k] = q_start[p, k]
         in_limits = True
         above = True
-        for s in range(steps + first):
-            target = targets[s] if s < steps else goal
-            evaluate_task(q, target, True, chain, kind, position_dim, rotation_goal, w)
-            sigma = dls_one(
-                task_jac, err, keep[p], damping2, threshold2, 0.0, exact, g, work, y, dq
-            )
-            above = above and sigma >= sigma_floor
-            in_limits = _advance(q, dq, lower, upper) and in_limits
-        distance = evaluate_task(q, goal, True, chain, kind, position_dim, rotation_goal, w)
-        landed = distance < landing_tolerance
+        landed = False
         done = 0
-        while in_limits and above and not landed and done < extra:
+        # One loop, one call site of each inlined helper (a third of the code
+        # to compile): the steps s < steps + first toward targets[s] (the
+        # goal from s = steps on), then up to ``extra`` more toward the goal.
+        s = 0
+        while True:
+            target = targets[s] if s < steps else goal
+            distance = evaluate_task(q, target, True, chain, kind, position_dim, rotation_goal, w)
+            extending = s >= steps + first
+            if extending:
+                landed = distance < landing_tolerance
+                if not (in_limits and above and not landed and done < extra):
+                    break
+                done += 1
             sigma = dls_one(
                 task_jac, err, keep[p], damping2, threshold2, 0.0, exact, g, work, y, dq
             )
-            above = sigma >= sigma_floor
+            above = above and sigma >= sigma_floor  # (true while extending)
             in_limits = _advance(q, dq, lower, upper) and in_limits
-            distance = evaluate_task(q, goal, True, chain, kind, position_dim, rotation_goal, w)
-            landed = distance < landing_tolerance
-            done += 1
+            s += 1
         out_flags[p, 0] = in_limits
         out_flags[p, 1] = above
         out_flags[p, 2] = landed

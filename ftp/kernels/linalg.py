@@ -41,6 +41,18 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
         a, b, c = g[0, 0], g[0, 1], g[1, 1]
         half = 0.5 * (a - c)
         return 0.5 * (a + c) - math.sqrt(half * half + b * b)
+    return _jacobi_min_eig(g, work)
+
+
+@jit
+def _jacobi_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Smallest eigenvalue of a symmetric (m, m) ``g``, m >= 3, by cyclic Jacobi rotations.
+
+    Not inlined (a call, compiled once for every kernel): the sweeps
+    outweigh the call, and inlined they were the largest part of each
+    kernel's compile time.
+    """
+    m = g.shape[0]
     total = 0.0
     for i in range(m):
         for j in range(m):

@@ -92,10 +92,17 @@ def project_kernel(
     for p in range(start, stop):
         row = q[p]
         converged = False
-        for _ in range(iterations):
-            residual = evaluate_task(row, target, True, chain, kind, position_dim, rotation_goal, w)
+        # iterations steps, each after a residual, then the last residual (no
+        # Jacobian needed): one call site of the inlined helper
+        for it in range(iterations + 1):
+            last = it == iterations
+            residual = evaluate_task(
+                row, target, not last, chain, kind, position_dim, rotation_goal, w
+            )
             if residual < tol:
                 converged = True
+                break
+            if last:
                 break
             dls_one(task_jac, err, keep, 0.0, 0.0, constant2, False, g, work, y, step)
             norm2 = 0.0
@@ -104,11 +111,6 @@ def project_kernel(
             scale = min(1.0, max_step / max(math.sqrt(norm2), 1e-300))
             for k in range(n):
                 row[k] = row[k] + step[k] * scale
-        if not converged:
-            residual = evaluate_task(
-                row, target, False, chain, kind, position_dim, rotation_goal, w
-            )
-            converged = residual < tol
         for k in range(n):
             row[k] = wrap(row[k])
         out_ok[p] = converged

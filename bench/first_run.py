@@ -1,0 +1,153 @@
+"""Benchmark: the first ``ftp plan`` after a fresh install (nothing compiled) against a warm one.
+
+The whole process ``python -m ftp.cli plan TASK --no-figures --out TMP`` is
+timed with numba's disk cache
+
+- *cold*: ``NUMBA_CACHE_DIR`` a new, empty directory: every kernel the task
+  uses is compiled, as on the first run after an installation;
+- *warm*: ``NUMBA_CACHE_DIR`` a directory an earlier run of the same source
+  filled: every kernel is loaded from the cache.
+
+With ``--before REF`` the same is measured, in the same run and interleaved
+(cold, warm of this worktree, then cold, warm of REF, ``--repeats`` times),
+for the ``ftp/`` of the git commit REF, exported with ``git archive`` into a
+temporary directory and imported ahead of the editable install through
+``PYTHONPATH``; both use this interpreter and its packages. The table gives
+medians of wall time and of the child's CPU time (user + system): the
+machine is shared, and the CPU time varies less with the load than the wall
+time does. The load averages before and after are printed with it.
+
+Run (from the repository root)::
+
+    .venv/bin/python bench/first_run.py                       # this worktree
+    .venv/bin/python bench/first_run.py --before main         # side by side with main
+    .venv/bin/python bench/first_run.py --task tasks/rmms_circle.toml --repeats 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from common import REPO, subprocess_env
+
+#: ``ftp plan`` exit codes that are verdicts (planned, none exists, not tolerated).
+PLAN_EXIT_CODES = (0, 3, 4)
+
+
+@dataclass
+class Source:
+    """One ``ftp`` source tree measured: its label, its root (put on ``PYTHONPATH``), its runs."""
+
+    label: str
+    root: Path
+    warm_cache: Path
+    cold_wall: list[float] = field(default_factory=list)
+    cold_cpu: list[float] = field(default_factory=list)
+    warm_wall: list[float] = field(default_factory=list)
+    warm_cpu: list[float] = field(default_factory=list)
+
+
+def child_cpu_seconds() -> float:
+    """User + system CPU time of this process's finished children so far [s]."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def run_plan(root: Path, task: Path, cache: Path, threads: str | None) -> tuple[float, float]:
+    """One whole ``ftp plan`` process of the source at ``root``; (wall, CPU) [s].
+
+    Raises:
+        RuntimeError: If it exits with another code than a verdict's.
+    """
+    env = subprocess_env(NUMBA_CACHE_DIR=str(cache))
+    parts = [str(root)] + [p for p in env["PYTHONPATH"].split(os.pathsep) if p != str(REPO)]
+    env["PYTHONPATH"] = os.pathsep.join(parts)
+    if threads is not None:
+        env["FTP_THREADS"] = threads
+    with tempfile.TemporaryDirectory(prefix="ftp-first-run-") as out:
+        argv = [sys.executable, "-m", "ftp.cli", "plan", str(task), "--no-figures"]
+        argv += ["--out", str(Path(out) / "plan")]
+        cpu = child_cpu_seconds()
+        start = time.perf_counter()
+        done = subprocess.run(argv, env=env, capture_output=True, text=True, cwd=REPO)
+        wall = time.perf_counter() - start
+        cpu = child_cpu_seconds() - cpu
+    if done.returncode not in PLAN_EXIT_CODES:
+        raise RuntimeError(f"{' '.join(argv)} exited {done.returncode}:\n{done.stderr[-2000:]}")
+    return wall, cpu
+
+
+def export_commit(ref: str, into: Path) -> Path:
+    """``git archive REF ftp`` unpacked into ``into``; the directory to put on PYTHONPATH."""
+    archive = subprocess.run(
+        ["git", "archive", ref, "ftp"], cwd=REPO, capture_output=True, check=True
+    ).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
+    return into
+
+
+def cell(values: list[float]) -> str:
+    """``12.3 (runs 12.1, 12.3, 14.0)``."""
+    if not values:
+        return "—"
+    runs = ", ".join(f"{v:.1f}" for v in values)
+    return f"{statistics.median(values):.1f} (runs {runs})"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--task", type=Path, default=REPO / "tasks" / "planar3r_paredis.toml")
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
+    parser.add_argument("--before", metavar="REF", help="also measure this git commit's ftp/")
+    parser.add_argument("--threads", help="FTP_THREADS of the runs (default: unset)")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="ftp-first-run-") as tmp_text:
+        tmp = Path(tmp_text)
+        sources = [Source("this worktree", REPO, tmp / "warm-this")]
+        if args.before:
+            root = export_commit(args.before, Path(tempfile.mkdtemp(dir=tmp)))
+            sources.append(Source(f"before ({args.before})", root, tmp / "warm-before"))
+        load_before = os.getloadavg()
+        for source in sources:  # fill each warm cache once (not counted)
+            source.warm_cache.mkdir()
+            run_plan(source.root, args.task, source.warm_cache, args.threads)
+        for index in range(max(1, args.repeats)):
+            for source in sources:
+                cold = tmp / f"cold-{source.warm_cache.name}-{index}"
+                cold.mkdir()
+                wall, cpu = run_plan(source.root, args.task, cold, args.threads)
+                source.cold_wall.append(wall)
+                source.cold_cpu.append(cpu)
+                wall, cpu = run_plan(source.root, args.task, source.warm_cache, args.threads)
+                source.warm_wall.append(wall)
+                source.warm_cpu.append(cpu)
+                print(
+                    f"{source.label} run {index + 1}: cold {source.cold_wall[-1]:.1f} s, "
+                    f"warm {wall:.1f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
+        load_after = os.getloadavg()
+    print(f"`ftp plan {args.task.name} --no-figures`, whole process, medians of {args.repeats}")
+    print(f"(load averages {load_before[0]:.1f} before, {load_after[0]:.1f} after, 2 cores)\n")
+    print("| source | cold wall s | warm wall s | cold - warm s | cold CPU s | warm CPU s |")
+    print("|---|---|---|---|---|---|")
+    for s in sources:
+        extra = statistics.median(s.cold_wall) - statistics.median(s.warm_wall)
+        print(
+            f"| {s.label} | {cell(s.cold_wall)} | {cell(s.warm_wall)} | {extra:.1f} | "
+            f"{cell(s.cold_cpu)} | {cell(s.warm_cpu)} |"
+        )
+
+
+if __name__ == "__main__":
+    main()
