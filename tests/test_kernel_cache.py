@@ -77,3 +77,31 @@ def test_with_numba_cache_dir_set_nothing_is_touched(
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))
     assert not refresh_stale_cache(directory)
     assert len(compiled(directory)) == 2
+
+
+def probe(module: str, offset: float) -> object:
+    """A fresh numba function (not cached on disk) that claims to live in ``module``."""
+    import numba
+
+    def add(x: float) -> float:
+        return x + offset
+
+    add.__module__ = module
+    add.__qualname__ = add.__name__ = f"probe_{module.replace('.', '_')}"
+    return numba.njit(cache=False)(add)
+
+
+def test_compiled_so_far_counts_the_packages_compilations_once_and_no_others():
+    from ftp.kernels.compiled import compiled_so_far
+
+    before = compiled_so_far()
+    kernel = probe("ftp.kernels.probe", 1.0)
+    other = probe("elsewhere.probe", 2.0)
+    assert kernel(1.0) == 2.0  # type: ignore[operator]
+    assert other(1.0) == 3.0  # type: ignore[operator]
+    after = compiled_so_far()
+    # the package's function, compiled once; the other module's not counted
+    assert after.kernels[len(before.kernels) :] == ("probe_ftp_kernels_probe",)
+    assert after.seconds > before.seconds
+    assert kernel(2.0) == 3.0  # type: ignore[operator]  # compiled already: nothing new
+    assert compiled_so_far() == after

@@ -113,18 +113,22 @@ def _plan_and_report(
 ) -> int:
     """Plan (and certify) ``problem`` by the pipeline, save it into ``out``, print the outcome."""
     from ..io import dir_lock
+    from ..kernels.compiled import compiled_so_far
     from ..pipeline import run
     from ..progress import progress_bar
     from ..results import save_plan
 
     with dir_lock(out):  # a second ftp writing `out` meanwhile is refused
         progress, close = progress_bar(not args.quiet)
+        compiling_s = -compiled_so_far().seconds
         try:
             outcome = run(problem, options, structure, progress, viewer)
         finally:
             close()
+        compiling_s += compiled_so_far().seconds
         save_plan(outcome.plan, out, figures=not args.no_figures)
-    result, elapsed, task = outcome.plan, outcome.elapsed_s, problem.task
+    result, task = outcome.plan, problem.task
+    elapsed = max(0.0, outcome.elapsed_s - compiling_s)  # the time of a warm run
     regions = result.regions_per_step
     certificate = result.certificate
     if certificate is None:
@@ -142,6 +146,9 @@ def _plan_and_report(
         + f", P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
         f"{result.alternate_steps} alternate-trajectory steps, {elapsed:.2f} s -> {out}"
     )
+    compiled = compiled_so_far()
+    if compiled.kernels:
+        print(_compiled_line(compiled.kernels, compiled.seconds))
     if viewer is not None:
         wait_for_interrupt(viewer.url())
     if result.best_effort is not None:
@@ -172,4 +179,13 @@ def _prediction_line(best: Any, joint_names: list[str]) -> str:
         f"best effort: trajectory.csv is predicted to tolerate "
         f"{100 * best.predicted_tolerated:.1f}% of failures ({shares}; weighted by the "
         "failure rates, instants uniform in time); ftp verify measures it"
+    )
+
+
+def _compiled_line(kernels: tuple[str, ...], seconds: float) -> str:
+    """The line a run that compiled kernels prints: which, how long, and that it was once."""
+    names = ", ".join(dict.fromkeys(kernels))
+    return (
+        f"compiled once (numba, cached on disk for later runs; not in the time above): "
+        f"{len(kernels)} kernel{'s' if len(kernels) != 1 else ''} in {seconds:.1f} s ({names})"
     )

@@ -34,12 +34,15 @@ after a kernel module changes) compiles the kernels once, about 25 s on a
 2-core machine; later processes load them in well under a second. numba
 checks only the file of each cached kernel, not the files of the helpers it
 inlines (numba issue #1833), so :mod:`~ftp.kernels.cache` empties the cache
-when any source of this package changed since it was built.
+when any source of this package changed since it was built, and
+:mod:`~ftp.kernels.compiled` times what this process compiled (``ftp plan``
+reports its time without that, and says what was compiled once).
 """
 
 from __future__ import annotations
 
 from . import cache as _cache  # noqa: F401  (first: it empties a stale cache)
+from . import compiled as _compiled  # noqa: F401  (before any kernel: it times compiles)
 from .alternate import alternate_kernel
 from .chain import chain_kernel
 from .linalg import (
