@@ -10,8 +10,15 @@ $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# The install ends by compiling the numba kernels once (a 4-step plan of the planar
+# example; cached on disk), so that the first `ftp plan` after it does not wait for them.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	@echo "compiling the numba kernels once (cached for every later run) ..."
+	@rm -rf $(VENV)/warm-up; $(BIN)/ftp plan tasks/planar3r_paredis.toml --steps 4 --no-figures \
+	  --quiet --out $(VENV)/warm-up >/dev/null 2>&1; code=$$?; rm -rf $(VENV)/warm-up; \
+	  [ $$code -eq 0 ] || [ $$code -eq 3 ] || [ $$code -eq 4 ] || \
+	  { echo "the kernels' warm-up plan failed (exit $$code)"; exit 1; }
 	touch $(STAMP)
 
 demo: $(STAMP)
