@@ -131,8 +131,8 @@ def main() -> None:
                 source.warm_wall.append(wall)
                 source.warm_cpu.append(cpu)
                 print(
-                    f"{source.label} run {index + 1}: cold {source.cold_wall[-1]:.1f} s, "
-                    f"warm {wall:.1f} s",
+                    f"{source.label} run {index + 1}: cold {source.cold_wall[-1]:.1f} s "
+                    f"(CPU {source.cold_cpu[-1]:.1f} s), warm {wall:.1f} s (CPU {cpu:.1f} s)",
                     file=sys.stderr,
                     flush=True,
                 )
