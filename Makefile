@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo rmms test golden lint typecheck bench clean chromium notebooks
+.PHONY: demo rmms test golden lint typecheck bench clean chromium notebooks docs
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -45,6 +45,17 @@ chromium:
 	    { $$SUDO apt-get update -q >/dev/null 2>&1 && $$SUDO apt-get install -y -q chromium >/dev/null 2>&1; } || \
 	    echo "chromium could not be installed: the headless render test will be skipped"; }
 
+# The documentation site (mkdocs.yml, docs/): the README's sections as pages, the
+# task-file and CLI references generated from the parsers, the API reference from the
+# docstrings; warnings are errors. Written to site/ (git-ignored).
+DOCS_STAMP := $(VENV)/.docs-installed
+$(DOCS_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[dev,docs]"
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
+
 notebooks: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[dev,notebooks]"
 	$(BIN)/jupyter lab notebooks/
@@ -61,4 +72,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/sweep_workers.py
 
 clean:
-	rm -rf out .pytest_cache .mypy_cache .ruff_cache
+	rm -rf out site .pytest_cache .mypy_cache .ruff_cache
