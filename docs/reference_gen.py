@@ -117,7 +117,7 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
         "required",
         "`xy`, `xyz`, `axis` or `pose`: which part of the tip pose the path prescribes.",
     ),
-    ("task", "duration"): ("number", "required", "The path's duration [s], constant speed."),
+    ("task", "duration"): ("number > 0", "required", "The path's duration [s], constant speed."),
     ("task", "steps"): ("integer ≥ 3", "200", "Path samples P (planner steps)."),
     ("task", "clearance"): (
         "number ≥ 0",
@@ -240,7 +240,9 @@ def accepted_keys() -> dict[str, list[str]]:
         "task": _probe(into("task"), f"task.{_PROBE}"),
         "path:polyline": _probe(into("path"), f"path.{_PROBE}"),
         "path:circle": _probe(
-            into("path", {"kind": "circle", "center": [1.0, 0.0], "radius": 0.1}),
+            lambda d: d.update(
+                path={"kind": "circle", "center": [1.0, 0.0], "radius": 0.1, _PROBE: 1}
+            ),
             f"path.{_PROBE}",
         ),
         "limits": _probe(into("limits"), f"limits.{_PROBE}"),
@@ -282,7 +284,9 @@ def setting_docs(cls: type) -> dict[str, str]:
 def _plain(text: str) -> str:
     """reST roles and double back-quotes as markdown code."""
     text = re.sub(r":(?:math|class|func|meth|mod|data|attr):`~?([^`]*)`", r"`\1`", text)
-    return text.replace("``", "`").replace("\\\\", "\\")
+    for name, letter in (("alpha", "α"), ("beta", "β"), ("sigma", "σ"), ("theta", "θ")):
+        text = text.replace(f"\\{name}", letter)
+    return text.replace("``", "`")
 
 
 def _settings_rows(cls: type) -> dict[str, tuple[str, str, str]]:
@@ -302,6 +306,18 @@ def _meaning(table: str, key: str) -> tuple[str, str, str] | None:
         row = _settings_rows(cls).get(key)
         return row if row and row[2] else None
     return MEANINGS.get((table, key))
+
+
+def _order(table: str, key: str) -> tuple[int, str]:
+    """A key's place in its table: the order of :data:`MEANINGS` or of the settings' fields."""
+    from ftp.settings import ControllerSettings, PlannerSettings
+
+    if table in ("planner", "controller"):
+        cls = PlannerSettings if table == "planner" else ControllerSettings
+        order = [f.name for f in dataclasses.fields(cls)]
+    else:
+        order = [k for t, k in MEANINGS if t == table]
+    return (order.index(key) if key in order else len(order), key)
 
 
 def undocumented() -> list[str]:
@@ -327,7 +343,7 @@ def task_file_reference() -> str:
         if table == "robot.args":
             continue
         out.append("| key | type | default | meaning |\n| --- | --- | --- | --- |")
-        for key in keys[table]:
+        for key in sorted(keys[table], key=lambda k: _order(table, k)):
             kind, default, meaning = _meaning(table, key) or ("", "", "**not documented yet**")
             out.append(f"| `{key}` | {_cell(kind)} | {_cell(default)} | {_cell(meaning)} |")
         out.append("")
