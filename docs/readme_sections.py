@@ -116,7 +116,8 @@ def _rewrite_link(match: re.Match[str], page: str) -> str:
     path, _, anchor = target.partition("#")
     if path.startswith("docs/"):
         rel = posixpath.relpath(path[len("docs/") :], posixpath.dirname(page) or ".")
-        return f"{match.group('bang')}[{match.group('text')}]({rel}{'#' + anchor if anchor else ''})"
+        rel += f"#{anchor}" if anchor else ""
+        return f"{match.group('bang')}[{match.group('text')}]({rel})"
     return f"{match.group('text')} (`{path}`)"
 
 

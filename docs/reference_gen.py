@@ -26,6 +26,7 @@ from typing import Any
 
 __all__ = [
     "MEANINGS",
+    "OBSTACLE_MEANINGS",
     "SECTIONS",
     "accepted_keys",
     "cli_options",
@@ -54,13 +55,13 @@ SECTIONS: dict[str, tuple[str, str]] = {
         "The task space, the path's timing and the clearance; the space's own keys "
         "apply only to that space.",
     ),
-    "path:polyline": ("`[path]` with `kind = \"polyline\"`", "A polyline through points."),
-    "path:circle": ("`[path]` with `kind = \"circle\"`", "A circle, possibly several turns."),
-    "obstacles:sphere": ("`[[obstacles]]` with `kind = \"sphere\"`", "A ball."),
-    "obstacles:cylinder": ("`[[obstacles]]` with `kind = \"cylinder\"`", "A solid cylinder."),
-    "obstacles:box": ("`[[obstacles]]` with `kind = \"box\"`", "An axis-aligned box."),
+    "path:polyline": ('`[path]` with `kind = "polyline"`', "A polyline through points."),
+    "path:circle": ('`[path]` with `kind = "circle"`', "A circle, possibly several turns."),
+    "obstacles:sphere": ('`[[obstacles]]` with `kind = "sphere"`', "A ball."),
+    "obstacles:cylinder": ('`[[obstacles]]` with `kind = "cylinder"`', "A solid cylinder."),
+    "obstacles:box": ('`[[obstacles]]` with `kind = "box"`', "An axis-aligned box."),
     "obstacles:halfspace": (
-        "`[[obstacles]]` with `kind = \"halfspace\"`",
+        '`[[obstacles]]` with `kind = "halfspace"`',
         "Everything on one side of a plane (a table).",
     ),
     "limits": ("`[limits]`", "Optional: overrides the robot file's joint limits [deg]."),
@@ -127,26 +128,26 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
     ("task", "tool_axis"): (
         "array (3)",
         "`[0, 0, 1]`",
-        "`space = \"axis\"`: the tool axis in the tip frame (normalised; not zero).",
+        '`space = "axis"`: the tool axis in the tip frame (normalised; not zero).',
     ),
     ("task", "direction"): (
         "array (3)",
         "`[0, 0, -1]`",
-        "`space = \"axis\"`: the world direction the tool axis must point to.",
+        '`space = "axis"`: the world direction the tool axis must point to.',
     ),
     ("task", "rpy_deg"): (
         "array (3)",
         "`[0, 0, 0]`",
-        "`space = \"pose\"`: the tool orientation, roll, pitch, yaw about fixed x, y, z [deg].",
+        '`space = "pose"`: the tool orientation, roll, pitch, yaw about fixed x, y, z [deg].',
     ),
-    ("path:polyline", "kind"): ("string", "required", "`\"polyline\"` or `\"circle\"`."),
+    ("path:polyline", "kind"): ("string", "required", '`"polyline"` or `"circle"`.'),
     ("path:polyline", "points"): (
         "array (N, m)",
         "required",
         "At least two points [m], of the space's position dimension (2 for `xy`, else 3).",
     ),
     ("path:polyline", "closed"): ("boolean", "`false`", "Return to the first point."),
-    ("path:circle", "kind"): ("string", "required", "`\"polyline\"` or `\"circle\"`."),
+    ("path:circle", "kind"): ("string", "required", '`"polyline"` or `"circle"`.'),
     ("path:circle", "center"): ("array (m)", "required", "The centre [m]."),
     ("path:circle", "radius"): ("number > 0", "required", "The radius [m]."),
     ("path:circle", "normal"): (
@@ -191,9 +192,8 @@ _OBSTACLE_KEYS = {
         "The plane's normal (not zero); the solid is on the side opposite the normal.",
     ),
 }
-for _kind in ("sphere", "cylinder", "box", "halfspace"):
-    for _key, _meaning in {**_OBSTACLE_COMMON, **_OBSTACLE_KEYS}.items():
-        MEANINGS[(f"obstacles:{_kind}", _key)] = _meaning
+#: Every obstacle kind's keys (a kind accepts ``kind``, ``name`` and its own).
+OBSTACLE_MEANINGS = {**_OBSTACLE_COMMON, **_OBSTACLE_KEYS}
 
 
 def _minimal() -> dict[str, Any]:
@@ -282,7 +282,7 @@ def setting_docs(cls: type) -> dict[str, str]:
 
 
 def _plain(text: str) -> str:
-    """reST roles and double back-quotes as markdown code."""
+    """A docstring's reST roles and double back-quotes as markdown code."""
     text = re.sub(r":(?:math|class|func|meth|mod|data|attr):`~?([^`]*)`", r"`\1`", text)
     for name, letter in (("alpha", "α"), ("beta", "β"), ("sigma", "σ"), ("theta", "θ")):
         text = text.replace(f"\\{name}", letter)
@@ -305,6 +305,8 @@ def _meaning(table: str, key: str) -> tuple[str, str, str] | None:
         cls = PlannerSettings if table == "planner" else ControllerSettings
         row = _settings_rows(cls).get(key)
         return row if row and row[2] else None
+    if table.startswith("obstacles:"):
+        return OBSTACLE_MEANINGS.get(key)
     return MEANINGS.get((table, key))
 
 
@@ -315,6 +317,8 @@ def _order(table: str, key: str) -> tuple[int, str]:
     if table in ("planner", "controller"):
         cls = PlannerSettings if table == "planner" else ControllerSettings
         order = [f.name for f in dataclasses.fields(cls)]
+    elif table.startswith("obstacles:"):
+        order = list(OBSTACLE_MEANINGS)
     else:
         order = [k for t, k in MEANINGS if t == table]
     return (order.index(key) if key in order else len(order), key)

@@ -56,8 +56,10 @@ def front_page(intro: str, mkdocs_yml: str) -> str:
     groups: dict[str, list[str]] = {}
     for title, page in _nav_entries(mkdocs_yml):
         part = page.split("/")[0] if "/" in page else "guide"
-        if page == "index.md" or page.startswith("reference/api/") and page != (
-            "reference/api/index.md"
+        if (
+            page == "index.md"
+            or page.startswith("reference/api/")
+            and page != ("reference/api/index.md")
         ):
             continue
         groups.setdefault(part, []).append(f"[{title}](docs/{page})")
