@@ -23,7 +23,7 @@ rmms: $(STAMP)
 	$(BIN)/ftp verify out/rmms
 
 lint: $(STAMP)
-	$(BIN)/ruff check ftp tests bench
+	$(BIN)/ruff check ftp tests bench docs
 	$(BIN)/mypy
 
 # One pytest worker per core (pytest-xdist), each kernel on its worker's thread:

@@ -62,6 +62,7 @@ def front_page(intro: str, mkdocs_yml: str) -> str:
             and page != ("reference/api/index.md")
         ):
             continue
+        title = "API" if page == "reference/api/index.md" else title
         groups.setdefault(part, []).append(f"[{title}](docs/{page})")
     names = {"tutorials": "Tutorials", "guide": "Guide", "reference": "Reference"}
     lines = [
