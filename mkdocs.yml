@@ -79,4 +79,5 @@ nav:
           - Robots: reference/api/model.md
           - Studies: reference/api/study.md
           - Baselines and figures: reference/api/baselines.md
+          - The basics: reference/api/basics.md
           - Errors: reference/api/exceptions.md
