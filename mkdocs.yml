@@ -35,6 +35,8 @@ plugins:
         python:
           paths: [.]
           options:
+            extensions:
+              - docs/griffe_roles.py:ReSTRoles
             docstring_style: google
             show_source: false
             show_root_heading: true
