@@ -118,7 +118,12 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
         "required",
         "`xy`, `xyz`, `axis` or `pose`: which part of the tip pose the path prescribes.",
     ),
-    ("task", "duration"): ("number > 0", "required", "The path's duration [s], constant speed."),
+    ("task", "duration"): (
+        'number > 0 or "shortest"',
+        "required",
+        "The path's duration [s], constant speed; `\"shortest\"`: the shortest the velocity limits"
+        " allow for the planned trajectory.",
+    ),
     ("task", "steps"): ("integer ≥ 3", "200", "Path samples P (planner steps)."),
     ("task", "clearance"): (
         "number ≥ 0",
@@ -161,11 +166,21 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
         "A point whose projection onto the circle is the start (not on the axis).",
     ),
     ("path:circle", "turns"): ("number > 0", "1", "How many times the circle is followed."),
-    ("limits", "lower"): ("array (n)", "required", "Lower joint limits [deg], one per joint."),
+    ("limits", "lower"): (
+        "array (n)",
+        "the URDF's",
+        "Lower joint limits [deg], one per joint (given with `upper`).",
+    ),
     ("limits", "upper"): (
         "array (n)",
-        "required",
-        "Upper joint limits [deg], each above its lower limit.",
+        "the URDF's",
+        "Upper joint limits [deg], each above its lower limit (given with `lower`).",
+    ),
+    ("limits", "velocity_deg_s"): (
+        "number > 0 or array (n)",
+        "the URDF's `<limit velocity>`",
+        "Joint velocity limits [deg/s], one for all joints or one per joint; checked on the"
+        " nominal run and after every failure (the `velocity` event).",
     ),
     ("failures", "rate"): (
         "array (n)",
