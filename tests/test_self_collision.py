@@ -15,13 +15,14 @@ import shutil
 import time
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import ROBOTS, run_captured, stderr_lines
 
 import ftp
 from ftp.exceptions import TaskFileError
-from ftp.model.loaders import load_urdf, load_urdf_string
+from ftp.model.loaders import load_example_robot, load_urdf, load_urdf_string
 from ftp.model.self_collision import (
     CACHE_ENV,
     candidate_pairs,
@@ -326,3 +327,74 @@ def test_srdf_reading_agrees_with_pinocchios(name: str, tip: str) -> None:
     assert ours.world.self_collision_pairs
     assert set(ours.world.self_collision_pairs) == set(theirs.world.self_collision_pairs)
     assert ours.world.self_pairs_origin == f"from {srdf_path}"
+
+
+UR10_TASK = """\
+name = "ur10-axis"
+[robot]
+model = "ur10"
+tip = "tool0"
+[task]
+space = "axis"
+tool_axis = [0, -1, 1]
+direction = [0, 0, -1]
+duration = 4.0
+steps = 12
+[path]
+kind = "polyline"
+points = [[0.6, -0.05, 0.3], [0.6, 0.05, 0.3]]
+closed = false
+"""
+
+
+def test_example_arm_without_srdf_gets_computed_pairs(tmp_path: Path, cache: Path) -> None:
+    """The UR10 ships without an SRDF: it gets computed pairs (cached), not none.
+
+    Checked against Pinocchio and coal directly: at random postures (other
+    than the sampler's), every non-adjacent pair is tested; where a kept pair
+    touches, the arm's world reports a collision, and such postures exist, so
+    an arm with no pairs (as before) missed real self-collisions.
+    """
+    robot = load_example_robot("ur10", "tool0")
+    world = robot.world
+    pairs = world.self_collision_pairs
+    assert len(pairs) > 0
+    origin = world.self_pairs_origin
+    assert origin.startswith("computed from 3000 random postures in ")
+    assert str(cache) in origin and "has no SRDF" in origin
+    # the SRDF adjacency rule: never two geometries of one link or of adjacent links
+    for a, b in joints_of(robot):
+        assert a != b and robot.model.parents[a] != b and robot.model.parents[b] != a
+    # independent check: every non-adjacent pair, through Pinocchio and coal directly
+    model, geometry = robot.model, world.collision_model.copy()
+    cands = candidate_pairs(model, geometry)
+    geometry.removeAllCollisionPairs()
+    for i, j in cands:
+        geometry.addCollisionPair(pin.CollisionPair(i, j))
+    gdata, data = geometry.createData(), model.createData()
+    names = [o.name for o in geometry.geometryObjects]
+    kept = set(pairs)
+    rng = np.random.default_rng(7)
+    hits = 0
+    for q in rng.uniform(-np.pi, np.pi, (300, robot.n)):
+        pin.computeCollisions(model, data, geometry, gdata, q, False)
+        touching = {
+            (names[i], names[j])
+            for k, (i, j) in enumerate(cands)
+            if gdata.collisionResults[k].isCollision()
+        }
+        if touching & kept:
+            hits += 1
+            assert world.in_collision(q), q
+    assert hits > 0  # real self-collisions, which no pairs at all would miss
+    # a second build reads the cache
+    again = load_example_robot("ur10", "tool0").world
+    assert again.self_collision_pairs == pairs
+    assert again.self_pairs_origin.startswith("computed from 3000 random postures (cached in ")
+    # ftp info says how many and where from
+    task = tmp_path / "ur10.toml"
+    task.write_text(UR10_TASK)
+    code, out, err = run_captured(["info", task])
+    assert code == 0, err
+    line = next(x for x in out.splitlines() if x.startswith("self-collision"))
+    assert f"self-collision: {len(pairs)} pairs computed from 3000 random postures" in line

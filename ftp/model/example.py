@@ -3,7 +3,10 @@
 The package's loader runs once per name (cached); each arm is reduced to the
 chain from the root to its tip (other joints locked at the loader's
 reference posture) and gets the self pairs of the package's SRDF, or of one
-the task gives.
+the task gives; an arm the package ships without an SRDF (the UR10, the
+limited UR3) gets the pairs a URDF arm gets: computed over random postures
+with the SRDF adjacency rule, once per robot and cached
+(:func:`~ftp.model.self_collision.cached_sampled_pairs`).
 """
 
 from __future__ import annotations
@@ -17,8 +20,16 @@ import pinocchio as pin
 
 from ..exceptions import FrameNotFound, RobotError
 from .arm import Arm
+from .continuous import angles_from_configuration, revolute_model
 from .native import captured_stderr
-from .self_collision import Srdf, apply_pairs, pair_indices, srdf_pairs
+from .self_collision import (
+    Srdf,
+    apply_pairs,
+    cached_sampled_pairs,
+    model_description,
+    pair_indices,
+    srdf_pairs,
+)
 
 __all__ = ["example_arm", "example_robot_names", "load_example"]
 
@@ -55,6 +66,7 @@ def _set_self_collision_pairs(
     collision: pin.GeometryModel,
     srdf_path: str | None,
     srdf: Srdf | None = None,
+    name: str = "",
 ) -> str:
     """Replace the pairs of ``collision`` by an example-robot-data arm's self pairs.
 
@@ -62,8 +74,12 @@ def _set_self_collision_pairs(
     Else every pair of geometries on different joints
     (``GeometryModel.addAllCollisionPairs``), minus the pairs the package's
     SRDF (``srdf_path``, a trusted file of the installed package) disables
-    (adjacent links, pairs that never touch); without one the arm gets no
-    self pairs.
+    (adjacent links, pairs that never touch). Without one, the pairs are
+    computed as a URDF arm's are
+    (:func:`~ftp.model.self_collision.cached_sampled_pairs`), keyed by the
+    reduced model's own description
+    (:func:`~ftp.model.self_collision.model_description`) since the arm has no
+    URDF text of its own.
 
     Returns:
         Where the pairs came from (:attr:`~ftp.model.collision.CollisionWorld.self_pairs_origin`).
@@ -74,7 +90,10 @@ def _set_self_collision_pairs(
         return pairs.origin
     collision.removeAllCollisionPairs()
     if srdf_path is None:
-        return "none (example-robot-data has no SRDF for it)"
+        key = f"example-robot-data {name}\n{model_description(model, collision)}"
+        computed = cached_sampled_pairs(model, collision, key)
+        apply_pairs(collision, pair_indices(collision, computed))
+        return f"{computed.origin}; example-robot-data has no SRDF for it"
     collision.addAllCollisionPairs()
     pin.removeCollisionPairs(model, collision, srdf_path, False)
     return f"from example-robot-data's SRDF ({srdf_path})"
@@ -135,7 +154,9 @@ def example_arm(name: str, tip: str, srdf: Srdf | None = None) -> Arm:
     coal). Joints that are not on the chain from the root to ``tip`` are
     locked at the loader's reference posture. Its self-collision pairs are
     every pair of geometries on different joints minus the pairs its SRDF
-    disables (none without an SRDF). The loader's reference posture, reduced
+    disables; without an SRDF they are computed over random postures, as a
+    URDF arm's (cached). A continuous joint becomes a revolute joint of one
+    angle without limits (:mod:`ftp.model.continuous`). The loader's reference posture, reduced
     to the chain, becomes :attr:`Arm.reference_posture`.
 
     Args:
@@ -158,13 +179,13 @@ def example_arm(name: str, tip: str, srdf: Srdf | None = None) -> Arm:
     model, collision, visual = _lock_joints_off_chain(
         model, loaded.collision.copy(), loaded.visual.copy(), tip, loaded.reference
     )
-    origin = _set_self_collision_pairs(model, collision, loaded.srdf_path, srdf)
+    # the reference posture reduced to the chain, one angle per joint (continuous: atan2)
+    full = angles_from_configuration(loaded.model, loaded.reference)
     reference = np.array(
-        [
-            loaded.reference[loaded.model.joints[loaded.model.getJointId(j)].idx_q]
-            for j in list(model.names)[1:]
-        ]
+        [full[loaded.model.joints[loaded.model.getJointId(j)].idx_v] for j in list(model.names)[1:]]
     )
+    model = revolute_model(model).model
+    origin = _set_self_collision_pairs(model, collision, loaded.srdf_path, srdf, name)
     return Arm(
         model,
         collision,

@@ -54,6 +54,7 @@ __all__ = [
     "cache_dir",
     "cached_sampled_pairs",
     "candidate_pairs",
+    "model_description",
     "pair_indices",
     "sampled_pairs",
     "srdf_disabled_links",
@@ -80,6 +81,8 @@ CACHE_ENV = "FTP_CACHE_DIR"
 #: Version of the computation, part of the cache key.
 _VERSION = 1
 _LIMIT = np.pi  # range of a joint without finite limits [rad]
+#: The size attributes of coal's primitive shapes (for :func:`model_description`).
+_SHAPE_SIZES = ("radius", "halfLength", "halfSide", "radii", "n", "d")
 
 
 class SrdfError(ValueError):
@@ -303,6 +306,42 @@ def _robot_key(
                 for block in iter(lambda: fh.read(1 << 20), b""):
                     digest.update(block)
     return digest.hexdigest()
+
+
+def model_description(model: pin.Model, collision: pin.GeometryModel) -> str:
+    """A text that fixes what the computed pairs depend on, for a model without URDF text.
+
+    One line per joint (name, type, parent, placement, limits) and per
+    geometry (name, parent joint, placement, mesh file and scale), numbers at
+    full precision: the cache key of an example-robot-data arm built by its
+    package's loader (:func:`cached_sampled_pairs` hashes the mesh files'
+    bytes as well).
+    """
+
+    def numbers(values: Iterable[float]) -> str:
+        return " ".join(repr(float(v)) for v in values)
+
+    def placement(se3: pin.SE3) -> str:
+        return numbers(np.concatenate([np.ravel(se3.rotation), se3.translation]))
+
+    lines = []
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        q = slice(joint.idx_q, joint.idx_q + joint.nq)
+        lines.append(
+            f"joint {model.names[j]} {joint.shortname()} {int(model.parents[j])} "
+            f"{placement(model.jointPlacements[j])} "
+            f"{numbers(model.lowerPositionLimit[q])} {numbers(model.upperPositionLimit[q])}"
+        )
+    for obj in collision.geometryObjects:
+        shape = obj.geometry
+        sizes = [np.ravel(getattr(shape, a)) for a in _SHAPE_SIZES if hasattr(shape, a)]
+        lines.append(
+            f"geometry {obj.name} {int(obj.parentJoint)} {placement(obj.placement)} "
+            f"{getattr(obj, 'meshPath', '')} {numbers(getattr(obj, 'meshScale', ()))} "
+            f"{type(shape).__name__} {numbers(np.concatenate(sizes) if sizes else ())}"
+        )
+    return "\n".join(lines)
 
 
 def _read_cache(
