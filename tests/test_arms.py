@@ -71,7 +71,7 @@ def test_the_full_listing() -> None:
     assert [arm.joints for arm in baxter] == [7, 7]  # its left and right arms
     assert all(arm.refused is None for arm in baxter)
     kinova = next(arm for arm in catalog.arms if arm.model == "kinova")
-    assert kinova.refused is not None and "continuous joints j2s6s200_joint_1" in kinova.refused
+    assert kinova.refused is None and kinova.plannable  # continuous joints: revolute, no limits
     for humanoid_or_legs in ("talos", "anymal", "solo12", "g1"):
         assert catalog.skipped[humanoid_or_legs] == "floating base"
     assert "chains from the base" in catalog.skipped["allegro_right_hand"]  # a hand

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
         f"task        {task.name}  ({task.file})",
         f"robot       {robot.name}  [{task.robot.source}: {task.robot.location}]",
         f"tip frame   {robot.tip}",
-        f"joints      n = {robot.n}: {', '.join(robot.joint_names)}",
+        f"joints      n = {robot.n}: {', '.join(robot.joint_names)}" + _continuous(robot),
         f"task space  {robot.space.describe()}",
         f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
         f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
@@ -49,6 +49,14 @@ def run(args: argparse.Namespace) -> int:
     ]
     print("\n".join(lines))
     return EXIT_OK
+
+
+def _continuous(robot: Any) -> str:
+    """The joints line's note on the continuous joints (no limits), or nothing."""
+    names = robot.continuous_joints
+    if not names:
+        return ""
+    return f"\n            continuous (no limits, angles wrap): {', '.join(names)}"
 
 
 def _structural_line(robot: Any) -> str:

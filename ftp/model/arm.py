@@ -15,16 +15,21 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import FrameNotFound, ShapeError
+from .continuous import revolute_model
 from .kinematics import SerialChain
 
 __all__ = ["Arm"]
 
 
 class Arm:
-    """A serial arm of revolute joints with a tip frame.
+    """A serial arm of revolute (and continuous) joints with a tip frame.
+
+    A continuous joint is a revolute joint of one angle without limits
+    (:mod:`ftp.model.continuous`): a model with Pinocchio's unbounded joints
+    (``nq = 2``) is rebuilt so (joint and frame indices unchanged).
 
     Args:
-        model: Pinocchio kinematic model (revolute joints only).
+        model: Pinocchio kinematic model (revolute and continuous joints).
         collision_model: Its collision geometry (coal through Pinocchio),
             with the arm's self-collision pairs set.
         tip: Name of the tip frame.
@@ -45,8 +50,11 @@ class Arm:
         visual_model: Visual geometry for viewers.
         chain: The vectorised forward kinematics of the tip.
         joint_names: The joints' URDF names, in model order.
-        lower: The model's lower joint limits [rad], shape (n,).
-        upper: The model's upper joint limits [rad], shape (n,).
+        lower: The model's lower joint limits [rad], shape (n,); ``-inf``
+            for a continuous joint.
+        upper: The model's upper joint limits [rad], shape (n,); ``+inf``
+            for a continuous joint.
+        continuous_joints: The continuous joints' names (no limits: angles wrap).
 
     Raises:
         FrameNotFound: If ``tip`` is not a frame of the model.
@@ -68,6 +76,7 @@ class Arm:
         frames = [f.name for f in model.frames]
         if tip not in frames or not model.existFrame(tip):
             raise FrameNotFound(tip, frames[1:])
+        model = revolute_model(model).model
         self.model = model
         self.collision_model = collision_model
         self.name = name
@@ -78,6 +87,11 @@ class Arm:
         self.joint_names = [model.names[j] for j in range(1, model.njoints)]
         self.lower = np.array(model.lowerPositionLimit, dtype=float)
         self.upper = np.array(model.upperPositionLimit, dtype=float)
+        self.continuous_joints = tuple(
+            name
+            for name, low, high in zip(self.joint_names, self.lower, self.upper)
+            if low == -np.inf and high == np.inf
+        )
         self.visual_model = (collision_model if visual_model is None else visual_model).copy()
         q_ref = pin.neutral(model) if reference_posture is None else reference_posture
         self.reference_posture = np.array(q_ref, dtype=float)

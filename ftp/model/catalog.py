@@ -21,7 +21,8 @@ its last joint, the tip frames worth using (tool-like frames on the last
 joint, then the last link), the task spaces that give a plannable
 redundancy (:func:`~ftp.model.task_space.plannable_spaces`), and whether
 the planner takes the chain today (:class:`~ftp.model.kinematics.SerialChain`:
-revolute joints only) or why not. Results are cached per process.
+revolute joints, and continuous ones as revolute joints without limits,
+:mod:`ftp.model.continuous`) or why not. Results are cached per process.
 """
 
 from __future__ import annotations
@@ -37,8 +38,9 @@ from typing import Any
 import pinocchio as pin
 
 from ..exceptions import FtpError, RobotError
+from .continuous import revolute_model
 from .example import example_robot_names, load_example
-from .kinematics import SerialChain
+from .kinematics import SerialChain, joint_kind
 from .native import captured_stderr
 from .task_space import plannable_spaces
 
@@ -59,16 +61,6 @@ MAX_END_EFFECTOR_JOINTS = 3
 MAX_TIPS = 4
 
 _FLOATING = {"JointModelFreeFlyer", "JointModelPlanar", "JointModelSpherical"}
-_KINDS = {
-    "JointModelRUBX": "continuous",
-    "JointModelRUBY": "continuous",
-    "JointModelRUBZ": "continuous",
-    "JointModelRevoluteUnboundedUnaligned": "continuous",
-    "JointModelPX": "prismatic",
-    "JointModelPY": "prismatic",
-    "JointModelPZ": "prismatic",
-    "JointModelPrismaticUnaligned": "prismatic",
-}
 _TOOL = re.compile(
     r"tool|tcp|eef|(^|_)ee(_|$)|end_?effector|endpoint|flange|gripper|(^|_)hand(_link)?$"
 )
@@ -302,15 +294,15 @@ def _refusal(model: pin.Model, chain: list[int], tip: str) -> str | None:
     locked = [j for j in range(1, model.njoints) if j not in chain]
     reduced = pin.buildReducedModel(model, locked, pin.neutral(model)) if locked else model
     try:
-        SerialChain(reduced, reduced.getFrameId(tip))
+        SerialChain(revolute_model(reduced).model, reduced.getFrameId(tip))
     except RobotError as exc:
         odd: dict[str, list[str]] = {}
         for j in chain:
-            kind = model.joints[j].shortname()
-            if kind in _KINDS:
-                odd.setdefault(_KINDS[kind], []).append(model.names[j])
+            kind = joint_kind(model.joints[j].shortname())
+            if kind != "revolute" and kind != "continuous":
+                odd.setdefault(kind, []).append(model.names[j])
         if not odd:
             return str(exc)
         listed = "; ".join(f"{kind} joints {', '.join(names)}" for kind, names in odd.items())
-        return f"{listed}: the planner takes revolute joints with limits only"
+        return f"{listed}: the planner takes revolute and continuous joints only"
     return None

@@ -32,13 +32,42 @@ import pinocchio as pin
 from .. import kernels
 from ..exceptions import RobotError, ShapeError
 
-__all__ = ["SerialChain", "ChainState", "ChainArrays", "check_batch"]
+__all__ = ["SerialChain", "ChainState", "ChainArrays", "check_batch", "joint_kind"]
 
 _AXES = {
     "JointModelRX": np.array([1.0, 0.0, 0.0]),
     "JointModelRY": np.array([0.0, 1.0, 0.0]),
     "JointModelRZ": np.array([0.0, 0.0, 1.0]),
 }
+
+
+#: Pinocchio's joint types the chain does not take, in a URDF's words.
+_KIND_WORDS = {
+    "JointModelRUBX": "continuous",
+    "JointModelRUBY": "continuous",
+    "JointModelRUBZ": "continuous",
+    "JointModelRevoluteUnboundedUnaligned": "continuous",
+    "JointModelPX": "prismatic",
+    "JointModelPY": "prismatic",
+    "JointModelPZ": "prismatic",
+    "JointModelPrismaticUnaligned": "prismatic",
+    "JointModelFreeFlyer": "floating",
+    "JointModelPlanar": "planar",
+    "JointModelSpherical": "spherical",
+    "JointModelSphericalZYX": "spherical",
+    "JointModelMimic": "mimic",
+}
+
+
+def joint_kind(shortname: str) -> str:
+    """A Pinocchio joint type (``JointModelPZ``) in a URDF's words (``prismatic``).
+
+    Revolute joints (``JointModelRX``, ``RY``, ``RZ``, ``RevoluteUnaligned``)
+    are ``revolute``; a type without a URDF word keeps Pinocchio's name.
+    """
+    if shortname in _AXES or shortname == "JointModelRevoluteUnaligned":
+        return "revolute"
+    return _KIND_WORDS.get(shortname, shortname)
 
 
 def check_batch(name: str, q_batch: np.ndarray, n: int) -> np.ndarray:
@@ -122,9 +151,16 @@ class SerialChain:
             elif name == "JointModelRevoluteUnaligned":
                 axis = np.asarray(jm.extract().axis, dtype=float)
             else:
+                kind = joint_kind(name)
+                hint = (
+                    " (build the model through ftp's loaders, which take continuous joints as "
+                    "revolute joints without limits: ftp.model.continuous.revolute_model)"
+                    if kind == "continuous"
+                    else ""
+                )
                 raise RobotError(
-                    f"joint {model.names[j]!r} is {name}; ftp supports revolute "
-                    "joints (RX, RY, RZ, revolute unaligned) only"
+                    f"joint {model.names[j]!r} is a {kind} joint; the planner takes "
+                    f"revolute and continuous joints only{hint}"
                 )
             placement = model.jointPlacements[j]
             rotations.append(np.array(placement.rotation))

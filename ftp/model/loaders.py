@@ -43,6 +43,7 @@ from ..exceptions import (
     SrdfRefused,
 )
 from .arm import Arm
+from .continuous import revolute_model
 from .example import example_arm, example_robot_names
 from .expansion import expand_xacro
 from .native import captured_stderr
@@ -94,11 +95,15 @@ __all__ = [
 def _build_models(
     urdf_text: str, dirs: Sequence[str], where: str
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """Model, collision and visual geometry from URDF text (meshes looked up in ``dirs``)."""
+    """Model, collision and visual geometry from URDF text (meshes looked up in ``dirs``).
+
+    Continuous joints become revolute joints of one angle without limits
+    (:func:`~ftp.model.continuous.revolute_model`) before the geometry is built.
+    """
     check_urdf_text(urdf_text, where)  # every URDF passes here: bounded, before Pinocchio
     with captured_stderr() as native:
         try:
-            model = pin.buildModelFromXML(urdf_text)
+            model = revolute_model(pin.buildModelFromXML(urdf_text)).model
             collision = pin.buildGeomFromUrdfString(
                 model, urdf_text, pin.GeometryType.COLLISION, package_dirs=list(dirs)
             )

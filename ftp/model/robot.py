@@ -40,8 +40,10 @@ class Robot:
             its default parameters).
         rotation_tool_world: Tool orientation for ``space = "pose"`` given
             by name (identity when ``None``).
-        lower: Lower joint limits [rad]; the arm's when ``None``.
-        upper: Upper joint limits [rad]; the arm's when ``None``.
+        lower: Lower joint limits [rad]; the arm's when ``None`` (``-inf``
+            for a continuous joint).
+        upper: Upper joint limits [rad]; the arm's when ``None`` (``+inf``
+            for a continuous joint).
         obstacles: Obstacles the links must not touch.
         clearance: Security margin added to every robot-obstacle pair [m]
             (self pairs use margin 0).
@@ -128,6 +130,15 @@ class Robot:
     def joint_names(self) -> list[str]:
         """The joints' URDF names, in model order."""
         return self.arm.joint_names
+
+    @property
+    def continuous_joints(self) -> list[str]:
+        """The joints without limits in this task (continuous joints: their angles wrap)."""
+        return [
+            name
+            for name, low, high in zip(self.joint_names, self.lower, self.upper)
+            if low == -np.inf and high == np.inf
+        ]
 
     @property
     def visual_model(self) -> pin.GeometryModel:
