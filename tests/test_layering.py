@@ -33,7 +33,7 @@ LAYERS: list[set[str]] = [
     {"model.xacro_safe", "model.self_collision", "model.dh", "model.places", "model.native"},
     {"model.robot"},
     {"model.collision", "model.arm"},
-    {"model.kinematics", "model.obstacles", "execution.resolution"},
+    {"model.kinematics", "model.continuous", "model.obstacles", "execution.resolution"},
     {
         "bounded",
         "io",
