@@ -358,7 +358,7 @@ def test_example_arm_without_srdf_gets_computed_pairs(tmp_path: Path, cache: Pat
     robot = load_example_robot("ur10", "tool0")
     world = robot.world
     pairs = world.self_collision_pairs
-    assert len(pairs) > 0
+    assert len(pairs) == 13  # seeded: the figure the README gives (before: none)
     origin = world.self_pairs_origin
     assert origin.startswith("computed from 3000 random postures in ")
     assert str(cache) in origin and "has no SRDF" in origin
@@ -387,6 +387,7 @@ def test_example_arm_without_srdf_gets_computed_pairs(tmp_path: Path, cache: Pat
             hits += 1
             assert world.in_collision(q), q
     assert hits > 0  # real self-collisions, which no pairs at all would miss
+    assert len(load_example_robot("ur5", "tool0").world.self_collision_pairs) == 17  # its SRDF
     # a second build reads the cache
     again = load_example_robot("ur10", "tool0").world
     assert again.self_collision_pairs == pairs
