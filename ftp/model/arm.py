@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import FrameNotFound, ShapeError
+from .continuous import revolute_model
 from .kinematics import SerialChain
 
 __all__ = ["Arm", "NO_VELOCITY_LIMIT"]
@@ -25,10 +26,14 @@ NO_VELOCITY_LIMIT = 1e30
 
 
 class Arm:
-    """A serial arm of revolute joints with a tip frame.
+    """A serial arm of revolute (and continuous) joints with a tip frame.
+
+    A continuous joint is a revolute joint of one angle without limits
+    (:mod:`ftp.model.continuous`): a model with Pinocchio's unbounded joints
+    (``nq = 2``) is rebuilt so (joint and frame indices unchanged).
 
     Args:
-        model: Pinocchio kinematic model (revolute joints only).
+        model: Pinocchio kinematic model (revolute and continuous joints).
         collision_model: Its collision geometry (coal through Pinocchio),
             with the arm's self-collision pairs set.
         tip: Name of the tip frame.
@@ -49,11 +54,14 @@ class Arm:
         visual_model: Visual geometry for viewers.
         chain: The vectorised forward kinematics of the tip.
         joint_names: The joints' URDF names, in model order.
-        lower: The model's lower joint limits [rad], shape (n,).
-        upper: The model's upper joint limits [rad], shape (n,).
+        lower: The model's lower joint limits [rad], shape (n,); ``-inf``
+            for a continuous joint.
+        upper: The model's upper joint limits [rad], shape (n,); ``+inf``
+            for a continuous joint.
         velocity_limit: The model's joint velocity limits [rad/s], shape (n,)
             (the URDF's ``<limit velocity>``; ``inf`` where the URDF gives 0
             or has no ``<limit>``: no limit for that joint).
+        continuous_joints: The continuous joints' names (no limits: angles wrap).
 
     Raises:
         FrameNotFound: If ``tip`` is not a frame of the model.
@@ -75,6 +83,7 @@ class Arm:
         frames = [f.name for f in model.frames]
         if tip not in frames or not model.existFrame(tip):
             raise FrameNotFound(tip, frames[1:])
+        model = revolute_model(model).model
         self.model = model
         self.collision_model = collision_model
         self.name = name
@@ -88,6 +97,11 @@ class Arm:
         velocity = np.array(model.velocityLimit, dtype=float)  # [rad/s], 0: none given
         given = (velocity > 0) & (velocity < NO_VELOCITY_LIMIT)
         self.velocity_limit = np.where(given, velocity, np.inf)
+        self.continuous_joints = tuple(
+            name
+            for name, low, high in zip(self.joint_names, self.lower, self.upper)
+            if low == -np.inf and high == np.inf
+        )
         self.visual_model = (collision_model if visual_model is None else visual_model).copy()
         q_ref = pin.neutral(model) if reference_posture is None else reference_posture
         self.reference_posture = np.array(q_ref, dtype=float)
