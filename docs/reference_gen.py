@@ -121,7 +121,7 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
     ("task", "duration"): (
         'number > 0 or "shortest"',
         "required",
-        "The path's duration [s], constant speed; `\"shortest\"`: the shortest the velocity limits"
+        'The path\'s duration [s], constant speed; `"shortest"`: the shortest the velocity limits'
         " allow for the planned trajectory.",
     ),
     ("task", "steps"): ("integer ≥ 3", "200", "Path samples P (planner steps)."),
