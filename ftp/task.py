@@ -18,6 +18,7 @@ A task file is TOML. The keys below are a user-facing contract::
     rpy_deg = [0, 0, 0] # tool orientation for space = "pose" (optional)
     tool_axis = [0, 0, 1]   # for space = "axis": tool axis in the tip frame
     direction = [0, 0, -1]  # and the world direction it must point to
+    start = [0, 90, -90]    # the arm's posture at t = 0 [deg] (optional, see ftp.planner.start)
     [path]
     kind = "polyline"   # "polyline" (points, closed) | "circle"
     points = [[...], ...]
@@ -121,6 +122,10 @@ class Task:
         failure_rates: ``[failures] rate``, one per joint in model order
             (checked against the robot when the problem is built), or
             ``None``: every joint equally likely to fail.
+        start: ``[task] start``: the arm's posture at the path's start (n,)
+            [rad], one angle per joint in model order (checked against the
+            robot when the problem is built, :mod:`ftp.planner.start`), or
+            ``None``: any posture on the path's first point.
         document: The table the task was parsed from (plain data), used to
             save a self-contained copy next to the results.
     """
@@ -138,6 +143,7 @@ class Task:
     settings: PlannerSettings = field(default_factory=PlannerSettings)
     controller: ControllerSettings = field(default_factory=ControllerSettings)
     failure_rates: tuple[float, ...] | None = None
+    start: np.ndarray | None = None
     document: dict[str, Any] | None = field(default=None, compare=False, repr=False)
 
     @property
@@ -331,10 +337,29 @@ def _parse_failures(f: TableReader) -> tuple[float, ...] | None:
     return tuple(float(r) for r in rates)
 
 
+def _parse_start(t: TableReader) -> np.ndarray | None:
+    """``[task] start``: the arm's posture at t = 0 [deg] -> [rad], or ``None``.
+
+    One angle per joint (the count is checked on the robot); a named posture
+    (an SRDF's ``group_state``) is not read.
+    """
+    if not t.has("start"):
+        return None
+    if isinstance(t.get("start"), str):
+        raise t.error(
+            "start",
+            "must be an array of angles [deg], one per joint (named postures are not supported)",
+        )
+    start = t.array("start", (None,))
+    if len(start) == 0:
+        raise t.error("start", "must be an array of angles [deg], one per joint, got []")
+    return np.deg2rad(start)
+
+
 def _parse_task_space(t: TableReader) -> TaskSpace:
     """The ``[task]`` table's task space, its keys checked against the space's own."""
     space_keys = {key for kind in TASK_SPACE_KINDS.values() for key in kind.keys}
-    t.reject_unknown({"space", "duration", "steps", "clearance", *space_keys})
+    t.reject_unknown({"space", "duration", "steps", "clearance", "start", *space_keys})
     space_kind = TASK_SPACE_KINDS[t.string("space", choices=TASK_SPACES)]
     for key in sorted(space_keys - set(space_kind.keys)):
         if t.has(key):
@@ -421,6 +446,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
     settings = _parse_settings(top.subtable("planner", required=False), PlannerSettings)
     controller = _parse_settings(top.subtable("controller", required=False), ControllerSettings)
     failure_rates = _parse_failures(top.subtable("failures", required=False))
+    start = _parse_start(t)
     task = Task(
         name=name,
         file=file,
@@ -435,6 +461,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         settings=settings,
         controller=controller,
         failure_rates=failure_rates,
+        start=start,
         document=data,
     )
     return task

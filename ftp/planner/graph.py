@@ -7,6 +7,7 @@ When no region sequence spans the path, :func:`diagnose` and
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from typing import NamedTuple
 
 import networkx as nx
@@ -82,13 +83,22 @@ def region_graph(
     return RegionGraph(labels, build_graph(regions, links))
 
 
-def search(graph: nx.DiGraph, last_step: int) -> list[tuple[int, int]] | None:
-    """Region sequence from the first step to the last, or ``None``."""
+def search(
+    graph: nx.DiGraph, last_step: int, starts: Collection[tuple[int, int]] | None = None
+) -> list[tuple[int, int]] | None:
+    """Region sequence from the first step to the last, or ``None``.
+
+    Args:
+        graph: The region graph (:func:`build_graph`).
+        last_step: The last step ``P - 1``.
+        starts: The step-0 regions a sequence may begin in (the start
+            posture's, :mod:`ftp.planner.start`); every one when ``None``.
+    """
     g = graph.copy()
     g.add_node(START)
     g.add_node(GOAL)
     for node, data in graph.nodes(data=True):
-        if data["step"] == 0:
+        if data["step"] == 0 and (starts is None or node in starts):
             g.add_edge(START, node, weight=1.0 / data["size"])
         if data["step"] == last_step:
             g.add_edge(node, GOAL, weight=0.0)

@@ -21,10 +21,11 @@ from ..task import Task
 from .best_effort import BestEffort, most_tolerant
 from .causes import explain
 from .certificate import Certificate
-from .graph import closest_intersection, diagnose, region_graph, search
+from .graph import closest_intersection, diagnose, region_graph
 from .problem import PlanningProblem
 from .regions import Region, find_regions
 from .sampled import is_sampled, sample_preimages, sampled_none_reason, sweep_sampled
+from .start import StartRegion, search_from_start, start_summary
 from .structure import Structure, check_structure
 from .sweep import StepCallback, StepSets, compute_preimages, sweep_tolerant_sets
 from .trajectory import select_trajectory, smooth_on_mesh
@@ -60,6 +61,9 @@ class Plan:
         trajectory: The trajectory (P, n) [rad], or ``None``: the candidate,
             or, when there is none and a best effort was asked for, the most
             tolerant one (``best_effort`` says what it tolerates).
+        start: Where the task's start posture (``[task] start``) lies at
+            step 0, its region being the one the region sequence begins in
+            (:mod:`ftp.planner.start`), or ``None`` without one.
         sets: Preimage, S and F_j per step (Part 1).
         regions: Regions of A per step.
         graph: Region connectivity graph (nodes ``(k, i)``).
@@ -105,6 +109,7 @@ class Plan:
     certificate: Certificate | None = None
     refinements: list[dict[str, Any]] = field(default_factory=list)
     best_effort: BestEffort | None = None
+    start: StartRegion | None = None
 
     @property
     def certified(self) -> bool:
@@ -242,7 +247,9 @@ class Plan:
         whether it passed failure injection, and ``fault_tolerant`` is both
         (:attr:`fault_tolerant`). A ``summary.json`` written before
         ``found`` existed holds the planner's verdict as ``fault_tolerant``
-        (:func:`ftp.results.summary.found_of` reads either).
+        (:func:`ftp.results.summary.found_of` reads either). ``start`` is
+        the task's start posture and its region at step 0
+        (:func:`~ftp.planner.start.start_summary`), or ``None``.
         """
         tol_counts = np.zeros((len(self.joint_names), len(self.sets)), dtype=int)
         for k, s in enumerate(self.sets):
@@ -280,6 +287,7 @@ class Plan:
                 out["blocking"]["closest"] = self.blocking.closest.as_dict()
             out["blocking"]["causes"] = [c.as_dict() for c in self.blocking.causes]
             out["blocking"]["not_rechecked"] = self.blocking.not_rechecked
+        out["start"] = start_summary(self.problem.task.start, self.start)
         if self.refinements:
             out["refinements"] = list(self.refinements)
         if self.best_effort is not None:
@@ -507,7 +515,7 @@ def solve(
     clock = time.perf_counter()
     regions = [find_regions(k, s) for k, s in enumerate(sets)]
     graph = region_graph(problem, sets, regions).graph
-    sequence = search(graph, problem.steps - 1)
+    start, sequence = search_from_start(problem, graph, sets[0], regions[0])
     timings["graph"] = time.perf_counter() - clock
 
     clock = time.perf_counter()
@@ -548,6 +556,7 @@ def solve(
         timings=timings,
         alternate_steps=evaluated,
         settings=problem.settings,
+        start=start,
     )
     if sequence is None and not refine and not losses:  # no claim that none exists
         assert result.blocking is not None

@@ -16,12 +16,25 @@ from ..execution.resolution import DampedLeastSquares
 from ..model.robot import Robot
 from ..model.task_space import redundancy_hint
 from ..path import CartesianPath
-from ..preimage import KinematicMap
+from ..preimage import KinematicMap, project
 from ..settings import ControllerSettings, PlannerSettings
 from ..task import Task
 from .budget import Budget, check_budget, estimate
 
-__all__ = ["Margins", "PlanningProblem", "check_failure_rates", "check_redundancy"]
+__all__ = [
+    "START_FIELD",
+    "Margins",
+    "PlanningProblem",
+    "check_failure_rates",
+    "check_redundancy",
+    "check_start",
+    "degrees_text",
+]
+
+#: The task-file field of the start posture (:mod:`ftp.planner.start`), named by its refusals.
+START_FIELD = "task.start"
+#: Newton steps of the least-norm motion from a start posture onto the first point.
+APPROACH_ITERATIONS = 50
 
 
 def check_redundancy(task: Task, robot: Robot) -> None:
@@ -60,6 +73,60 @@ def check_failure_rates(task: Task, robot: Robot) -> None:
         "failures.rate",
         f"needs one rate per joint, {robot.n} ({', '.join(robot.joint_names)}), got {len(rates)}",
     )
+
+
+def degrees_text(q: np.ndarray) -> str:
+    """A posture [rad] for a message, in degrees."""
+    return "[" + ", ".join(f"{a:.2f}" for a in np.rad2deg(q)) + "] deg"
+
+
+def check_start(task: Task, robot: Robot, kmap: KinematicMap, first_point: np.ndarray) -> None:
+    """Refuse ``[task] start`` of the wrong length, outside the limits or off the first point.
+
+    The start posture :math:`\\theta_s` must satisfy
+    :math:`\\lVert f(\\theta_s) - p_0 \\rVert \\le` ``[controller]
+    position_tolerance`` (why: :mod:`ftp.planner.start`); where it does not,
+    the message gives the end of the least-norm motion onto :math:`p_0`
+    (Newton steps :math:`\\theta \\leftarrow \\theta + J^+ (p_0 - f(\\theta))`
+    from :math:`\\theta_s`), a posture the user may start at instead.
+
+    Raises:
+        TaskFileError: Field ``task.start``: the count of angles, the joints
+            outside their limits (with the limits), or the tip's distance to
+            the path's first point.
+    """
+    start = task.start
+    if start is None:
+        return
+    file = task.file or task.name
+    names = robot.joint_names
+    if len(start) != robot.n:
+        reason = (
+            f"needs one angle per joint [deg], {robot.n} ({', '.join(names)}), got {len(start)}"
+        )
+        raise TaskFileError(file, START_FIELD, reason)
+    outside = [
+        f"{names[j]} at {np.rad2deg(start[j]):.2f} deg "
+        f"(limits {np.rad2deg(robot.lower[j]):.2f} to {np.rad2deg(robot.upper[j]):.2f} deg)"
+        for j in range(robot.n)
+        if not robot.lower[j] <= start[j] <= robot.upper[j]
+    ]
+    if outside:
+        raise TaskFileError(file, START_FIELD, "outside the joint limits: " + "; ".join(outside))
+    error, _ = kmap.error_and_jacobian(start[None], first_point, jacobian=False)
+    distance = float(np.linalg.norm(error))
+    tolerance = task.controller.position_tolerance
+    if distance <= tolerance:
+        return
+    reason = (
+        f"not on the path's first point: the tip is {distance:.4g} m from it "
+        f"(tolerance {tolerance:g} m, [controller] position_tolerance); the planner does not "
+        "plan the approach to the path"
+    )
+    moved, ok = project(kmap, start[None], first_point, iterations=APPROACH_ITERATIONS)
+    if ok[0] and robot.within_limits(moved)[0]:
+        reason += f"; the least-norm motion onto the first point ends at {degrees_text(moved[0])}"
+    raise TaskFileError(file, START_FIELD, reason)
 
 
 @dataclass(frozen=True)
@@ -142,6 +209,8 @@ class PlanningProblem:
                 :class:`~ftp.exceptions.TaskFileError` naming ``task.space``).
             BudgetExceeded: If the estimated size is over the budget (before
                 the path is sampled).
+            TaskFileError: Field ``task.start``, if the start posture does not
+                fit the robot or the path's first point (:func:`check_start`).
         """
         budget = budget or Budget()
         settings = settings or task.settings
@@ -153,12 +222,15 @@ class PlanningProblem:
         check_budget(task.file or task.name, size, budget)
         times = task.times()
         resolution = DampedLeastSquares.from_settings(settings, task.controller)
+        kmap = KinematicMap(robot.chain, robot.space)
+        targets = np.asarray(task.path.position(times))
+        check_start(task, robot, kmap, targets[0])
         return cls(
             task=task,
             robot=robot,
-            kmap=KinematicMap(robot.chain, robot.space),
+            kmap=kmap,
             times=times,
-            targets=np.asarray(task.path.position(times)),
+            targets=targets,
             settings=settings,
             resolution=resolution,
             budget=budget,
