@@ -47,6 +47,10 @@ def _absolute(document: dict[str, Any]) -> dict[str, Any]:
 
 
 DOCUMENTS = [_absolute(tomllib.loads(p.read_text())) for p in BASES]
+#: The shipped task with a start posture on its first point ([task] start, in its A at step 0).
+WITH_START = document_copy(DOCUMENTS[0])
+WITH_START["task"]["start"] = [-53.969762, 19.620855, 93.145967]
+DOCUMENTS.append(WITH_START)
 
 HOSTILE = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),

@@ -155,6 +155,18 @@ CASES: list[tuple[str, dict[str, Any], str | tuple[str, ...], list[str] | None]]
         "limits.upper",
         None,
     ),
+    (
+        "start_named_posture",
+        {"task": '[task]\nspace = "xy"\nduration = 10.0\nstart = "home"\n'},
+        "task.start",
+        None,
+    ),
+    (
+        "start_not_numbers",
+        {"task": '[task]\nspace = "xy"\nduration = 10.0\nstart = [0, "a", 0]\n'},
+        "task.start",
+        None,
+    ),
     ("unknown_top_level_key", {"top": 'name = "case"\ncolour = "red"\n'}, "colour", TOP_KEYS),
     (
         "unknown_planner_key",
