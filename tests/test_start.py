@@ -12,12 +12,13 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 import tomllib
-from conftest import SHIPPED, TASKS, document_copy
+from conftest import SHIPPED, TASKS, document_copy, document_toml, run_captured
 
 import ftp
 from ftp.angles import wrap
@@ -220,3 +221,19 @@ def test_an_unknown_task_key_lists_start() -> None:
     with pytest.raises(ftp.TaskFileError) as info:
         _task(document)
     assert info.value.field == "task.strat" and "start" in (info.value.choices or [])
+
+
+def test_ftp_info_checks_the_start_posture(tmp_path: Path, shipped: ftp.Plan) -> None:
+    on = _middle_deg(shipped, 1)
+    for start, code in ((on, 0), ([a + 10.0 for a in on], 2)):
+        document = _document(False, start)
+        document["robot"]["urdf"] = str((TASKS / document["robot"]["urdf"]).resolve())
+        path = tmp_path / "start.toml"
+        path.write_text(document_toml(document))
+        got, out, err = run_captured(["info", path])
+        assert got == code, err
+        if code == 0:
+            assert "start       [" in out and "(on the path's first point)" in out
+        else:
+            assert err.startswith("ftp: error: ") and len(err.strip().splitlines()) == 1
+            assert "[task.start] not on the path's first point" in err

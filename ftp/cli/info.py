@@ -26,13 +26,14 @@ def add_command(commands: Subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     """Print the task's description; exit 2 (an error) unless it is plannable."""
     from ..planner.budget import estimate, estimate_text
-    from ..planner.problem import check_failure_rates, check_redundancy
+    from ..planner.problem import check_failure_rates, check_redundancy, check_start
     from ..task import load_task
 
     task = trusting(load_task(args.task), args)
     robot = task.build_robot()
     check_redundancy(task, robot)  # as ftp plan: r outside {1, 2} is refused, exit 2
     check_failure_rates(task, robot)
+    check_start(task, robot)  # as ftp plan: a start posture off the first point is refused
     lines = [
         f"task        {task.name}  ({task.file})",
         f"robot       {robot.name}  [{task.robot.source}: {task.robot.location}]",
@@ -42,6 +43,7 @@ def run(args: argparse.Namespace) -> int:
         f"redundancy  r = {robot.r}: plannable (the planner handles r = 1 or 2)",
         f"path        {type(task.path).__name__}, length {task.path.length:.4f} m, "
         f"duration {task.duration:g} s, P = {task.steps} steps",
+        *_start_line(task),
         f"obstacles   {len(task.obstacles)}"
         + "".join(f"\n  - {o.name}: {o.kind} {o.params}" for o in task.obstacles),
         f"self-collision: {len(robot.world.self_collision_pairs)} pairs "
@@ -54,6 +56,15 @@ def run(args: argparse.Namespace) -> int:
     ]
     print("\n".join(lines))
     return EXIT_OK
+
+
+def _start_line(task: Any) -> list[str]:
+    """``ftp info``'s line on the start posture (checked), none without one."""
+    from ..planner.problem import degrees_text
+
+    if task.start is None:
+        return []
+    return [f"start       {degrees_text(task.start)} (on the path's first point)"]
 
 
 def _structural_line(robot: Any) -> str:

@@ -75,12 +75,17 @@ def check_failure_rates(task: Task, robot: Robot) -> None:
     )
 
 
-def degrees_text(q: np.ndarray) -> str:
-    """A posture [rad] for a message, in degrees."""
-    return "[" + ", ".join(f"{a:.2f}" for a in np.rad2deg(q)) + "] deg"
+def degrees_text(q: np.ndarray, decimals: int = 2) -> str:
+    """A posture [rad] for a message, in degrees to ``decimals`` places."""
+    return "[" + ", ".join(f"{a:.{decimals}f}" for a in np.rad2deg(q)) + "] deg"
 
 
-def check_start(task: Task, robot: Robot, kmap: KinematicMap, first_point: np.ndarray) -> None:
+def check_start(
+    task: Task,
+    robot: Robot,
+    kmap: KinematicMap | None = None,
+    first_point: np.ndarray | None = None,
+) -> None:
     """Refuse ``[task] start`` of the wrong length, outside the limits or off the first point.
 
     The start posture :math:`\\theta_s` must satisfy
@@ -89,6 +94,13 @@ def check_start(task: Task, robot: Robot, kmap: KinematicMap, first_point: np.nd
     the message gives the end of the least-norm motion onto :math:`p_0`
     (Newton steps :math:`\\theta \\leftarrow \\theta + J^+ (p_0 - f(\\theta))`
     from :math:`\\theta_s`), a posture the user may start at instead.
+
+    Args:
+        task: The task (its ``start``, [rad]).
+        robot: The task's robot.
+        kmap: The robot's forward map, made here when ``None``.
+        first_point: The path's first point :math:`p_0`, the task's when
+            ``None``.
 
     Raises:
         TaskFileError: Field ``task.start``: the count of angles, the joints
@@ -113,6 +125,9 @@ def check_start(task: Task, robot: Robot, kmap: KinematicMap, first_point: np.nd
     ]
     if outside:
         raise TaskFileError(file, START_FIELD, "outside the joint limits: " + "; ".join(outside))
+    kmap = KinematicMap(robot.chain, robot.space) if kmap is None else kmap
+    if first_point is None:
+        first_point = np.asarray(task.path.position(task.times()[:1]))[0]
     error, _ = kmap.error_and_jacobian(start[None], first_point, jacobian=False)
     distance = float(np.linalg.norm(error))
     tolerance = task.controller.position_tolerance
@@ -125,7 +140,9 @@ def check_start(task: Task, robot: Robot, kmap: KinematicMap, first_point: np.nd
     )
     moved, ok = project(kmap, start[None], first_point, iterations=APPROACH_ITERATIONS)
     if ok[0] and robot.within_limits(moved)[0]:
-        reason += f"; the least-norm motion onto the first point ends at {degrees_text(moved[0])}"
+        reason += (
+            f"; the least-norm motion onto the first point ends at {degrees_text(moved[0], 4)}"
+        )
     raise TaskFileError(file, START_FIELD, reason)
 
 
