@@ -82,6 +82,7 @@ _OPTIONAL_FIELDS: dict[str, tuple[Callable[[Any], bool], str]] = {
         "a table of finite numbers",
     ),
     "intolerant_windows": (lambda x: isinstance(x, list), "a list"),
+    "start": (lambda x: x is None or _table(x), "a table or null"),  # [task] start
 }
 
 
