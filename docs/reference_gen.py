@@ -125,6 +125,12 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
         " allow for the planned trajectory.",
     ),
     ("task", "steps"): ("integer ≥ 3", "200", "Path samples P (planner steps)."),
+    ("task", "start"): (
+        "array (n) [deg]",
+        "none",
+        "Where the arm starts: a posture on the path's first point (within the position"
+        " tolerance); the trajectory begins in its region of A at step 0, or the task is refused.",
+    ),
     ("task", "clearance"): (
         "number ≥ 0",
         "0",

@@ -56,6 +56,10 @@ DOCUMENTS.append(
         "limits": {"velocity_deg_s": [90.0, 60.0, 45.0, 30.0]},
     }
 )
+#: The shipped task with a start posture on its first point ([task] start, in its A at step 0).
+WITH_START = document_copy(DOCUMENTS[0])
+WITH_START["task"]["start"] = [-53.969762, 19.620855, 93.145967]
+DOCUMENTS.append(WITH_START)
 
 HOSTILE = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
