@@ -41,7 +41,7 @@ test: lint chromium
 # Every shipped task at its own settings, planned, certified and compared with
 # its expected verdict, and the slow end-to-end cases (CI runs this too).
 golden: $(STAMP)
-	FTP_THREADS=1 $(BIN)/python -m pytest -q -n auto -m "golden or slow" --durations=0
+	FTP_THREADS=1 $(BIN)/python -m pytest -q -n auto -rP -m "golden or slow" --durations=0
 
 # Debian's chromium renders the viewer's saved page in a test; installed only
 # when missing, and the test is skipped (saying why) when it cannot be.

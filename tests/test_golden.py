@@ -78,6 +78,12 @@ def test_shipped_task_verdict(name: str, tmp_path: Path) -> None:
         assert code == 0, err
         summary = json.loads((tmp_path / name / "verify.json").read_text())
         assert summary["all_tolerated"] is True
+        velocity = summary["velocity"]  # the figures issue 26 asks for, in the CI log
+        if velocity is not None:
+            print(
+                f"{name}: max |theta_dot| / limit {velocity['nominal']['max_ratio']:.3g} nominal,"
+                f" {velocity['after_failure']['max_ratio']:.3g} after failure"
+            )
     if verdict == "none":
         best = plan.best_effort
         assert best is not None and plan.check(plan.problem) == []
