@@ -271,6 +271,51 @@ def test_a_none_not_rechecked_claims_none_found_not_none_exists(planar_task: ftp
     assert not Blocking.structural([]).not_rechecked
 
 
+@pytest.mark.parametrize(
+    ("lower_deg", "upper_deg", "beyond"),
+    [
+        ([-100, -150, -150], [100, 150, 150], ()),  # inside [-180, 180]: searched whole
+        ([-270, -150, -150], [270, 150, 150], ()),  # covers the turn: searched whole
+        ([-100, -150, -150], [200, 150, 150], ("joint1",)),  # past +180, not the turn
+        ([-100, 100, -150], [100, 300, 150], ("joint2",)),  # the Kinova's kind: 47-313 deg
+    ],
+)
+def test_joints_searched_in_part_are_named(
+    planar_task: ftp.Task, lower_deg: list[float], upper_deg: list[float], beyond: tuple[str, ...]
+) -> None:
+    task = replace(planar_task, lower=np.deg2rad(lower_deg), upper=np.deg2rad(upper_deg))
+    problem = PlanningProblem.from_task(task)
+    assert problem.joints_beyond_the_window == beyond
+    # independent: a wrapped angle grid in [-180, 180) misses part of the range exactly then
+    for j, name in enumerate(problem.robot.joint_names):
+        turns = np.arange(-720.0, 720.0, 0.5)  # [deg], every angle the joint may take
+        allowed = turns[(turns >= lower_deg[j]) & (turns <= upper_deg[j])]
+        wrapped = (allowed + 180.0) % 360.0 - 180.0
+        searched = wrapped[(wrapped >= lower_deg[j]) & (wrapped <= upper_deg[j])]
+        missed = len(np.unique(wrapped)) > len(np.unique(searched))
+        assert missed == (name in beyond), name
+
+
+def test_a_none_with_joints_searched_in_part_is_none_found(planar_task: ftp.Task) -> None:
+    """The exact method's "none" is no proof when a joint's range is searched in part."""
+    path = CirclePath(np.zeros(2), 2.9, np.array([0, 0, 1.0]), np.array([2.9, 0.0]), 10.0)
+    lower, upper = np.deg2rad([-100, -150, -150]), np.deg2rad([200, 150, 150])
+    task = replace(planar_task, path=path, steps=20, lower=lower, upper=upper)
+    problem = PlanningProblem.from_task(task, planar_task.settings.updated(spacing_deg=2.0))
+    plan = solve(problem, refine=False)
+    assert not plan.found and plan.blocking is not None
+    message = plan.blocking.message
+    assert NONE_EXISTS not in message and "not a proof that none exists" in message
+    assert "the limits of joint1 reach past +-180 deg" in message
+    assert plan.summary()["complete"] is False
+    # non-vacuity: the same task with joint1 inside [-180, 180] is complete, and re-checked
+    # it claims none exists
+    inside = replace(task, upper=np.deg2rad([100, 150, 150]))
+    whole = solve(PlanningProblem.from_task(inside, planar_task.settings.updated(spacing_deg=2.0)))
+    assert whole.blocking is not None and whole.blocking.message.startswith(NONE_EXISTS)
+    assert whole.summary()["complete"] is True
+
+
 @pytest.mark.slow
 def test_refinement_rescues_xarm7_with_one_corrector() -> None:
     """The 5206043 rule (one corrector step) says none; the refined re-check does not."""

@@ -22,7 +22,7 @@ from .best_effort import BestEffort, most_tolerant
 from .causes import explain
 from .certificate import Certificate
 from .graph import closest_intersection, diagnose, region_graph
-from .problem import PlanningProblem
+from .problem import PlanningProblem, unreached_none_reason
 from .regions import Region, find_regions
 from .sampled import is_sampled, sample_preimages, sampled_none_reason, sweep_sampled
 from .start import StartRegion, search_from_start, start_summary
@@ -234,11 +234,17 @@ class Plan:
         """``method``, and whether the verdict is ``complete``.
 
         Complete: the search covered the preimages at its resolution (the
-        exact method) or the verdict is the structural proof; a sampled
-        search is not complete (a "none" from it is "none found").
+        exact method, on joints whose whole range it searches:
+        :attr:`~ftp.planner.problem.PlanningProblem.joints_beyond_the_window`)
+        or the verdict is the structural proof; a sampled search is not
+        complete (a "none" from it is "none found").
         """
         structural = not self.sets and self.blocking is not None
-        return {"method": self.method, "complete": self.method == "exact" or structural}
+        whole = not self.problem.joints_beyond_the_window
+        return {
+            "method": self.method,
+            "complete": (self.method == "exact" and whole) or structural,
+        }
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (``summary.json``).
@@ -528,6 +534,9 @@ def solve(
         blocking = _why_none(problem, sets, graph)
         if sampled:
             reason = sampled_none_reason(blocking.reason, problem.settings)
+            blocking = replace(blocking, reason=reason)
+        elif problem.joints_beyond_the_window:
+            reason = unreached_none_reason(blocking.reason, problem.joints_beyond_the_window)
             blocking = replace(blocking, reason=reason)
     else:
         trajectory = select_trajectory(

@@ -22,6 +22,7 @@ from ..task import Task
 from .budget import Budget, check_budget, estimate
 
 __all__ = [
+    "unreached_none_reason",
     "START_FIELD",
     "Margins",
     "PlanningProblem",
@@ -279,6 +280,24 @@ class PlanningProblem:
         """The floor on :math:`\\sigma_{min}` of a reduced arm in S [m/rad]."""
         return self.settings.sigma_min * self.margins.sigma_factor
 
+    @property
+    def joints_beyond_the_window(self) -> tuple[str, ...]:
+        r"""Joints whose limits the planner's angles reach only in part.
+
+        The planner works on angles wrapped into :math:`[-\pi, \pi)` and checks
+        the limits on them, so a joint's range :math:`[l, u]` is searched
+        whole when it lies inside :math:`[-\pi, \pi]` or covers it; a range
+        past :math:`\pm\pi` that does not cover the turn (the Kinova's
+        joint 2: 47 to 313 deg) is searched only on its part inside, and a
+        "none" of the exact method is then no proof (:func:`unreached_none_reason`).
+        """
+        lower, upper = self.robot.lower, self.robot.upper
+        inside = (lower >= -np.pi) & (upper <= np.pi)
+        covers = (lower <= -np.pi) & (upper >= np.pi)
+        return tuple(
+            name for name, ok in zip(self.robot.joint_names, inside | covers, strict=True) if not ok
+        )
+
     def in_limits(self, q_batch: np.ndarray) -> np.ndarray:
         """Whether each posture (N, n) lies within the limits less the margin -> (N,)."""
         return self.robot.within_limits(q_batch, tol=-self.margins.limit_rad)
@@ -302,3 +321,17 @@ class PlanningProblem:
     def spacing(self) -> float:
         """Preimage sample spacing [rad]."""
         return float(np.deg2rad(self.settings.spacing_deg))
+
+
+def unreached_none_reason(reason: str, joints: tuple[str, ...]) -> str:
+    """A "none" diagnosis reworded when joints' ranges are searched in part: none found.
+
+    See :attr:`PlanningProblem.joints_beyond_the_window`.
+    """
+    return reason.replace(
+        "no fault-tolerant trajectory exists for this task.",
+        "no fault-tolerant trajectory found for this task (not a proof that none exists: the"
+        f" limits of {', '.join(joints)} reach past +-180 deg without covering the turn, and"
+        " the planner searches angles in [-180, 180) deg only).",
+        1,
+    )
