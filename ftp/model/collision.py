@@ -321,9 +321,10 @@ class CollisionWorld:
     def collision_causes(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What each posture of a batch touches: itself, and which obstacles.
 
-        Slower than :meth:`collisions` (every pair of every posture is
-        checked, one posture per Pinocchio call): meant for the few postures
-        a diagnosis re-examines.
+        Slower than :meth:`collisions` (every pair of every colliding posture
+        is checked, one posture per Pinocchio call; the batch is first
+        screened by :meth:`collisions`): meant for the postures a diagnosis
+        re-examines.
 
         Returns:
             ``(self_hits (N,), obstacle_hits (len(obstacles), N))``: whether
@@ -346,7 +347,10 @@ class CollisionWorld:
             ]
         )
         results = self.collision_data.collisionResults
-        for row, q in enumerate(q_batch):
+        # a posture :meth:`collisions` (batched, stopping at its first contact) finds
+        # free touches nothing: only the others are checked pair by pair
+        for row in np.flatnonzero(self.collisions(q_batch)):
+            q = q_batch[row]
             pin.computeCollisions(
                 self.model, self.data, self.collision_model, self.collision_data, q, False
             )
