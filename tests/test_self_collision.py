@@ -399,3 +399,49 @@ def test_example_arm_without_srdf_gets_computed_pairs(tmp_path: Path, cache: Pat
     assert code == 0, err
     line = next(x for x in out.splitlines() if x.startswith("self-collision"))
     assert f"self-collision: {len(pairs)} pairs computed from 3000 random postures" in line
+
+
+def _urdf_adjacent_links(urdf_path: str) -> set[frozenset[str]]:
+    """Parent and child link of every joint of a URDF file, read from its XML."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(urdf_path).getroot()
+    return {
+        frozenset((j.find("parent").get("link"), j.find("child").get("link")))  # type: ignore[union-attr]
+        for j in root.findall("joint")  # not the <joint> of a <transmission>
+    }
+
+
+def test_example_srdf_pairs_never_join_adjacent_links() -> None:
+    """The Kinova's package SRDF leaves adjacent links paired: ftp drops them, the rest stays."""
+    import example_robot_data.robots_loader as loaders
+
+    loader = loaders.ROBOTS["kinova"]()
+    adjacent = _urdf_adjacent_links(loader.df_path)
+    robot = ftp.load_example_robot("kinova", "j2s6s200_end_effector", space="pose")
+    world = robot.world
+    objects, frames = world.collision_model.geometryObjects, world.model.frames
+    kept = [
+        frozenset(
+            (frames[objects[p.first].parentFrame].name, frames[objects[p.second].parentFrame].name)
+        )
+        for p in world.collision_model.collisionPairs[: world._self_pair_count]
+    ]
+    assert kept and not any(pair in adjacent for pair in kept)
+    # non-vacuity: the SRDF alone (Pinocchio's reading of it) keeps adjacent links
+    raw = loader.robot.collision_model.copy()
+    raw.addAllCollisionPairs()
+    pin.removeCollisionPairs(loader.robot.model, raw, loader.srdf_path, False)
+    raw_frames = loader.robot.model.frames
+    raw_links = [
+        frozenset(
+            (
+                raw_frames[raw.geometryObjects[p.first].parentFrame].name,
+                raw_frames[raw.geometryObjects[p.second].parentFrame].name,
+            )
+        )
+        for p in raw.collisionPairs
+    ]
+    assert any(pair in adjacent for pair in raw_links)
+    # and the pairs of non-adjacent links the SRDF keeps are all still there
+    assert {p for p in raw_links if p not in adjacent} <= set(kept)

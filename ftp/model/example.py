@@ -29,6 +29,7 @@ from .self_collision import (
     model_description,
     pair_indices,
     srdf_pairs,
+    without_adjacent_links,
 )
 
 __all__ = ["example_arm", "example_robot_names", "load_example"]
@@ -74,7 +75,9 @@ def _set_self_collision_pairs(
     Else every pair of geometries on different joints
     (``GeometryModel.addAllCollisionPairs``), minus the pairs the package's
     SRDF (``srdf_path``, a trusted file of the installed package) disables
-    (adjacent links, pairs that never touch). Without one, the pairs are
+    (pairs that never touch) and the pairs of adjacent links
+    (:func:`~ftp.model.self_collision.without_adjacent_links`), which touch at
+    their joint in every posture. Without one, the pairs are
     computed as a URDF arm's are
     (:func:`~ftp.model.self_collision.cached_sampled_pairs`), keyed by the
     reduced model's own description
@@ -96,6 +99,7 @@ def _set_self_collision_pairs(
         return f"{computed.origin}; example-robot-data has no SRDF for it"
     collision.addAllCollisionPairs()
     pin.removeCollisionPairs(model, collision, srdf_path, False)
+    without_adjacent_links(model, collision)  # an SRDF that leaves them would forbid every posture
     return f"from example-robot-data's SRDF ({srdf_path})"
 
 

@@ -42,6 +42,8 @@ import pinocchio as pin
 from ..exceptions import RobotError
 
 __all__ = [
+    "adjacent_links",
+    "without_adjacent_links",
     "ALWAYS_FRACTION",
     "CACHE_ENV",
     "MAX_SRDF_BYTES",
@@ -121,6 +123,41 @@ class SelfPairs:
 def _adjacent(model: pin.Model, a: int, b: int) -> bool:
     """Whether joints ``a`` and ``b`` are parent and child (their links are adjacent)."""
     return int(model.parents[a]) == b or int(model.parents[b]) == a
+
+
+def adjacent_links(model: pin.Model, frame_a: int, frame_b: int) -> bool:
+    """Whether two link (body) frames are joined by one joint, fixed or moving.
+
+    A link's frame hangs on the frame of the joint that carries it, and that
+    joint's frame on its parent link's frame: the links are adjacent when one
+    is the other's parent that way (a locked joint of a reduced model is a
+    fixed joint's frame, so the rule holds there too).
+    """
+
+    def parent_link(frame: int) -> int:
+        return int(model.frames[int(model.frames[frame].parentFrame)].parentFrame)
+
+    return frame_a != frame_b and (
+        parent_link(frame_a) == frame_b or parent_link(frame_b) == frame_a
+    )
+
+
+def without_adjacent_links(model: pin.Model, collision: pin.GeometryModel) -> None:
+    """Drop ``collision``'s pairs of geometries on adjacent links (:func:`adjacent_links`).
+
+    Adjacent links touch at their joint in every posture: such a pair would
+    make every posture a self-collision (the Kinova Jaco2's package SRDF does
+    not disable them).
+    """
+    objects = collision.geometryObjects
+    kept = [
+        (int(p.first), int(p.second))
+        for p in collision.collisionPairs
+        if not adjacent_links(
+            model, int(objects[p.first].parentFrame), int(objects[p.second].parentFrame)
+        )
+    ]
+    apply_pairs(collision, kept)
 
 
 def candidate_pairs(model: pin.Model, collision: pin.GeometryModel) -> list[tuple[int, int]]:
