@@ -163,6 +163,19 @@ def rmms_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
 
 
 @pytest.fixture(scope="session")
+def rmms_unlimited_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
+    """The Section 6 task with no velocity limits (its URDF's 1 rad/s lifted).
+
+    For checks of other events (joint limits, the planner's F_j, the baselines'
+    path following) that a trajectory nobody planned for the velocity limits
+    would otherwise end, at its first over-fast period, with a ``velocity`` event.
+    """
+    from dataclasses import replace
+
+    return ftp.PlanningProblem.from_task(replace(rmms_task, velocity_limit=np.array([np.inf])))
+
+
+@pytest.fixture(scope="session")
 def rmms_plan(rmms_task: ftp.Task) -> ftp.Plan:
     """The RMMS plan at the task's resolution (P = 100); about 7 s, planned once."""
     return ftp.plan(rmms_task)

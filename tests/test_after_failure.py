@@ -318,7 +318,9 @@ def test_compare_table_has_the_after_failure_columns(
     )
     assert dict(zip(header, rows[2].split(",")))["median extra path (tolerated) [rad]"] == "-"
     table = comparison_markdown(results, v.joint_names)
-    assert all(line.count("|") == len(header) + 1 for line in table.splitlines())
+    rows_md = [line for line in table.splitlines() if line.startswith("|")]
+    assert len(rows_md) == 2 + len(results)  # header, rule, one row a method; a note below
+    assert all(line.count("|") == len(header) + 1 for line in rows_md)
 
 
 def test_clearance_leaves_out_geometry_fixed_to_the_world() -> None:

@@ -145,7 +145,7 @@ def planar_text(continuous: bool) -> str:
         '<joint name="joint1" type="revolute">\n    <parent link="base"/><child link="link1"/>\n'
         '    <origin xyz="0 0 0"/><axis xyz="0 0 1"/>\n'
         '    <limit lower="-1.7453292519943295" upper="1.7453292519943295" '
-        'effort="10" velocity="2"/>'
+        'effort="10" velocity="0"/>'
     )
     assert first in text
     if continuous:

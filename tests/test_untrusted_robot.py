@@ -33,16 +33,16 @@ ARM = """<?xml version="1.0"?>
   <xacro:property name="size" value="{size}"/>
   <link name="base"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    <limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
   <link name="l1">
     <visual><geometry><box size="${{size}} 0.1 0.1"/></geometry></visual>
     {geometry}
   </link>
   <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 0 1"/>
-    <origin xyz="1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    <origin xyz="1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
   <link name="l2"/>
   <joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><axis xyz="0 0 1"/>
-    <origin xyz="1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    <origin xyz="1 0 0"/><limit lower="-3" upper="3" effort="1" velocity="10"/></joint>
   <link name="l3"/>
   <joint name="to_tip" type="fixed"><parent link="l3"/><child link="tip"/>
     <origin xyz="1 0 0"/></joint>

@@ -57,9 +57,11 @@ def pinv_trajectory(rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_start: np.nda
 
 @pytest.fixture(scope="module")
 def pinv_verification(
-    rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
+    rmms_unlimited_problem: ftp.PlanningProblem, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
 ) -> Verification:
-    return verify_trajectory(rmms_plan.problem, rmms_plan.times, pinv_trajectory)
+    # without velocity limits: the planner's F_j do not model them (yet), so the sweep and
+    # the simulation answer the same question only then (test_planner_tolerant_sets_...)
+    return verify_trajectory(rmms_unlimited_problem, rmms_plan.times, pinv_trajectory)
 
 
 @pytest.fixture(scope="module")
@@ -210,15 +212,17 @@ def test_planner_tolerant_sets_predict_the_simulation_of_an_unplanned_trajectory
     assert (predicted == simulated).mean() >= 0.98
 
 
-def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
+def test_broken_trajectory_beyond_a_joint_limit(
+    rmms_unlimited_problem: ftp.PlanningProblem, rmms_plan: ftp.Plan
+) -> None:
     broken = rmms_plan.trajectory.copy()
     # joint2 ramps to far beyond its 165 deg limit (the executor feeds the
     # reference's velocity forward, so a ramp is followed, not a jump)
     ramp = np.linspace(broken[30, 1], np.deg2rad(200.0), 11)
     broken[30:41, 1] = ramp
     broken[40:60, 1] = np.deg2rad(200.0)
-    v = verify_trajectory(
-        rmms_plan.problem, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5)
+    v = verify_trajectory(  # the ramp is faster than the URDF's 1 rad/s: a limit check alone
+        rmms_unlimited_problem, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5)
     )
     assert v.nominal_event is not None
     assert v.nominal_event.kind == "joint_limit"
@@ -228,8 +232,10 @@ def test_broken_trajectory_beyond_a_joint_limit(rmms_task: ftp.Task, rmms_plan: 
     assert (~v.tolerated).sum() > 0
 
 
-def test_a_limit_event_names_the_joint_its_limit_and_the_excess(rmms_plan: ftp.Plan) -> None:
-    problem = rmms_plan.problem
+def test_a_limit_event_names_the_joint_its_limit_and_the_excess(
+    rmms_plan: ftp.Plan, rmms_unlimited_problem: ftp.PlanningProblem
+) -> None:
+    problem = rmms_unlimited_problem  # the ramp is faster than the URDF's 1 rad/s
     robot = problem.robot
     broken = rmms_plan.trajectory.copy()
     broken[30:41, 1] = np.linspace(broken[30, 1], np.deg2rad(200.0), 11)  # joint2 past 165 deg
@@ -237,6 +243,11 @@ def test_a_limit_event_names_the_joint_its_limit_and_the_excess(rmms_plan: ftp.P
     v = verify_trajectory(problem, rmms_plan.times, broken, failure_times=np.array([0.0]))
     event = v.nominal_event
     assert event is not None and event.kind == "joint_limit"
+    # and with the URDF's velocity limits the same ramp first breaks those, on joint2
+    limited = verify_trajectory(
+        rmms_plan.problem, rmms_plan.times, broken, failure_times=np.array([0.0])
+    ).nominal_event
+    assert limited is not None and limited.kind == "velocity" and "joint2" in limited.detail
     # by hand: the first control instant where a joint of the nominal run is beyond a limit
     q = v.nominal.postures[0]
     beyond = (q > robot.upper) | (q < robot.lower)
