@@ -191,7 +191,7 @@ def test_bad_collision_radii_are_refused(radius: str) -> None:
         ('<mass value="1"/>', '<mass value="nan"/>', "link 'link1' inertial mass value"),
         ('ixx="1e-4"', 'ixx="1e400"', "link 'link1' inertial inertia ixx"),
         ('effort="10"', 'effort="1_0"', "joint 'joint1' limit effort"),
-        ('velocity="0"', 'velocity="nan"', "joint 'joint1' limit velocity"),
+        ('effort="10" velocity="0"', 'effort="10" velocity="nan"', "joint 'joint1' limit velocity"),
         ('<sphere radius="0.01"/>', '<mesh filename="x.stl" scale="1 0 1"/>', "mesh scale"),
     ],
 )
