@@ -18,10 +18,13 @@ from ftp.exceptions import FtpError
 from ftp.model.catalog import example_arms
 from ftp.model.example import example_arm
 
-#: By hand, from the joint counts and the spaces' dimensions.
+#: By hand, from the joint counts and the spaces' dimensions (xy 2, xyz 3, axis 5, pose 6).
 EXPECTED = {
-    "ur5": (6, [{"space": "axis", "r": 1}]),
-    "panda": (7, [{"space": "axis", "r": 2}, {"space": "pose", "r": 1}]),
+    "ur5": (6, [{"space": s, "r": r} for s, r in (("xy", 4), ("xyz", 3), ("axis", 1))]),
+    "panda": (
+        7,
+        [{"space": s, "r": r} for s, r in (("xy", 5), ("xyz", 4), ("axis", 2), ("pose", 1))],
+    ),
 }
 
 
@@ -54,8 +57,10 @@ def test_text_output_has_one_line_per_arm() -> None:
     assert code == 0
     lines = out.splitlines()
     assert len(lines) == 5  # ur5, panda, baxter's two arms, the footer
-    assert lines[0].split()[0] == "ur5" and "plannable: axis (r = 1)" in lines[0]
-    assert lines[1].split()[0] == "panda" and "plannable: axis (r = 2), pose (r = 1)" in lines[1]
+    assert lines[0].split()[0] == "ur5"
+    assert "plannable: xy (r = 4), xyz (r = 3), axis (r = 1)" in lines[0]
+    assert lines[1].split()[0] == "panda"
+    assert "plannable: xy (r = 5), xyz (r = 4), axis (r = 2), pose (r = 1)" in lines[1]
     assert [line.split()[0] for line in lines[2:4]] == ["baxter", "baxter"]
     assert "tips: left_gripper" in lines[2] and "tips: right_gripper" in lines[3]
     assert lines[4].startswith("(1 models skipped: not arms")  # talos: a humanoid

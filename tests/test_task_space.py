@@ -141,10 +141,15 @@ def test_spaces_by_name() -> None:
         ToolAxis(direction=[0.0, 0.0, 0.0])
     with pytest.raises(ftp.FtpError, match="finite"):
         ToolAxis(tool_axis=[0.0, float("nan"), 1.0])
-    assert plannable_spaces(6) == [("axis", 1)]
-    assert plannable_spaces(7) == [("axis", 2), ("pose", 1)]
+    assert plannable_spaces(6, exact=True) == [("axis", 1)]
+    assert plannable_spaces(7, exact=True) == [("axis", 2), ("pose", 1)]
+    assert plannable_spaces(3, exact=True) == [("xy", 1)]
+    assert redundancy_hint(9, exact=True) == "no task space gives r = 1 or 2 for n = 9"
+    # the sampled method plans any r >= 1
+    assert plannable_spaces(6) == [("xy", 4), ("xyz", 3), ("axis", 1)]
     assert plannable_spaces(3) == [("xy", 1)]
-    assert redundancy_hint(9) == "no task space gives r = 1 or 2 for n = 9"
+    assert plannable_spaces(2) == []
+    assert redundancy_hint(2) == "no task space gives r >= 1 for n = 2"
 
 
 # --- task files ------------------------------------------------------------------------------

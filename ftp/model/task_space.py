@@ -421,8 +421,13 @@ def make_task_space(name: str, rotation_tool_world: np.ndarray | None = None) ->
     return kind()
 
 
-def plannable_spaces(joints: int) -> list[tuple[str, int]]:
-    """The task spaces that give an arm of ``joints`` joints r = 1 or 2.
+def plannable_spaces(joints: int, exact: bool = False) -> list[tuple[str, int]]:
+    """The task spaces that give an arm of ``joints`` joints a redundancy it can be planned at.
+
+    Args:
+        joints: The arm's joint count n.
+        exact: Only those of the exact method (r = 1 or 2); else every r >= 1
+            (the sampled method plans any).
 
     Returns:
         ``(name, r)`` pairs, in order of dimension.
@@ -430,14 +435,15 @@ def plannable_spaces(joints: int) -> list[tuple[str, int]]:
     return [
         (name, joints - kind.dim)
         for name, kind in TASK_SPACE_KINDS.items()
-        if joints - kind.dim in (1, 2)
+        if joints - kind.dim >= 1 and (not exact or joints - kind.dim <= 2)
     ]
 
 
-def redundancy_hint(joints: int) -> str:
+def redundancy_hint(joints: int, exact: bool = False) -> str:
     """Which task spaces an arm of ``joints`` joints can be planned in, for messages."""
-    spaces = plannable_spaces(joints)
+    spaces = plannable_spaces(joints, exact)
+    which = "r = 1 or 2" if exact else "r >= 1"
     if not spaces:
-        return f"no task space gives r = 1 or 2 for n = {joints}"
+        return f"no task space gives {which} for n = {joints}"
     listed = ", ".join(f"{name} (r = {r})" for name, r in spaces)
-    return f"spaces that give r = 1 or 2 for n = {joints}: {listed}"
+    return f"spaces that give {which} for n = {joints}: {listed}"

@@ -56,7 +56,7 @@ def check_redundancy(task: Task, robot: Robot) -> None:
         f'the exact method ([planner] method = "exact") handles redundancy r = 1 or 2 '
         f"and the sampled method any r >= 1; this task has n = {robot.n}, "
         f"m = {robot.m}, r = {robot.r} (space {robot.space.name}); "
-        f"{redundancy_hint(robot.n)}",
+        f"{redundancy_hint(robot.n, exact=True)}",
     )
 
 
