@@ -1,7 +1,6 @@
 # `make docs` builds this site into site/ with `mkdocs build --strict`.
-# Most pages take their text from README.md at build time (docs/hooks.py): a page's
-# `<!-- README: TITLE -->` line is that README section. `python docs/split_readme.py`
-# moves the sections into these files once and leaves README.md a front page.
+# README.md is the front page; the pages are docs/**/*.md; docs/hooks.py writes the
+# task-file and command-line references (docs/reference_gen.py) into their pages.
 site_name: ftp — fault-tolerant trajectory planning
 site_description: Fault-tolerant trajectory planning for redundant robot arms (Paredis & Khosla, 1996)
 docs_dir: docs
@@ -68,7 +67,6 @@ nav:
       - Speed: guide/speed.md
       - Benchmarks: guide/benchmarks.md
       - Tests: guide/tests.md
-      # guide-end (docs/split_readme.py adds pages for new README sections above this line)
   - Reference:
       - Task files: reference/task-file.md
       - Command line: reference/cli.md

@@ -1,15 +1,13 @@
-"""The documentation site's generators: README sections, task-file and CLI references.
+"""The documentation site's generators: the task-file and CLI references.
 
 `make docs` (CI) builds the site itself with `mkdocs build --strict`; that takes
 about 20 s, so the suite checks what the build is made of: the task-file
 reference lists every key the parser accepts (and no other), the CLI reference
-every option of every command, the README markers name real sections, and
-`docs/split_readme.py` moves the sections without changing a page.
+every option of every command, and the front page links to pages that exist.
 """
 
 from __future__ import annotations
 
-import shutil
 import sys
 from pathlib import Path
 
@@ -19,9 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 DOCS = ROOT / "docs"
 sys.path.insert(0, str(DOCS))
 
-import readme_sections as rs  # noqa: E402
 import reference_gen  # noqa: E402
-import split_readme  # noqa: E402
 
 from ftp.exceptions import TaskFileError  # noqa: E402
 from ftp.model.obstacles import OBSTACLE_KINDS  # noqa: E402
@@ -103,95 +99,12 @@ def test_cli_reference_shows_every_option():
     assert "--no-such-option" not in text
 
 
-def test_readme_split_and_render():
+def test_the_front_page_links_to_pages_that_exist():
     readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    intro, sections = rs.split(readme)
-    assert intro + "".join(s.text for s in sections) == readme
-    assert intro.startswith("# ") and len(sections) > 5
-    # a "## " inside a code fence is no heading; headings and links are rewritten outside only
-    text = "## A\n```sh\n## not a heading\n# comment [x](docs/a.png)\n```\n### B [x](docs/a.png)\n"
-    _, parts = rs.split(text)
-    assert [s.title for s in parts] == ["A"]
-    out = rs.render(text, "tutorials/page.md", shift=-1)
-    assert out.splitlines()[0] == "# A" and "## not a heading" in out
-    assert "# comment [x](docs/a.png)" in out and "## B [x](../a.png)" in out
-    assert rs.render("[t](tasks/x.toml) [u](https://x.org/a)", "p.md") == (
-        "t (`tasks/x.toml`) [u](https://x.org/a)"
-    )
-
-
-def test_every_marker_names_a_readme_section():
-    import hooks
-
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    _, sections = rs.split(readme)
-    included = set()
-    for page in DOCS.rglob("*.md"):
-        text = page.read_text(encoding="utf-8")
-        _, missing = rs.expand(text, page.relative_to(DOCS).as_posix(), readme)
-        assert missing == [], page
-        included |= {rs.find(sections, t).title for t in rs.markers(text) if t != rs.INTRO}
-    # what no page includes gets a page of its own at build time: nothing is left out
-    extra = {s.title for s in hooks.unincluded(DOCS, readme)}
-    assert included | extra == {s.title for s in sections} - set(rs.FRONT_PAGE)
-    assert included & extra == set()
-    # non-vacuity: a marker for no section is reported
-    assert rs.expand("<!-- README: No such section -->", "p.md", readme)[1] == ["No such section"]
-
-
-def _copy_repo(dest: Path) -> Path:
-    shutil.copy(ROOT / "README.md", dest / "README.md")
-    shutil.copy(ROOT / "mkdocs.yml", dest / "mkdocs.yml")
-    shutil.copytree(DOCS, dest / "docs", ignore=shutil.ignore_patterns("*.py", "__pycache__"))
-    return dest
-
-
-def test_split_readme_keeps_every_page(tmp_path):
-    root = _copy_repo(tmp_path)
-    readme = (root / "README.md").read_text(encoding="utf-8")
-    before = {
-        p.relative_to(root / "docs").as_posix(): rs.expand(
-            p.read_text(encoding="utf-8"), p.relative_to(root / "docs").as_posix(), readme
-        )[0]
-        for p in (root / "docs").rglob("*.md")
-    }
-    extra = _unincluded_pages(root, readme)
-    assert split_readme.main(["--root", str(root)]) == 0
-    front = (root / "README.md").read_text(encoding="utf-8")
-    intro, sections = rs.split(front)
-    assert [s.title for s in sections] == ["Documentation"]
-    assert intro == rs.split(readme)[0]
-    after = {
-        p.relative_to(root / "docs").as_posix(): p.read_text(encoding="utf-8")
-        for p in (root / "docs").rglob("*.md")
-    }
-    for uri, text in before.items():
-        assert after[uri] == text, uri  # the page reads the same
-        assert "<!-- README" not in after[uri]
-    for uri, section in extra.items():  # sections no page included are pages now
-        assert after[uri] == rs.render(section.text, uri, shift=-1)
-        assert f": {uri}" in (root / "mkdocs.yml").read_text(encoding="utf-8")
-    # the front page links to pages that exist
-    for link in sections[0].text.split("](docs/")[1:]:
-        assert (root / "docs" / link.split(")")[0]).is_file(), link
-    # a second run has nothing to move: refused, nothing written
-    assert split_readme.main(["--root", str(root)]) == 2
-    assert (root / "README.md").read_text(encoding="utf-8") == front
-
-
-def _unincluded_pages(root: Path, readme: str) -> dict[str, rs.Section]:
-    import hooks
-
-    return {f"guide/{rs.slug(s.title)}.md": s for s in hooks.unincluded(root / "docs", readme)}
-
-
-def test_split_readme_adds_a_page_for_a_new_section(tmp_path):
-    root = _copy_repo(tmp_path)
-    readme = (root / "README.md").read_text(encoding="utf-8")
-    new = "## A new feature\n\nIt does [this](docs/sweeps/rmms_table_map.png).\n"
-    (root / "README.md").write_text(readme + "\n" + new, encoding="utf-8")
-    assert split_readme.main(["--root", str(root)]) == 0
-    page = (root / "docs/guide/a-new-feature.md").read_text(encoding="utf-8")
-    assert page == "# A new feature\n\nIt does [this](../sweeps/rmms_table_map.png).\n"
-    nav = (root / "mkdocs.yml").read_text(encoding="utf-8")
-    assert "- A new feature: guide/a-new-feature.md\n      # guide-end" in nav
+    links = [part.split(")")[0] for part in readme.split("](docs/")[1:]]
+    assert len(links) > 15  # tutorials, guide, reference, the picture
+    for link in links:
+        assert (DOCS / link).is_file(), link
+    nav = (ROOT / "mkdocs.yml").read_text(encoding="utf-8")
+    pages = [p.relative_to(DOCS).as_posix() for p in DOCS.rglob("*.md")]
+    assert all(page in nav for page in pages if not page.startswith("reference/api/")), pages

@@ -57,6 +57,13 @@ def pinv_trajectory(rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_start: np.nda
 
 @pytest.fixture(scope="module")
 def pinv_verification(
+    rmms_task: ftp.Task, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
+) -> Verification:
+    return verify_trajectory(rmms_plan.problem, rmms_plan.times, pinv_trajectory)
+
+
+@pytest.fixture(scope="module")
+def pinv_unlimited_verification(
     rmms_unlimited_problem: ftp.PlanningProblem, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
 ) -> Verification:
     # without velocity limits: the planner's F_j do not model them (yet), so the sweep and
@@ -196,18 +203,18 @@ def test_pseudo_inverse_baseline_is_not_fault_tolerant(
 
 
 def test_planner_tolerant_sets_predict_the_simulation_of_an_unplanned_trajectory(
-    rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray, pinv_verification: Verification
+    rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray, pinv_unlimited_verification: Verification
 ) -> None:
     # The sweep's F_j (backward, sampled, interpolated) and the executor (forward,
     # 150 Hz) are independent computations of the same question: is a failure of
     # joint j at step k survived from this posture? On a trajectory the planner
     # did not choose, about a quarter of the answers are "no"; they must agree.
-    predicted = np.zeros_like(pinv_verification.tolerated)
+    predicted = np.zeros_like(pinv_unlimited_verification.tolerated)
     for k, sets in enumerate(rmms_plan.sets):
         a, b, _, dist = sets.preimage.locate(wrap(pinv_trajectory[k : k + 1]))
         assert dist[0] < 1e-3
         predicted[:, k] = sets.tolerant[:, a[0]] & sets.tolerant[:, b[0]]
-    simulated = pinv_verification.tolerated
+    simulated = pinv_unlimited_verification.tolerated
     assert 0.1 < 1 - simulated.mean() < 0.5  # a real mix of verdicts
     assert (predicted == simulated).mean() >= 0.98
 
