@@ -163,16 +163,15 @@ def rmms_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
 
 
 @pytest.fixture(scope="session")
-def rmms_unlimited_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
-    """The Section 6 task with no velocity limits (its URDF's 1 rad/s lifted).
+def rmms_limited_problem(rmms_task: ftp.Task) -> ftp.PlanningProblem:
+    """The Section 6 task with a 1 rad/s velocity limit on every joint.
 
-    For checks of other events (joint limits, the planner's F_j, the baselines'
-    path following) that a trajectory nobody planned for the velocity limits
-    would otherwise end, at its first over-fast period, with a ``velocity`` event.
+    The paper gives the RMMS no velocity limits (its URDF says none); the checks
+    of the ``velocity`` event on trajectories nobody planned for a limit use this.
     """
     from dataclasses import replace
 
-    return ftp.PlanningProblem.from_task(replace(rmms_task, velocity_limit=np.array([np.inf])))
+    return ftp.PlanningProblem.from_task(replace(rmms_task, velocity_limit=np.array([1.0])))
 
 
 @pytest.fixture(scope="session")

@@ -111,7 +111,7 @@ def test_preimage_box_contains_every_preimage_posture(
 @pytest.mark.parametrize("method", ["pseudo_inverse", "kfm", "bounding_box"])
 def test_baselines_follow_the_path_and_are_judged_alike(
     rmms_problem: PlanningProblem,
-    rmms_unlimited_problem: PlanningProblem,
+    rmms_limited_problem: PlanningProblem,
     rmms_start: np.ndarray,
     box_trajectory: BoxTrajectory,
     method: str,
@@ -128,15 +128,14 @@ def test_baselines_follow_the_path_and_are_judged_alike(
     for k in range(problem.steps):
         err, _ = problem.kmap.error_and_jacobian(traj[k : k + 1], problem.targets[k])
         assert np.linalg.norm(err) < 1e-3  # on the path, up to the path's end
-    result = verify_trajectory(problem, problem.times, traj)
-    # with the URDF's 1 rad/s the null-space ascents (KFM, the box's start) move faster
-    # than that at the start; the pseudo-inverse does not
-    event = result.nominal_event
+    # with a 1 rad/s velocity limit the null-space ascents (KFM, the box's start) move
+    # faster than that at the start; the pseudo-inverse does not
+    event = verify_trajectory(rmms_limited_problem, problem.times, traj).nominal_event
     if method == "pseudo_inverse":
         assert event is None
     else:
         assert event is not None and event.kind == "velocity" and event.time == 0.0
-    result = verify_trajectory(rmms_unlimited_problem, problem.times, traj)
+    result = verify_trajectory(problem, problem.times, traj)
     assert result.nominal_event is None  # the RMMS circle is followed without failure
     assert not result.all_tolerated  # but none of the baselines survives every failure
 
@@ -202,14 +201,11 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
 
 
 def test_figure14_search_on_the_rmms_table(
-    rmms: tuple[ftp.Task, KinematicMap], rmms_unlimited_problem: PlanningProblem
+    rmms: tuple[ftp.Task, KinematicMap], rmms_problem: PlanningProblem
 ) -> None:
     from ftp.baselines import figure14_search
 
     task, kmap = rmms
-    # Figure 14 asks whether the locked arm reaches p2 at all: without the URDF's
-    # velocity limits (the runs start at rest far from the path's direction)
-    rmms_problem = rmms_unlimited_problem
     p2 = np.array([0.895, 0.331, 0.783])
     results = figure14_search(rmms_problem, p2, samples=60)
     assert len(results) > 20  # postures of p1 inside the p1/p2 boxes exist

@@ -77,9 +77,11 @@ def test_export_json_tracks_the_path_through_the_planned_postures(
     # sample at a step holds the velocity from the right: periods ending there are left out
     inside = ~np.isin(np.arange(1, len(times)), at)
     assert np.abs(chord - trapezoid)[inside].max() < 0.02 * np.abs(chord).max()
-    limits = rmms_plan.problem.robot.model.velocityLimit
     assert "max |velocity| / URDF limit" in stdout
-    assert np.all(np.abs(velocities) <= limits)
+    # the RMMS URDF gives no velocity limit (the paper has none): within 1 rad/s, the
+    # limit a task would typically set, and within the robot's own (inf: none)
+    assert np.all(np.isinf(rmms_plan.problem.robot.velocity_limit))
+    assert np.abs(velocities).max() <= 1.0
     # non-vacuity: a joint interpolation of the planned postures leaves the path
     linear = np.array([np.interp(times, rmms_plan.times, q) for q in rmms_plan.trajectory.T]).T
     assert path_error(rmms_plan, times, linear).max() > 1e-6

@@ -63,15 +63,6 @@ def pinv_verification(
 
 
 @pytest.fixture(scope="module")
-def pinv_unlimited_verification(
-    rmms_unlimited_problem: ftp.PlanningProblem, rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
-) -> Verification:
-    # without velocity limits: the planner's F_j do not model them (yet), so the sweep and
-    # the simulation answer the same question only then (test_planner_tolerant_sets_...)
-    return verify_trajectory(rmms_unlimited_problem, rmms_plan.times, pinv_trajectory)
-
-
-@pytest.fixture(scope="module")
 def saved_dir(tmp_path_factory: pytest.TempPathFactory, rmms_plan: ftp.Plan) -> Path:
     out = tmp_path_factory.mktemp("rmms") / "saved"
     save_plan(rmms_plan, out, figures=False)
@@ -203,33 +194,31 @@ def test_pseudo_inverse_baseline_is_not_fault_tolerant(
 
 
 def test_planner_tolerant_sets_predict_the_simulation_of_an_unplanned_trajectory(
-    rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray, pinv_unlimited_verification: Verification
+    rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray, pinv_verification: Verification
 ) -> None:
     # The sweep's F_j (backward, sampled, interpolated) and the executor (forward,
     # 150 Hz) are independent computations of the same question: is a failure of
     # joint j at step k survived from this posture? On a trajectory the planner
     # did not choose, about a quarter of the answers are "no"; they must agree.
-    predicted = np.zeros_like(pinv_unlimited_verification.tolerated)
+    predicted = np.zeros_like(pinv_verification.tolerated)
     for k, sets in enumerate(rmms_plan.sets):
         a, b, _, dist = sets.preimage.locate(wrap(pinv_trajectory[k : k + 1]))
         assert dist[0] < 1e-3
         predicted[:, k] = sets.tolerant[:, a[0]] & sets.tolerant[:, b[0]]
-    simulated = pinv_unlimited_verification.tolerated
+    simulated = pinv_verification.tolerated
     assert 0.1 < 1 - simulated.mean() < 0.5  # a real mix of verdicts
     assert (predicted == simulated).mean() >= 0.98
 
 
-def test_broken_trajectory_beyond_a_joint_limit(
-    rmms_unlimited_problem: ftp.PlanningProblem, rmms_plan: ftp.Plan
-) -> None:
+def test_broken_trajectory_beyond_a_joint_limit(rmms_plan: ftp.Plan) -> None:
     broken = rmms_plan.trajectory.copy()
     # joint2 ramps to far beyond its 165 deg limit (the executor feeds the
     # reference's velocity forward, so a ramp is followed, not a jump)
     ramp = np.linspace(broken[30, 1], np.deg2rad(200.0), 11)
     broken[30:41, 1] = ramp
     broken[40:60, 1] = np.deg2rad(200.0)
-    v = verify_trajectory(  # the ramp is faster than the URDF's 1 rad/s: a limit check alone
-        rmms_unlimited_problem, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5)
+    v = verify_trajectory(
+        rmms_plan.problem, rmms_plan.times, broken, failure_times=np.linspace(0, 5, 5)
     )
     assert v.nominal_event is not None
     assert v.nominal_event.kind == "joint_limit"
@@ -240,9 +229,9 @@ def test_broken_trajectory_beyond_a_joint_limit(
 
 
 def test_a_limit_event_names_the_joint_its_limit_and_the_excess(
-    rmms_plan: ftp.Plan, rmms_unlimited_problem: ftp.PlanningProblem
+    rmms_plan: ftp.Plan, rmms_limited_problem: ftp.PlanningProblem
 ) -> None:
-    problem = rmms_unlimited_problem  # the ramp is faster than the URDF's 1 rad/s
+    problem = rmms_plan.problem
     robot = problem.robot
     broken = rmms_plan.trajectory.copy()
     broken[30:41, 1] = np.linspace(broken[30, 1], np.deg2rad(200.0), 11)  # joint2 past 165 deg
@@ -250,9 +239,9 @@ def test_a_limit_event_names_the_joint_its_limit_and_the_excess(
     v = verify_trajectory(problem, rmms_plan.times, broken, failure_times=np.array([0.0]))
     event = v.nominal_event
     assert event is not None and event.kind == "joint_limit"
-    # and with the URDF's velocity limits the same ramp first breaks those, on joint2
+    # and with a 1 rad/s velocity limit the same ramp first breaks that, on joint2
     limited = verify_trajectory(
-        rmms_plan.problem, rmms_plan.times, broken, failure_times=np.array([0.0])
+        rmms_limited_problem, rmms_plan.times, broken, failure_times=np.array([0.0])
     ).nominal_event
     assert limited is not None and limited.kind == "velocity" and "joint2" in limited.detail
     # by hand: the first control instant where a joint of the nominal run is beyond a limit

@@ -68,8 +68,10 @@
       <child link="${child}"/>
       <origin xyz="${xyz}" rpy="${rpy}"/>
       <axis xyz="0 0 1"/>
+      <!-- velocity="0": no velocity limit (the paper gives none; urdfdom needs the
+           attribute); a task sets one with [limits] velocity_deg_s -->
       <limit lower="${-limit_deg * pi / 180}" upper="${limit_deg * pi / 180}"
-             effort="60" velocity="1.0"/>
+             effort="60" velocity="0"/>
     </joint>
     <link name="${child}">
       <xacro:rmms_inertial mass="2.0"/>
