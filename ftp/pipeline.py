@@ -254,15 +254,19 @@ def with_shortest_duration(
 ) -> PlanningProblem:
     """A ``duration = "shortest"`` task's problem with the shortest duration for its trajectory.
 
-    Plans once at the placeholder duration (the planner's trajectory, a
-    sequence of postures at the path's steps, does not depend on the
-    duration), then sets the duration to
+    Plans once without the velocity limits (then the planner's trajectory,
+    a sequence of postures at the path's steps, does not depend on the
+    duration; with them the post-failure runs' chords would be judged at the
+    placeholder duration), then sets the duration to
     :math:`T^* = (P - 1) \\max_{k, j} |\\Delta\\theta_{k j}| / v_j`
     (:func:`~ftp.execution.velocity.shortest_duration`) rounded up to the
     millisecond, in the task and in its saved document. The problem is then
-    planned again at :math:`T^*` and certified as any other; when the first
-    plan finds no trajectory, the problem is returned as it is (that verdict
-    does not depend on the duration).
+    planned again at :math:`T^*`, with the limits, and certified as any
+    other: the post-failure runs' chords are judged at :math:`T^*`, so that
+    plan may pick another trajectory than the first, or find none at
+    :math:`T^*`. When the first plan finds no trajectory, the problem is
+    returned as it is (without the limits none exists at any duration, and
+    the limits only take postures away).
 
     Raises:
         TaskFileError: If no joint has a velocity limit (``task.duration``).
@@ -275,7 +279,8 @@ def with_shortest_duration(
             '"shortest" needs a velocity limit, and no joint has one '
             "(give [limits] velocity_deg_s, or a number of seconds)",
         )
-    first = solve(problem, progress, best_effort=options.best_effort, structure=structure)
+    unlimited = replace(problem, robot=robot.without_velocity_limits())
+    first = solve(unlimited, progress, best_effort=options.best_effort, structure=structure)
     if first.trajectory is None:
         return problem
     shortest = shortest_duration(first.times, first.trajectory, robot.velocity_limit)

@@ -26,6 +26,25 @@ is known after planning, not before: a lower bound from the path and the arm
 would not be the shortest duration of any trajectory. The executor's
 feedback adds to the chords, so a run at :math:`T^*` can exceed the limit
 slightly; certification checks what the executor ran.
+
+The planner applies the same law to the runs it models
+(:func:`run_chord_ratios`, :func:`within_velocity_limits`): a run from
+:math:`\\theta(t_k)` to :math:`\\theta(t_{k+1})` made of control periods
+:math:`T_1, \\dots, T_m` (:math:`\\sum_i T_i = t_{k+1} - t_k`) has the chord
+
+.. math::
+
+    \\frac{\\theta(t_{k+1}) - \\theta(t_k)}{t_{k+1} - t_k}
+    = \\sum_i \\frac{T_i}{t_{k+1} - t_k} \\dot\\theta_i,
+
+a weighted mean of the velocities held (weights :math:`T_i / (t_{k+1} - t_k)`,
+summing to 1), so per joint its magnitude is at most
+:math:`\\max_i |\\dot\\theta_{i j}|`: a chord above :math:`v_j` means some
+period was above it, whatever the control rate. A run whose chord breaks a
+limit is therefore not tolerated. The converse does not hold (a run within
+the limits on its chord may exceed one inside, e.g. in its first period
+after a failure): the chord is a necessary condition, and certification
+checks the periods.
 """
 
 from __future__ import annotations
@@ -43,6 +62,8 @@ __all__ = [
     "DurationTooShort",
     "VelocityMaxima",
     "chord_velocities",
+    "run_chord_ratios",
+    "within_velocity_limits",
     "shortest_duration",
     "check_duration",
     "velocity_ratios",
@@ -79,6 +100,65 @@ def velocity_ratios(times: np.ndarray, postures: np.ndarray, limit: np.ndarray) 
         limit: Velocity limits (n,) [rad/s], ``inf`` for none.
     """
     return np.abs(chord_velocities(times, postures)) / np.asarray(limit, dtype=float)
+
+
+def run_chord_ratios(
+    start: np.ndarray,
+    end: np.ndarray,
+    interval: float,
+    limit: np.ndarray,
+    locked: np.ndarray | None = None,
+) -> np.ndarray:
+    """The chords of runs against the velocity limits (K, n).
+
+    :math:`|\\Delta\\theta_j| / (\\Delta t\\, v_j)` with
+    :math:`\\Delta\\theta = \\mathrm{wrap}(\\theta_{end} - \\theta_{start})`.
+
+    The chord of each run over ``interval``, against the limits, as
+    :func:`velocity_ratios` computes it for the executor's periods; 0 for a
+    joint without a limit and for a locked joint (it holds still: a locked
+    joint's chord is not a velocity the arm commands).
+
+    Args:
+        start: Postures at the run's start (K, n) [rad].
+        end: Postures at its end (K, n) [rad], unwrapped or not.
+        interval: The run's duration :math:`t_{k+1} - t_k` [s], > 0.
+        limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+        locked: Locked joints (K, n), or ``None`` for none.
+    """
+    postures = np.stack([np.asarray(start, dtype=float), np.asarray(end, dtype=float)], axis=-2)
+    ratios = velocity_ratios(np.array([0.0, float(interval)]), postures, limit)[..., 0, :]
+    if locked is not None:
+        ratios = np.where(np.asarray(locked, dtype=bool), 0.0, ratios)
+    return np.asarray(ratios)
+
+
+def within_velocity_limits(
+    start: np.ndarray,
+    end: np.ndarray,
+    interval: float,
+    limit: np.ndarray,
+    locked: np.ndarray | None = None,
+) -> np.ndarray:
+    """Whether each run's chord keeps every joint's velocity limit (K,).
+
+    :func:`run_chord_ratios` at most 1 on every joint (a NaN ratio, of a run
+    that already failed otherwise, does not count as over). Without any
+    finite limit every run is within, and nothing is computed.
+
+    Args:
+        start: Postures at the run's start (K, n) [rad].
+        end: Postures at its end (K, n) [rad].
+        interval: The run's duration [s].
+        limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+        locked: Locked joints (K, n), or ``None``.
+    """
+    limit = np.asarray(limit, dtype=float)
+    count = len(start)
+    if not np.isfinite(limit).any():
+        return np.ones(count, dtype=bool)
+    ratios = run_chord_ratios(start, end, interval, limit, locked)
+    return np.asarray(~(ratios > 1.0).any(axis=1))
 
 
 def shortest_duration(times: np.ndarray, trajectory: np.ndarray, limit: np.ndarray) -> float:

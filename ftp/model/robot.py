@@ -15,6 +15,7 @@ overrides, the collision world) lives on these objects, never on
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 
 import numpy as np
@@ -104,6 +105,18 @@ class Robot:
         self.world = CollisionWorld(
             arm.model, arm.collision_model, obstacles, clearance, arm.self_pairs_origin
         )
+
+    def without_velocity_limits(self) -> Robot:
+        """This robot with no joint velocity limit (``inf``), all else shared.
+
+        What ``duration = "shortest"`` plans its first trajectory on: the
+        trajectory whose chords then set the duration
+        (:func:`ftp.pipeline.with_shortest_duration`).
+        """
+        unlimited = copy.copy(self)
+        unlimited.data = self.arm.model.createData()
+        unlimited.velocity_limit = np.full(self.n, np.inf)
+        return unlimited
 
     # -- the arm's ------------------------------------------------------------
 

@@ -298,6 +298,8 @@ def most_tolerant(
         problem.spacing,
         float(np.deg2rad(problem.settings.margin_deg)),
         problem.settings.smoothness,
+        problem.times,
+        problem.robot.velocity_limit,
     )
     tolerated = np.array([(signatures[k][i] & bits) > 0 for k, i in sequence]).T
     if sets[0].preimage.needs_smoothing:

@@ -7,7 +7,9 @@ per joint ``j`` and step ``k``, how many samples of :math:`\\Sigma(p_k)` lie
 outside the joint limits, touch each obstacle (by name), touch the arm
 itself, are below the singularity floor for the arm with ``j`` locked, and,
 of those in S, whose alternate trajectory left the limits, came too near a
-singularity, did not land, or landed outside :math:`F_j` of the next step.
+singularity, did not land, needed a joint faster than its velocity limit (by
+joint: the run's chord, :func:`~ftp.planner.sweep.alternate_within_velocity`),
+or landed outside :math:`F_j` of the next step.
 Causes overlap (a sample can be outside the limits and in an obstacle), so
 the shares need not add up. The main sweep is not slowed down: only the
 examined steps (at most :data:`MAX_STEPS` per joint) are evaluated again.
@@ -21,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..execution.resolution import smallest_singular_values
+from ..execution.velocity import run_chord_ratios
 from .problem import PlanningProblem
 from .sweep import StepSets, trace_alternate_causes
 from .verdict import Blocking, StepCauses
@@ -83,6 +86,7 @@ def explain(problem: PlanningProblem, sets: list[StepSets], blocking: Blocking) 
             sigma = smallest_singular_values(np.delete(jac, j, axis=2))
             in_s = sets[k].in_s[j]
             counts: dict[str, int] = {}
+            velocity_by_joint: dict[str, int] = {}
             if k < last and in_s.any():
                 start = postures[in_s]
                 locked = np.zeros(start.shape, dtype=bool)
@@ -94,11 +98,22 @@ def explain(problem: PlanningProblem, sets: list[StepSets], blocking: Blocking) 
                     nxt.tolerance[j], ends.postures, j, problem.spacing
                 )
                 arrived = held & ends.landed & located
+                interval = float(problem.times[k + 1] - problem.times[k])
+                over = (
+                    run_chord_ratios(start, ends.postures, interval, robot.velocity_limit, locked)
+                    > 1.0
+                )  # (K, n), as ends.within_velocity
                 counts = {
                     "alternate_limits": int((~ends.in_limits).sum()),
                     "alternate_singular": int((~ends.above_floor).sum()),
                     "not_landed": int((held & ~arrived).sum()),
-                    "landed_intolerant": int((arrived & (value < 0.5)).sum()),
+                    "alternate_velocity": int((~ends.within_velocity).sum()),
+                    "landed_intolerant": int(
+                        (arrived & ends.within_velocity & (value < 0.5)).sum()
+                    ),
+                }
+                velocity_by_joint = {
+                    n: int(over[:, i].sum()) for i, n in enumerate(names) if over[:, i].any()
                 }
             out.append(
                 StepCauses(
@@ -117,6 +132,7 @@ def explain(problem: PlanningProblem, sets: list[StepSets], blocking: Blocking) 
                     },
                     self_collision=int(self_hits.sum()),
                     singular=int((sigma <= problem.sigma_floor).sum()),  # S needs sigma > floor
+                    velocity_by_joint=velocity_by_joint,
                     **counts,
                 )
             )

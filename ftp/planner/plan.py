@@ -545,6 +545,8 @@ def solve(
             problem.spacing,
             float(np.deg2rad(problem.settings.margin_deg)),
             problem.settings.smoothness,
+            problem.times,
+            problem.robot.velocity_limit,
         )
         if sets[0].preimage.needs_smoothing:
             trajectory = smooth_on_mesh(problem, trajectory, sets)

@@ -6,14 +6,19 @@ joint ``j`` when it is in S and the alternate trajectory
 :math:`\\theta(t_{k+1}, j, t_k)` (the redundancy-resolution law run with joint
 ``j`` locked, in sub-steps) stays within the limits and away from
 singularities and lands on :math:`\\Sigma(p_{k+1})` in :math:`F_j^{t_{k+1}}`
-(paper eq. 5). Membership is kept as a value in [0, 1] per sample and read at
-the landing posture by linear interpolation along the polyline segment it lies
-on, so the landing point is never snapped to a sample (which would let the
-locked angle drift) and verdicts converge as the sampling is refined; on a
-mesh (r = 2), barycentrically in the triangle nearest the landing among the
-parts of the mesh that keep the locked angle, within one component and one
-spacing (:meth:`~ftp.preimage.Preimage.landing_value`). A sample is tolerant
-when its value is at least 1/2.
+(paper eq. 5), and moves no joint faster than its velocity limit on its
+chord, :math:`|\\mathrm{wrap}(\\theta_{j'}(t_{k+1}) - \\theta_{j'}(t_k))| /
+(t_{k+1} - t_k) \\le v_{j'}` for every joint :math:`j' \\ne j` (the executor's
+law, :func:`~ftp.execution.velocity.within_velocity_limits`: a chord above
+the limit means some control period was above it). Membership is kept as a
+value in [0, 1] per sample and read at the landing posture by linear
+interpolation along the polyline segment it lies on, so the landing point is
+never snapped to a sample (which would let the locked angle drift) and
+verdicts converge as the sampling is refined; on a mesh (r = 2),
+barycentrically in the triangle nearest the landing among the parts of the
+mesh that keep the locked angle, within one component and one spacing
+(:meth:`~ftp.preimage.Preimage.landing_value`). A sample is tolerant when its
+value is at least 1/2.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import numpy as np
 
 from .. import kernels
 from ..exceptions import UnreachablePath
+from ..execution.velocity import within_velocity_limits
 from ..linalg import reduced_above_floor, smallest_singular_values
 from ..preimage import (
     Preimage,
@@ -42,6 +48,7 @@ __all__ = [
     "SweepResult",
     "AlternateEnds",
     "AlternateCauses",
+    "alternate_within_velocity",
     "compute_preimages",
     "sweep_tolerant_sets",
     "Feasible",
@@ -128,8 +135,9 @@ class AlternateEnds(NamedTuple):
     Attributes:
         postures: End postures (K, n) [rad] at :math:`t_{k+1}` (not wrapped).
         ok: Whether limits and the singularity margin held at every sub-step
-            and corrector step and the end posture reached the path point to
-            ``LANDING_TOLERANCE`` (K,).
+            and corrector step, the end posture reached the path point to
+            ``LANDING_TOLERANCE`` and the run's chord kept the velocity
+            limits (K,).
     """
 
     postures: np.ndarray
@@ -145,12 +153,16 @@ class AlternateCauses(NamedTuple):
         above_floor: Whether the singularity margin held at every one (K,).
         landed: Whether the end posture reached the path point to
             ``LANDING_TOLERANCE`` (K,).
+        within_velocity: Whether the run's chord from :math:`t_k` to
+            :math:`t_{k+1}` kept every unlocked joint's velocity limit
+            (:func:`~ftp.execution.velocity.within_velocity_limits`) (K,).
     """
 
     postures: np.ndarray
     in_limits: np.ndarray
     above_floor: np.ndarray
     landed: np.ndarray
+    within_velocity: np.ndarray
 
 
 def compute_preimages(problem: PlanningProblem, progress: Progress | None = None) -> list[Preimage]:
@@ -268,6 +280,15 @@ def trace_alternate(
     :math:`10^{-3}` below :math:`10^{-6}`, and quadratic Newton convergence
     does far better away from the margin.
 
+    The velocity limits are checked on the run as a whole: its chord
+    :math:`|\mathrm{wrap}(\theta_{j'}(t_{k+1}) - \theta_{j'}(t_k))| / (t_{k+1} - t_k)`
+    against :math:`v_{j'}` for every joint :math:`j'` but the locked one
+    (which holds still). The executor holds a velocity per control period, so
+    the chord is the mean of the velocities it holds over the periods from
+    :math:`t_k` to :math:`t_{k+1}` and a chord above :math:`v_{j'}` means some
+    period above it (:mod:`ftp.execution.velocity`). A joint without a limit
+    (:math:`v = \infty`) never binds, and nothing is computed when none has one.
+
     Args:
         problem: The planning problem.
         postures: Start postures (K, n) on :math:`\Sigma(p_k)`.
@@ -277,21 +298,24 @@ def trace_alternate(
     Returns:
         The :class:`AlternateEnds` ``(postures (K, n), ok (K,))``: ok when
         limits and the singularity margin held at every sub-step and
-        corrector step and the end posture reached the path to
-        ``LANDING_TOLERANCE``.
+        corrector step, the end posture reached the path to
+        ``LANDING_TOLERANCE`` and the chord kept the velocity limits.
     """
     ends = trace_alternate_causes(problem, postures, locked, k)
-    return AlternateEnds(ends.postures, ends.in_limits & ends.above_floor & ends.landed)
+    ok = ends.in_limits & ends.above_floor & ends.landed & ends.within_velocity
+    return AlternateEnds(ends.postures, ok)
 
 
 def trace_alternate_causes(
     problem: PlanningProblem, postures: np.ndarray, locked: np.ndarray, k: int
 ) -> AlternateCauses:
-    """:func:`trace_alternate` with what went wrong kept apart (limits, floor, landing).
+    """:func:`trace_alternate` with what went wrong kept apart (limits, floor, landing, velocity).
 
     A trajectory stops being corrected once the limits or the singularity
     margin fail, as in :func:`trace_alternate`; its ``landed`` is then what
-    its last posture reached.
+    its last posture reached. ``within_velocity`` is the chord of the run
+    from its start to its end posture (:func:`alternate_within_velocity`),
+    the same in both implementations.
 
     Each trajectory runs start to end in the compiled
     :func:`ftp.kernels.alternate_kernel` (large batches over threads) when
@@ -329,7 +353,33 @@ def trace_alternate_causes(
         out_q,
         flags,
     )
-    return AlternateCauses(out_q, flags[:, 0].copy(), flags[:, 1].copy(), flags[:, 2].copy())
+    return AlternateCauses(
+        out_q,
+        flags[:, 0].copy(),
+        flags[:, 1].copy(),
+        flags[:, 2].copy(),
+        alternate_within_velocity(problem, postures, out_q, locked, k),
+    )
+
+
+def alternate_within_velocity(
+    problem: PlanningProblem, starts: np.ndarray, ends: np.ndarray, locked: np.ndarray, k: int
+) -> np.ndarray:
+    """Whether runs from :math:`t_k` to :math:`t_{k+1}` keep the velocity limits (K,), by chord.
+
+    :func:`~ftp.execution.velocity.within_velocity_limits` with the step's
+    interval :math:`t_{k+1} - t_k` and the robot's limits, the locked joints
+    left out.
+
+    Args:
+        problem: The planning problem.
+        starts: Postures at :math:`t_k` (K, n) [rad].
+        ends: Postures at :math:`t_{k+1}` (K, n) [rad].
+        locked: Locked-joint masks (K, n).
+        k: Path step.
+    """
+    interval = float(problem.times[k + 1] - problem.times[k])
+    return within_velocity_limits(starts, ends, interval, problem.robot.velocity_limit, locked)
 
 
 def trace_alternate_reference(
@@ -377,7 +427,8 @@ def trace_alternate_reference(
         landed[active] = np.linalg.norm(err, axis=1) < LANDING_TOLERANCE
         keep = limits[active] & floor[active] & ~landed[active]
         active, err, jac = active[keep], err[keep], jac[keep]
-    return AlternateCauses(q, limits, floor, landed)
+    velocity = alternate_within_velocity(problem, postures, q, locked, k)
+    return AlternateCauses(q, limits, floor, landed, velocity)
 
 
 def sweep_tolerant_sets(

@@ -12,6 +12,18 @@ with :math:`d_k` the distance to the region boundary along the preimage,
 :math:`d_{max}` the margin beyond which a posture counts as safe, :math:`w` the
 smoothness weight and :math:`\\delta` the median least-norm joint motion per
 step (so the second term is scale free).
+
+With velocity limits :math:`v_j` a step from :math:`\\theta_k` to
+:math:`\\theta_{k+1}` whose chord
+:math:`|\\mathrm{wrap}(\\theta_{k+1,j} - \\theta_{k j})| / (t_{k+1} - t_k)`
+exceeds some :math:`v_j` is refused (infinite cost), with the executor's law
+(:func:`~ftp.execution.velocity.run_chord_ratios`). Only the candidates
+within the chosen regions are weighed: the region sequence is searched
+without the limits, so a sequence none of whose candidates keep them is
+taken as the unlimited search would take it, and certification refuses it
+with the shortest duration (:func:`~ftp.certification.refuse_too_fast`).
+The smoothing on a mesh (:func:`smooth_on_mesh`) moves postures toward
+their neighbours' mean and is not checked against the limits.
 """
 
 from __future__ import annotations
@@ -19,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..angles import wrap
+from ..execution.velocity import run_chord_ratios
 from ..preimage import project
 from .problem import PlanningProblem
 from .regions import Region
@@ -42,6 +55,8 @@ def select_trajectory(
     spacing: float,
     margin_cap: float,
     smoothness: float,
+    times: np.ndarray | None = None,
+    velocity_limit: np.ndarray | None = None,
 ) -> np.ndarray:
     """Postures (P, n) [rad], one per step, continuous in time (unwrapped).
 
@@ -51,6 +66,11 @@ def select_trajectory(
         spacing: Preimage sample spacing [rad].
         margin_cap: :math:`d_{max}` [rad].
         smoothness: :math:`w`.
+        times: The steps' instants (P,) [s], for the velocity limits.
+        velocity_limit: Joint velocity limits (n,) [rad/s], ``inf`` for
+            none; ``None`` (or no finite limit): no step is refused. When
+            every choice breaks a limit somewhere, the choice without the
+            limits is returned (certification refuses it).
     """
     postures, costs = [], []
     for region in sequence:
@@ -64,19 +84,48 @@ def select_trajectory(
         for a, b in zip(postures[:-1], postures[1:])
     ]
     scale = max(float(np.median([m.min() for m in motions])) if motions else 1.0, 1e-6)
+    edge_costs = [smoothness * (motion / scale) ** 2 for motion in motions]
+    choice = None
+    if times is not None and velocity_limit is not None and np.isfinite(velocity_limit).any():
+        limited = [
+            np.where(_too_fast(a, b, float(t1 - t0), velocity_limit), np.inf, cost)
+            for a, b, t0, t1, cost in zip(
+                postures[:-1], postures[1:], times[:-1], times[1:], edge_costs, strict=True
+            )
+        ]
+        choice = _cheapest(costs, limited)
+    if choice is None:  # no limit, or none of the choices keeps them
+        choice = _cheapest(costs, edge_costs)
+        assert choice is not None  # finite costs
+    path = np.array([postures[k][c] for k, c in enumerate(choice)])
+    return np.unwrap(path, axis=0)
+
+
+def _too_fast(a: np.ndarray, b: np.ndarray, interval: float, limit: np.ndarray) -> np.ndarray:
+    """Whether the step from each candidate of ``a`` to each of ``b`` breaks a limit (A, B)."""
+    start = np.broadcast_to(a[:, None, :], (len(a), len(b), a.shape[1]))
+    end = np.broadcast_to(b[None, :, :], start.shape)
+    n = a.shape[1]
+    ratios = run_chord_ratios(start.reshape(-1, n), end.reshape(-1, n), interval, limit)
+    return np.asarray((ratios > 1.0).any(axis=1).reshape(len(a), len(b)))
+
+
+def _cheapest(costs: list[np.ndarray], edge_costs: list[np.ndarray]) -> list[int] | None:
+    """The candidate per step minimising the node and edge costs; ``None`` if all are infinite."""
     total = costs[0].copy()
     back = []
-    for k, motion in enumerate(motions):
-        step_cost = total[:, None] + smoothness * (motion / scale) ** 2
+    for k, edge in enumerate(edge_costs):
+        step_cost = total[:, None] + edge
         arg = np.argmin(step_cost, axis=0)
         back.append(arg)
         total = step_cost[arg, np.arange(step_cost.shape[1])] + costs[k + 1]
+    if not np.isfinite(total).any():
+        return None
     choice = [int(np.argmin(total))]
     for arg in reversed(back):
         choice.append(int(arg[choice[-1]]))
     choice.reverse()
-    path = np.array([postures[k][c] for k, c in enumerate(choice)])
-    return np.unwrap(path, axis=0)
+    return choice
 
 
 def smooth_on_mesh(

@@ -171,8 +171,13 @@ class StepCauses:
             the singularity floor.
         not_landed: In S, the alternate trajectory held, but it did not land
             on the next step's preimage.
-        landed_intolerant: Landed, but where the next step is not tolerant to
-            the failure (the cause lies further along the path).
+        alternate_velocity: In S, but the alternate trajectory's chord over
+            the step needs some joint faster than its velocity limit.
+        velocity_by_joint: Per joint name, the alternate trajectories whose
+            chord is over that joint's velocity limit.
+        landed_intolerant: Landed within the velocity limits, but where the
+            next step is not tolerant to the failure (the cause lies further
+            along the path).
     """
 
     joint: str
@@ -188,6 +193,8 @@ class StepCauses:
     alternate_singular: int = 0
     not_landed: int = 0
     landed_intolerant: int = 0
+    alternate_velocity: int = 0
+    velocity_by_joint: dict[str, int] = field(default_factory=dict)
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -202,6 +209,7 @@ class _Total:
     counts: dict[str, int] = field(default_factory=dict)
     limits_by_joint: dict[str, int] = field(default_factory=dict)
     obstacles: dict[str, int] = field(default_factory=dict)
+    velocity_by_joint: dict[str, int] = field(default_factory=dict)
 
     def add(self, c: StepCauses) -> None:
         self.steps.append(c.step)
@@ -211,6 +219,8 @@ class _Total:
             self.limits_by_joint[name] = self.limits_by_joint.get(name, 0) + value
         for name, value in c.obstacles.items():
             self.obstacles[name] = self.obstacles.get(name, 0) + value
+        for name, value in c.velocity_by_joint.items():
+            self.velocity_by_joint[name] = self.velocity_by_joint.get(name, 0) + value
 
 
 _LABELS = {
@@ -221,8 +231,14 @@ _LABELS = {
     "alternate_limits": "alternate left the limits",
     "alternate_singular": "alternate below the floor",
     "not_landed": "alternate did not land",
+    "alternate_velocity": "velocity limit",
     "landed_intolerant": "landed outside F_j at the next step",
 }
+
+
+def _ranked(counts: Mapping[str, int]) -> list[tuple[str, int]]:
+    """``counts``' items, the largest first (ties in their order)."""
+    return sorted(counts.items(), key=lambda item: -item[1])
 
 
 def _share(count: int, total: int) -> str:
@@ -254,6 +270,12 @@ def causes_text(
         parts = []
         for key, label in _LABELS.items():
             if key == "samples":
+                continue
+            if key == "alternate_velocity":
+                parts.extend(
+                    f"velocity limit of joint {name} {_share(count, samples)}"
+                    for name, count in _ranked(total.velocity_by_joint)
+                )
                 continue
             parts.append(f"{label} {_share(total.counts[key], samples)}")
             if key == "limits" and total.limits_by_joint:
@@ -297,6 +319,9 @@ def _hints(total: _Total, samples: int, sigma_min: float, remedies: Mapping[str,
         hints.append(f"lower sigma_min (now {sigma_min:g}) or avoid this region of the path")
     if big(c["alternate_limits"]):
         hints.append("widen the limits the alternate trajectories run into")
+    slow = [name for name, count in _ranked(total.velocity_by_joint) if big(count)]
+    if slow:
+        hints.append("a longer duration, or a higher velocity limit of joint " + ", ".join(slow))
     if big(c["not_landed"]):
         hints.append("a finer spacing (spacing_deg) or more substeps and correctors")
     if big(c["landed_intolerant"]):
