@@ -126,6 +126,19 @@ def wrap(x: np.ndarray) -> np.ndarray:
     return np.arctan2(np.sin(x), np.cos(x))
 
 
+def hand_ratios(times: np.ndarray, postures: np.ndarray, limit_rad_s: np.ndarray) -> np.ndarray:
+    """|d theta / dt| / v of every interval (K - 1, n), by loops (independent of ftp)."""
+    out = np.zeros((len(times) - 1, postures.shape[1]))
+    for k in range(len(times) - 1):
+        for j in range(postures.shape[1]):
+            delta = math.atan2(
+                math.sin(postures[k + 1, j] - postures[k, j]),
+                math.cos(postures[k + 1, j] - postures[k, j]),
+            )
+            out[k, j] = abs(delta) / (times[k + 1] - times[k]) / limit_rad_s[j]
+    return out
+
+
 @pytest.fixture(scope="session")
 def planar_task() -> ftp.Task:
     """The paper's Section 5 task (reconstructed path), as shipped."""

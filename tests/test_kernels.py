@@ -251,7 +251,7 @@ def test_alternate_kernel_matches_an_independent_implementation(name, margins):
     ref = trace_alternate_reference(problem, q, locked, k)
     # the same kernels underneath: bit for bit (the axis's error is numpy's there)
     np.testing.assert_allclose(ref.postures, got.postures, rtol=0, atol=1e-12)
-    for flag in ("in_limits", "above_floor", "landed"):
+    for flag in ("in_limits", "above_floor", "landed", "within_velocity"):
         np.testing.assert_array_equal(getattr(ref, flag), getattr(got, flag), err_msg=flag)
 
 

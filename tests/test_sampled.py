@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import TASKS, run_captured
+from conftest import TASKS, hand_ratios, run_captured
 
 import ftp
 from ftp.exceptions import InvalidSetting
@@ -32,6 +32,7 @@ def simulated_membership(problem: ftp.PlanningProblem, postures: np.ndarray, k: 
     the start and at every landing.
     """
     n = problem.robot.n
+    limit = problem.robot.velocity_limit
     out = np.zeros((n, len(postures)), dtype=bool)
     for s, posture in enumerate(postures):
         for j in range(n):
@@ -43,7 +44,11 @@ def simulated_membership(problem: ftp.PlanningProblem, postures: np.ndarray, k: 
                 if not alive:
                     break
                 ends = trace_alternate_reference(problem, q, locked, step)
+                interval = problem.times[step : step + 2]
+                chord = hand_ratios(interval, np.vstack([q, ends.postures]), limit)[0]
+                fast = bool(np.delete(chord, j).max() > 1.0)  # the locked joint holds still
                 alive = bool(ends.in_limits[0] and ends.above_floor[0] and ends.landed[0])
+                alive = alive and not fast
                 q = ends.postures
                 alive = alive and bool(feasible(problem, q, problem.targets[step + 1]).in_s[j, 0])
             out[j, s] = alive
@@ -63,6 +68,27 @@ def test_sampled_membership_is_the_simulated_post_failure_law() -> None:
         err, _ = problem.kmap.error_and_jacobian(pre.postures, problem.targets[k], jacobian=False)
         assert np.linalg.norm(err, axis=1).max() < 1e-6
     assert tolerant.any() and not tolerant.all()
+
+
+def test_sampled_membership_keeps_the_velocity_limits_as_the_simulated_law_does() -> None:
+    """With a limit that binds, F_j shrinks, and still matches the simulation (its own chords)."""
+    problem = problem_of("ur5_xyz", steps=5, samples=10)
+    limited = replace(problem, robot=problem.robot.without_velocity_limits())
+    limited.robot.velocity_limit = np.full(problem.robot.n, LIMIT_RAD_S)
+    preimages = sample_preimages(limited)
+    sets = sweep_sampled(limited, preimages).sets
+    free = sweep_sampled(replace(limited, robot=limited.robot.without_velocity_limits()), preimages)
+    for k in range(limited.steps - 1):
+        expected = simulated_membership(limited, preimages[k].postures, k)
+        np.testing.assert_array_equal(sets[k].tolerant, expected, err_msg=f"step {k}")
+    with_limit = np.concatenate([s.tolerant for s in sets[:-1]], axis=1)
+    without = np.concatenate([s.tolerant for s in free.sets[:-1]], axis=1)
+    assert not (with_limit & ~without).any()
+    assert with_limit.any() and (without & ~with_limit).any()  # the limit binds, not on all
+
+
+#: [rad/s]: a limit the UR5's sampled alternate runs of ``ur5_xyz`` (5 steps) break on some.
+LIMIT_RAD_S = 0.3
 
 
 def test_sampled_membership_matches_failure_injection_on_the_certified_trajectory() -> None:

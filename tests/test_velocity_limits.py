@@ -3,8 +3,9 @@
 The limits come from the URDF's ``<limit velocity>`` (Pinocchio's
 ``model.velocityLimit``, read here directly) or the task's
 ``[limits] velocity_deg_s``. Against a limit tight enough to bind on one joint
-of the planar 3R plan: certification refuses the task with the shortest
-duration, checked against a hand computation from the trajectory; the
+of the planar 3R plan (planned without it): certification's refusal names
+the shortest duration, checked against a hand computation from the
+trajectory; the
 executor's run of the same trajectory has a ``velocity`` event, checked
 against the velocities recomputed from the run's postures; without the tight
 limit (the URDF's 2 rad/s) the same trajectory has none.
@@ -20,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROOT, TASKS, wrap
+from conftest import ROOT, TASKS, hand_ratios, wrap
 
 import ftp
-from ftp.certification import certify
+from ftp.certification import refuse_too_fast
 from ftp.execution.control import Failure
 from ftp.execution.velocity import DurationTooShort, check_duration
 from ftp.execution.verification import execute_failure, verify_trajectory
@@ -31,19 +32,6 @@ from ftp.pipeline import PlanOptions, plan_task
 from ftp.task import PLACEHOLDER_DURATION
 
 URDF = ROOT / "robots" / "planar3r.urdf"
-
-
-def hand_ratios(times: np.ndarray, postures: np.ndarray, limit_rad_s: np.ndarray) -> np.ndarray:
-    """|d theta / dt| / v of every interval (K - 1, n), by loops (independent of ftp)."""
-    out = np.zeros((len(times) - 1, postures.shape[1]))
-    for k in range(len(times) - 1):
-        for j in range(postures.shape[1]):
-            delta = math.atan2(
-                math.sin(postures[k + 1, j] - postures[k, j]),
-                math.cos(postures[k + 1, j] - postures[k, j]),
-            )
-            out[k, j] = abs(delta) / (times[k + 1] - times[k]) / limit_rad_s[j]
-    return out
 
 
 @pytest.fixture(scope="module")
@@ -108,8 +96,10 @@ def test_a_too_short_duration_is_refused_with_the_shortest_duration(
     shortest = planar_plan.problem.task.duration * ratios.max()
     assert np.argmax(ratios.max(axis=0)) == 2  # the third joint binds
     assert shortest == pytest.approx(2.0 * planar_plan.problem.task.duration, rel=1e-12)
+    # the unlimited planner's trajectory, as certification refuses it (a planner that
+    # models the limits refuses its over-limit steps: tests/test_velocity_planner.py)
     with pytest.raises(DurationTooShort) as info:
-        certify(tight_problem)
+        refuse_too_fast(tight_problem, planar_plan.times, planar_plan.trajectory)
     message = str(info.value)
     needed = float(re.search(r"needs ([0-9.e+-]+) s at least", message).group(1))
     assert needed == pytest.approx(shortest, rel=1e-5), message
