@@ -53,6 +53,7 @@ __all__ = [
     "plan_task",
     "run",
     "with_shortest_duration",
+    "SHORTEST_DOUBLINGS",
 ]
 
 
@@ -262,11 +263,15 @@ def with_shortest_duration(
     (:func:`~ftp.execution.velocity.shortest_duration`) rounded up to the
     millisecond, in the task and in its saved document. The problem is then
     planned again at :math:`T^*`, with the limits, and certified as any
-    other: the post-failure runs' chords are judged at :math:`T^*`, so that
-    plan may pick another trajectory than the first, or find none at
-    :math:`T^*`. When the first plan finds no trajectory, the problem is
-    returned as it is (without the limits none exists at any duration, and
-    the limits only take postures away).
+    other. The limits judge the post-failure runs' chords at :math:`T^*`
+    too, so that plan may pick another trajectory than the first, or find
+    none: then the duration is doubled, up to :data:`SHORTEST_DOUBLINGS`
+    times, until the planner (without its re-check) finds one, and the
+    last duration tried is kept (so "shortest" is the shortest of
+    :math:`T^*, 2T^*, \\dots` found to work, not the least duration for which
+    a trajectory exists). When the first plan finds no fault-tolerant
+    trajectory, the problem at :math:`T^*` is returned (without the limits
+    none exists at any duration, and the limits only take postures away).
 
     Raises:
         TaskFileError: If no joint has a velocity limit (``task.duration``).
@@ -285,6 +290,25 @@ def with_shortest_duration(
         return problem
     shortest = shortest_duration(first.times, first.trajectory, robot.velocity_limit)
     duration = max(np.ceil(shortest * 1000.0 - 1e-6) / 1000.0, 1e-3)  # [s], up to the ms
+    at = _at_duration(problem, duration)
+    if not first.found:
+        return at
+    for _ in range(SHORTEST_DOUBLINGS):  # the post-failure runs' chords may need longer
+        if solve(at, refine=False, structure=structure).found:
+            break
+        duration *= 2.0
+        at = _at_duration(problem, duration)
+    return at
+
+
+#: Most doublings of :math:`T^*` ``duration = "shortest"`` tries for a trajectory
+#: whose post-failure runs keep the velocity limits.
+SHORTEST_DOUBLINGS = 4
+
+
+def _at_duration(problem: PlanningProblem, duration: float) -> PlanningProblem:
+    """``problem`` at ``duration`` [s], in the task and its saved document."""
+    task = problem.task
     document = None
     if task.document is not None:
         document = {
@@ -297,4 +321,4 @@ def with_shortest_duration(
         duration_shortest=False,
         document=document,
     )
-    return PlanningProblem.from_task(task, problem.settings, robot, problem.budget)
+    return PlanningProblem.from_task(task, problem.settings, problem.robot, problem.budget)

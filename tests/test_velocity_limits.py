@@ -28,7 +28,7 @@ from ftp.certification import refuse_too_fast
 from ftp.execution.control import Failure
 from ftp.execution.velocity import DurationTooShort, check_duration
 from ftp.execution.verification import execute_failure, verify_trajectory
-from ftp.pipeline import PlanOptions, plan_task
+from ftp.pipeline import SHORTEST_DOUBLINGS, PlanOptions, plan_task
 from ftp.task import PLACEHOLDER_DURATION
 
 URDF = ROOT / "robots" / "planar3r.urdf"
@@ -172,14 +172,24 @@ def test_duration_shortest_plans_at_the_shortest_duration_for_the_trajectory(
     planned = outcome.plan.problem.task
     ratios = hand_ratios(planar_plan.times, planar_plan.trajectory, tight_limit)
     expected = math.ceil(planar_task.duration * ratios.max() * 1000.0 - 1e-6) / 1000.0
-    assert planned.duration == pytest.approx(expected, abs=1e-9)
+    # T* of the trajectory planned without the limits, doubled while the limits leave
+    # the planner no trajectory (its post-failure runs' chords are judged at it)
+    doublings = math.log2(planned.duration / expected)
+    assert doublings == pytest.approx(round(doublings), abs=1e-9), planned.duration
+    assert 0 <= round(doublings) <= SHORTEST_DOUBLINGS
     assert not planned.duration_shortest
     assert planned.document is not None and planned.document["task"]["duration"] == planned.duration
     trajectory = outcome.plan.trajectory
     assert trajectory is not None
     at_shortest = hand_ratios(outcome.plan.times, trajectory, tight_limit)
     assert at_shortest.max() <= 1.0 + 1e-9
-    assert at_shortest.max() > 0.999  # and no longer than it needs to be
+    if round(doublings) == 0:
+        assert at_shortest.max() > 0.999  # and no longer than it needs to be
+    else:  # none at half of it
+        half = replace(
+            outcome.plan.problem.task, path=replace(task.path, duration=planned.duration / 2)
+        )
+        assert not ftp.solve(ftp.PlanningProblem.from_task(half), refine=False).found
 
 
 def test_duration_shortest_is_read_from_the_task_file(tmp_path: Path) -> None:
