@@ -267,7 +267,7 @@ def causes_text(
     lines = []
     for joint, total in totals.items():
         samples = total.counts["samples"]
-        parts = []
+        parts: list[str] = []
         for key, label in _LABELS.items():
             if key == "samples":
                 continue
