@@ -188,6 +188,13 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
         "Joint velocity limits [deg/s], one for all joints or one per joint; checked on the"
         " nominal run and after every failure (the `velocity` event).",
     ),
+    ("limits", "acceleration_deg_s2"): (
+        "number > 0 or array (n)",
+        "none (a URDF gives no acceleration limit)",
+        "Joint acceleration limits [deg/s^2], one for all joints or one per joint; checked on"
+        " the nominal run and after every failure (the `acceleration` event), the tick at which"
+        " a joint locks excepted (its velocity step is reported apart).",
+    ),
     ("failures", "rate"): (
         "array (n)",
         "equal",

@@ -226,10 +226,15 @@ def refuse_too_fast(problem: PlanningProblem, times: np.ndarray, trajectory: np.
     velocities :math:`|\\Delta\\theta| / \\Delta t` are known only once it is
     found: a task whose duration is too short for them is refused here, with
     the shortest duration for this trajectory
-    (:func:`~ftp.execution.velocity.check_duration`).
+    (:func:`~ftp.execution.velocity.check_duration`); so is one too short for
+    the acceleration limits (the trajectory's second differences), when the
+    task sets them.
 
     Raises:
-        DurationTooShort: If some chord velocity exceeds its joint's limit.
+        DurationTooShort: If some chord velocity exceeds its joint's limit,
+            or some second difference its acceleration limit.
     """
     robot = problem.robot
-    check_duration(times, trajectory, robot.velocity_limit, robot.joint_names)
+    check_duration(
+        times, trajectory, robot.velocity_limit, robot.joint_names, robot.acceleration_limit
+    )

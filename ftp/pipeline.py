@@ -257,28 +257,32 @@ def with_shortest_duration(
     Plans once at the placeholder duration (the planner's trajectory, a
     sequence of postures at the path's steps, does not depend on the
     duration), then sets the duration to
-    :math:`T^* = (P - 1) \\max_{k, j} |\\Delta\\theta_{k j}| / v_j`
-    (:func:`~ftp.execution.velocity.shortest_duration`) rounded up to the
+    :math:`T^* = (P - 1) \\max_{k, j} |\\Delta\\theta_{k j}| / v_j`, or the
+    acceleration limits' :math:`T_a` when it is longer
+    (:func:`~ftp.execution.velocity.shortest_duration`), rounded up to the
     millisecond, in the task and in its saved document. The problem is then
     planned again at :math:`T^*` and certified as any other; when the first
     plan finds no trajectory, the problem is returned as it is (that verdict
     does not depend on the duration).
 
     Raises:
-        TaskFileError: If no joint has a velocity limit (``task.duration``).
+        TaskFileError: If no joint has a velocity or an acceleration limit
+            (``task.duration``).
     """
     task, robot = problem.task, problem.robot
-    if not np.isfinite(robot.velocity_limit).any():
+    if not (np.isfinite(robot.velocity_limit).any() or np.isfinite(robot.acceleration_limit).any()):
         raise TaskFileError(
             task.file,
             "task.duration",
-            '"shortest" needs a velocity limit, and no joint has one '
-            "(give [limits] velocity_deg_s, or a number of seconds)",
+            '"shortest" needs a velocity or an acceleration limit, and no joint has one '
+            "(give [limits] velocity_deg_s or acceleration_deg_s2, or a number of seconds)",
         )
     first = solve(problem, progress, best_effort=options.best_effort, structure=structure)
     if first.trajectory is None:
         return problem
-    shortest = shortest_duration(first.times, first.trajectory, robot.velocity_limit)
+    shortest = shortest_duration(
+        first.times, first.trajectory, robot.velocity_limit, robot.acceleration_limit
+    )
     duration = max(np.ceil(shortest * 1000.0 - 1e-6) / 1000.0, 1e-3)  # [s], up to the ms
     document = None
     if task.document is not None:

@@ -13,7 +13,7 @@ A task file is TOML. The keys below are a user-facing contract::
     # args = {link3_length = 0.35}  # a xacro file's <xacro:arg> values
     [task]
     space = "xy"        # "xy" | "xyz" | "axis" | "pose" (see ftp.model.task_space)
-    duration = 10.0     # [s], or "shortest": the shortest the velocity limits allow
+    duration = 10.0     # [s], or "shortest": the shortest the rate limits allow
     steps = 200         # path discretisation P (optional)
     rpy_deg = [0, 0, 0] # tool orientation for space = "pose" (optional)
     tool_axis = [0, 0, 1]   # for space = "axis": tool axis in the tip frame
@@ -30,6 +30,7 @@ A task file is TOML. The keys below are a user-facing contract::
     lower = [...]
     upper = [...]
     velocity_deg_s = 90.0   # or one per joint [deg/s]; the URDF's <limit velocity> by default
+    acceleration_deg_s2 = 360.0  # or one per joint [deg/s^2]; none by default
     [planner]           # optional, see PlannerSettings
     spacing_deg = 0.5
     [controller]        # optional, see ControllerSettings (eq. 8 executor)
@@ -82,7 +83,7 @@ PATH_KINDS = ("polyline", "circle")
 MAX_FILE_BYTES = 64 << 20
 #: Deepest nesting of tables and arrays in a task file (the format needs 3).
 MAX_DEPTH = 8
-#: ``[task] duration`` asking for the shortest duration the velocity limits allow.
+#: ``[task] duration`` asking for the shortest duration the velocity and acceleration limits allow.
 SHORTEST = "shortest"
 #: The path's duration [s] of a ``duration = "shortest"`` task before it is set.
 PLACEHOLDER_DURATION = 1.0
@@ -132,10 +133,13 @@ class Task:
         velocity_limit: ``[limits] velocity_deg_s`` [rad/s], one per joint
             or one for all (checked against the robot when it is built), or
             ``None``: the URDF's ``<limit velocity>``.
+        acceleration_limit: ``[limits] acceleration_deg_s2`` [rad/s^2], one
+            per joint or one for all (checked against the robot when it is
+            built), or ``None``: no limit (a URDF gives none).
         duration_shortest: ``[task] duration = "shortest"``: the path's
             duration is a placeholder (:data:`PLACEHOLDER_DURATION`) until the
             pipeline plans once and sets the shortest duration the velocity
-            limits allow for the trajectory found
+            and acceleration limits allow for the trajectory found
             (:func:`ftp.execution.velocity.shortest_duration`).
         clearance: Margin between links and obstacles [m].
         settings: Planner settings.
@@ -161,6 +165,7 @@ class Task:
     lower: np.ndarray | None = None
     upper: np.ndarray | None = None
     velocity_limit: np.ndarray | None = None
+    acceleration_limit: np.ndarray | None = None
     duration_shortest: bool = False
     clearance: float = 0.0
     settings: PlannerSettings = field(default_factory=PlannerSettings)
@@ -224,6 +229,7 @@ class Task:
             lower=self.lower,
             upper=self.upper,
             velocity_limit=self.velocity_limit,
+            acceleration_limit=self.acceleration_limit,
             obstacles=self.obstacles,
             clearance=self.clearance,
         )
@@ -417,41 +423,52 @@ class Limits(NamedTuple):
         lower: Lower joint limits [rad].
         upper: Upper joint limits [rad].
         velocity: Joint velocity limits [rad/s], (1,) for all joints or (n,).
+        acceleration: Joint acceleration limits [rad/s^2], (1,) for all
+            joints or (n,).
     """
 
     lower: np.ndarray | None
     upper: np.ndarray | None
     velocity: np.ndarray | None
+    acceleration: np.ndarray | None = None
+
+
+def _parse_rate_limit(lim: TableReader, key: str, unit: str) -> np.ndarray | None:
+    """A ``[limits]`` rate limit [unit] -> [rad/...]: one positive number, or one per joint."""
+    if not lim.has(key):
+        return None
+    if isinstance(lim.get(key), list):
+        values = lim.array(key, (None,))
+    else:
+        values = np.array([lim.number(key, positive=True)])
+    if len(values) == 0 or np.any(values <= 0):
+        raise lim.error(
+            key, f"must be positive numbers [{unit}]: one for all joints or one per joint"
+        )
+    return np.asarray(np.deg2rad(values))
 
 
 def _parse_limits(top: TableReader) -> Limits:
-    """The ``[limits]`` overrides: ``lower`` and ``upper`` [deg], ``velocity_deg_s`` [deg/s]."""
+    """The ``[limits]`` overrides: ``lower`` and ``upper`` [deg], the rate limits.
+
+    ``velocity_deg_s`` [deg/s] and ``acceleration_deg_s2`` [deg/s^2], each
+    one number for all joints or one per joint (the count is checked on the robot).
+    """
     if not top.has("limits"):
-        return Limits(None, None, None)
+        return Limits(None, None, None, None)
     lim = top.subtable("limits")
-    lim.reject_unknown({"lower", "upper", "velocity_deg_s"})
-    velocity = None
-    if lim.has("velocity_deg_s"):
-        raw = lim.get("velocity_deg_s")
-        if isinstance(raw, list):
-            values = lim.array("velocity_deg_s", (None,))
-        else:
-            values = np.array([lim.number("velocity_deg_s", positive=True)])
-        if len(values) == 0 or np.any(values <= 0):
-            raise lim.error(
-                "velocity_deg_s",
-                "must be positive numbers [deg/s]: one for all joints or one per joint",
-            )
-        velocity = np.deg2rad(values)
+    lim.reject_unknown({"lower", "upper", "velocity_deg_s", "acceleration_deg_s2"})
+    velocity = _parse_rate_limit(lim, "velocity_deg_s", "deg/s")
+    acceleration = _parse_rate_limit(lim, "acceleration_deg_s2", "deg/s^2")
     if not (lim.has("lower") or lim.has("upper")):
-        return Limits(None, None, velocity)
+        return Limits(None, None, velocity, acceleration)
     lower = np.deg2rad(lim.array("lower", (None,)))
     upper = np.deg2rad(lim.array("upper", (None,)))
     if lower.shape != upper.shape:
         raise lim.error("upper", f"must have as many entries as lower ({len(lower)})")
     if np.any(lower >= upper):
         raise lim.error("upper", "every upper limit must exceed its lower limit")
-    return Limits(lower, upper, velocity)
+    return Limits(lower, upper, velocity, acceleration)
 
 
 def _parse_duration(t: TableReader) -> tuple[float, bool]:
@@ -519,6 +536,7 @@ def parse_task(data: dict[str, Any], file: str | None = None, base: Path | None 
         lower=limits.lower,
         upper=limits.upper,
         velocity_limit=limits.velocity,
+        acceleration_limit=limits.acceleration,
         duration_shortest=shortest,
         clearance=clearance,
         settings=settings,

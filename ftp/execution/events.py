@@ -5,7 +5,10 @@ tolerance, the joint limits, the collisions, the smallest singular value
 of the active task Jacobian against the planner's margin, and the joint
 velocities the executor held over each control period against the velocity
 limits (:mod:`ftp.execution.velocity`; the event's instant is the period's
-start). The earliest
+start), and the accelerations it commanded at each tick (the change of the
+held velocity) against the acceleration limits
+(:mod:`ftp.execution.acceleration`; the tick at which a joint locks or frees
+is a velocity step and is not checked). The earliest
 offence is the run's :class:`Event`; a run without one completes.
 """
 
@@ -17,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model.robot import Robot
+from .acceleration import acceleration_detail, acceleration_ratios, held_accelerations, step_ticks
 from .control import Execution
 from .velocity import chord_velocities, velocity_detail, velocity_ratios
 
@@ -30,7 +34,7 @@ class Event:
     Attributes:
         time: When [s].
         kind: ``"tracking"``, ``"joint_limit"``, ``"collision"``, ``"singularity"``
-            or ``"velocity"``.
+            ``"velocity"`` or ``"acceleration"``.
         detail: A sentence for people.
     """
 
@@ -48,7 +52,10 @@ def first_event(
     which the executor checked), each with its angle, the limit and the
     excess in degrees (:func:`limits_detail`); a velocity event names the
     joints over their limits with :math:`|\\dot\\theta|` and
-    :math:`|\\dot\\theta| / v` (:func:`~ftp.execution.velocity.velocity_detail`).
+    :math:`|\\dot\\theta| / v` (:func:`~ftp.execution.velocity.velocity_detail`),
+    an acceleration event those over theirs with :math:`|\\ddot\\theta|` and
+    :math:`|\\ddot\\theta| / a` (:func:`~ftp.execution.acceleration.acceleration_detail`);
+    without an acceleration limit (every :math:`a_j = \\infty`) none is computed.
     """
     ratios = velocity_ratios(run.times, run.postures[b], robot.velocity_limit)  # (T - 1, n)
     too_fast = np.append(ratios.max(axis=1, initial=0.0) > 1.0, False)
@@ -59,6 +66,12 @@ def first_event(
         "singularity": run.sigma_min[b] < sigma_min,
         "velocity": too_fast,
     }
+    limited = bool(np.isfinite(robot.acceleration_limit).any())
+    if limited:
+        accelerating = acceleration_ratios(run.times, run.postures[b], robot.acceleration_limit)
+        accelerating[step_ticks(run.locked[b])] = 0.0  # a lock's velocity step is no acceleration
+        over = accelerating.max(axis=1, initial=0.0) > 1.0  # ticks 1 .. T - 2
+        checks["acceleration"] = np.concatenate([[False], over, [False]])[: len(run.times)]
     first = {kind: int(np.argmax(bad)) for kind, bad in checks.items() if bad.any()}
     if not first:
         return None
@@ -74,6 +87,11 @@ def first_event(
     elif kind == "velocity":
         velocities = chord_velocities(run.times[tick : tick + 2], run.postures[b, tick : tick + 2])
         detail = velocity_detail(ratios[tick], velocities[0], robot.joint_names)
+    elif kind == "acceleration":
+        around = held_accelerations(
+            run.times[tick - 1 : tick + 2], run.postures[b, tick - 1 : tick + 2]
+        )
+        detail = acceleration_detail(accelerating[tick - 1], around[0], robot.joint_names)
     else:
         detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
     return Event(t, kind, detail)

@@ -21,9 +21,12 @@ allow for it is therefore
 
     T^* = (P - 1) \\max_{k, j} |\\Delta\\theta_{k j}| / v_j
 
-(:func:`shortest_duration`). It is a property of the trajectory found, so it
-is known after planning, not before: a lower bound from the path and the arm
-would not be the shortest duration of any trajectory. The executor's
+(:func:`shortest_duration`; with acceleration limits too, the larger of
+:math:`T^*` and the acceleration limits' :math:`T_a`,
+:func:`~ftp.execution.acceleration.shortest_duration_acceleration`). It is a
+property of the trajectory found, so it is known after planning, not before:
+a lower bound from the path and the arm would not be the shortest duration of
+any trajectory. The executor's
 feedback adds to the chords, so a run at :math:`T^*` can exceed the limit
 slightly; certification checks what the executor ran.
 """
@@ -37,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import FtpError
+from .acceleration import acceleration_ratios, shortest_duration_acceleration
 from .control import Execution
 
 __all__ = [
@@ -51,7 +55,10 @@ __all__ = [
 
 
 class DurationTooShort(FtpError):
-    """The task's duration asks the planned trajectory to move faster than the velocity limits."""
+    """The task's duration asks the planned trajectory to move faster than its limits allow.
+
+    The velocity limits, or the acceleration limits (the message names the one that binds).
+    """
 
 
 def chord_velocities(times: np.ndarray, postures: np.ndarray) -> np.ndarray:
@@ -81,21 +88,35 @@ def velocity_ratios(times: np.ndarray, postures: np.ndarray, limit: np.ndarray) 
     return np.abs(chord_velocities(times, postures)) / np.asarray(limit, dtype=float)
 
 
-def shortest_duration(times: np.ndarray, trajectory: np.ndarray, limit: np.ndarray) -> float:
-    """The shortest duration for a trajectory [s]: :math:`T \\max_{k j} |\\dot\\theta_{k j}| / v_j`.
+def shortest_duration(
+    times: np.ndarray,
+    trajectory: np.ndarray,
+    limit: np.ndarray,
+    acceleration_limit: np.ndarray | None = None,
+) -> float:
+    """The shortest duration for a trajectory [s]: :math:`\\max(T_v, T_a)`.
 
-    The trajectory's samples at instants scaled from ``times`` to
-    :math:`[0, T^*]` move at most at the limits on their chords (0 when no
+    :math:`T_v = T \\max_{k j} |\\dot\\theta_{k j}| / v_j` of the chords;
+    :math:`T_a = T \\sqrt{\\max_{k j} |\\ddot\\theta_{k j}| / a_j}` of the
+    second differences
+    (:func:`~ftp.execution.acceleration.shortest_duration_acceleration`), 0
+    without acceleration limits. The trajectory's samples at instants scaled
+    from ``times`` to :math:`[0, T^*]` move at most at the limits (0 when no
     joint has a limit).
 
     Args:
         times: The trajectory's instants (P,) [s], from 0 to the duration T.
         trajectory: Postures (P, n) [rad].
         limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+        acceleration_limit: Acceleration limits (n,) [rad/s^2], ``inf`` or
+            ``None`` for none.
     """
     times = np.asarray(times, dtype=float)
     ratios = velocity_ratios(times, trajectory, limit)
-    return float((times[-1] - times[0]) * ratios.max(initial=0.0))
+    by_velocity = float((times[-1] - times[0]) * ratios.max(initial=0.0))
+    if acceleration_limit is None:
+        return by_velocity
+    return max(by_velocity, shortest_duration_acceleration(times, trajectory, acceleration_limit))
 
 
 def check_duration(
@@ -103,25 +124,57 @@ def check_duration(
     trajectory: np.ndarray,
     limit: np.ndarray,
     joint_names: Sequence[str],
+    acceleration_limit: np.ndarray | None = None,
 ) -> None:
-    """Refuse a planned trajectory whose chords break the velocity limits, naming :math:`T^*`.
+    """Refuse a planned trajectory whose chords break the limits, naming :math:`T^*`.
+
+    The chord velocities against ``limit`` and, with ``acceleration_limit``,
+    the second differences against it; the message names the limits that
+    bind (the larger of :math:`T_v` and :math:`T_a`, see :func:`shortest_duration`).
 
     Raises:
-        DurationTooShort: If some :math:`|\\Delta\\theta_{k j}| / \\Delta t_k > v_j`;
-            the message gives the duration, the shortest duration for this
-            trajectory, and the joint and interval that bind.
+        DurationTooShort: If some :math:`|\\Delta\\theta_{k j}| / \\Delta t_k > v_j`
+            or some :math:`|\\ddot\\theta_{k j}| > a_j`; the message gives the
+            duration, the shortest duration for this trajectory, the limits
+            that bind, and the joint and interval (or instant) that bind.
     """
     times = np.asarray(times, dtype=float)
     ratios = velocity_ratios(times, trajectory, limit)
-    if not ratios.size or ratios.max() <= 1.0 + 1e-9:  # rounding of a duration set to T*
+    accelerations = (
+        np.zeros((max(len(times) - 2, 0), len(joint_names)))
+        if acceleration_limit is None
+        else acceleration_ratios(times, trajectory, acceleration_limit)
+    )
+    fast = float(ratios.max(initial=0.0))
+    sharp = float(accelerations.max(initial=0.0))
+    if fast <= 1.0 + 1e-9 and sharp <= 1.0 + 1e-9:  # rounding of a duration set to T*
         return
-    k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratios)), ratios.shape))
     duration = float(times[-1] - times[0])
+    by_velocity, by_acceleration = duration * fast, duration * np.sqrt(sharp)
+    if by_velocity >= by_acceleration:
+        k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratios)), ratios.shape))
+        kind = "velocity"
+        where = (
+            f"{joint_names[j]} at {ratios[k, j]:.3g} x its limit "
+            f"{np.rad2deg(limit[j]):.4g} deg/s between t = {times[k]:.3f} and {times[k + 1]:.3f} s"
+        )
+    else:
+        assert acceleration_limit is not None
+        row, column = np.unravel_index(int(np.argmax(accelerations)), accelerations.shape)
+        k, j = int(row) + 1, int(column)
+        kind = "acceleration"
+        where = (
+            f"{joint_names[j]} at {accelerations[k - 1, j]:.3g} x its limit "
+            f"{np.rad2deg(acceleration_limit[j]):.4g} deg/s^2 at t = {times[k]:.3f} s"
+        )
+    if acceleration_limit is not None and np.isfinite(acceleration_limit).any():
+        where += (
+            f"; the velocity limits need {by_velocity:.6g} s, "
+            f"the acceleration limits {by_acceleration:.6g} s"
+        )
     raise DurationTooShort(
-        f"duration {duration:g} s is too short for the velocity limits: the planned trajectory "
-        f"needs {shortest_duration(times, trajectory, limit):.6g} s at least "
-        f"({joint_names[j]} at {ratios[k, j]:.3g} x its limit "
-        f"{np.rad2deg(limit[j]):.4g} deg/s between t = {times[k]:.3f} and {times[k + 1]:.3f} s); "
+        f"duration {duration:g} s is too short for the {kind} limits: the planned trajectory "
+        f"needs {max(by_velocity, by_acceleration):.6g} s at least ({where}); "
         'give that duration, or duration = "shortest"'
     )
 

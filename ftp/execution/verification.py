@@ -6,7 +6,9 @@ from :math:`t^*` on. A failure is *tolerated* when, over the whole run, the
 end-effector position error stays under the tolerance, no joint limit is
 crossed, no link touches an obstacle, the smallest singular value of the
 active task Jacobian stays above the planner's singularity margin and no
-joint moves faster than its velocity limit (:mod:`ftp.execution.velocity`). One run
+joint moves faster than its velocity limit (:mod:`ftp.execution.velocity`) or, when
+the task sets acceleration limits, accelerates beyond them (the tick at which the
+joint locks excepted: :mod:`ftp.execution.acceleration`). One run
 without any failure (the nominal run) is checked the same way.
 
 Beyond the verdict, :class:`~ftp.execution.after_failure.AfterFailure`
@@ -26,6 +28,7 @@ from ..exceptions import FtpError, ShapeError
 from ..planner.problem import PlanningProblem
 from ..progress import Progress
 from ..settings import ControllerSettings
+from .acceleration import AccelerationMaxima
 from .after_failure import CLEARANCE_INSTANTS, AfterFailure
 from .control import Execution, Executor, Failure, JointReference
 from .events import Event, first_event, limits_detail
@@ -72,6 +75,9 @@ class Verification:
             margins after it), or ``None`` when not computed.
         velocity: The largest :math:`|\\dot\\theta| / v` per joint, nominal
             and after failure, or ``None`` when not computed.
+        acceleration: The largest :math:`|\\ddot\\theta| / a` per joint, nominal
+            and after failure, and the velocity steps at the locks, or
+            ``None`` when no joint has an acceleration limit (or not computed).
     """
 
     task_name: str
@@ -91,6 +97,7 @@ class Verification:
     reference: JointReference | None = field(default=None, repr=False)
     after_failure: AfterFailure | None = field(default=None, repr=False)
     velocity: VelocityMaxima | None = field(default=None, repr=False)
+    acceleration: AccelerationMaxima | None = field(default=None, repr=False)
 
     @property
     def all_tolerated(self) -> bool:
@@ -216,6 +223,9 @@ class Verification:
             if after is None
             else after.summary(self.joint_names, self.failure_times, self.tolerated),
             "velocity": None if self.velocity is None else self.velocity.summary(self.joint_names),
+            "acceleration": None
+            if self.acceleration is None
+            else self.acceleration.summary(self.joint_names),
             "elapsed_s": round(self.elapsed_s, 3),
         }
 
@@ -316,6 +326,9 @@ def verify_trajectory(
         reference=reference,
         after_failure=after,
         velocity=VelocityMaxima.of(run, robot.velocity_limit),
+        acceleration=AccelerationMaxima.of(run, robot.acceleration_limit)
+        if np.isfinite(robot.acceleration_limit).any()
+        else None,
     )
 
 

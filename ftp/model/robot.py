@@ -49,6 +49,9 @@ class Robot:
             (self pairs use margin 0).
         velocity_limit: Joint velocity limits [rad/s], one per joint or one
             for all (``inf``: no limit); the arm's when ``None``.
+        acceleration_limit: Joint acceleration limits [rad/s^2], one per
+            joint or one for all (``inf``: no limit); none when ``None`` (a
+            URDF gives no acceleration limit).
 
     The arm's collision model, the obstacles and the clearance become
     :attr:`world`, a :class:`~ftp.model.collision.CollisionWorld`: the arm's
@@ -63,6 +66,8 @@ class Robot:
         upper: Upper joint limits [rad], shape (n,).
         velocity_limit: Joint velocity limits [rad/s], shape (n,) (``inf``:
             no limit for that joint).
+        acceleration_limit: Joint acceleration limits [rad/s^2], shape (n,)
+            (``inf``: no limit for that joint).
         world: The arm's collision geometry and obstacles.
         data: Pinocchio data of the arm's model, this robot's own.
 
@@ -81,6 +86,7 @@ class Robot:
         obstacles: Sequence[Obstacle] = (),
         clearance: float = 0.0,
         velocity_limit: Sequence[float] | np.ndarray | None = None,
+        acceleration_limit: Sequence[float] | np.ndarray | None = None,
     ) -> None:
         if not isinstance(space, TaskSpace):
             try:
@@ -95,15 +101,26 @@ class Robot:
         for label, lim in (("lower", self.lower), ("upper", self.upper)):
             if lim.shape != (self.n,):
                 raise ShapeError(f"limits.{label}", f"({self.n},)", lim.shape)
-        velocity = np.array(arm.velocity_limit if velocity_limit is None else velocity_limit)
-        if velocity.shape == (1,):
-            velocity = np.full(self.n, velocity[0])
-        if velocity.shape != (self.n,):
-            raise ShapeError("limits.velocity_deg_s", f"({self.n},) or (1,)", velocity.shape)
-        self.velocity_limit = velocity.astype(float)
+        velocity = arm.velocity_limit if velocity_limit is None else velocity_limit
+        self.velocity_limit = self._per_joint(velocity, "limits.velocity_deg_s")
+        acceleration = np.inf if acceleration_limit is None else acceleration_limit
+        self.acceleration_limit = self._per_joint(acceleration, "limits.acceleration_deg_s2")
         self.world = CollisionWorld(
             arm.model, arm.collision_model, obstacles, clearance, arm.self_pairs_origin
         )
+
+    def _per_joint(self, values: float | Sequence[float] | np.ndarray, field: str) -> np.ndarray:
+        """One value per joint (n,) from one for all or one per joint.
+
+        Raises:
+            ShapeError: If ``values`` is neither (1,) nor (n,), naming ``field``.
+        """
+        array = np.atleast_1d(np.array(values, dtype=float))
+        if array.shape == (1,):
+            array = np.full(self.n, array[0])
+        if array.shape != (self.n,):
+            raise ShapeError(field, f"({self.n},) or (1,)", array.shape)
+        return array
 
     # -- the arm's ------------------------------------------------------------
 
