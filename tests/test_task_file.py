@@ -196,7 +196,13 @@ CASES: list[tuple[str, dict[str, Any], str | tuple[str, ...], list[str] | None]]
         "unknown_limits_key",
         {"limits": "[limits]\nacceleration = 3\n"},
         "limits.acceleration",
-        ["lower", "upper", "velocity_deg_s"],
+        ["acceleration_deg_s2", "lower", "upper", "velocity_deg_s"],
+    ),
+    (
+        "acceleration_limit_wrong_joint_count",
+        {"limits": "[limits]\nacceleration_deg_s2 = [90, 90]\n"},
+        "limits.acceleration_deg_s2",
+        None,
     ),
     (
         "duration_word_not_shortest",
