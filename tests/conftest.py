@@ -23,6 +23,8 @@ import pytest
 
 import ftp
 from ftp.cli import main
+from ftp.execution.control import Execution, Executor, Failure, JointReference
+from ftp.execution.resolution import DampedLeastSquares
 
 ROOT = Path(__file__).resolve().parent.parent
 TASKS = ROOT / "tasks"
@@ -119,6 +121,26 @@ def document_toml(document: dict[str, Any]) -> str:
         return '"' + str(k).encode("unicode_escape").decode().replace('"', '\\"') + '"'
 
     return "\n".join(f"{key(k)} = {value(v)}" for k, v in document.items()) + "\n"
+
+
+def executor_run(
+    problem: ftp.PlanningProblem,
+    times: np.ndarray,
+    trajectory: np.ndarray,
+    failure: Failure | None,
+    controller: ftp.ControllerSettings | None = None,
+) -> Execution:
+    """The eq. (8) executor's run of a trajectory with one failure, or none (the nominal run).
+
+    The task's arm, path, damping and controller settings (``controller``
+    replaces the latter), as ``ftp verify`` builds its executor; for one
+    (joint, instant) lock, ``plan.recovery`` gives the run.
+    """
+    task = problem.task
+    controller = controller or task.controller
+    law = DampedLeastSquares.from_settings(task.settings, controller)
+    executor = Executor(problem.robot, task.path, law, controller.rate_hz)
+    return executor.run(JointReference(times, trajectory), [failure])
 
 
 def wrap(x: np.ndarray) -> np.ndarray:

@@ -11,13 +11,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import wrap
+from conftest import executor_run, wrap
 
 import ftp
 from ftp.execution import verification as verify_module
 from ftp.execution.control import Execution, Executor, Failure, JointReference
 from ftp.execution.resolution import DampedLeastSquares
-from ftp.execution.verification import execute_failure
 from ftp.planner import PlanningProblem
 from ftp.settings import ControllerSettings
 
@@ -40,7 +39,7 @@ def rmms_reference(rmms_plan: ftp.Plan) -> JointReference:
 
 @pytest.fixture(scope="module")
 def nominal(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> Execution:
-    return execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None)
+    return executor_run(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None)
 
 
 def independent_error(task: ftp.Task, robot: ftp.Robot, run: Execution, b: int = 0) -> np.ndarray:
@@ -162,7 +161,7 @@ def test_temporary_failure_returns_smoothly(
     beta = rmms_task.controller.nullspace_gain
     rate = rmms_task.controller.rate_hz
     assert beta == 5.0
-    run = execute_failure(
+    run = executor_run(
         rmms_plan.problem,
         rmms_plan.times,
         rmms_plan.trajectory,
@@ -225,9 +224,7 @@ def test_executor_tracks_the_path(
     assert nominal.within_limits.all() and not nominal.collision.any()
 
     faster = rmms_task.controller.updated(rate_hz=300.0)
-    run_300 = execute_failure(
-        rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, faster
-    )
+    run_300 = executor_run(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, faster)
     error_300 = independent_error(rmms_task, rmms_robot, run_300)
     assert error_300.max() < error_150.max()
     # first order in the period: twice the rate, half the error
@@ -461,11 +458,10 @@ def test_failure_by_name_is_the_failure_by_index(
     np.testing.assert_array_equal(by_name.locked, by_index.locked)
     assert by_name.locked[0, -1, 2] and by_name.locked[1].any(axis=0)[0]
     assert Failure("joint4", 1.0).resolved(rmms_robot.joint_names) == Failure(3, 1.0)
-    one = execute_failure(
-        rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure("joint2", 2.0)
-    )
-    two = execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, Failure(1, 2.0))
+    one = rmms_plan.recovery("joint2", 2.0)
+    two = rmms_plan.recovery(1, 2.0)
     np.testing.assert_array_equal(one.postures, two.postures)
+    assert one.joint == two.joint == "joint2" and one.joint_index == 1
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -510,14 +506,13 @@ def test_failure_joint_out_of_range(
         executor.run(rmms_reference, [None, Failure("elbow", 1.0)], duration=0.1)
     with pytest.raises(ftp.ShapeError):
         executor.run(rmms_reference, [None], duration=0.1, start=np.zeros(3))
-    # the same rule and the same message in execute_failure (indices from 0, or names)
-    args = (rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory)
+    # the same rule and the same message in plan.recovery (indices from 0, or names)
     with pytest.raises(ftp.FtpError, match="failure joint 4 out of range.*" + valid):
-        execute_failure(*args, Failure(4, 1.0))
+        rmms_plan.recovery(4, 1.0)
     with pytest.raises(ftp.FtpError, match="failure joint -1 out of range.*" + valid):
-        execute_failure(*args, Failure(-1, 1.0))
+        rmms_plan.recovery(-1, 1.0)
     with pytest.raises(ftp.FtpError, match="unknown failure joint 'Joint1'.*" + valid):
-        execute_failure(*args, Failure("Joint1", 1.0))
+        rmms_plan.recovery("Joint1", 1.0)
 
 
 @pytest.mark.parametrize("joint", [-1, -5])
@@ -535,9 +530,12 @@ def test_executor_rejects_negative_failure_joint(
 
 def test_controller_settings_reach_the_executor(rmms_task: ftp.Task, rmms_plan: ftp.Plan) -> None:
     slow = ControllerSettings(rate_hz=20.0)
-    run = execute_failure(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, slow)
+    run = executor_run(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, None, slow)
     assert run.rate_hz == 20.0
     assert len(run.times) == int(rmms_task.duration * 20.0) + 1
+    recovery = rmms_plan.recovery(0, 1.0, slow)
+    assert recovery.rate_hz == 20.0
+    np.testing.assert_array_equal(recovery.times, run.times)
 
 
 def test_runs_follow_the_nominal_run_until_they_fail(rmms_plan):

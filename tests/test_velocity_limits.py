@@ -20,13 +20,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROOT, TASKS, wrap
+from conftest import ROOT, TASKS, executor_run, wrap
 
 import ftp
 from ftp.certification import certify
-from ftp.execution.control import Failure
+from ftp.execution.recovery import recover_planned
 from ftp.execution.velocity import DurationTooShort, check_duration
-from ftp.execution.verification import execute_failure, verify_trajectory
+from ftp.execution.verification import verify_trajectory
 from ftp.pipeline import PlanOptions, plan_task
 from ftp.task import PLACEHOLDER_DURATION
 
@@ -130,7 +130,7 @@ def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_l
     check = verify_trajectory(tight_problem, planar_plan.times, planar_plan.trajectory, instants)
     event = check.nominal_event
     assert event is not None and event.kind == "velocity", event
-    run = execute_failure(tight_problem, planar_plan.times, planar_plan.trajectory, None)
+    run = executor_run(tight_problem, planar_plan.times, planar_plan.trajectory, None)
     limit = tight_problem.robot.velocity_limit
     ratios = hand_ratios(run.times, run.postures[0], limit)
     first = int(np.argmax(ratios.max(axis=1) > 1.0))
@@ -157,10 +157,10 @@ def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_l
     largest = np.zeros(3)
     for j in range(3):
         for t in instants:
-            after = execute_failure(
-                loose_problem, planar_plan.times, planar_plan.trajectory, Failure(j, float(t))
+            after = recover_planned(
+                loose_problem, planar_plan.times, planar_plan.trajectory, j, float(t)
             )
-            r = hand_ratios(after.times, after.postures[0], loose_limit)
+            r = hand_ratios(after.times, after.postures, loose_limit)
             largest = np.maximum(largest, r[after.times[:-1] >= t].max(axis=0))
     for i, name in enumerate(loose.joint_names):
         assert summary["after_failure"]["per_joint"][name] == pytest.approx(largest[i], abs=1e-6)

@@ -22,6 +22,7 @@ from conftest import ROOT, SHIPPED, TASKS
 
 import ftp
 from ftp.cli import main
+from ftp.execution.control import JointReference
 from ftp.planner.sweep import StepSets
 from ftp.viz.meshes import MAX_FACES, load_compact_mesh
 from ftp.viz.viewer import STATUS_COLORS, Viewer
@@ -159,15 +160,54 @@ def test_plan_streams_every_swept_step_to_the_viewer(planar_task: ftp.Task) -> N
     assert seen == [*range(39, -1, -1), -1]
 
 
-def test_cli_view_writes_html(tmp_path: Path, planar_plan: ftp.Plan) -> None:
-    from ftp.results import save_plan
+def _tip_track(commands: list[dict[str, Any]], arm: str, geom: str) -> np.ndarray:
+    """The keyframed positions (frames, 3) of one visual geometry of ``arm`` in a saved page."""
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    (entry,) = [a for a in animation["animations"] if a["path"] == f"/meshcat/{arm}/visuals/{geom}"]
+    (track,) = [t for t in entry["clip"]["tracks"] if t["name"] == ".position"]
+    return np.array([k["value"] for k in track["keys"]])
+
+
+def test_cli_view_writes_html(
+    tmp_path: Path, planar_plan: ftp.Plan, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from ftp.results import load_saved_plan, save_plan
 
     save_plan(planar_plan, tmp_path / "plan", figures=False)
     html = tmp_path / "scene.html"
     assert main(["view", str(tmp_path / "plan"), "--html", str(html), "--fail", "2@4.0"]) == 0
-    commands = scene_commands(html.read_text())
+    page = html.read_text()
+    commands = scene_commands(page)
     objects = {c["path"] for c in commands if c["type"] == "set_object"}
     assert any(p.startswith("/meshcat/ghost/visuals/") for p in objects)
+    # the arm plays saved.recovery (ftp verify's run), the ghost the plan
+    recovery = load_saved_plan(tmp_path / "plan").recovery("joint2", 4.0)
+    assert recovery.completes
+    out = capsys.readouterr().out
+    assert f"planar3r_paredis: {recovery.outcome}" in out.splitlines()
+    assert "joint2 locks at t = 4 s: completes" in page.split("</div>")[0]  # the caption
+    robot = planar_plan.problem.robot
+    geom = robot.visual_model.geometryObjects[-1]
+    frames = np.arange(len(_tip_track(commands, "robot", geom.name))) / 30.0
+
+    def placements(times: np.ndarray, postures: np.ndarray) -> np.ndarray:
+        data, gdata = robot.model.createData(), robot.visual_model.createData()
+        out = []
+        for t in frames:
+            q = np.array([np.interp(t, times, x) for x in postures.T])
+            pin.forwardKinematics(robot.model, data, q)
+            pin.updateGeometryPlacements(robot.model, data, robot.visual_model, gdata)
+            out.append(gdata.oMg[len(robot.visual_model.geometryObjects) - 1].translation.copy())
+        return np.array(out)
+
+    executed = placements(recovery.times, recovery.postures)
+    # the ghost: the plan as the executor follows it, at the run's instants
+    reference = JointReference(planar_plan.times, planar_plan.trajectory)
+    planned = placements(recovery.times, reference.at(recovery.times))
+    assert np.allclose(_tip_track(commands, "robot", geom.name), executed, atol=1e-6)
+    assert np.allclose(_tip_track(commands, "ghost", geom.name), planned, atol=1e-6)
+    # non-vacuity: after the lock the run leaves the plan (the last link by centimetres)
+    assert np.abs(executed - planned).max() > 1e-2
     # readable as every other output is (0644 under the usual umask), not 0600
     mask = os.umask(0o022)
     os.umask(mask)

@@ -39,7 +39,7 @@ def add_command(commands: Subparsers) -> None:
         "--show",
         default=None,
         metavar="JOINT@T",
-        help="failure drawn in failure_joints.png and failure_error.png "
+        help="failure drawn in failure_joints.png, failure_velocities.png and failure_error.png "
         "(default: last joint at mid-path)",
     )
     check.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
@@ -102,14 +102,14 @@ def _verify_locked(args: argparse.Namespace) -> int:
 
 
 def _figures(saved: Any, result: Any, show: tuple[int, float], controller: Any) -> dict[str, bytes]:
-    """The verification's figures, the failure ``show`` (joint index, time [s]) drawn."""
-    from ..execution.control import Failure
-    from ..execution.verification import execute_failure
+    """The verification's figures, the failure ``show`` (joint index, time [s]) drawn.
+
+    The failure drawn is ``saved.recovery``: the verification's own run for it.
+    """
     from ..viz.verification import verification_figures
 
-    failure = Failure(*show)
-    execution = execute_failure(saved.problem, saved.times, saved.trajectory, failure, controller)
-    return verification_figures(result, (execution, failure))
+    joint, failure_time = show
+    return verification_figures(result, saved.recovery(joint, failure_time, controller))
 
 
 def _summary(saved: Any, result: Any, names: list[str]) -> dict[str, Any]:

@@ -38,9 +38,13 @@ def wait_for_interrupt(url: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Play the plan in ``args.dir`` (live, or into ``--html``)."""
-    from ..execution.control import Failure, JointReference
-    from ..execution.verification import execute_failure
+    """Play the plan in ``args.dir`` (live, or into ``--html``).
+
+    With ``--fail JOINT@T`` it plays ``saved.recovery(JOINT, T)`` (``ftp
+    verify``'s run for that failure), the plan as a ghost, and prints the
+    run's outcome (completes, or its first event).
+    """
+    from ..execution.control import JointReference
     from ..io import check_out_file
     from ..results import load_saved_plan
     from ..viz.viewer import Viewer
@@ -57,12 +61,10 @@ def run(args: argparse.Namespace) -> int:
             viewer.play(saved.times, saved.trajectory)
         else:
             names = list(viewer.robot.joint_names)
-            failure = Failure(*parse_joint_at_time(args.fail, names, task.duration, "--fail"))
-            execution = execute_failure(saved.problem, saved.times, saved.trajectory, failure)
-            planned = JointReference(saved.times, saved.trajectory).at(execution.times)
-            viewer.play(
-                execution.times, execution.postures[0], failure.joint, failure.time, ghost=planned
-            )
+            joint, failure_time = parse_joint_at_time(args.fail, names, task.duration, "--fail")
+            recovery = saved.recovery(joint, failure_time)
+            viewer.play_recovery(recovery, JointReference(saved.times, saved.trajectory))
+            print(f"{task.name}: {recovery.outcome}")
         if args.html is not None:
             viewer.save_html(args.html)
             print(f"{task.name}: scene and animation -> {args.html}")

@@ -19,6 +19,7 @@ accelerations to give (they are impulses at the ticks).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,7 +31,10 @@ from .control import Executor, Failure, JointReference, resolve_joint
 from .events import Event, first_event
 from .resolution import DampedLeastSquares
 
-__all__ = ["Recovery", "held_velocities", "recover"]
+if TYPE_CHECKING:
+    from ..planner.problem import PlanningProblem
+
+__all__ = ["Recovery", "held_velocities", "recover", "recover_planned"]
 
 
 def held_velocities(times: np.ndarray, postures: np.ndarray) -> np.ndarray:
@@ -64,6 +68,8 @@ class Recovery:
         rate_hz: Control rate [Hz].
         tolerance: Position tolerance [m].
         event: The run's first offending event, or ``None``.
+        velocity_limit: The joints' velocity limits (n,) [rad/s] the run was
+            checked against (``inf``: no limit for that joint).
     """
 
     joint: str
@@ -78,6 +84,7 @@ class Recovery:
     rate_hz: float
     tolerance: float
     event: Event | None
+    velocity_limit: np.ndarray
 
     @property
     def completes(self) -> bool:
@@ -88,6 +95,19 @@ class Recovery:
     def max_position_error(self) -> float:
         """Largest position error of the run [m]."""
         return float(self.position_error.max())
+
+    @property
+    def outcome(self) -> str:
+        """One line for people: who locks when, and whether the run completes (or its first event).
+
+        E.g. ``"joint2 locks at t = 4 s: completes"`` or ``"joint2 locks at
+        t = 4 s: tracking at t = 4.2 s (position error 0.0012 m > 0.001 m)"``.
+        """
+        head = f"{self.joint} locks at t = {self.failure_time:g} s"
+        if self.event is None:
+            return f"{head}: completes (max position error {self.max_position_error:.2e} m)"
+        event = self.event
+        return f"{head}: {event.kind} at t = {event.time:g} s ({event.detail})"
 
 
 def recover(
@@ -145,4 +165,43 @@ def recover(
         rate_hz=controller.rate_hz,
         tolerance=controller.position_tolerance,
         event=first_event(run, 1, controller.position_tolerance, settings.sigma_min, robot),
+        velocity_limit=robot.velocity_limit.copy(),
+    )
+
+
+def recover_planned(
+    problem: PlanningProblem,
+    times: np.ndarray,
+    trajectory: np.ndarray,
+    joint: int | str,
+    failure_time: float,
+    controller: ControllerSettings | None = None,
+) -> Recovery:
+    """:func:`recover` with a problem's arm, path and settings (``plan.recovery``'s one place).
+
+    :meth:`ftp.Plan.recovery` and :meth:`ftp.results.SavedPlan.recovery` call
+    it with their problem, step times and trajectory.
+
+    Args:
+        problem: The task as planned and its robot.
+        times: Step times (P,) [s].
+        trajectory: Planned postures (P, n) [rad].
+        joint: The failing joint: index from 0 or URDF name.
+        failure_time: :math:`t^*` [s], within the path.
+        controller: The executor's settings; the task's by default.
+
+    Raises:
+        FtpError: If the joint is unknown or the instant outside the path.
+        ShapeError: If the trajectory is not (P, n).
+    """
+    task = problem.task
+    return recover(
+        problem.robot,
+        task.path,
+        times,
+        trajectory,
+        joint,
+        failure_time,
+        task.settings,
+        controller or task.controller,
     )

@@ -37,7 +37,6 @@ __all__ = [
     "first_event",
     "limits_detail",
     "Verification",
-    "execute_failure",
     "verify",
     "verify_trajectory",
 ]
@@ -335,31 +334,3 @@ def verify(
     return verify_trajectory(
         plan.problem, plan.times, plan.trajectory, failure_times, controller, progress
     )
-
-
-def execute_failure(
-    problem: PlanningProblem,
-    times: np.ndarray,
-    trajectory: np.ndarray,
-    failure: Failure | None,
-    controller: ControllerSettings | None = None,
-) -> Execution:
-    """One run of the executor with one failure (the paper's Figures 12-13).
-
-    Args:
-        problem: The task and its robot.
-        times: Times (P,) of the trajectory's samples [s].
-        trajectory: Joint trajectory :math:`\\theta_{ft}` (P, n) [rad].
-        failure: The failure (its joint by index from 0 or by name), or
-            ``None`` for the nominal run.
-        controller: Executor settings; the task's by default.
-
-    Raises:
-        FtpError: If the failing joint is unknown (before any simulation);
-            the message lists the joint names and ``0..n-1``.
-    """
-    task, robot = problem.task, problem.robot
-    controller = controller or task.controller
-    law = DampedLeastSquares.from_settings(task.settings, controller)
-    executor = Executor(robot, task.path, law, controller.rate_hz)
-    return executor.run(JointReference(times, trajectory), [failure])

@@ -163,21 +163,11 @@ class Plan:
             FtpError: If the plan has no trajectory, the joint is unknown or
                 ``t`` lies outside the path.
         """
-        from ..execution.recovery import recover
+        from ..execution.recovery import recover_planned
 
         if self.trajectory is None:
             raise FtpError("this plan has no trajectory to recover from")
-        task = self.problem.task
-        return recover(
-            self.problem.robot,
-            task.path,
-            self.times,
-            self.trajectory,
-            joint,
-            t,
-            task.settings,
-            controller or task.controller,
-        )
+        return recover_planned(self.problem, self.times, self.trajectory, joint, t, controller)
 
     def check(self, problem: PlanningProblem | None = None) -> list[str]:
         """Self-check the result; returns a list of problems (empty when sound).

@@ -52,6 +52,7 @@ VERIFY_FILES = (
     "verify_errors.png",
     "verify_tolerated.png",
     "failure_joints.png",
+    "failure_velocities.png",
     "failure_error.png",
 )
 

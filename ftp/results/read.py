@@ -27,7 +27,7 @@ import numpy as np
 
 from ..bounded import entry_exists, parse_json, read_in_dir, read_npz
 from ..exceptions import FtpError, ResultFileError
-from ..execution.recovery import Recovery, recover
+from ..execution.recovery import Recovery, recover_planned
 from ..io import dir_lock
 from ..model.robot import Robot
 from ..model.self_collision import MAX_SRDF_BYTES
@@ -167,17 +167,7 @@ class SavedPlan:
         """
         if self.trajectory is None:
             raise FtpError("this result directory holds no trajectory to recover from")
-        task = self.task
-        return recover(
-            self.problem.robot,
-            task.path,
-            self.times,
-            self.trajectory,
-            joint,
-            t,
-            task.settings,
-            controller or task.controller,
-        )
+        return recover_planned(self.problem, self.times, self.trajectory, joint, t, controller)
 
 
 #: The budget of a problem read back for verification or viewing, not planned again.

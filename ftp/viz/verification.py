@@ -1,12 +1,13 @@
 """Matplotlib figures of a failure-injection verification.
 
-Also the paper's Figures 12 (joint trajectories before and after a failure)
-and 13 (the end-effector position error).
+Also one failure's run, a :class:`~ftp.execution.recovery.Recovery`
+(``plan.recovery(joint, t)``, ``ftp verify``'s run for that failure): the
+paper's Figures 12 (joint trajectories before and after a failure) and 13 (the
+end-effector position error), and the joint velocities against their limits.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import matplotlib.pyplot as plt
@@ -14,7 +15,8 @@ import numpy as np
 from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 
-from ..execution.control import Execution, Failure, JointReference
+from ..execution.control import JointReference
+from ..execution.recovery import Recovery
 from ..execution.verification import Verification
 from .figures import figure_png
 
@@ -22,6 +24,7 @@ __all__ = [
     "figure_error_over_time",
     "figure_tolerated",
     "figure_failure_joints",
+    "figure_failure_velocities",
     "figure_failure_error",
     "verification_figures",
     "figure_comparison",
@@ -81,59 +84,139 @@ def figure_tolerated(result: Verification) -> Figure:
     return fig
 
 
-def figure_failure_joints(
-    run: Execution, reference: JointReference, failure: Failure, joint_names: Sequence[str]
-) -> Figure:
-    """Figure 12: joint angles before and after a failure, and the planned ones."""
-    n = run.postures.shape[2]
+def _mark_lock(ax: Any, recovery: Recovery, label: bool = False) -> None:
+    """The lock instant :math:`t^*` (solid red) and the first event's instant (dotted), if any."""
+    ax.axvline(
+        recovery.failure_time,
+        color="r",
+        lw=0.8,
+        label=f"{recovery.joint} locks" if label else None,
+    )
+    if recovery.event is not None:
+        ax.axvline(
+            recovery.event.time,
+            color="m",
+            lw=0.8,
+            ls=":",
+            label=f"first event: {recovery.event.kind}" if label else None,
+        )
+
+
+def _title(recovery: Recovery) -> str:
+    verdict = "completes" if recovery.completes else "does not complete"
+    return (
+        f"{recovery.joint} locks at t = {recovery.failure_time:g} s: {verdict} "
+        f"({recovery.rate_hz:g} Hz)"
+    )
+
+
+def figure_failure_joints(recovery: Recovery, reference: JointReference | None = None) -> Figure:
+    """Figure 12: the joint angles of a recovery run, and the planned ones.
+
+    One panel per joint (its URDF name): the run's postures [deg] (solid), the
+    planned trajectory as the executor follows it (dotted, when ``reference``
+    is given), the lock instant :math:`t^*` (red) and the run's first event
+    (dotted magenta), if any.
+
+    Args:
+        recovery: The run (:meth:`ftp.Plan.recovery`).
+        reference: The planned trajectory, drawn at the run's instants.
+    """
+    n = len(recovery.joint_names)
     fig, axes = plt.subplots(
         n, 1, figsize=(7, 1.6 * n + 0.6), sharex=True, squeeze=False, constrained_layout=True
     )
-    planned = reference.at(run.times)
+    planned = None if reference is None else reference.at(recovery.times)
     axes_list = list(axes[:, 0])
     for j, ax in enumerate(axes_list):
-        ax.plot(run.times, np.rad2deg(planned[:, j]), "k:", lw=1.2, label="fault-tolerant plan")
-        ax.plot(run.times, np.rad2deg(np.unwrap(run.postures[0, :, j])), lw=1.4, label="executed")
-        ax.axvline(failure.time, color="r", lw=0.8)
-        ax.set_ylabel(f"{joint_names[j]} [deg]")
+        ax.plot(recovery.times, np.rad2deg(recovery.postures[:, j]), lw=1.4, label="executed")
+        if planned is not None:
+            ax.plot(
+                recovery.times, np.rad2deg(planned[:, j]), "k:", lw=1.2, label="fault-tolerant plan"
+            )
+        _mark_lock(ax, recovery)
+        ax.set_ylabel(f"{recovery.joint_names[j]} [deg]")
     axes_list[0].legend(fontsize=8)
     axes_list[-1].set_xlabel("t [s]")
-    name = joint_names[failure.resolved(joint_names).joint]
-    fig.suptitle(f"{name} fails at t = {failure.time:g} s ({run.rate_hz:g} Hz)")
+    fig.suptitle(_title(recovery))
     return fig
 
 
-def figure_failure_error(run: Execution, failure: Failure, joint_names: Sequence[str]) -> Figure:
-    """Figure 13: end-effector position error before and after the failure."""
+def figure_failure_velocities(recovery: Recovery) -> Figure:
+    r"""The joint velocities a recovery run held, against the velocity limits.
+
+    One panel per joint (its URDF name): the velocity held from each tick
+    [deg/s] drawn as steps (it is constant over the control period that
+    follows the tick), :math:`\pm v_j` as dashed lines for a joint with a
+    limit (none for ``inf``), the lock instant and the first event.
+    """
+    n = len(recovery.joint_names)
+    fig, axes = plt.subplots(
+        n, 1, figsize=(7, 1.6 * n + 0.6), sharex=True, squeeze=False, constrained_layout=True
+    )
+    axes_list = list(axes[:, 0])
+    for j, ax in enumerate(axes_list):
+        velocities = np.rad2deg(recovery.velocities[:, j])
+        ax.step(recovery.times, velocities, where="post", lw=1.2, label="held")
+        limit = float(recovery.velocity_limit[j])
+        if np.isfinite(limit):
+            for sign in (1.0, -1.0):
+                ax.axhline(
+                    sign * np.rad2deg(limit),
+                    color="k",
+                    lw=0.8,
+                    ls="--",
+                    label="velocity limit" if sign > 0 else None,
+                )
+        _mark_lock(ax, recovery)
+        ax.set_ylabel(f"{recovery.joint_names[j]} [deg/s]")
+    axes_list[0].legend(fontsize=8)
+    axes_list[-1].set_xlabel("t [s]")
+    fig.suptitle(_title(recovery))
+    return fig
+
+
+def figure_failure_error(recovery: Recovery) -> Figure:
+    """Figure 13: the end-effector position error of a recovery run, against the tolerance.
+
+    The error [mm] per tick, the tolerance (dashed), the lock instant
+    :math:`t^*` (red) and the first event (dotted magenta), if any.
+    """
     fig, ax = plt.subplots(figsize=(7, 3), constrained_layout=True)
-    ax.plot(run.times, run.position_error[0] * 1e3)
-    name = joint_names[failure.resolved(joint_names).joint]
-    ax.axvline(failure.time, color="r", lw=0.8, label=f"{name} fails")
+    ax.plot(recovery.times, recovery.position_error * 1e3, label="position error")
+    ax.axhline(recovery.tolerance * 1e3, color="k", lw=0.8, ls="--", label="tolerance")
+    _mark_lock(ax, recovery, label=True)
+    after = recovery.position_error[recovery.times >= recovery.failure_time]
     ax.set_xlabel("t [s]")
     ax.set_ylabel("position error [mm]")
     ax.set_title(
-        f"max error {run.position_error[0].max():.2e} m at {run.rate_hz:g} Hz "
-        f"(max {run.position_error[0, run.times >= failure.time].max(initial=0):.2e} m after)"
+        f"{_title(recovery)}\nmax error {recovery.max_position_error:.2e} m "
+        f"({after.max(initial=0):.2e} m after the lock)",
+        fontsize=10,
     )
     ax.legend(fontsize=8)
     return fig
 
 
 def verification_figures(
-    result: Verification, showcase: tuple[Execution, Failure] | None = None
+    result: Verification, showcase: Recovery | None = None
 ) -> dict[str, bytes]:
-    """All verification figures as PNG bytes, by file name."""
+    """All verification figures as PNG bytes, by file name.
+
+    Args:
+        result: The verification.
+        showcase: One failure's run (``ftp verify --show``), drawn in
+            ``failure_joints.png``, ``failure_velocities.png`` and
+            ``failure_error.png``.
+    """
     files = {
         "verify_errors.png": figure_png(figure_error_over_time(result)),
         "verify_tolerated.png": figure_png(figure_tolerated(result)),
     }
-    if showcase is not None and result.reference is not None:
-        run, failure = showcase
-        names = result.joint_names
-        files["failure_joints.png"] = figure_png(
-            figure_failure_joints(run, result.reference, failure, names)
-        )
-        files["failure_error.png"] = figure_png(figure_failure_error(run, failure, names))
+    if showcase is not None:
+        files["failure_joints.png"] = figure_png(figure_failure_joints(showcase, result.reference))
+        files["failure_velocities.png"] = figure_png(figure_failure_velocities(showcase))
+        files["failure_error.png"] = figure_png(figure_failure_error(showcase))
     return files
 
 

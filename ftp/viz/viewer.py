@@ -19,6 +19,7 @@ arm is under 2 MB (25 MB and 49 MB before, as the README measures).
 from __future__ import annotations
 
 import contextlib
+import html
 import io
 import weakref
 from collections.abc import Sequence
@@ -35,6 +36,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from ..exceptions import FtpError
 from ..execution.control import JointReference, resolve_joint
+from ..execution.recovery import Recovery
 from ..io import write_file
 from ..model.robot import Robot
 from ..path import CartesianPath
@@ -98,6 +100,14 @@ class CompactMeshcatVisualizer(MeshcatVisualizer):
         node.set_object(CompactMeshGeometry(mesh, colors=file_colors), material)
 
 
+#: Where and how a viewer's caption sits over the saved page.
+_CAPTION_STYLE = (
+    "position: fixed; top: 8px; left: 8px; z-index: 10; padding: 4px 8px; "
+    "font: 14px sans-serif; color: #222; background: rgba(255, 255, 255, 0.85); "
+    "border-radius: 4px; pointer-events: none"
+)
+
+
 def _stop_server(proc: Any) -> None:
     """Kill a meshcat server process (``Visualizer.close`` is broken in 0.3.2)."""
     if proc is not None and proc.poll() is None:
@@ -143,6 +153,7 @@ class Viewer:
         self._finalizer = weakref.finalize(self, _stop_server, proc)
         self._data = robot.model.createData()
         self._robots: dict[str, CompactMeshcatVisualizer] = {}
+        self.caption: str | None = None
         self._load_robot("robot")
         self.show_scene()
 
@@ -292,6 +303,34 @@ class Viewer:
                     frame["failure"].set_property("visible", "boolean", bool(failed))
         self.vis.set_animation(animation, play=True, repetitions=1)
 
+    def play_recovery(
+        self, recovery: Recovery, planned: JointReference | None = None, fps: int = 30
+    ) -> None:
+        """Animate a recovery run (:meth:`ftp.Plan.recovery`), the plan as a ghost.
+
+        The arm follows ``recovery.postures``; a red marker sits on the locked
+        joint (:attr:`Recovery.joint`) from :attr:`Recovery.failure_time` on;
+        ``planned`` (the planned trajectory), when given, is the translucent
+        ghost at the run's instants. :attr:`caption` becomes the run's
+        :attr:`Recovery.outcome` (who locks when; completes, or the first
+        event), shown over the saved page.
+
+        Args:
+            recovery: The run.
+            planned: The planned trajectory, as the executor follows it.
+            fps: Animation frame rate.
+        """
+        ghost = None if planned is None else planned.at(recovery.times)
+        self.play(
+            recovery.times,
+            recovery.postures,
+            recovery.joint_index,
+            recovery.failure_time,
+            ghost=ghost,
+            fps=fps,
+        )
+        self.caption = recovery.outcome
+
     def _keyframe(self, frame: Any, name: str, q: np.ndarray) -> None:
         viz = self._robots[name]
         pin.forwardKinematics(viz.model, viz.data, q)
@@ -304,8 +343,19 @@ class Viewer:
     # -- output ---------------------------------------------------------------
 
     def static_html(self) -> str:
-        """The scene and its animation as one self-contained HTML page."""
-        return str(self.vis.static_html())
+        """The scene and its animation as one self-contained HTML page.
+
+        With a :attr:`caption` (:meth:`play_recovery` sets one), the page
+        shows it in its top left corner, over the scene.
+        """
+        page = str(self.vis.static_html())
+        if self.caption is None:
+            return page
+        caption = (
+            f'<div id="ftp-caption" style="{_CAPTION_STYLE}">{html.escape(self.caption)}</div>'
+        )
+        head, body, rest = page.partition("<body>")
+        return head + body + caption + rest if body else caption + page
 
     def save_html(self, path: str | Path) -> Path:
         """Write :meth:`static_html` to ``path`` atomically; returns the path."""
