@@ -184,7 +184,7 @@ def test_cli_view_writes_html(
     recovery = load_saved_plan(tmp_path / "plan").recovery("joint2", 4.0)
     assert recovery.completes
     out = capsys.readouterr().out
-    assert f"planar3r_paredis: {recovery.outcome}" in out.splitlines()
+    assert f"{planar_plan.task.name}: {recovery.outcome}" in out.splitlines()
     assert "joint2 locks at t = 4 s: completes" in page.split("</div>")[0]  # the caption
     robot = planar_plan.problem.robot
     geom = robot.visual_model.geometryObjects[-1]
