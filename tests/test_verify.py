@@ -340,6 +340,7 @@ def test_cli_verify_show(
     shutil.copytree(saved_dir, out)
     assert run(["verify", out, "--show", "joint4@2.5", "--instants", "3", "-q"]) == 0
     assert (out / "failure_joints.png").read_bytes()[:8] == PNG
+    assert (out / "failure_velocities.png").read_bytes()[:8] == PNG
     assert (out / "failure_error.png").read_bytes()[:8] == PNG
     assert run(["verify", out, "--show", "2@0", "--instants", "2", "--no-figures", "-q"]) == 0
     captured = capsys.readouterr()
