@@ -20,7 +20,8 @@ import numpy as np
 
 import ftp
 from ftp.execution.acceleration import held_accelerations
-from ftp.execution.verification import execute_failure
+from ftp.execution.control import Executor, JointReference
+from ftp.execution.resolution import DampedLeastSquares
 
 TASKS = Path(__file__).resolve().parent.parent / "tasks"
 
@@ -36,7 +37,9 @@ def measure(name: str, rates: tuple[float, ...] = (150.0, 300.0, 600.0)) -> list
     lines: list[dict[str, object]] = []
     for rate in rates:
         controller = task.controller.updated(rate_hz=rate)
-        run = execute_failure(problem, plan.times, plan.trajectory, None, controller)
+        law = DampedLeastSquares.from_settings(task.settings, controller)
+        executor = Executor(problem.robot, task.path, law, controller.rate_hz)
+        run = executor.run(JointReference(plan.times, plan.trajectory), [None])
         executed = np.abs(held_accelerations(run.times, run.postures[0])).max(axis=0)
         lines.append(
             {

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SHIPPED, wrap
+from conftest import ROOT, SHIPPED, executor_run, wrap
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -30,7 +30,7 @@ from ftp.certification import certify
 from ftp.exceptions import TaskFileError
 from ftp.execution.control import Failure
 from ftp.execution.velocity import DurationTooShort, check_duration
-from ftp.execution.verification import execute_failure, verify_trajectory
+from ftp.execution.verification import verify_trajectory
 from ftp.pipeline import PlanOptions, plan_task
 from ftp.tables import MAX_MAGNITUDE
 from ftp.task import PLACEHOLDER_DURATION, parse_task
@@ -70,7 +70,7 @@ def with_limits(table: dict, **limits: object) -> dict:
 
 @pytest.fixture(scope="module")
 def nominal_run(planar_plan: ftp.Plan) -> ftp.execution.control.Execution:
-    return execute_failure(planar_plan.problem, planar_plan.times, planar_plan.trajectory, None)
+    return executor_run(planar_plan.problem, planar_plan.times, planar_plan.trajectory, None)
 
 
 @pytest.fixture(scope="module")
@@ -167,7 +167,7 @@ def test_a_tight_limit_makes_an_acceleration_event_and_a_loose_one_none(
     steps = np.zeros(3)
     for j in range(3):
         for t in instants:
-            run = execute_failure(
+            run = executor_run(
                 problem, planar_plan.times, planar_plan.trajectory, Failure(j, float(t))
             )
             acc = np.abs(hand_accelerations(run.times, run.postures[0]))
