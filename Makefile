@@ -4,22 +4,30 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo rmms test golden lint typecheck bench clean chromium notebooks docs
+.PHONY: warm-up demo rmms test golden lint typecheck bench clean chromium notebooks docs
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-# The install ends by compiling the numba kernels once (a 4-step plan of the planar
-# example; cached on disk), so that the first `ftp plan` after it does not wait for them.
+# The install ends by compiling the numba kernels once (cached on disk), so that the
+# first `ftp plan` after it does not wait for them: `make warm-up`.
 $(STAMP): $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e ".[dev]"
-	@echo "compiling the numba kernels once (cached for every later run) ..."
-	@rm -rf $(VENV)/warm-up; $(BIN)/ftp plan tasks/planar3r_paredis.toml --steps 4 --no-figures \
-	  --quiet --out $(VENV)/warm-up >/dev/null 2>&1; code=$$?; rm -rf $(VENV)/warm-up; \
-	  [ $$code -eq 0 ] || [ $$code -eq 3 ] || [ $$code -eq 4 ] || \
-	  { echo "the kernels' warm-up plan failed (exit $$code)"; exit 1; }
+	@$(MAKE) --no-print-directory warm-up
 	touch $(STAMP)
+
+# 4-step plans of the planar example (every kernel of the r = 1 and the sampled
+# methods) and of a pose task (its rotation kernel); bench/first_run.py
+# --after-install measures a first run after it.
+WARM_UP_TASKS := tasks/planar3r_paredis.toml tasks/xarm7_pose.toml
+warm-up:
+	@echo "compiling the numba kernels once (cached for every later run) ..."
+	@for task in $(WARM_UP_TASKS); do rm -rf $(VENV)/warm-up; \
+	  $(BIN)/ftp plan $$task --steps 4 --no-figures --quiet --out $(VENV)/warm-up >/dev/null 2>&1; \
+	  code=$$?; rm -rf $(VENV)/warm-up; \
+	  [ $$code -eq 0 ] || [ $$code -eq 3 ] || [ $$code -eq 4 ] || \
+	  { echo "the kernels' warm-up plan of $$task failed (exit $$code)"; exit 1; }; done
 
 demo: $(STAMP)
 	$(BIN)/ftp plan tasks/planar3r_paredis.toml --out out/planar3r_paredis

@@ -8,6 +8,11 @@ timed with numba's disk cache
 - *warm*: ``NUMBA_CACHE_DIR`` a directory an earlier run of the same source
   filled: every kernel is loaded from the cache.
 
+With ``--after-install`` the cold cache is first filled by ``make warm-up``
+(what the installation ends with: 4-step plans that compile the kernels), so
+*cold* is the first run after ``make`` installed the package; the warm-up's
+own time is listed apart.
+
 With ``--before REF`` the same is measured, in the same run and interleaved
 (cold, warm of this worktree, then cold, warm of REF, ``--repeats`` times),
 for the ``ftp/`` of the git commit REF, exported with ``git archive`` into a
@@ -22,6 +27,7 @@ Run (from the repository root)::
     .venv/bin/python bench/first_run.py                       # this worktree
     .venv/bin/python bench/first_run.py --before main         # side by side with main
     .venv/bin/python bench/first_run.py --task tasks/rmms_circle.toml --repeats 1
+    .venv/bin/python bench/first_run.py --after-install --task tasks/ur5_xyz.toml
 """
 
 from __future__ import annotations
@@ -54,6 +60,7 @@ class Source:
     cold_cpu: list[float] = field(default_factory=list)
     warm_wall: list[float] = field(default_factory=list)
     warm_cpu: list[float] = field(default_factory=list)
+    install_wall: list[float] = field(default_factory=list)
 
 
 def child_cpu_seconds() -> float:
@@ -62,17 +69,42 @@ def child_cpu_seconds() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+def source_env(root: Path, cache: Path, threads: str | None) -> dict[str, str]:
+    """The environment of a run of the source at ``root`` with the numba cache ``cache``."""
+    env = subprocess_env(NUMBA_CACHE_DIR=str(cache))
+    parts = [str(root)] + [p for p in env["PYTHONPATH"].split(os.pathsep) if p != str(REPO)]
+    env["PYTHONPATH"] = os.pathsep.join(parts)
+    if threads is not None:
+        env["FTP_THREADS"] = threads
+    return env
+
+
+def warm_up(root: Path, cache: Path, threads: str | None) -> float:
+    """``make warm-up`` (the installation's last step) into ``cache``; its wall time [s].
+
+    Raises:
+        RuntimeError: If it fails.
+    """
+    start = time.perf_counter()
+    done = subprocess.run(
+        ["make", "--no-print-directory", "-s", "warm-up"],
+        env=source_env(root, cache, threads),
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    if done.returncode != 0:
+        raise RuntimeError(f"make warm-up exited {done.returncode}:\n{done.stdout}{done.stderr}")
+    return time.perf_counter() - start
+
+
 def run_plan(root: Path, task: Path, cache: Path, threads: str | None) -> tuple[float, float]:
     """One whole ``ftp plan`` process of the source at ``root``; (wall, CPU) [s].
 
     Raises:
         RuntimeError: If it exits with another code than a verdict's.
     """
-    env = subprocess_env(NUMBA_CACHE_DIR=str(cache))
-    parts = [str(root)] + [p for p in env["PYTHONPATH"].split(os.pathsep) if p != str(REPO)]
-    env["PYTHONPATH"] = os.pathsep.join(parts)
-    if threads is not None:
-        env["FTP_THREADS"] = threads
+    env = source_env(root, cache, threads)
     with tempfile.TemporaryDirectory(prefix="ftp-first-run-") as out:
         argv = [sys.executable, "-m", "ftp.cli", "plan", str(task), "--no-figures"]
         argv += ["--out", str(Path(out) / "plan")]
@@ -109,6 +141,11 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="runs of each kind (default 3)")
     parser.add_argument("--before", metavar="REF", help="also measure this git commit's ftp/")
     parser.add_argument("--threads", help="FTP_THREADS of the runs (default: unset)")
+    parser.add_argument(
+        "--after-install",
+        action="store_true",
+        help="fill the cold cache with `make warm-up` first (the first run after `make`)",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="ftp-first-run-") as tmp_text:
         tmp = Path(tmp_text)
@@ -124,6 +161,8 @@ def main() -> None:
             for source in sources:
                 cold = tmp / f"cold-{source.warm_cache.name}-{index}"
                 cold.mkdir()
+                if args.after_install:
+                    source.install_wall.append(warm_up(source.root, cold, args.threads))
                 wall, cpu = run_plan(source.root, args.task, cold, args.threads)
                 source.cold_wall.append(wall)
                 source.cold_cpu.append(cpu)
@@ -137,7 +176,9 @@ def main() -> None:
                     flush=True,
                 )
         load_after = os.getloadavg()
+    kind = "after `make warm-up`" if args.after_install else "nothing compiled"
     print(f"`ftp plan {args.task.name} --no-figures`, whole process, medians of {args.repeats}")
+    print(f"(cold: {kind}; warm: every kernel in the cache)")
     print(f"(load averages {load_before[0]:.1f} before, {load_after[0]:.1f} after, 2 cores)\n")
     print("| source | cold wall s | warm wall s | cold - warm s | cold CPU s | warm CPU s |")
     print("|---|---|---|---|---|---|")
@@ -147,6 +188,9 @@ def main() -> None:
             f"| {s.label} | {cell(s.cold_wall)} | {cell(s.warm_wall)} | {extra:.1f} | "
             f"{cell(s.cold_cpu)} | {cell(s.warm_cpu)} |"
         )
+    for s in sources:
+        if s.install_wall:
+            print(f"\n{s.label}: `make warm-up` (not in the table) {cell(s.install_wall)} s")
 
 
 if __name__ == "__main__":
