@@ -374,3 +374,107 @@ def test_a_batch_of_the_wrong_width_is_refused(planar_robot):
 
     with pytest.raises(ShapeError):
         planar_robot.chain.evaluate(np.zeros((4, planar_robot.n + 1)))
+
+
+def _scipy_locate(pre, q_batch):
+    """The polyline location as numpy and scipy's periodic k-d tree computed it (the old code)."""
+    from scipy.spatial import cKDTree
+
+    from ftp.angles import TWO_PI
+    from ftp.preimage.base import Location, torus_box
+    from ftp.preimage.polyline import segment_point
+
+    i = cKDTree(torus_box(pre.postures), boxsize=TWO_PI).query(torus_box(q_batch))[1]
+    best = None
+    for other in (pre.next_index[i], pre.prev_index[i]):
+        valid = other >= 0
+        j = np.where(valid, other, i)
+        s, dist = segment_point(q_batch, pre.postures[i], pre.postures[j])
+        s = np.where(valid, s, 0.0)
+        if best is None:
+            best = Location(i.copy(), j, s, dist)
+        else:
+            take = dist < best.distance
+            best = Location(
+                best.a,
+                np.where(take, j, best.b),
+                np.where(take, s, best.s),
+                np.where(take, dist, best.distance),
+            )
+    return best
+
+
+def _scipy_landing(pre, values, ends, joint, spacing):
+    """The landing value and test as numpy computed them before the kernel."""
+    from ftp.angles import wrap
+
+    a, b, s, dist = _scipy_locate(pre, ends)
+    qa, qb = pre.postures[a, joint], pre.postures[b, joint]
+    keeps = np.abs(wrap(qa + s * wrap(qb - qa) - ends[:, joint])) < 0.25 * spacing
+    return (1.0 - s) * values[a] + s * values[b], (dist < 2.0 * spacing) & keeps
+
+
+@pytest.mark.parametrize("closed", [True, False])
+def test_polyline_location_matches_scipys_tree_and_numpy(planar_problem, closed):
+    """The compiled nearest sample, segment location and landing are the old numpy/scipy ones.
+
+    On a preimage of the demo path (open: the same samples as an open
+    polyline), postures near the curve and anywhere on the torus (unwrapped
+    by whole turns): the same nearest sample and segment, s and distance to
+    1e-12, the same landing values and verdicts.
+    """
+    from ftp.preimage import find_preimage
+    from ftp.preimage.polyline import PreimagePolyline
+
+    pre = find_preimage(
+        planar_problem.kmap,
+        planar_problem.targets[0],
+        planar_problem.spacing,
+        np.random.default_rng(1),
+    )
+    assert pre is not None
+    if not closed:
+        pre = PreimagePolyline.from_loops([pre.postures], [False])
+    rng = np.random.default_rng(2)
+    near = pre.postures[rng.integers(0, pre.size, 3000)] + rng.normal(0.0, 0.01, (3000, 3))
+    far = rng.uniform(-np.pi, np.pi, (1000, 3)) + 2 * np.pi * rng.integers(-2, 3, (1000, 3))
+    q = np.vstack([near, far])
+    got, want = pre.locate(q), _scipy_locate(pre, q)
+    assert np.array_equal(got.a, want.a) and np.array_equal(got.b, want.b)
+    np.testing.assert_allclose(got.s, want.s, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got.distance, want.distance, rtol=0, atol=1e-12)
+    values = rng.uniform(0.0, 1.0, pre.size)
+    spacing = planar_problem.spacing
+    for joint in range(3):
+        value, landed = pre.landing_value(values, q, joint, spacing)
+        want_value, want_landed = _scipy_landing(pre, values, q, joint, spacing)
+        np.testing.assert_allclose(value, want_value, rtol=0, atol=1e-12)
+        assert np.array_equal(landed, want_landed)
+        assert 0 < landed.sum() < len(q)  # both verdicts occur
+    # non-vacuity: the samples and segments vary, and a shifted curve's answers differ
+    assert len(np.unique(got.a)) > pre.size // 2 and (got.b == got.a).sum() <= 2
+    shifted = PreimagePolyline.from_loops([np.roll(pre.postures, 1, axis=0) + 0.05], [closed])
+    assert not np.array_equal(shifted.locate(q).a, want.a)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 300), st.integers(1, 7), st.integers(0, 10_000))
+def test_torus_tree_finds_the_nearest_sample(size, n, seed):
+    """:func:`ftp.kernels.build_tree`'s search against brute force over every sample.
+
+    Random samples and postures (clustered, and unwrapped by whole turns):
+    the found sample's torus distance is the smallest, and the first such
+    on an exact tie only if it is one.
+    """
+    from ftp.angles import wrap
+    from ftp.preimage.polyline import PreimagePolyline
+
+    rng = np.random.default_rng(seed)
+    samples = rng.uniform(-np.pi, np.pi, (size, n)) * rng.uniform(0.05, 1.0)
+    pre = PreimagePolyline.from_loops([samples], [False])
+    q = rng.uniform(-np.pi, np.pi, (50, n)) + 2 * np.pi * rng.integers(-1, 2, (50, n))
+    found = pre.locate(q).a
+    brute = np.linalg.norm(wrap(q[:, None, :] - pre.postures[None]), axis=2)
+    np.testing.assert_allclose(brute[np.arange(50), found], brute.min(axis=1), rtol=0, atol=1e-12)
+    if size > 1:  # non-vacuity: the farthest sample is not the answer
+        assert not np.allclose(brute[np.arange(50), brute.argmax(axis=1)], brute.min(axis=1))

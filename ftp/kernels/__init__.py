@@ -15,7 +15,8 @@ Jacobian), :mod:`~ftp.kernels.rotation` (the log map),
 squares, the floor tests), :mod:`~ftp.kernels.task` (task-space error and
 Jacobian), :mod:`~ftp.kernels.alternate` (whole alternate trajectories),
 :mod:`~ftp.kernels.projection` (Newton steps and projections),
-:mod:`~ftp.kernels.torus` (wrapped angles) and :mod:`~ftp.kernels.mesh`
+:mod:`~ftp.kernels.torus` (wrapped angles), :mod:`~ftp.kernels.landing`
+(nearest samples and landings on a polyline) and :mod:`~ftp.kernels.mesh`
 (level cuts, group minima, ladders); :mod:`~ftp.kernels.jit` holds the two
 decorators. This package re-exports the names the rest of ``ftp`` uses.
 
@@ -45,6 +46,7 @@ from . import cache as _cache  # noqa: F401  (first: it empties a stale cache)
 from . import compiled as _compiled  # noqa: F401  (before any kernel: it times compiles)
 from .alternate import alternate_kernel
 from .chain import chain_kernel
+from .landing import build_tree, locate_kernel
 from .linalg import (
     dls_kernel,
     gram_sigma_kernel,
@@ -76,6 +78,8 @@ __all__ = [
     "newton_kernel",
     "project_kernel",
     "level_kernel",
+    "build_tree",
+    "locate_kernel",
     "group_argmin",
     "ladder_kernel",
 ]

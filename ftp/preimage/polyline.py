@@ -12,14 +12,39 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from .. import kernels
 from ..angles import TWO_PI, wrap
 from .base import Landing, Location, Nearest, Preimage, RegionSamples
 
-__all__ = ["PreimagePolyline", "segment_point"]
+__all__ = ["PreimagePolyline", "TorusTree", "segment_point"]
+
+_EMPTY = np.empty(0)
+
+
+class TorusTree(NamedTuple):
+    """A polyline's samples in a k-d tree on the torus (:func:`ftp.kernels.build_tree`).
+
+    Attributes:
+        order: Sample indices in tree order (N,).
+        points: Their wrapped angles in that order (N, n) [rad].
+        lo: Lower corner of each node's bounding box (M, n) [rad].
+        hi: Upper corner (M, n) [rad].
+        start: A node's samples are ``order[start:stop]`` (M,).
+        stop: See ``start`` (M,).
+        child: A node's first child (the second is ``child + 1``; -1 at a leaf) (M,).
+    """
+
+    order: np.ndarray
+    points: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    start: np.ndarray
+    stop: np.ndarray
+    child: np.ndarray
 
 
 def segment_point(
@@ -145,14 +170,67 @@ class PreimagePolyline(Preimage):
         idx[starts] = np.where(self.closed, self.offsets[1:] - 1, -1)
         return idx
 
+    @cached_property
+    def torus_tree(self) -> TorusTree:
+        """The samples' k-d tree on the torus that :func:`ftp.kernels.locate_kernel` searches."""
+        return TorusTree(*kernels.build_tree(np.ascontiguousarray(self.postures, dtype=np.float64)))
+
+    def _locate(
+        self,
+        q_batch: np.ndarray,
+        values: np.ndarray | None = None,
+        joint: int = -1,
+        spacing: float = 0.0,
+    ) -> tuple[Location, Landing]:
+        """:func:`ftp.kernels.locate_kernel` on a batch (with the landing when ``joint >= 0``)."""
+        q = np.ascontiguousarray(np.atleast_2d(q_batch), dtype=np.float64)
+        count = len(q)
+        a = np.empty(count, dtype=np.int64)
+        b = np.empty(count, dtype=np.int64)
+        s, dist, value = np.empty(count), np.empty(count), np.empty(count)
+        landed = np.empty(count, dtype=np.bool_)
+        kernels.locate_kernel(
+            0,
+            count,
+            q,
+            self._kernel_postures,
+            *self.torus_tree,
+            self._kernel_next,
+            self._kernel_prev,
+            _EMPTY if values is None else np.ascontiguousarray(values, dtype=np.float64),
+            int(joint),
+            float(spacing),
+            a,
+            b,
+            s,
+            dist,
+            value,
+            landed,
+        )
+        return Location(a, b, s, dist), Landing(value, landed)
+
+    @cached_property
+    def _kernel_postures(self) -> np.ndarray:
+        return np.ascontiguousarray(self.postures, dtype=np.float64)
+
+    @cached_property
+    def _kernel_next(self) -> np.ndarray:
+        return np.ascontiguousarray(self.next_index, dtype=np.int64)
+
+    @cached_property
+    def _kernel_prev(self) -> np.ndarray:
+        return np.ascontiguousarray(self.prev_index, dtype=np.int64)
+
     def locate(self, q_batch: np.ndarray) -> Location:
         """Closest point of the polyline to each posture.
 
         The closest point lies on one of the two segments around the nearest
         sample ``i``: ``(i, next)`` or ``(i, prev)`` (the former on a tie); it
         is returned as the segment's end samples ``a = i``, ``b`` and the
-        fraction ``s`` in [0, 1] from ``a`` to ``b``. At an open end with no
-        segment, ``b = a`` and ``s = 0``.
+        fraction ``s`` in [0, 1] from ``a`` to ``b``
+        (:func:`segment_point`). At an open end with no segment, ``b = a``
+        and ``s = 0``. Compiled (:func:`ftp.kernels.locate_kernel`, which
+        finds the nearest sample in :attr:`torus_tree`).
 
         Args:
             q_batch: Postures (K, n) [rad].
@@ -160,25 +238,7 @@ class PreimagePolyline(Preimage):
         Returns:
             The :class:`~ftp.preimage.Location`, each field (K,).
         """
-        i = self.nearest(q_batch).sample
-        best: Location | None = None
-        for other in (self.next_index[i], self.prev_index[i]):
-            valid = other >= 0
-            j = np.where(valid, other, i)
-            s, dist = segment_point(q_batch, self.postures[i], self.postures[j])
-            s = np.where(valid, s, 0.0)
-            if best is None:
-                best = Location(i.copy(), j, s, dist)
-            else:
-                take = dist < best.distance
-                best = Location(
-                    best.a,
-                    np.where(take, j, best.b),
-                    np.where(take, s, best.s),
-                    np.where(take, dist, best.distance),
-                )
-        assert best is not None
-        return best
+        return self._locate(q_batch)[0]
 
     def landing_value(
         self, values: np.ndarray, ends: np.ndarray, joint: int, spacing: float
@@ -186,19 +246,14 @@ class PreimagePolyline(Preimage):
         """Membership value at the landing postures of alternate trajectories.
 
         The landing point is located on its polyline segment ``(a, b)`` at
-        fraction ``s`` and the value interpolated linearly there,
-        :math:`(1 - s)\\,v_a + s\\,v_b`. It counts as landed only when it is
-        within two spacings of the polyline and the located point keeps the
-        locked angle (to a quarter spacing): a lookup that slid to a nearby
-        part of the curve with another locked angle is rejected rather than
-        trusted.
+        fraction ``s`` (:meth:`locate`) and the value interpolated linearly
+        there, :math:`(1 - s)\\,v_a + s\\,v_b`. It counts as landed only when
+        it is within two spacings of the polyline and the located point keeps
+        the locked angle (to a quarter spacing): a lookup that slid to a
+        nearby part of the curve with another locked angle is rejected rather
+        than trusted. Compiled with the location, in one call.
         """
-        a, b, s, dist = self.locate(ends)
-        qa, qb = self.postures[a, joint], self.postures[b, joint]
-        located = qa + s * wrap(qb - qa)
-        keeps_angle = np.abs(wrap(located - ends[:, joint])) < 0.25 * spacing
-        value = (1.0 - s) * values[a] + s * values[b]
-        return Landing(value, (dist < 2.0 * spacing) & keeps_angle)
+        return self._locate(ends, values, joint, spacing)[1]
 
     def snap(self, q_batch: np.ndarray) -> Nearest:
         """The nearer end of the segment each posture is located on.
