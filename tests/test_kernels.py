@@ -290,30 +290,40 @@ class _BatchPathOnly:
     def newton_steps(self, *args, **kwargs):
         return self.kmap.newton_steps(*args, **kwargs)
 
-    def project_each(self, *args, **kwargs):
+    def project_compiled(self, *args, **kwargs):
         return None
 
 
 @pytest.mark.parametrize("name", ["planar3r_paredis", "panda_pose", "planar4r"])
-def test_compiled_projection_of_one_posture_is_the_batch_loop(name):
-    """project() of a single posture runs compiled; it takes the very same
-    steps as the numpy loop (bit for bit), on the arm and with a joint held."""
+def test_compiled_projection_is_the_batch_loop(name):
+    """project() runs compiled, one posture or a batch; it takes the very same
+    steps as the numpy loop (bit for bit), on the arm and with a joint held:
+    the loop steps every row until all have converged, so a row that
+    converged early takes the later steps too."""
     from ftp.preimage.slicing import FixedJointMap
 
     problem = PlanningProblem.from_task(ftp.load_task(TASKS / f"{name}.toml"))
     rng = np.random.default_rng(0)
     starts = rng.uniform(-3.0, 3.0, (40, problem.robot.n))
     converged = 0
+    mixed = 0
     for kmap, cut in ((problem.kmap, 0), (FixedJointMap(problem.kmap, 1, 0.3), 1)):
-        for q in starts:
-            one = q[None, cut:] if cut == 0 else np.delete(q, 1)[None]
+        free = starts if cut == 0 else np.delete(starts, 1, axis=1)
+        # single postures, a batch near the preimage (all converge, after
+        # different numbers of steps), the whole batch (some never do)
+        on, _ = project(_BatchPathOnly(kmap), free[:12], problem.targets[0], iterations=60)
+        near = on + rng.normal(0.0, 0.05, on.shape)
+        batches = [q[None] for q in free] + [near, free]
+        for batch in batches:
             for iterations in (8, 60):
-                got = project(kmap, one, problem.targets[0], iterations=iterations)
-                want = project(_BatchPathOnly(kmap), one, problem.targets[0], iterations)
+                got = project(kmap, batch, problem.targets[0], iterations=iterations)
+                want = project(_BatchPathOnly(kmap), batch, problem.targets[0], iterations)
                 np.testing.assert_array_equal(got.postures, want.postures)
-                assert got.converged[0] == want.converged[0]
-                converged += int(got.converged[0])
-    assert 0 < converged < 2 * 2 * len(starts)  # both outcomes were compared
+                np.testing.assert_array_equal(got.converged, want.converged)
+                converged += int(got.converged.sum())
+                mixed += int(0 < got.converged.sum() < len(batch))
+    assert 0 < converged < 2 * 2 * (2 * len(starts) + 12)  # both outcomes were compared
+    assert mixed > 0  # a batch where some rows converged and some did not
 
 
 def _lexsort_heads(groups, values, count):

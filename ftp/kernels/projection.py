@@ -13,7 +13,6 @@ import numpy as np
 from .jit import jit
 from .linalg import dls_one
 from .task import evaluate_task, work_arrays
-from .torus import wrap
 
 __all__ = ["newton_kernel", "project_kernel"]
 
@@ -63,7 +62,8 @@ def project_kernel(
     q: np.ndarray,
     keep: np.ndarray,
     target: np.ndarray,
-    iterations: int,
+    until: int,
+    early: bool,
     max_step: float,
     tol: float,
     rot0: np.ndarray,
@@ -75,14 +75,17 @@ def project_kernel(
     dim: int,
     rotation_goal: np.ndarray,
     constant2: float,
+    done: np.ndarray,
     out_ok: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """Newton projection of rows ``start:stop`` of ``q`` onto :math:`f = p`, in place, each alone.
+    """Newton steps of rows ``start:stop`` of ``q`` toward :math:`f = p`, in place, each alone.
 
-    Per row what :func:`ftp.preimage.tracing.project` does to a batch of one:
-    up to ``iterations`` least-norm steps (clipped to ``max_step``) until the
-    residual is below ``tol``; the row is then wrapped and ``out_ok`` says
-    whether it converged.
+    Row ``p`` has taken ``done[p]`` steps; it takes more, each a least-norm
+    step (clipped to ``max_step``) after its residual, until it has taken
+    ``until`` (or, with ``early``, until its residual is below ``tol``).
+    ``done[p]`` gets the steps taken, ``out_ok[p]`` whether the last
+    residual was below ``tol``. :func:`ftp.preimage.tracing.project` runs it
+    twice to take a batch's steps (the rows are not wrapped here).
     """
     n = q.shape[1]
     w = work_arrays(n, dim)
@@ -91,18 +94,16 @@ def project_kernel(
     chain = (rot0, trans0, tip_rot, tip_trans)
     for p in range(start, stop):
         row = q[p]
-        converged = False
-        # iterations steps, each after a residual, then the last residual (no
-        # Jacobian needed): one call site of the inlined helper
-        for it in range(iterations + 1):
-            last = it == iterations
+        it = done[p]
+        # a residual before each step, then the last one (no Jacobian needed
+        # there): one call site of the inlined helper
+        while True:
+            last = it >= until
             residual = evaluate_task(
                 row, target, not last, chain, kind, position_dim, rotation_goal, w
             )
-            if residual < tol:
-                converged = True
-                break
-            if last:
+            converged = residual < tol
+            if last or (early and converged):
                 break
             dls_one(task_jac, err, keep, 0.0, 0.0, constant2, False, g, work, y, step)
             norm2 = 0.0
@@ -111,6 +112,6 @@ def project_kernel(
             scale = min(1.0, max_step / max(math.sqrt(norm2), 1e-300))
             for k in range(n):
                 row[k] = row[k] + step[k] * scale
-        for k in range(n):
-            row[k] = wrap(row[k])
+            it += 1
+        done[p] = it
         out_ok[p] = converged

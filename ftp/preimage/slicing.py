@@ -71,11 +71,11 @@ class FixedJointMap:
         full = self.kmap.newton_steps(self.full(q_batch), target, step, fixed=self.joint)
         return Newton(full.residual, np.delete(full.step, self.joint, axis=1))
 
-    def project_each(
+    def project_compiled(
         self, q_batch: np.ndarray, target: np.ndarray, iterations: int, max_step: float, tol: float
     ) -> Projection | None:
-        """Each posture of the free joints projected on its own (the arm's, joint held)."""
-        full = self.kmap.project_each(
+        """:func:`~ftp.preimage.tracing.project` of the free joints, compiled (the arm's)."""
+        full = self.kmap.project_compiled(
             self.full(q_batch), target, iterations, max_step, tol, fixed=self.joint
         )
         if full is None:

@@ -78,10 +78,10 @@ class ForwardMap(Protocol):
         """Residuals and least-norm Newton steps toward ``target`` (see :class:`Newton`)."""
         ...
 
-    def project_each(
+    def project_compiled(
         self, q_batch: np.ndarray, target: np.ndarray, iterations: int, max_step: float, tol: float
     ) -> Projection | None:
-        """:func:`project` of each posture on its own, compiled; ``None`` where not compiled."""
+        """:func:`project` of the batch, compiled; ``None`` where not compiled."""
         ...
 
 
@@ -193,7 +193,7 @@ class KinematicMap:
         )
         return Newton(residual, steps)
 
-    def project_each(
+    def project_compiled(
         self,
         q_batch: np.ndarray,
         target: np.ndarray,
@@ -202,30 +202,36 @@ class KinematicMap:
         tol: float,
         fixed: int | None = None,
     ) -> Projection | None:
-        """:func:`project` of each posture on its own (:func:`ftp.kernels.project_kernel`).
+        """:func:`project` of the batch, compiled (:func:`ftp.kernels.project_kernel`).
 
-        For a batch of one this is :func:`project` exactly, in one compiled
-        call (the tracer's predictor-corrector steps). ``None`` when the task
-        space has no ``kernel_kind``.
+        The very steps of :func:`project`'s loop, which stops at the first
+        step count :math:`i^*` at which every residual is below ``tol`` (else
+        after ``iterations``), with each row on its own (so the rows may be
+        split over threads): first each row steps until its own residual is
+        below ``tol`` (:math:`c_p` steps, or ``iterations`` when it never
+        is); :math:`i^* = \\max_p c_p` when every row got there, else
+        ``iterations``; then every row steps on to :math:`i^*`. Should a
+        residual be above ``tol`` again there, one more step for every row
+        is tried, as the loop would. ``None`` when the task space has no
+        ``kernel_kind``.
         """
         if self.space.kernel_kind is None:
             return None
         q = np.array(np.atleast_2d(q_batch), dtype=np.float64, order="C")
-        ok = np.empty(len(q), dtype=np.bool_)
-        kernels.run_rows(
-            kernels.project_kernel,
-            len(q),
-            q,
-            _kept(q.shape[1], fixed),
-            np.ascontiguousarray(target, dtype=np.float64),
-            int(iterations),
-            float(max_step),
-            float(tol),
-            *self.kernel_arguments,
-            NEWTON_DAMPING,
-            ok,
-        )
-        return Projection(q, ok)
+        count = len(q)
+        done = np.zeros(count, dtype=np.int64)
+        ok = np.empty(count, dtype=np.bool_)
+        fixed_args = (_kept(q.shape[1], fixed), np.ascontiguousarray(target, dtype=np.float64))
+        tail = (float(max_step), float(tol), *self.kernel_arguments, NEWTON_DAMPING, done, ok)
+        iterations = int(iterations)
+        kernels.run_rows(kernels.project_kernel, count, q, *fixed_args, iterations, True, *tail)
+        until = int(done.max()) if count and ok.all() else iterations
+        while count:
+            kernels.run_rows(kernels.project_kernel, count, q, *fixed_args, until, False, *tail)
+            if until >= iterations or ok.all():
+                break
+            until += 1
+        return Projection(wrap(q), ok)
 
 
 def _kept(n: int, fixed: int | None) -> np.ndarray:
@@ -253,10 +259,9 @@ def project(
         The :class:`Projection` ``(postures (N, n), converged (N,))``.
     """
     q = np.array(q_batch, dtype=float)
-    if len(q) == 1:  # one posture: the compiled loop does the same steps
-        alone = kmap.project_each(q, target, iterations, max_step, tol)
-        if alone is not None:
-            return alone
+    compiled = kmap.project_compiled(q, target, iterations, max_step, tol)
+    if compiled is not None:  # the same steps
+        return compiled
     for _ in range(iterations):
         residual, step = kmap.newton_steps(q, target)
         if np.all(residual < tol):
