@@ -45,9 +45,20 @@ from ..exceptions import FtpError, ShapeError
 from ..model.robot import Robot
 from ..path import CartesianPath
 from ..preimage import KinematicMap
-from .resolution import DampedLeastSquares, smallest_singular_values
+from .resolution import DampedLeastSquares
 
-__all__ = ["Failure", "JointReference", "Execution", "Executor", "NullSpaceDrive", "resolve_joint"]
+#: Postures whose joint limits and collisions are checked in one call (bounds the memory).
+CHECK_BLOCK = 1 << 16
+
+__all__ = [
+    "CHECK_BLOCK",
+    "Failure",
+    "JointReference",
+    "Execution",
+    "Executor",
+    "NullSpaceDrive",
+    "resolve_joint",
+]
 
 NullSpaceDrive = Callable[[np.ndarray], np.ndarray]
 """Maps postures (B, n) [rad] to null-space velocity directions z (B, n)."""
@@ -295,48 +306,58 @@ class Executor:
         q = np.array(np.broadcast_to(first, (batch, n)))
         names = self.robot.joint_names
         joints = np.array([-1 if f is None else resolve_joint(f.joint, names) for f in failures])
-        record = _Recorder(batch, len(times), n, self.robot.space.position_dim)
         windows = _LockWindows.of(failures, joints)
+        record = _Recorder(batch, len(times), n, self.robot.space.position_dim)
         # Runs share a start and every row is computed on its own, so until
-        # its joint locks a run is the nominal run, bit for bit: it is copied
-        # from the nominal row (when there is one) instead of simulated.
+        # its joint locks a run is the nominal run, bit for bit: it is not
+        # simulated but copied from the nominal row (when there is one) at the end.
         nominal = next((b for b, f in enumerate(failures) if f is None), None)
         # (not with a drive: it is called with the rows simulated, and may be per run)
         share = nominal is not None and first.ndim == 1 and drive is None
-        every = np.arange(batch)
+        inputs = _TickInputs.of(self, times, reference if drive is None else None)
+        law = self.resolution
+        live = np.ones(batch, dtype=bool)
         for tick, t in enumerate(times):
             if share:
-                waiting = windows.start > t
-                waiting[nominal] = False
-                rows = every[~waiting]
-                followers = every[waiting]
-            else:
-                rows, followers = every, every[:0]
-            locked = self._locked_mask(windows, float(t), n)[rows]
+                now_live = windows.start <= t
+                now_live[nominal] = True
+                joining = now_live & ~live
+                if joining.any():
+                    q[joining] = q[nominal]
+                live = now_live
+            rows = np.flatnonzero(live)
+            record.simulated[rows, tick] = True
+            locked = windows.mask(rows, float(t), n)
             q_live = q[rows]
-            target = self.path.position(t)
-            err, jac = self.kmap.error_and_jacobian(q_live, target)
-            locked_jac = self.resolution.lock(jac, locked)
-            record.store(tick, rows, q_live, err, smallest_singular_values(locked_jac), locked)
-            record.within_limits[rows, tick] = self.robot.within_limits(q_live)
-            if self.check_collisions:
-                record.collision[rows, tick] = self.robot.world.collisions(q_live)
-            record.follow(tick, followers, nominal)
-            if progress is not None and (tick % 25 == 0 or tick + 1 == len(times)):
+            err, jac = self.kmap.error_and_jacobian(q_live, inputs.targets[tick])
+            locked_jac = law.lock(jac, locked)
+            last = tick + 1 == len(times)
+            command = law.gain * err
+            if not last:  # (the last tick's sigma_min does not depend on the command)
+                command = command + inputs.task_velocity[tick]
+            qdot, sigma = law.apply_inverse(locked_jac, command)
+            record.store(tick, rows, q_live, err, sigma)
+            if progress is not None and (tick % 25 == 0 or last):
                 progress(tick + 1, len(times))
-            if tick + 1 == len(times):
+            if last:
                 break
             period = float(times[tick + 1] - t)
-            qdot = self.resolution.velocity(
-                jac, err, task_velocity=self.task_velocity(float(t), period), locked=locked
-            )
-            qdot = qdot + self.nullspace_term(
-                locked_jac, q_live, locked, float(t), period, reference, drive
-            )
+            qdot = np.where(locked, 0.0, qdot)
+            if drive is not None:
+                qdot = qdot + self.nullspace_term(
+                    locked_jac, q_live, locked, float(t), period, None, drive
+                )
+            elif reference is not None and law.nullspace_gain > 0:
+                command = inputs.feed_forward[tick] + law.nullspace_gain * wrap(
+                    inputs.reference[tick] - q_live
+                )
+                qdot = qdot + _projected(law, locked_jac, command, locked)
+            else:
+                qdot = qdot + np.zeros_like(q_live)
             q[rows] = q_live + period * qdot
-            if len(followers):
-                q[followers] = q[nominal]
-        return record.finish(times, self.rate_hz)
+        return record.finish(
+            times, self.rate_hz, windows, nominal if share else None, self._limits_and_collisions
+        )
 
     def nullspace_term(
         self,
@@ -368,14 +389,7 @@ class Executor:
             now = reference.at(t)
             feed_forward = (reference.at(t + period) - now) / period
             command = feed_forward + law.nullspace_gain * wrap(now - q)
-        # while a joint is locked there is no null-space term (the planner's assumption)
-        free = ~np.any(locked, axis=1)
-        term = np.zeros_like(q)
-        if free.any():
-            jac = locked_jac[free]
-            projector = np.eye(q.shape[1]) - law.inverse(jac) @ jac
-            term[free] = np.einsum("nij,nj->ni", projector, command[free])
-        return term
+        return _projected(law, locked_jac, command, locked)
 
     def task_velocity(self, t: float, period: float) -> np.ndarray:
         """Feed-forward :math:`\\dot p` over the coming period, in task coordinates.
@@ -390,14 +404,70 @@ class Executor:
         velocity[: len(chord)] = chord / period
         return velocity
 
-    @staticmethod
-    def _locked_mask(windows: _LockWindows, t: float, n: int) -> np.ndarray:
-        """Locked joints (B, n) at time ``t``: :meth:`Failure.locked` for every run."""
-        active = (t >= windows.start) & (t < windows.end)
-        mask = np.zeros((len(active), n), dtype=bool)
-        rows = np.nonzero(active)[0]
-        mask[rows, windows.joints[rows]] = True
-        return mask
+    def _limits_and_collisions(self, postures: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint limits held (N,) and collisions (N,) of postures (N, n), in blocks."""
+        count = len(postures)
+        within = np.empty(count, dtype=bool)
+        collision = np.zeros(count, dtype=bool)
+        for first in range(0, count, CHECK_BLOCK):
+            block = postures[first : first + CHECK_BLOCK]
+            within[first : first + len(block)] = self.robot.within_limits(block)
+            if self.check_collisions:
+                collision[first : first + len(block)] = self.robot.world.collisions(block)
+        return within, collision
+
+
+def _projected(
+    law: DampedLeastSquares, locked_jac: np.ndarray, command: np.ndarray, locked: np.ndarray
+) -> np.ndarray:
+    """:math:`(I - J^* J)\\,c` (B, n) of the runs without a locked joint; zero in the others.
+
+    While a joint is locked there is no null-space term (the planner's assumption).
+    """
+    free = ~np.any(locked, axis=1)
+    term = np.zeros_like(command)
+    if free.any():
+        jac = locked_jac[free]
+        projector = np.eye(command.shape[1]) - law.inverse(jac) @ jac
+        term[free] = np.einsum("nij,nj->ni", projector, command[free])
+    return term
+
+
+class _TickInputs(NamedTuple):
+    """What every control tick reads of the path and the reference, for all ticks at once.
+
+    Each is the per-tick expression evaluated on the arrays of instants
+    (elementwise: the same numbers as tick by tick).
+
+    Attributes:
+        targets: :math:`p(t_k)` (T, d) [m].
+        task_velocity: :meth:`Executor.task_velocity` over each period (T - 1, m).
+        reference: :math:`\\theta_{ft}(t_k)` (T, n) [rad], or ``None``.
+        feed_forward: :math:`(\\theta_{ft}(t_k + T_k) - \\theta_{ft}(t_k)) / T_k`
+            (T - 1, n) [rad/s], or ``None``.
+    """
+
+    targets: np.ndarray
+    task_velocity: np.ndarray
+    reference: np.ndarray | None
+    feed_forward: np.ndarray | None
+
+    @classmethod
+    def of(
+        cls, executor: Executor, times: np.ndarray, reference: JointReference | None
+    ) -> _TickInputs:
+        periods = times[1:] - times[:-1]
+        ends = times[:-1] + periods
+        path = executor.path
+        targets = np.asarray(path.position(times))
+        chord = np.asarray(path.position(ends)) - targets[:-1]
+        velocity = np.zeros((len(periods), executor.robot.m))
+        velocity[:, : chord.shape[1]] = chord / periods[:, None]
+        if reference is None:
+            return cls(targets, velocity, None, None)
+        now = reference.at(times)
+        feed_forward = (reference.at(ends) - now[:-1]) / periods[:, None]
+        return cls(targets, velocity, now, feed_forward)
 
 
 class _LockWindows(NamedTuple):
@@ -415,51 +485,72 @@ class _LockWindows(NamedTuple):
         )
         return cls(joints, start, end)
 
+    def mask(self, rows: np.ndarray, t: float, n: int) -> np.ndarray:
+        """Locked joints (R, n) of ``rows`` at time ``t``: :meth:`Failure.locked`."""
+        active = (t >= self.start[rows]) & (t < self.end[rows])
+        mask = np.zeros((len(rows), n), dtype=bool)
+        at = np.flatnonzero(active)
+        mask[at, self.joints[rows[at]]] = True
+        return mask
+
+    def active(self, times: np.ndarray) -> np.ndarray:
+        """Whether each run's joint is locked at each instant (B, T)."""
+        return (times >= self.start[:, None]) & (times < self.end[:, None])
+
 
 class _Recorder:
-    """Preallocated arrays an :class:`Executor` run writes into."""
+    """Preallocated arrays an :class:`Executor` run writes into.
+
+    Only the ticks a run is simulated (:attr:`simulated`) are stored during
+    the run; :meth:`finish` adds the rest: the locked masks from the lock
+    windows, the joint limits and the collisions of every simulated posture
+    in a few large batches (they do not feed back into the motion), and the
+    ticks a run waited for its failure, copied from the nominal run.
+    """
 
     def __init__(self, batch: int, ticks: int, n: int, position_dim: int) -> None:
         self.position_dim = position_dim
         self.postures = np.zeros((batch, ticks, n))
         self.position_error = np.zeros((batch, ticks))
         self.sigma_min = np.zeros((batch, ticks))
-        self.within_limits = np.ones((batch, ticks), dtype=bool)
-        self.collision = np.zeros((batch, ticks), dtype=bool)
-        self.locked = np.zeros((batch, ticks, n), dtype=bool)
+        self.simulated = np.zeros((batch, ticks), dtype=bool)
 
     def store(
-        self,
-        tick: int,
-        rows: np.ndarray,
-        q: np.ndarray,
-        err: np.ndarray,
-        sigma: np.ndarray,
-        locked: np.ndarray,
+        self, tick: int, rows: np.ndarray, q: np.ndarray, err: np.ndarray, sigma: np.ndarray
     ) -> None:
         """Record the simulated ``rows`` at ``tick``."""
         self.postures[rows, tick] = q
         self.position_error[rows, tick] = np.linalg.norm(err[:, : self.position_dim], axis=1)
         self.sigma_min[rows, tick] = sigma
-        self.locked[rows, tick] = locked
 
-    def follow(self, tick: int, followers: np.ndarray, nominal: int | None) -> None:
-        """Record ``followers`` at ``tick`` as the ``nominal`` row (they are it until they fail)."""
-        if nominal is None or len(followers) == 0:
-            return
-        for field in (self.postures, self.position_error, self.sigma_min, self.within_limits):
-            field[followers, tick] = field[nominal, tick]
-        self.collision[followers, tick] = self.collision[nominal, tick]
-        self.locked[followers, tick] = False
-
-    def finish(self, times: np.ndarray, rate_hz: float) -> Execution:
+    def finish(
+        self,
+        times: np.ndarray,
+        rate_hz: float,
+        windows: _LockWindows,
+        nominal: int | None,
+        checks: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    ) -> Execution:
+        """The :class:`Execution`; runs that waited are the ``nominal`` row until they fail."""
+        batch, ticks, n = self.postures.shape
+        within = np.ones((batch, ticks), dtype=bool)
+        collision = np.zeros((batch, ticks), dtype=bool)
+        within[self.simulated], collision[self.simulated] = checks(self.postures[self.simulated])
+        waited = ~self.simulated
+        if nominal is not None and waited.any():
+            for field in (self.postures, self.position_error, self.sigma_min, within, collision):
+                field[waited] = np.broadcast_to(field[nominal], field.shape)[waited]
+        active = windows.active(times)
+        locked = np.zeros((batch, ticks, n), dtype=bool)
+        runs = np.flatnonzero(windows.joints >= 0)
+        locked[runs, :, windows.joints[runs]] = active[runs]
         return Execution(
             times=times,
             postures=self.postures,
             position_error=self.position_error,
             sigma_min=self.sigma_min,
-            within_limits=self.within_limits,
-            collision=self.collision,
-            locked=self.locked,
+            within_limits=within,
+            collision=collision,
+            locked=locked,
             rate_hz=rate_hz,
         )
