@@ -316,6 +316,7 @@ class Executor:
         share = nominal is not None and first.ndim == 1 and drive is None
         inputs = _TickInputs.of(self, times, reference if drive is None else None)
         law = self.resolution
+        pull = law.nullspace_gain > 0
         live = np.ones(batch, dtype=bool)
         for tick, t in enumerate(times):
             if share:
@@ -347,7 +348,7 @@ class Executor:
                 qdot = qdot + self.nullspace_term(
                     locked_jac, q_live, locked, float(t), period, None, drive
                 )
-            elif reference is not None and law.nullspace_gain > 0:
+            elif inputs.reference is not None and inputs.feed_forward is not None and pull:
                 command = inputs.feed_forward[tick] + law.nullspace_gain * wrap(
                     inputs.reference[tick] - q_live
                 )
