@@ -27,6 +27,9 @@ from conftest import (
 
 import ftp
 from ftp.baselines import pseudo_inverse
+from ftp.execution.control import Execution, Executor, Failure, JointReference
+from ftp.execution.events import first_event
+from ftp.execution.resolution import DampedLeastSquares, smallest_singular_values
 from ftp.execution.verification import Verification, verify, verify_trajectory
 from ftp.results import VERIFY_FILES, load_plan_arrays, save_plan
 
@@ -455,3 +458,99 @@ def test_cli_plan_then_verify_end_to_end(
     captured = capsys.readouterr()
     assert "1192 of 1192 injected failures tolerated" in captured.out
     assert all((out / name).is_file() for name in VERIFY_FILES)
+
+
+# --- the executor's batched loop against a straightforward one ------------------------------
+def straightforward_run(
+    executor: Executor, reference: JointReference, failures: list[Failure | None]
+) -> Execution:
+    """Each run on its own, tick by tick: eq. (8) and every check at every tick.
+
+    No run shares the nominal run's ticks and nothing is batched or deferred:
+    the path, the reference, the law's velocity, the null-space term, the
+    joint limits and coal's collisions are each called for one posture at
+    one instant, as the executor's docstring states the loop.
+    """
+    robot, law, path = executor.robot, executor.resolution, executor.path
+    times = executor.ticks(path.duration)
+    n, position_dim = robot.n, robot.space.position_dim
+    records: dict[str, list[list[object]]] = {k: [] for k in FIELDS}
+    for failure in failures:
+        row: dict[str, list[object]] = {k: [] for k in FIELDS}
+        q = reference.at(0.0)[None, :]
+        for tick, t in enumerate(times):
+            mask = np.zeros((1, n), dtype=bool)
+            if failure is not None and failure.locked(float(t)):
+                mask[0, int(failure.joint)] = True
+            err, jac = executor.kmap.error_and_jacobian(q, path.position(t))
+            locked_jac = law.lock(jac, mask)
+            row["postures"].append(q[0].copy())
+            row["position_error"].append(np.linalg.norm(err[:, :position_dim], axis=1)[0])
+            row["sigma_min"].append(smallest_singular_values(locked_jac)[0])
+            row["within_limits"].append(robot.within_limits(q)[0])
+            row["collision"].append(robot.world.collisions(q)[0])
+            row["locked"].append(mask[0])
+            if tick + 1 == len(times):
+                break
+            period = float(times[tick + 1] - t)
+            qdot = law.velocity(
+                jac, err, task_velocity=executor.task_velocity(float(t), period), locked=mask
+            )
+            qdot = qdot + executor.nullspace_term(
+                locked_jac, q, mask, float(t), period, reference, None
+            )
+            q = q + period * qdot
+        for k in FIELDS:
+            records[k].append(row[k])
+    arrays = {k: np.array(v) for k, v in records.items()}
+    return Execution(times=times, rate_hz=executor.rate_hz, **arrays)
+
+
+FIELDS = ("postures", "position_error", "sigma_min", "within_limits", "collision", "locked")
+
+
+def test_batched_executor_is_bit_identical_to_a_straightforward_loop(
+    rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
+) -> None:
+    """The executor's batched loop (the nominal run shared until a failure, the
+    path and reference evaluated for all ticks at once, limits and collisions
+    checked after the loop) gives every record, and so every verdict and
+    event of a verification, bit for bit as each run simulated on its own."""
+    problem = rmms_plan.problem
+    task, robot = problem.task, problem.robot
+    law = DampedLeastSquares.from_settings(task.settings, task.controller)
+    executor = Executor(robot, task.path, law, task.controller.rate_hz)
+    reference = JointReference(rmms_plan.times, pinv_trajectory)
+    instants = np.array([0.0, 1.3, 3.05])
+    failures: list[Failure | None] = [None]
+    failures += [Failure(j, float(t)) for j in range(robot.n) for t in instants]
+    failures += [Failure(1, 1.0, recovery_time=2.5)]  # a temporary failure: back to the pull
+    batched = executor.run(reference, failures)
+    plain = straightforward_run(executor, reference, failures)
+    for name in FIELDS:
+        got, expected = getattr(batched, name), getattr(plain, name)
+        assert got.dtype == expected.dtype, name
+        np.testing.assert_array_equal(got, expected, err_msg=name)
+    tolerance, floor = task.controller.position_tolerance, task.settings.sigma_min
+    events = [first_event(batched, b, tolerance, floor, robot) for b in range(len(failures))]
+    assert events == [first_event(plain, b, tolerance, floor, robot) for b in range(len(failures))]
+    # and verify_trajectory's verdicts are those of the straightforward runs
+    v = verify_trajectory(problem, rmms_plan.times, pinv_trajectory, failure_times=instants)
+    assert v.nominal_event == events[0]
+    expected_events = {divmod(b - 1, len(instants)): e for b, e in enumerate(events) if b and e}
+    expected_events = {k: e for k, e in expected_events.items() if k[0] < robot.n}
+    assert v.events == expected_events
+    np.testing.assert_array_equal(
+        v.max_position_error, plain.max_position_error[1:-1].reshape(robot.n, len(instants))
+    )
+    np.testing.assert_array_equal(v.nominal.postures, plain.postures[:1])
+    # non-vacuity: runs fail (with events), leave the nominal run, a temporary
+    # failure returns to the pull; and a one-ulp change is caught
+    assert 0 < sum(e is not None for e in events[1:]) < len(failures) - 1
+    late = batched.times > 4.0
+    assert np.abs(batched.postures[1:, late] - batched.postures[0, late]).max() > 1e-3
+    assert batched.locked[-1].any() and not batched.locked[-1, -1].any()
+    nudged = batched.postures.copy()
+    nudged[5, -1, 2] = np.nextafter(nudged[5, -1, 2], np.inf)
+    with pytest.raises(AssertionError):
+        np.testing.assert_array_equal(nudged, plain.postures)
