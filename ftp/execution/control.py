@@ -405,13 +405,21 @@ class Executor:
         velocity[: len(chord)] = chord / period
         return velocity
 
-    def _limits_and_collisions(self, postures: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint limits held (N,) and collisions (N,) of postures (N, n), in blocks."""
-        count = len(postures)
+    def _limits_and_collisions(
+        self, postures: np.ndarray, which: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint limits held (N,) and collisions (N,) of the postures ``postures[which]``.
+
+        Args:
+            postures: Postures (M, n) [rad].
+            which: Indices (N,) of the postures to check, in blocks of
+                :data:`CHECK_BLOCK` (one coal batch each).
+        """
+        count = len(which)
         within = np.empty(count, dtype=bool)
         collision = np.zeros(count, dtype=bool)
         for first in range(0, count, CHECK_BLOCK):
-            block = postures[first : first + CHECK_BLOCK]
+            block = postures[which[first : first + CHECK_BLOCK]]
             within[first : first + len(block)] = self.robot.within_limits(block)
             if self.check_collisions:
                 collision[first : first + len(block)] = self.robot.world.collisions(block)
@@ -530,13 +538,16 @@ class _Recorder:
         rate_hz: float,
         windows: _LockWindows,
         nominal: int | None,
-        checks: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+        checks: Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]],
     ) -> Execution:
         """The :class:`Execution`; runs that waited are the ``nominal`` row until they fail."""
         batch, ticks, n = self.postures.shape
         within = np.ones((batch, ticks), dtype=bool)
         collision = np.zeros((batch, ticks), dtype=bool)
-        within[self.simulated], collision[self.simulated] = checks(self.postures[self.simulated])
+        which = np.flatnonzero(self.simulated)  # (flat indices of the (run, tick) pairs)
+        within.reshape(-1)[which], collision.reshape(-1)[which] = checks(
+            self.postures.reshape(-1, n), which
+        )
         waited = ~self.simulated
         if nominal is not None and waited.any():
             for field in (self.postures, self.position_error, self.sigma_min, within, collision):
