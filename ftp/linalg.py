@@ -33,6 +33,8 @@ from . import kernels
 __all__ = [
     "DampedSolution",
     "damped_least_squares",
+    "DampedInverses",
+    "damped_inverses",
     "smallest_singular_values",
     "reduced_smallest_singular_values",
     "reduced_above_floor",
@@ -114,6 +116,50 @@ def damped_least_squares(
         sig,
     )
     return DampedSolution(x, sig)
+
+
+class DampedInverses(NamedTuple):
+    """Result of :func:`damped_inverses`.
+
+    Attributes:
+        inverse: :math:`J^* = J^T (J J^T + \\lambda^2 I)^{-1}` (N, n, m).
+        sigma: :math:`\\sigma_{min}(J)` (N,).
+    """
+
+    inverse: np.ndarray
+    sigma: np.ndarray
+
+
+def damped_inverses(
+    jacobians: np.ndarray, damping: float = 0.0, threshold: float = 0.0, constant: float = 0.0
+) -> DampedInverses:
+    """The singularity-robust inverses :math:`J^*` (N, n, m) of a batch (N, m, n), m <= n.
+
+    Column ``a`` is :func:`damped_least_squares` of :math:`e_a` with
+    ``sigma=True``, bit for bit, from one Gram matrix, eigenvalue and
+    Cholesky factor per matrix instead of m (the same operations).
+
+    Args:
+        jacobians: Matrices (N, m, n).
+        damping: :math:`\\lambda_{max}`.
+        threshold: :math:`\\epsilon` (0: never damped).
+        constant: :math:`c`, damping :math:`\\lambda^2` always added.
+    """
+    jac = _batch(jacobians)
+    count, m, n = jac.shape
+    inverse = np.empty((count, n, m))
+    sigma = np.empty(count)
+    kernels.run_rows(
+        kernels.dls_inverse_kernel,
+        count,
+        jac,
+        float(damping) ** 2,
+        float(threshold) ** 2,
+        float(constant),
+        inverse,
+        sigma,
+    )
+    return DampedInverses(inverse, sigma)
 
 
 def smallest_singular_values(jacobians: np.ndarray, locked: np.ndarray | None = None) -> np.ndarray:

@@ -23,6 +23,7 @@ import ftp
 from ftp import kernels
 from ftp.exceptions import InvalidSetting
 from ftp.linalg import (
+    damped_inverses,
     damped_least_squares,
     reduced_above_floor,
     reduced_smallest_singular_values,
@@ -104,6 +105,42 @@ def test_damped_least_squares_matches_numpy(m, extra, seed, squash):
     want_plain, _ = _numpy_dls(jac, rhs, np.ones((40, n), bool), 0.0, 0.0, 1e-9)
     tolerance = 1e-6 * (1 + np.abs(want_plain).max())
     np.testing.assert_allclose(plain.x, want_plain, rtol=0, atol=tolerance)
+
+
+@settings(max_examples=40, deadline=None)
+@given(m=st.integers(1, 6), extra=st.integers(0, 2), seed=st.integers(0, 2**31 - 1))
+def test_damped_inverses_are_the_columns_bit_for_bit(m, extra, seed):
+    """One factorisation for the m unit right-hand sides gives what m separate
+    solves give, bit for bit, and J^T (J J^T + lambda^2 I)^-1 by numpy."""
+    rng = np.random.default_rng(seed)
+    n = m + extra
+    jac = rng.normal(size=(30, m, n))
+    jac[:15, -1, :] *= 1e-3  # damped rows
+    jac[20:, :, rng.integers(0, n)] = 0.0  # a locked (zeroed) column
+    damping, threshold = 0.01, 0.05
+    got = damped_inverses(jac, damping, threshold)
+    for a in range(m):
+        column = damped_least_squares(
+            jac, np.broadcast_to(np.eye(m)[a], (30, m)), None, damping, threshold, sigma=True
+        )
+        np.testing.assert_array_equal(got.inverse[:, :, a], column.x)
+        np.testing.assert_array_equal(got.sigma, column.sigma)
+    want = np.stack(
+        [
+            _numpy_dls(
+                jac,
+                np.broadcast_to(np.eye(m)[a], (30, m)),
+                np.ones((30, n), bool),
+                damping,
+                threshold,
+                0.0,
+            )[0]
+            for a in range(m)
+        ],
+        axis=2,
+    )
+    np.testing.assert_allclose(got.inverse, want, rtol=0, atol=1e-8 * (1 + np.abs(want).max()))
+    assert (got.sigma[:15] < threshold).any()  # non-vacuity: damping was active
 
 
 @settings(max_examples=40, deadline=None)

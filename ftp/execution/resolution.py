@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..linalg import damped_least_squares, smallest_singular_values
+from ..linalg import damped_inverses, damped_least_squares, smallest_singular_values
 from ..settings import ControllerSettings, PlannerSettings
 
 __all__ = ["DampedLeastSquares", "smallest_singular_values"]
@@ -87,14 +87,10 @@ class DampedLeastSquares:
     def inverse(self, jacobians: np.ndarray) -> np.ndarray:
         """Singularity-robust inverses (N, n, m) of task Jacobians (N, m, n).
 
-        Column ``a`` of :math:`J^*` is :math:`J^* e_a`.
+        Column ``a`` of :math:`J^*` is :math:`J^* e_a`, :meth:`apply_inverse`
+        of :math:`e_a` bit for bit (:func:`~ftp.linalg.damped_inverses`).
         """
-        count, m, _ = jacobians.shape
-        columns = [
-            self.apply_inverse(jacobians, np.broadcast_to(np.eye(m)[a], (count, m)))[0]
-            for a in range(m)
-        ]
-        return np.stack(columns, axis=2)
+        return damped_inverses(jacobians, self.damping, self.threshold).inverse
 
     @staticmethod
     def lock(jacobians: np.ndarray, locked: np.ndarray | None) -> np.ndarray:

@@ -46,6 +46,7 @@ from . import compiled as _compiled  # noqa: F401  (before any kernel: it times 
 from .alternate import alternate_kernel
 from .chain import chain_kernel
 from .linalg import (
+    dls_inverse_kernel,
     dls_kernel,
     gram_sigma_kernel,
     min_eig_sym,
@@ -69,6 +70,7 @@ __all__ = [
     "rotvec_kernel",
     "min_eig_sym",
     "dls_kernel",
+    "dls_inverse_kernel",
     "gram_sigma_kernel",
     "reduced_sigma_kernel",
     "reduced_above_kernel",

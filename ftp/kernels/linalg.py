@@ -19,6 +19,7 @@ __all__ = [
     "min_eig_sym",
     "dls_one",
     "dls_kernel",
+    "dls_inverse_kernel",
     "gram_sigma_kernel",
     "reduced_sigma_kernel",
     "reduced_above_kernel",
@@ -106,8 +107,8 @@ def _gram(jac: np.ndarray, keep: np.ndarray, g: np.ndarray) -> None:  # pragma: 
 
 
 @inline
-def _cholesky_solve(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover
-    """Solve ``g x = rhs`` for an SPD (m, m) ``g``, overwritten by its Cholesky factor."""
+def _cholesky_factor(g: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Overwrite the lower triangle of an SPD (m, m) ``g`` by its Cholesky factor."""
     m = g.shape[0]
     for j in range(m):
         acc = g[j, j]
@@ -120,6 +121,12 @@ def _cholesky_solve(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # p
             for k in range(j):
                 acc -= g[i, k] * g[j, k]
             g[i, j] = acc / d
+
+
+@inline
+def _cholesky_substitute(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover
+    """Solve ``L L^T x = rhs`` with the factor ``L`` of :func:`_cholesky_factor` in ``g``."""
+    m = g.shape[0]
     for i in range(m):
         acc = rhs[i]
         for k in range(i):
@@ -130,6 +137,13 @@ def _cholesky_solve(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # p
         for k in range(i + 1, m):
             acc -= g[k, i] * x[k]
         x[i] = acc / g[i, i]
+
+
+@inline
+def _cholesky_solve(g: np.ndarray, rhs: np.ndarray, x: np.ndarray) -> None:  # pragma: no cover
+    """Solve ``g x = rhs`` for an SPD (m, m) ``g``, overwritten by its Cholesky factor."""
+    _cholesky_factor(g)
+    _cholesky_substitute(g, rhs, x)
 
 
 @inline
@@ -243,6 +257,55 @@ def dls_kernel(
             y,
             out_x[p],
         )
+
+
+@jit
+def dls_inverse_kernel(
+    start: int,
+    stop: int,
+    jac: np.ndarray,
+    damping2: float,
+    threshold2: float,
+    constant2: float,
+    out_inverse: np.ndarray,
+    out_sigma: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Singularity-robust inverses :math:`J^T (J J^T + \\lambda^2 I)^{-1}` of rows ``start:stop``.
+
+    Column ``a`` of ``out_inverse[p]`` (n, m) is :func:`dls_kernel`'s
+    solution for the right-hand side :math:`e_a` with ``want_sigma`` and every
+    column kept, the very same operations: the Gram matrix, its smallest
+    eigenvalue and its Cholesky factor are computed once for the m
+    right-hand sides instead of once each. ``out_sigma[p]`` gets
+    :math:`\\sigma_{min}`.
+    """
+    m, n = jac.shape[1], jac.shape[2]
+    g = np.empty((m, m))
+    work = np.empty((m, m))
+    y = np.empty(m)
+    unit = np.zeros(m)
+    keep = np.ones(n, dtype=np.bool_)
+    for p in range(start, stop):
+        _gram(jac[p], keep, g)
+        lam2 = constant2
+        sigma2 = min_eig_sym(g, work)
+        if sigma2 < 0.0:
+            sigma2 = 0.0
+        out_sigma[p] = math.sqrt(sigma2)
+        if sigma2 < threshold2:
+            lam2 += damping2 * (1.0 - sigma2 / threshold2)
+        for a in range(m):
+            g[a, a] += lam2
+        _cholesky_factor(g)
+        for a in range(m):
+            unit[:] = 0.0
+            unit[a] = 1.0
+            _cholesky_substitute(g, unit, y)
+            for k in range(n):
+                acc = 0.0
+                for b in range(m):
+                    acc += jac[p, b, k] * y[b]
+                out_inverse[p, k, a] = acc
 
 
 @jit
