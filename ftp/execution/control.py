@@ -338,7 +338,7 @@ class Executor:
                 command = command + inputs.task_velocity[tick]
             qdot, sigma = law.apply_inverse(locked_jac, command)
             record.store(tick, rows, q_live, err, sigma)
-            if progress is not None and (tick % 25 == 0 or last):
+            if progress is not None and tick % 25 == 0 and not last:
                 progress(tick + 1, len(times))
             if last:
                 break
@@ -356,9 +356,12 @@ class Executor:
             else:
                 qdot = qdot + np.zeros_like(q_live)
             q[rows] = q_live + period * qdot
-        return record.finish(
+        execution = record.finish(
             times, self.rate_hz, windows, nominal if share else None, self._limits_and_collisions
         )
+        if progress is not None:  # the last tick is done when its checks are
+            progress(len(times), len(times))
+        return execution
 
     def nullspace_term(
         self,
