@@ -48,6 +48,7 @@ from .alternate import alternate_kernel
 from .chain import chain_kernel
 from .landing import build_tree, locate_kernel
 from .linalg import (
+    dls_inverse_kernel,
     dls_kernel,
     gram_sigma_kernel,
     min_eig_sym,
@@ -71,6 +72,7 @@ __all__ = [
     "rotvec_kernel",
     "min_eig_sym",
     "dls_kernel",
+    "dls_inverse_kernel",
     "gram_sigma_kernel",
     "reduced_sigma_kernel",
     "reduced_above_kernel",
