@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
+from conftest import ROOT, SHIPPED
 
 import ftp
 from ftp.angles import wrap
@@ -171,12 +171,23 @@ def test_cli_compare_writes_the_table_and_gates_on_the_planner(tmp_path: Path) -
     from ftp.cli import main
 
     out = tmp_path / "cmp"
-    task = str(ROOT / "tasks" / "rmms_circle.toml")
-    # 34 instants, a third of the default's (test_best_effort.py checks the default)
-    assert main(["compare", task, "--out", str(out), "-q", "--instants", "34"]) == 0
+    # the planar task at 20 steps and 4 deg spacing, run at 50 Hz (not 150), 8 instants
+    # per joint: the command's table, files and gate, not a shipped figure
+    # (docs/comparison.md's tables are ``ftp compare`` of the shipped tasks as shipped)
+    shipped = SHIPPED.read_text()
+    assert "steps = 200 " in shipped
+    small = tmp_path / "planar_small.toml"
+    small.write_text(
+        shipped.replace("steps = 200 ", "steps = 20 ").replace(
+            '"../robots/', f'"{ROOT.as_posix()}/robots/'
+        )
+        + "[planner]\nspacing_deg = 4.0\n[controller]\nrate_hz = 50.0\n"
+    )
+    task = str(small)
+    assert main(["compare", task, "--out", str(out), "-q", "--instants", "8"]) == 0
     table = (out / "compare.md").read_text()
     assert "| global planner (ftp) | 100.0 |" in table
-    assert "Failures injected at 34 instants per joint (given)" in table
+    assert "Failures injected at 8 instants per joint (given)" in table
     rows = (out / "compare.csv").read_text().splitlines()
     assert len(rows) == 5 and rows[0].startswith("method,tolerated [%]")
     shares = [float(r.split(",")[1]) for r in rows[1:]]
