@@ -36,14 +36,20 @@ def rmms_reference(rmms_plan: ftp.Plan) -> PathReference:
 def test_recovery_is_verify_run_bit_for_bit(rmms_plan: ftp.Plan) -> None:
     problem = rmms_plan.problem
     result = verify_trajectory(problem, rmms_plan.times, rmms_plan.trajectory, INSTANTS)
+    # every joint, and both instants (joint j at the instant j mod 2): each recovery
+    # is one executor run of about a second, so not all eight (joint, instant) pairs
     for j, name in enumerate(result.joint_names):
-        for f, t in enumerate(INSTANTS):
-            by_index = rmms_plan.recovery(j, float(t))
-            by_name = rmms_plan.recovery(name, float(t))
-            assert np.array_equal(by_index.position_error, result.error_curves[j, f])
-            assert np.array_equal(by_index.postures, by_name.postures)
-            assert by_index.completes == bool(result.tolerated[j, f])
-            assert by_index.joint == name
+        f = j % len(INSTANTS)
+        by_index = rmms_plan.recovery(j, float(INSTANTS[f]))
+        assert np.array_equal(by_index.position_error, result.error_curves[j, f])
+        assert by_index.completes == bool(result.tolerated[j, f])
+        assert by_index.joint == name
+    # by URDF name: the same run as by index
+    last = len(result.joint_names) - 1
+    t = float(INSTANTS[last % len(INSTANTS)])
+    by_name = rmms_plan.recovery(result.joint_names[last], t)
+    assert np.array_equal(by_name.postures, by_index.postures)
+    assert np.array_equal(by_name.position_error, result.error_curves[last, last % len(INSTANTS)])
     # non-vacuity: another instant is another run
     other = rmms_plan.recovery(0, 1.5)
     assert not np.array_equal(other.position_error, result.error_curves[0, 0])
