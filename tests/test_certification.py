@@ -56,8 +56,14 @@ def test_margins_validate(bad: dict[str, float]) -> None:
 
 @pytest.fixture(scope="module")
 def small_planar(planar_task: ftp.Task) -> ftp.PlanningProblem:
-    task = replace(planar_task, steps=60)
-    return ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=1.0))
+    """The shipped planar task at P = 20, 4 deg spacing, run at 50 Hz (not 150).
+
+    Certification's rules are checked here, not a shipped figure: the injection
+    runs a third of the task's control ticks (50 Hz tracks to 2e-4 m, within the
+    tolerance; test_golden.py certifies the shipped task as shipped).
+    """
+    task = replace(planar_task, steps=20, controller=planar_task.controller.updated(rate_hz=50.0))
+    return ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=4.0))
 
 
 def test_a_certified_plan_passed_injection_between_the_steps(
@@ -67,7 +73,7 @@ def test_a_certified_plan_passed_injection_between_the_steps(
     assert result.fault_tolerant and result.certified
     certificate = result.certificate
     assert certificate is not None and certificate.rounds[0].passed
-    assert certificate.instants == 3 * 59 + 1
+    assert certificate.instants == 3 * (len(small_planar.times) - 1) + 1 == 3 * 19 + 1
     assert certificate.rounds[0].injected == 3 * certificate.instants
     # an independent re-run of the injection at those instants agrees
     instants = certification.certification_instants(small_planar.times)
@@ -132,7 +138,7 @@ def test_uncertifiable_trajectory_is_kept_and_says_so(
 
 
 def test_cli_plan_certifies_and_no_certify_says_so(tmp_path: Path) -> None:
-    args = ["plan", SHIPPED, "--steps", "60", "--spacing", "1.0", "--no-figures", "-q"]
+    args = ["plan", SHIPPED, "--steps", "20", "--spacing", "4.0", "--no-figures", "-q"]
     code, out, _ = run_captured([*args, "--out", tmp_path / "certified"])
     assert code == 0
     assert "certified = true" in out
