@@ -256,12 +256,13 @@ def test_a_verification_of_another_plan_is_ignored_and_removed(
 
 def test_replanning_never_leaves_an_earlier_verification(tmp_path: Path) -> None:
     out = tmp_path / "plan"
-    plan_args = ["plan", SHIPPED, "--out", out, "--no-figures", "-q"]
-    assert run_captured([*plan_args, "--steps", "60", "--spacing", "1"])[0] == 0
-    assert run_captured(["verify", out, "--instants", "2", "-q"])[0] == 0
+    # a candidate (not certified) verified at 50 Hz: the files are the point, not the verdict
+    plan_args = ["plan", SHIPPED, "--out", out, "--no-figures", "--no-certify", "-q"]
+    assert run_captured([*plan_args, "--steps", "20", "--spacing", "4"])[0] == 0
+    assert run_captured(["verify", out, "--instants", "2", "--rate", "50", "-q"])[0] == 0
     assert all((out / name).is_file() for name in VERIFY_FILES)
     old_manifest = (out / MANIFEST).read_bytes()
-    assert run_captured([*plan_args, "--steps", "30", "--spacing", "2"])[0] in (0, 3)
+    assert run_captured([*plan_args, "--steps", "12", "--spacing", "5"])[0] in (0, 3)
     assert (out / MANIFEST).read_bytes() != old_manifest
     assert not any((out / name).exists() for name in VERIFY_FILES)
     assert load_verification(out) is None
