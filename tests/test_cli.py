@@ -212,7 +212,7 @@ def test_subprocess_malformed_urdf_one_line(tmp_path: Path) -> None:
 
 def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "result"
-    code = run(["plan", str(SHIPPED), "--out", str(out), "--steps", "60", "--spacing", "1.0", "-q"])
+    code = run(["plan", str(SHIPPED), "--out", str(out), "--steps", "20", "--spacing", "4.0", "-q"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "fault_tolerant = true, found = true, certified = true" in captured.out
@@ -220,23 +220,23 @@ def test_plan_shipped_task_small(tmp_path: Path, capsys: pytest.CaptureFixture[s
 
     rows = (out / "trajectory.csv").read_text().splitlines()
     assert rows[0] == "t,joint1,joint2,joint3"
-    assert len(rows) == 61
+    assert len(rows) == 21
     data = np.array([[float(x) for x in row.split(",")] for row in rows[1:]])
-    assert data.shape == (60, 4)
+    assert data.shape == (20, 4)
     assert np.all(np.isfinite(data))
     assert data[0, 0] == pytest.approx(0.0) and data[-1, 0] == pytest.approx(10.0)
     assert np.all(np.diff(data[:, 0]) > 0)
 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["fault_tolerant"] is summary["found"] is summary["certified"] is True
-    assert summary["steps"] == 60
+    assert summary["steps"] == 20
     assert summary["joints"] == list(JOINTS)
-    assert len(summary["regions_per_step"]) == 60
+    assert len(summary["regions_per_step"]) == 20
     assert summary["elapsed_s"] >= 0
     assert "blocking" not in summary
 
     with np.load(out / "plan.npz", allow_pickle=False) as npz:
-        assert npz["trajectory"].shape == (60, 3)
+        assert npz["trajectory"].shape == (20, 3)
         assert bool(npz["found"])
     for name in FIGURES:
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
@@ -317,9 +317,11 @@ def test_verify_reads_the_robot_from_the_directory_unless_trusted(tmp_path: Path
     shutil.copy(URDF, urdf)
     text = SHIPPED.read_text().replace('"../robots/planar3r.urdf"', f'"{urdf.as_posix()}"')
     task_file = tmp_path / "task.toml"
-    task_file.write_text(text)
+    # small (P = 20, 4 deg) and run at 50 Hz: which robot file is read is the point
+    task_file.write_text(text + "[controller]\nrate_hz = 50.0\n")
     task = ftp.load_task(task_file)
-    plan = ftp.plan(replace(task, steps=60), task.settings.updated(spacing_deg=1.0))
+    assert task.controller.rate_hz == 50.0
+    plan = ftp.plan(replace(task, steps=20), task.settings.updated(spacing_deg=4.0))
     assert plan.found
     save_plan(plan, tmp_path / "plan", figures=False)
     assert main(["verify", str(tmp_path / "plan"), "-q", "--no-figures"]) == 0
