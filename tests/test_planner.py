@@ -74,8 +74,9 @@ def _near_boundary(verdict: np.ndarray, pre, index: int, reach: int) -> bool:
 
 def test_verdicts_do_not_change_when_sampling_is_refined(planar_task):
     task = replace(planar_task, steps=60)
-    coarse = ftp.plan(task, planar_task.settings.updated(spacing_deg=1.0))
-    fine = ftp.plan(task, planar_task.settings.updated(spacing_deg=0.25))
+    # the sets are the point: planned (ftp.solve), not certified
+    coarse = ftp.solve(ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=1.0)))
+    fine = ftp.solve(ftp.PlanningProblem.from_task(task, task.settings.updated(spacing_deg=0.25)))
     assert coarse.found and fine.found
     disagreements = total = 0
     for sc, sf in zip(coarse.sets, fine.sets):
