@@ -345,8 +345,11 @@ def test_a_nan_radius_inside_an_enclosing_obstacle_gets_no_certificate(tmp_path:
     assert len(lines) == 1 and lines[0].startswith("ftp: error: "), proc.stderr
     assert "collision 'link1_shaft' cylinder radius: 'nan'" in lines[0]
     assert "certified" not in proc.stdout and not (tmp_path / "nan_out").exists()
-    twin = run_ftp(["plan", "finite.toml", "--out", "finite_out", "-q", "--no-figures"], tmp_path)
-    assert twin.returncode == 3, twin.stderr[-2000:]
+    # the twin in-process, at 4 deg and not re-checked finer: no tolerant posture at all
+    twin = ["plan", tmp_path / "finite.toml", "--out", tmp_path / "finite_out", "-q"]
+    code, _, err = run_captured([*twin, "--no-figures", "--spacing", "4", "--no-refine"])
+    assert code == 3, err[-2000:]
+    assert "no fault-tolerant trajectory" in err
 
 
 # -- non-vacuity: what ships passes ----------------------------------------------
