@@ -24,6 +24,7 @@ import tomllib
 from conftest import (
     ROOT,
     SHIPPED,
+    SMALL_PLANAR_SET,
     TASKS,
     document_copy,
     document_paths,
@@ -243,9 +244,11 @@ def test_a_damaged_point_json_is_not_done_and_is_replaced(tmp_path: Path, conten
 
 def test_ftp_plan_into_a_point_directory_makes_it_not_done(tmp_path: Path) -> None:
     """``ftp plan --out O/p000`` with another task: its files, not the point's."""
-    path = sweep_file(tmp_path, ONE_POINT)
+    # the point at 50 Hz: its files are the point, not its verdict
+    path = sweep_file(tmp_path, ONE_POINT, SMALL_PLANAR_SET + '"controller.rate_hz" = 50.0\n')
     sweep = load_sweep(path)
     point = sweep.points()[0]
+    assert point.task.controller.rate_hz == 50.0
     store = PointStore(tmp_path / "O")
     from ftp.study.point import plan_point
 
@@ -255,7 +258,8 @@ def test_ftp_plan_into_a_point_directory_makes_it_not_done(tmp_path: Path) -> No
     other = tmp_path / "other.toml"
     text = SHIPPED.read_text().replace('"../robots/', f'"{ROOT}/robots/')
     other.write_text(text.replace("steps = 200", "steps = 12"))
-    code, _, err = run_captured(["plan", other, "--out", tmp_path / "O" / point.id, "-q"])
+    argv = ["plan", other, "--out", tmp_path / "O" / point.id, "--spacing", "4", "--no-certify"]
+    code, _, err = run_captured([*argv, "-q"])
     assert code in (0, 3), err
     assert (tmp_path / "O" / point.id / POINT_FILE).exists()  # left behind by ftp plan
     assert store.done(point.id, "key") is None  # its manifest is not the point's
