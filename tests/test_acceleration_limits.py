@@ -234,15 +234,18 @@ def test_a_too_short_duration_names_the_acceleration_limit_and_t_a(
     check_duration(times, trajectory, 2.0 * chords.max(axis=0), names, 1.01 * second)
 
 
-def test_duration_shortest_takes_the_acceleration_limits_t_a(
-    planar_task: ftp.Task, planar_plan: ftp.Plan
-) -> None:
-    second = np.abs(hand_accelerations(planar_plan.times, planar_plan.trajectory)).max(axis=0)
+def test_duration_shortest_takes_the_acceleration_limits_t_a(planar_task: ftp.Task) -> None:
+    # the planar task at P = 40 and 1 deg (T_a's rule, not a shipped figure)
+    small = replace(planar_task, steps=40, settings=planar_task.settings.updated(spacing_deg=1.0))
+    base = ftp.solve(ftp.PlanningProblem.from_task(small))
+    assert base.trajectory is not None
+    second = np.abs(hand_accelerations(base.times, base.trajectory)).max(axis=0)
     limit = np.array([4.0, 4.0, 0.25]) * second
     table = dict(planar_task.document or {})
-    table["task"] = {**table["task"], "duration": "shortest"}
+    table["task"] = {**table["task"], "duration": "shortest", "steps": 40}
+    table["planner"] = {**table.get("planner", {}), "spacing_deg": 1.0}
     task = replace(
-        planar_task,
+        small,
         path=replace(planar_task.path, duration=PLACEHOLDER_DURATION),
         duration_shortest=True,
         acceleration_limit=limit,
