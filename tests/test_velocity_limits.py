@@ -157,12 +157,23 @@ def test_verification_reports_a_velocity_event_on_a_trajectory_that_breaks_the_l
 
 
 def test_duration_shortest_plans_at_the_shortest_duration_for_the_trajectory(
-    planar_task: ftp.Task, planar_plan: ftp.Plan, tight_limit: np.ndarray
+    planar_task: ftp.Task,
 ) -> None:
+    # the planar task at P = 40 and 1 deg (T*'s rule, not a shipped figure), its limits
+    # by tight_limit's rule on the plan of that task
+    small = replace(planar_task, steps=40, settings=planar_task.settings.updated(spacing_deg=1.0))
+    planar_plan = ftp.solve(ftp.PlanningProblem.from_task(small))
+    assert planar_plan.trajectory is not None
+    chords = (
+        np.abs(wrap(np.diff(planar_plan.trajectory, axis=0))) / np.diff(planar_plan.times)[:, None]
+    )
+    fastest = chords.max(axis=0)  # [rad/s]
+    tight_limit = np.array([4.0 * fastest[0], 4.0 * fastest[1], 0.5 * fastest[2]])
     document = dict(planar_task.document or {})
-    document["task"] = {**document["task"], "duration": "shortest"}
+    document["task"] = {**document["task"], "duration": "shortest", "steps": 40}
+    document["planner"] = {**document.get("planner", {}), "spacing_deg": 1.0}
     task = replace(
-        planar_task,
+        small,
         path=replace(planar_task.path, duration=PLACEHOLDER_DURATION),
         duration_shortest=True,
         velocity_limit=tight_limit,
