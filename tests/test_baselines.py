@@ -130,12 +130,17 @@ def test_baselines_follow_the_path_and_are_judged_alike(
         assert np.linalg.norm(err) < 1e-3  # on the path, up to the path's end
     # with a 1 rad/s velocity limit the null-space ascents (KFM, the box's start) move
     # faster than that at the start; the pseudo-inverse does not
-    event = verify_trajectory(rmms_limited_problem, problem.times, traj).nominal_event
+    # (the nominal run is the point: one failure instant)
+    event = verify_trajectory(
+        rmms_limited_problem, problem.times, traj, problem.times[:1]
+    ).nominal_event
     if method == "pseudo_inverse":
         assert event is None
     else:
         assert event is not None and event.kind == "velocity" and event.time == 0.0
-    result = verify_trajectory(problem, problem.times, traj)
+    # failures at every fourth step (docs/comparison.md's shares are at every step and
+    # two between, ``ftp compare`` of the shipped task)
+    result = verify_trajectory(problem, problem.times, traj, problem.times[::4])
     assert result.nominal_event is None  # the RMMS circle is followed without failure
     assert not result.all_tolerated  # but none of the baselines survives every failure
 
