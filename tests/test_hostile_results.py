@@ -470,8 +470,9 @@ def test_what_a_killed_write_left_is_cleaned_by_the_next(tree: Tree, base: Path)
 settings.register_profile(
     "hostile-ci", max_examples=2000, deadline=None, suppress_health_check=list(HealthCheck)
 )
+# locally 50 directories (each an ``ftp verify``, about half a second); CI 2000
 settings.register_profile(
-    "hostile-default", max_examples=100, deadline=None, suppress_health_check=list(HealthCheck)
+    "hostile-default", max_examples=50, deadline=None, suppress_health_check=list(HealthCheck)
 )
 PROFILE = settings.get_profile("hostile-ci" if os.environ.get("CI") else "hostile-default")
 OUTCOMES: Counter[str] = Counter()
