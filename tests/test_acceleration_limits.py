@@ -196,14 +196,20 @@ def test_a_tight_limit_makes_an_acceleration_event_and_a_loose_one_none(
     assert unlimited.event_kinds == passed.event_kinds
 
 
-def test_certification_reports_the_acceleration_event(
-    planar_task: ftp.Task, planar_plan: ftp.Plan, executor_peak: np.ndarray
-) -> None:
-    """A limit the trajectory's second differences keep but the executor's run does not."""
-    planned = np.abs(hand_accelerations(planar_plan.times, planar_plan.trajectory)).max(axis=0)
+def test_certification_reports_the_acceleration_event(planar_task: ftp.Task) -> None:
+    """A limit the trajectory's second differences keep but the executor's run does not.
+
+    On the planar task at P = 40 and 1 deg (certification's report, not a shipped figure).
+    """
+    small = replace(planar_task, steps=40, settings=planar_task.settings.updated(spacing_deg=1.0))
+    base = ftp.solve(ftp.PlanningProblem.from_task(small))
+    assert base.trajectory is not None
+    run = executor_run(base.problem, base.times, base.trajectory, None)
+    executor_peak = np.abs(hand_accelerations(run.times, run.postures[0])).max(axis=0)
+    planned = np.abs(hand_accelerations(base.times, base.trajectory)).max(axis=0)
     limit = 0.5 * executor_peak
     assert np.all(planned < limit)  # the duration is not refused: the executor's run decides
-    problem = ftp.PlanningProblem.from_task(replace(planar_task, acceleration_limit=limit))
+    problem = ftp.PlanningProblem.from_task(replace(small, acceleration_limit=limit))
     plan = certify(problem, max_rounds=1, instants_per_step=1)
     assert plan.certificate is not None and not plan.certified
     assert "acceleration" in plan.certificate.rounds[0].kinds
