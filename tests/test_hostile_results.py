@@ -474,7 +474,9 @@ settings.register_profile(
 settings.register_profile(
     "hostile-default", max_examples=50, deadline=None, suppress_health_check=list(HealthCheck)
 )
-PROFILE = settings.get_profile("hostile-ci" if os.environ.get("CI") == "true" else "hostile-default")
+PROFILE = settings.get_profile(
+    "hostile-ci" if os.environ.get("CI") == "true" else "hostile-default"
+)
 OUTCOMES: Counter[str] = Counter()
 FILES = [*PLAN_NAMES, CSV, "verify.json", LOCK_NAME, "robot.srdf"]
 LINK_TARGETS = [
