@@ -31,6 +31,7 @@ LAYERS: list[set[str]] = [
         "execution.events",
         "execution.velocity",
         "execution.acceleration",
+        "execution.limits",
         "execution.recovery",
         "planner",
     },

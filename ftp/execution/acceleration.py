@@ -59,6 +59,7 @@ import numpy as np
 
 from ..angles import wrap
 from .control import Execution
+from .limits import over_limit_detail
 
 __all__ = [
     "AccelerationMaxima",
@@ -171,12 +172,9 @@ def acceleration_detail(
         accelerations: :math:`\\ddot\\theta_j` (n,) [rad/s^2].
         joint_names: The joints' names (n,).
     """
-    parts = [
-        f"{name} |theta_ddot| {abs(np.rad2deg(a)):.4g} deg/s^2 = {r:.4g} x its limit"
-        for name, r, a in zip(joint_names, ratios, accelerations, strict=True)
-        if r > 1.0
-    ]
-    return "; ".join(parts) or "no joint over its acceleration limit"
+    return over_limit_detail(
+        ratios, accelerations, joint_names, "theta_ddot", "deg/s^2", "acceleration"
+    )
 
 
 #: Runs whose accelerations are reduced at once (bounds :meth:`AccelerationMaxima.of`'s memory).

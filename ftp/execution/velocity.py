@@ -61,6 +61,7 @@ import numpy as np
 from ..exceptions import FtpError
 from .acceleration import acceleration_ratios, shortest_duration_acceleration
 from .control import Execution
+from .limits import over_limit_detail
 
 __all__ = [
     "DurationTooShort",
@@ -260,21 +261,14 @@ def check_duration(
 
 
 def velocity_detail(ratios: np.ndarray, velocities: np.ndarray, joint_names: Sequence[str]) -> str:
-    """The joints over their velocity limits in one period, by name, with the ratio.
-
-    E.g. ``"elbow |theta_dot| 95.1 deg/s = 1.06 x its limit"``.
+    """The joints over their velocity limits in one period (:func:`over_limit_detail`).
 
     Args:
         ratios: :math:`|\\dot\\theta_j| / v_j` (n,).
         velocities: :math:`\\dot\\theta_j` (n,) [rad/s].
         joint_names: The joints' names (n,).
     """
-    parts = [
-        f"{name} |theta_dot| {abs(np.rad2deg(v)):.4g} deg/s = {r:.4g} x its limit"
-        for name, r, v in zip(joint_names, ratios, velocities, strict=True)
-        if r > 1.0
-    ]
-    return "; ".join(parts) or "no joint over its velocity limit"
+    return over_limit_detail(ratios, velocities, joint_names)
 
 
 #: Runs whose velocities are reduced at once (bounds the memory of :meth:`VelocityMaxima.of`).
