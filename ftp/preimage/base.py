@@ -22,11 +22,14 @@ from functools import cached_property
 from typing import ClassVar, NamedTuple
 
 import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from ..angles import TWO_PI
+from ..angles import TWO_PI, wrap
 
 __all__ = [
+    "GraphPreimage",
     "Preimage",
     "Location",
     "Nearest",
@@ -224,6 +227,47 @@ class Preimage(ABC):
             offset: Row of this step's first sample in the stacked postures of
                 all steps (indices into the samples are shifted by it).
         """
+
+
+class GraphPreimage(Preimage):
+    """A preimage whose samples are joined by a graph of edges (a mesh, a sampled manifold).
+
+    Subclasses give :attr:`graph_edges`; the weighted graph, its connected
+    components and their count follow from them here.
+    """
+
+    @property
+    @abstractmethod
+    def graph_edges(self) -> np.ndarray:
+        """Unique undirected edges (E, 2) between samples (int)."""
+
+    @cached_property
+    def graph(self) -> csr_matrix:
+        """Symmetric adjacency (N, N), edge weights the joint-space lengths [rad].
+
+        The weight of edge (a, b) is
+        :math:`\\max(\\|\\mathrm{wrap}(\\theta_a - \\theta_b)\\|, 10^{-9})`
+        (positive, so that a zero-length edge still joins its ends).
+        """
+        e = self.graph_edges
+        w = np.linalg.norm(wrap(self.postures[e[:, 0]] - self.postures[e[:, 1]]), axis=1)
+        w = np.maximum(w, 1e-9)
+        rows = np.concatenate([e[:, 0], e[:, 1]])
+        cols = np.concatenate([e[:, 1], e[:, 0]])
+        return coo_matrix((np.concatenate([w, w]), (rows, cols)), (self.size, self.size)).tocsr()
+
+    @cached_property
+    def component_of(self) -> np.ndarray:
+        """Connected component of each sample in the graph (N,)."""
+        if self.size == 0:
+            return np.zeros(0, dtype=int)
+        _, labels = connected_components(self.graph, directed=False)
+        return np.asarray(labels)
+
+    @property
+    def n_components(self) -> int:
+        """Number of connected components of the graph."""
+        return int(self.component_of.max()) + 1 if self.size else 0
 
 
 def stack_plan_arrays(

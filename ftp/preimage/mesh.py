@@ -25,19 +25,19 @@ from functools import cached_property
 from typing import ClassVar, NamedTuple
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from .. import kernels
 from ..angles import wrap
-from .base import Landing, Location, Nearest, Preimage, RegionSamples
+from .base import GraphPreimage, Landing, Location, Nearest, RegionSamples
 from .polyline import segment_point
 
 __all__ = ["PreimageMesh", "level_segment", "LevelPoint"]
 
 
 @dataclass
-class PreimageMesh(Preimage):
+class PreimageMesh(GraphPreimage):
     """A triangulated :math:`\\Sigma(p)` for r = 2.
 
     Attributes:
@@ -74,28 +74,10 @@ class PreimageMesh(Preimage):
         all_edges = np.sort(all_edges, axis=1)
         return np.unique(all_edges, axis=0) if len(all_edges) else all_edges.reshape(0, 2)
 
-    @cached_property
-    def graph(self) -> csr_matrix:
-        """Symmetric adjacency (N, N), edge weights the joint-space lengths [rad]."""
-        e = self.edges
-        w = np.linalg.norm(wrap(self.postures[e[:, 0]] - self.postures[e[:, 1]]), axis=1)
-        w = np.maximum(w, 1e-9)
-        rows = np.concatenate([e[:, 0], e[:, 1]])
-        cols = np.concatenate([e[:, 1], e[:, 0]])
-        return coo_matrix((np.concatenate([w, w]), (rows, cols)), (self.size, self.size)).tocsr()
-
-    @cached_property
-    def component_of(self) -> np.ndarray:
-        """Connected component of each vertex (N,)."""
-        if self.size == 0:
-            return np.zeros(0, dtype=int)
-        _, labels = connected_components(self.graph, directed=False)
-        return np.asarray(labels)
-
     @property
-    def n_components(self) -> int:
-        """Number of connected components."""
-        return int(self.component_of.max()) + 1 if self.size else 0
+    def graph_edges(self) -> np.ndarray:
+        """The mesh's edges (:attr:`edges`): the triangles' and the loops'."""
+        return self.edges
 
     def locate(self, q_batch: np.ndarray) -> Location:
         """Closest point on the mesh edges at the nearest vertex.

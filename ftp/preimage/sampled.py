@@ -19,16 +19,14 @@ each sample's membership by simulating the post-failure law from it
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
-from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from ..angles import TWO_PI, wrap
-from .base import Landing, Location, Nearest, Preimage, RegionSamples, torus_box
+from .base import GraphPreimage, Landing, Location, Nearest, RegionSamples, torus_box
 from .tracing import ForwardMap, project
 
 __all__ = [
@@ -50,7 +48,7 @@ CHORD_TOLERANCE = 0.25
 
 
 @dataclass
-class PreimageSampled(Preimage):
+class PreimageSampled(GraphPreimage):
     """N postures on :math:`\\Sigma(p)` (any r) with a neighbour graph.
 
     Attributes:
@@ -73,28 +71,10 @@ class PreimageSampled(Preimage):
         """``False``: the trajectory is kept on samples whose membership was simulated."""
         return False
 
-    @cached_property
-    def graph(self) -> csr_matrix:
-        """Symmetric adjacency (N, N), edge weights the joint-space lengths [rad]."""
-        e = self.edges.reshape(-1, 2).astype(int)
-        w = np.linalg.norm(wrap(self.postures[e[:, 0]] - self.postures[e[:, 1]]), axis=1)
-        w = np.maximum(w, 1e-9)
-        rows = np.concatenate([e[:, 0], e[:, 1]])
-        cols = np.concatenate([e[:, 1], e[:, 0]])
-        return coo_matrix((np.concatenate([w, w]), (rows, cols)), (self.size, self.size)).tocsr()
-
-    @cached_property
-    def component_of(self) -> np.ndarray:
-        """Connected component of each sample in the neighbour graph (N,)."""
-        if self.size == 0:
-            return np.zeros(0, dtype=int)
-        _, labels = connected_components(self.graph, directed=False)
-        return np.asarray(labels)
-
     @property
-    def n_components(self) -> int:
-        """Number of connected components of the neighbour graph."""
-        return int(self.component_of.max()) + 1 if self.size else 0
+    def graph_edges(self) -> np.ndarray:
+        """The neighbour edges (:attr:`edges`) as (E, 2) ints."""
+        return self.edges.reshape(-1, 2).astype(int)
 
     def locate(self, q_batch: np.ndarray) -> Location:
         """The nearest sample (``b = a``, ``s = 0``) and its distance: samples carry no segments."""
