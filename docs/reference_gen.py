@@ -121,8 +121,9 @@ MEANINGS: dict[tuple[str, str], tuple[str, str, str]] = {
     ("task", "duration"): (
         'number > 0 or "shortest"',
         "required",
-        'The path\'s duration [s], constant speed; `"shortest"`: the shortest the velocity limits'
-        " allow for the planned trajectory.",
+        'The path\'s duration [s], constant speed; `"shortest"`: the first duration from the'
+        " velocity and acceleration limits' T* at which the planned trajectory keeps them (see"
+        " the export tutorial).",
     ),
     ("task", "steps"): ("integer ≥ 3", "200", "Path samples P (planner steps)."),
     ("task", "start"): (

@@ -53,7 +53,7 @@ __all__ = [
     "plan_task",
     "run",
     "with_shortest_duration",
-    "SHORTEST_DOUBLINGS",
+    "SHORTEST_ATTEMPTS",
 ]
 
 
@@ -266,17 +266,19 @@ def with_shortest_duration(
     planned again at :math:`T^*`, with the limits, and certified as any
     other. The limits judge the post-failure runs' chords at :math:`T^*`
     too, so that plan may pick another trajectory than the first, or find
-    none: then the duration is doubled, up to :data:`SHORTEST_DOUBLINGS`
-    times, until the planner (without its re-check) finds one, and the
-    last duration tried is kept (so "shortest" is the shortest of
-    :math:`T^*, 2T^*, \\dots` found to work, not the least duration for which
-    a trajectory exists). When the first plan finds no fault-tolerant
-    trajectory, the problem at :math:`T^*` is returned (without the limits
-    none exists at any duration, and the limits only take postures away).
+    none. A duration works when the planner (without its re-check) finds a
+    trajectory there whose own shortest duration is not longer; otherwise
+    the next one tried is that trajectory's shortest duration, or twice
+    the duration when none was found, up to :data:`SHORTEST_ATTEMPTS`
+    durations (so "shortest" is the first of :math:`T^*, \\dots` found to
+    work, not the least duration for which a trajectory exists). When the
+    first plan finds no fault-tolerant trajectory, the problem at
+    :math:`T^*` is returned (without the limits none exists at any
+    duration, and the limits only take postures away).
 
     Raises:
-        TaskFileError: If no joint has a velocity or an acceleration limit
-            (``task.duration``).
+        TaskFileError: If no joint has a velocity or an acceleration limit,
+            or no duration tried works (``task.duration``, naming them).
     """
     task, robot = problem.task, problem.robot
     if not (np.isfinite(robot.velocity_limit).any() or np.isfinite(robot.acceleration_limit).any()):
@@ -293,21 +295,41 @@ def with_shortest_duration(
     shortest = shortest_duration(
         first.times, first.trajectory, robot.velocity_limit, robot.acceleration_limit
     )
-    duration = max(np.ceil(shortest * 1000.0 - 1e-6) / 1000.0, 1e-3)  # [s], up to the ms
+    duration = _to_the_millisecond(shortest)
     at = _at_duration(problem, duration)
     if not first.found:
         return at
-    for _ in range(SHORTEST_DOUBLINGS):  # the post-failure runs' chords may need longer
-        if solve(at, refine=False, structure=structure).found:
-            break
-        duration *= 2.0
+    tried = []
+    for _ in range(SHORTEST_ATTEMPTS):  # the post-failure runs' chords may need longer
+        tried.append(duration)
+        attempt = solve(at, refine=False, structure=structure)
+        if attempt.found and attempt.trajectory is not None:
+            limits = (robot.velocity_limit, robot.acceleration_limit)
+            needed = _to_the_millisecond(
+                shortest_duration(attempt.times, attempt.trajectory, *limits)
+            )
+            if needed <= duration:  # its own trajectory keeps the limits at this duration
+                return at
+            duration = needed  # the trajectory found here needs longer: try its T*
+        else:
+            duration *= 2.0
         at = _at_duration(problem, duration)
-    return at
+    raise TaskFileError(
+        task.file,
+        "task.duration",
+        '"shortest" found no trajectory that keeps the limits at '
+        + ", ".join(f"{d:g}" for d in tried)
+        + f" s (without the limits one exists); give a number of seconds, e.g. {duration:g}",
+    )
 
 
-#: Most doublings of :math:`T^*` ``duration = "shortest"`` tries for a trajectory
-#: whose post-failure runs keep the velocity limits.
-SHORTEST_DOUBLINGS = 4
+#: Durations ``duration = "shortest"`` tries, from :math:`T^*` on, before it asks for one.
+SHORTEST_ATTEMPTS = 6
+
+
+def _to_the_millisecond(duration: float) -> float:
+    """``duration`` [s] rounded up to the millisecond (at least 1 ms)."""
+    return float(max(np.ceil(duration * 1000.0 - 1e-6) / 1000.0, 1e-3))
 
 
 def _at_duration(problem: PlanningProblem, duration: float) -> PlanningProblem:

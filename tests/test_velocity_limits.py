@@ -28,7 +28,7 @@ from ftp.certification import refuse_too_fast
 from ftp.execution.recovery import recover_planned
 from ftp.execution.velocity import DurationTooShort, check_duration
 from ftp.execution.verification import verify_trajectory
-from ftp.pipeline import SHORTEST_DOUBLINGS, PlanOptions, plan_task
+from ftp.pipeline import PlanOptions, plan_task
 from ftp.task import PLACEHOLDER_DURATION
 
 URDF = ROOT / "robots" / "planar3r.urdf"
@@ -183,24 +183,24 @@ def test_duration_shortest_plans_at_the_shortest_duration_for_the_trajectory(
     planned = outcome.plan.problem.task
     ratios = hand_ratios(planar_plan.times, planar_plan.trajectory, tight_limit)
     expected = math.ceil(planar_task.duration * ratios.max() * 1000.0 - 1e-6) / 1000.0
-    # T* of the trajectory planned without the limits, doubled while the limits leave
-    # the planner no trajectory (its post-failure runs' chords are judged at it)
-    doublings = math.log2(planned.duration / expected)
-    assert doublings == pytest.approx(round(doublings), abs=1e-9), planned.duration
-    assert 0 <= round(doublings) <= SHORTEST_DOUBLINGS
+    # at least T* of the trajectory planned without the limits (the limits only take
+    # postures away), and T* itself when it works
+    assert planned.duration >= expected - 1e-12
     assert not planned.duration_shortest
     assert planned.document is not None and planned.document["task"]["duration"] == planned.duration
     trajectory = outcome.plan.trajectory
     assert trajectory is not None
     at_shortest = hand_ratios(outcome.plan.times, trajectory, tight_limit)
     assert at_shortest.max() <= 1.0 + 1e-9
-    if round(doublings) == 0:
+    if planned.duration == pytest.approx(expected, abs=1e-12):
         assert at_shortest.max() > 0.999  # and no longer than it needs to be
-    else:  # none at half of it
-        half = replace(
-            outcome.plan.problem.task, path=replace(task.path, duration=planned.duration / 2)
+    else:  # T* did not work: no trajectory there, or one that needs longer
+        at_expected = replace(outcome.plan.problem.task, path=replace(task.path, duration=expected))
+        attempt = ftp.solve(ftp.PlanningProblem.from_task(at_expected), refine=False)
+        assert (
+            not attempt.found
+            or hand_ratios(attempt.times, attempt.trajectory, tight_limit).max() > 1.0 + 1e-9
         )
-        assert not ftp.solve(ftp.PlanningProblem.from_task(half), refine=False).found
 
 
 def test_duration_shortest_is_read_from_the_task_file(tmp_path: Path) -> None:

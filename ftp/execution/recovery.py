@@ -100,7 +100,8 @@ class Recovery:
     def outcome(self) -> str:
         """One line for people: who locks when, and whether the run completes (or its first event).
 
-        E.g. ``"joint2 locks at t = 4 s: completes"`` or ``"joint2 locks at
+        E.g. ``"joint2 locks at t = 4 s: completes (max position error 1.32e-05 m)"``
+        or ``"joint2 locks at
         t = 4 s: tracking at t = 4.2 s (position error 0.0012 m > 0.001 m)"``.
         """
         head = f"{self.joint} locks at t = {self.failure_time:g} s"
