@@ -59,7 +59,7 @@ import numpy as np
 
 from ..angles import wrap
 from .control import Execution
-from .limits import over_limit_detail
+from .limits import limits_in_degrees, over_limit_detail, ratio_summary
 
 __all__ = [
     "AccelerationMaxima",
@@ -224,24 +224,12 @@ class AccelerationMaxima:
 
     def summary(self, joint_names: Sequence[str]) -> dict[str, Any]:
         """``verify.json``'s ``"acceleration"``: limits [deg/s^2], ratios, lock steps."""
-
-        def part(ratios: np.ndarray) -> dict[str, Any]:
-            return {
-                "max_ratio": round(float(ratios.max(initial=0.0)), 6),
-                "per_joint": {
-                    name: round(float(r), 6) for name, r in zip(joint_names, ratios, strict=True)
-                },
-            }
-
         return {
-            "limits_deg_s2": {
-                name: None if not np.isfinite(a) else round(float(np.rad2deg(a)), 6)
-                for name, a in zip(joint_names, self.limit, strict=True)
-            },
+            "limits_deg_s2": limits_in_degrees(self.limit, joint_names),
             "ratio": "|theta_ddot| / limit, the change of the held velocity at each control tick "
             "over the period about it; the lock's tick excluded",
-            "nominal": part(self.nominal),
-            "after_failure": part(self.after_failure),
+            "nominal": ratio_summary(self.nominal, joint_names),
+            "after_failure": ratio_summary(self.after_failure, joint_names),
             "step_at_lock_rad_s": {
                 name: round(float(s), 6)
                 for name, s in zip(joint_names, self.step_at_lock, strict=True)

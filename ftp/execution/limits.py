@@ -2,16 +2,18 @@
 
 The velocity and the acceleration limits (:mod:`ftp.execution.velocity`,
 :mod:`ftp.execution.acceleration`) name the joints over their limits in the
-same words in every event and message.
+same words in every event and message, and summarise their ratios for
+``verify.json`` in the same shape.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
-__all__ = ["over_limit_detail"]
+__all__ = ["over_limit_detail", "ratio_summary", "limits_in_degrees"]
 
 
 def over_limit_detail(
@@ -40,3 +42,21 @@ def over_limit_detail(
         if r > 1.0
     ]
     return "; ".join(parts) or f"no joint over its {kind} limit"
+
+
+def ratio_summary(ratios: np.ndarray, joint_names: Sequence[str]) -> dict[str, Any]:
+    """``{"max_ratio": ..., "per_joint": {name: ratio}}`` of per-joint ratios (n,), to 1e-6."""
+    return {
+        "max_ratio": round(float(ratios.max(initial=0.0)), 6),
+        "per_joint": {
+            name: round(float(r), 6) for name, r in zip(joint_names, ratios, strict=True)
+        },
+    }
+
+
+def limits_in_degrees(limit: np.ndarray, joint_names: Sequence[str]) -> dict[str, float | None]:
+    """Each joint's limit [rad/s or rad/s^2] in degrees, to 1e-6; ``None`` for no limit (inf)."""
+    return {
+        name: None if not np.isfinite(x) else round(float(np.rad2deg(x)), 6)
+        for name, x in zip(joint_names, limit, strict=True)
+    }

@@ -61,7 +61,7 @@ import numpy as np
 from ..exceptions import FtpError
 from .acceleration import acceleration_ratios, shortest_duration_acceleration
 from .control import Execution
-from .limits import over_limit_detail
+from .limits import limits_in_degrees, over_limit_detail, ratio_summary
 
 __all__ = [
     "DurationTooShort",
@@ -310,21 +310,9 @@ class VelocityMaxima:
 
     def summary(self, joint_names: Sequence[str]) -> dict[str, Any]:
         """``verify.json``'s ``"velocity"``: the limits [deg/s] and the largest ratios."""
-
-        def part(ratios: np.ndarray) -> dict[str, Any]:
-            return {
-                "max_ratio": round(float(ratios.max(initial=0.0)), 6),
-                "per_joint": {
-                    name: round(float(r), 6) for name, r in zip(joint_names, ratios, strict=True)
-                },
-            }
-
         return {
-            "limits_deg_s": {
-                name: None if not np.isfinite(v) else round(float(np.rad2deg(v)), 6)
-                for name, v in zip(joint_names, self.limit, strict=True)
-            },
+            "limits_deg_s": limits_in_degrees(self.limit, joint_names),
             "ratio": "|theta_dot| / limit, the velocity held over each control period",
-            "nominal": part(self.nominal),
-            "after_failure": part(self.after_failure),
+            "nominal": ratio_summary(self.nominal, joint_names),
+            "after_failure": ratio_summary(self.after_failure, joint_names),
         }
