@@ -43,7 +43,13 @@ LAYERS: list[set[str]] = [
     {"model.xacro_safe", "model.self_collision", "model.dh", "model.places", "model.native"},
     {"model.robot"},
     {"model.collision", "model.arm"},
-    {"model.kinematics", "model.continuous", "model.obstacles", "execution.resolution"},
+    {
+        "model.kinematics",
+        "model.continuous",
+        "model.obstacles",
+        "model.reach",
+        "execution.resolution",
+    },
     {
         "bounded",
         "io",

@@ -425,7 +425,7 @@ class Executor:
             block = postures[which[first : first + CHECK_BLOCK]]
             within[first : first + len(block)] = self.robot.within_limits(block)
             if self.check_collisions:
-                collision[first : first + len(block)] = self.robot.world.collisions(block)
+                collision[first : first + len(block)] = self.robot.world.collisions_along(block)
         return within, collision
 
 

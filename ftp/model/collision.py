@@ -28,17 +28,29 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import coal
 import numpy as np
 import pinocchio as pin
 
+from ..angles import wrap
 from ..exceptions import FtpError
 from ..kernels import thread_count
 from .kinematics import check_batch
 from .obstacles import Obstacle
+from .reach import reach_bounds, supporting_joints
 
-__all__ = ["CollisionWorld", "FixedContact", "MAX_OBSTACLES"]
+__all__ = [
+    "CollisionWorld",
+    "FixedContact",
+    "MAX_OBSTACLES",
+    "SCREEN_ABSOLUTE_M",
+    "SCREEN_QUANTILES",
+    "SCREEN_RELATIVE",
+    "SCREEN_STRIDE",
+    "Screened",
+]
 
 #: Most obstacles a collision world takes (their loading is cubic, see above).
 MAX_OBSTACLES = 1000
@@ -47,6 +59,57 @@ MAX_OBSTACLES = 1000
 #: Postures per thread below which a batch's collisions stay on one thread
 #: (a posture costs microseconds in coal: far more than a kernel row).
 COLLISION_ROWS = 64
+
+#: Rows from one anchor of :meth:`CollisionWorld.screen` to the next.
+SCREEN_STRIDE = 32
+
+#: The screen's allowance for coal's tolerance: a pair counts as far when its
+#: bound exceeds its margin by ``SCREEN_ABSOLUTE_M + SCREEN_RELATIVE * d`` [m]
+#: (ten times GJK's relative tolerance of 1e-6, see :meth:`CollisionWorld.screen`).
+SCREEN_ABSOLUTE_M = 1e-5
+#: See :data:`SCREEN_ABSOLUTE_M`.
+SCREEN_RELATIVE = 1e-5
+#: Quantiles of the blocks' spreads that make the classes of a level of
+#: :meth:`CollisionWorld.screen` (one margin budget each).
+SCREEN_QUANTILES = (0.5, 0.9, 1.0)
+
+
+class Screened(NamedTuple):
+    """What :meth:`CollisionWorld.screen` found for a batch of N postures.
+
+    Attributes:
+        collision: Collision status (N,), exactly :meth:`CollisionWorld.collisions`'s.
+        anchors: Postures whose distances were measured (the anchors).
+        to_coal: Postures the bound could not prove free, checked by coal.
+    """
+
+    collision: np.ndarray
+    anchors: int
+    to_coal: int
+
+
+class _Screen(NamedTuple):
+    """The hull world of :meth:`CollisionWorld.screen` and the bound of each of its pairs.
+
+    Attributes:
+        geometry: The collision model with each mesh as its convex hull.
+        pairs: Indices (P,) of the pairs whose distance a joint can change.
+        weights: Bound (P, n) of their change of distance per radian of each
+            joint [m/rad].
+        margins: Their own margins (P,) [m]: the ``clearance`` or 0.
+        constant: Indices of the pairs no joint moves (deactivated in the pool).
+        blocked: Whether one of those is within its margin (then every
+            posture may collide, and nothing is screened).
+        pool: The anchors' geometry data, one per thread (built on first use).
+    """
+
+    geometry: pin.GeometryModel
+    pairs: np.ndarray
+    weights: np.ndarray
+    margins: np.ndarray
+    constant: np.ndarray
+    blocked: bool
+    pool: pin.GeometryPool | None
 
 
 @dataclass(frozen=True)
@@ -124,6 +187,8 @@ class CollisionWorld:
         self._set_margins(self.collision_data)
         self._pool: pin.GeometryPool | None = None
         self._distance: tuple[pin.GeometryModel, pin.GeometryData] | None = None
+        self._screen: _Screen | None = None
+        self._screen_built = False
         self.self_pairs_origin = self_pairs_origin
 
     @property
@@ -278,17 +343,7 @@ class CollisionWorld:
         world are deactivated.
         """
         source = self.collision_model
-        geometry = pin.GeometryModel()
-        for obj in source.geometryObjects:
-            shape = obj.geometry
-            if isinstance(shape, coal.BVHModelBase) and shape.num_vertices >= 4:
-                shape.buildConvexHull(False, "Qt")  # the mesh itself is left as it is
-                shape = shape.convex
-            geometry.addGeometryObject(
-                pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, shape)
-            )
-        for pair in source.collisionPairs:
-            geometry.addCollisionPair(pair)
+        geometry = self._hull_geometry()
         gdata = geometry.createData()
         objects = source.geometryObjects
         for index, pair in enumerate(source.collisionPairs):
@@ -296,6 +351,21 @@ class CollisionWorld:
             if index < self._self_pair_count or not moving:
                 gdata.deactivateCollisionPair(index)
         return geometry, gdata
+
+    def _hull_geometry(self) -> pin.GeometryModel:
+        """The collision model with each mesh replaced by its convex hull, all pairs kept."""
+        geometry = pin.GeometryModel()
+        for obj in self.collision_model.geometryObjects:
+            shape = obj.geometry
+            if isinstance(shape, coal.BVHModelBase) and shape.num_vertices >= 4:
+                shape.buildConvexHull(False, "Qt")  # the mesh itself is left as it is
+                shape = shape.convex
+            geometry.addGeometryObject(
+                pin.GeometryObject(obj.name, obj.parentJoint, obj.parentFrame, obj.placement, shape)
+            )
+        for pair in self.collision_model.collisionPairs:
+            geometry.addCollisionPair(pair)
+        return geometry
 
     def collisions(self, q_batch: np.ndarray) -> np.ndarray:
         """Collision status (N,) of a batch, in one Pinocchio call.
@@ -316,6 +386,195 @@ class CollisionWorld:
         q_cols = np.asfortranarray(q_batch.T)
         return np.asarray(
             pin.computeCollisionsInParallel(threads, self._pool, q_cols, True), dtype=bool
+        )
+
+    def collisions_along(self, q_batch: np.ndarray) -> np.ndarray:
+        """Collision status (N,) of a batch whose consecutive rows are near each other.
+
+        Exactly :meth:`collisions`'s answer, sooner for such batches (an
+        executor's runs, flattened run by run): see :meth:`screen`.
+        """
+        return self.screen(q_batch).collision
+
+    def screen(
+        self, q_batch: np.ndarray, stride: int = SCREEN_STRIDE, reach_scale: float = 1.0
+    ) -> Screened:
+        """Collision status of a batch; coal's own check only for the rows a bound cannot clear.
+
+        The rows are cut into blocks of ``stride`` consecutive rows; each
+        block's middle row is its *anchor* :math:`q_a`, and :math:`s_k`
+        bounds how far joint :math:`k` is from it over the block,
+        :math:`|\\operatorname{wrap}(q_k - q_{a,k})| \\le s_k`. Between
+        :math:`q_a` and a posture :math:`q`, a point of geometry :math:`g`
+        moves by at most :math:`\\sum_k \\rho_{g,k}
+        |\\operatorname{wrap}(q_k - q_{a,k})|`
+        (:func:`~ftp.model.reach.reach_bounds`). A pair's distance is
+        1-Lipschitz in the displacement of its points, and unchanged by the
+        joints that move both of its geometries (they move them as one rigid
+        body), so over the block
+
+        .. math::
+
+            d_p(q) \\ge d_p(q_a) - \\sum_k w_{p,k}\\, s_k, \\qquad
+            w_{p,k} = \\rho_{g,k}\\,[k \\text{ moves } g \\text{ only}]
+            + \\rho_{h,k}\\,[k \\text{ moves } h \\text{ only}]
+
+        for a pair of geometries :math:`(g, h)` (an obstacle has no joints:
+        :math:`w_p = \\rho_g`). One coal collision check at the anchor, the
+        meshes as their convex hulls (which enclose them: the hulls' distance
+        is a lower bound of the meshes') and each pair's margin raised from
+        :math:`m_p` (the ``clearance``, 0 for a self pair) to
+
+        .. math::
+
+            M_p = m_p + \\sum_k w_{p,k}\\, s_k + \\epsilon, \\qquad
+            \\epsilon = 10^{-5}\\,\\mathrm{m} + 10^{-5} M_p,
+
+        that finds no contact proves :math:`d_p(q_a) > M_p` for every pair,
+        hence :math:`d_p(q) > m_p + \\epsilon` at every row of the block: all
+        are free. Coal's GJK stops within a relative tolerance of
+        :math:`10^{-6}` (``gjk_tolerance``, the same in its collision and
+        distance requests), ten times inside :math:`\\epsilon`, so a row the
+        screen calls free is one coal's own check calls free too (a true
+        distance beyond the margin by :math:`\\epsilon` is not one GJK can
+        mistake for a contact).
+
+        The blocks of a level fall into classes by their spreads (the
+        :data:`SCREEN_QUANTILES` of the spreads left, joint by joint; one
+        margin budget :math:`s` per class, one batched coal call each). The
+        rows of the blocks not cleared go to the next level, with blocks of
+        ``stride // 4`` rows, then of one row (its own anchor: :math:`s = 0`,
+        only the hulls' check). The rows left after it go to
+        :meth:`collisions`: each colliding row is coal's answer. The pairs no
+        joint moves (a link fixed to the world, against an obstacle or a
+        link fixed too; two geometries of one link) are measured once: if one
+        is within its margin, nothing is screened (coal answers every row).
+
+        Args:
+            q_batch: Postures (N, n) [rad].
+            stride: Rows in a block of the first level (at least 1).
+            reach_scale: Factor on the bounds; 1 (the default) keeps them
+                true bounds. Below 1 the answer may be wrong: for the tests
+                that show the screen can fail.
+
+        Returns:
+            The collision status, the anchors checked and the rows left to coal.
+        """
+        q_batch = check_batch("Q", q_batch, self.n)
+        count = len(q_batch)
+        if not self.collision_model.collisionPairs or count == 0:
+            return Screened(np.zeros(count, dtype=bool), 0, 0)
+        if not self._screen_built:
+            self._screen, self._screen_built = self._screen_world(), True
+        world = self._screen
+        if world is None or world.blocked:
+            return Screened(self.collisions(q_batch), 0, count)
+        left = np.arange(count)
+        anchors = 0
+        stride = max(int(stride), 1)
+        for level_stride in sorted({stride, max(stride // 4, 1), 1}, reverse=True):
+            if len(left) == 0:
+                break
+            left, checked = self._clear_blocks(world, q_batch, left, level_stride, reach_scale)
+            anchors += checked
+        collision = np.zeros(count, dtype=bool)
+        if len(left):
+            collision[left] = self.collisions(q_batch[left])
+        return Screened(collision, anchors, len(left))
+
+    def _clear_blocks(
+        self, world: _Screen, q_batch: np.ndarray, rows: np.ndarray, stride: int, scale: float
+    ) -> tuple[np.ndarray, int]:
+        """One level of :meth:`screen`: the rows of ``rows`` it leaves, and its anchors."""
+        count = len(rows)
+        blocks = -(-count // stride)
+        padded = np.append(rows, np.full(blocks * stride - count, rows[-1])).reshape(blocks, stride)
+        sizes = np.minimum(stride, count - stride * np.arange(blocks))
+        anchor = padded[np.arange(blocks), sizes // 2]
+        spread = np.abs(wrap(q_batch[padded] - q_batch[anchor][:, None, :])).max(axis=1)
+        cleared = np.zeros(blocks, dtype=bool)
+        unclassed = np.ones(blocks, dtype=bool)
+        checked = 0
+        for quantile in SCREEN_QUANTILES:
+            reach = np.quantile(spread[unclassed], quantile, axis=0)  # s_k (n,)
+            members = np.flatnonzero(unclassed & np.all(spread <= reach, axis=1))
+            if len(members) == 0:
+                continue
+            unclassed[members] = False
+            raised = world.margins + scale * world.weights @ reach
+            raised += SCREEN_ABSOLUTE_M + SCREEN_RELATIVE * raised
+            hit = self._anchor_contacts(world, q_batch[anchor[members]], raised)
+            cleared[members[~hit]] = True
+            checked += len(members)
+            if not unclassed.any():
+                break
+        keep = ~np.repeat(cleared, stride)[:count]
+        return rows[keep], checked
+
+    def _anchor_contacts(
+        self, world: _Screen, q_anchors: np.ndarray, margins: np.ndarray
+    ) -> np.ndarray:
+        """Whether each anchor (A,) has a pair of the hull world within its raised margin."""
+        threads = min(thread_count(), max(1, len(q_anchors) // COLLISION_ROWS))
+        if world.pool is None or world.pool.size() < threads:
+            pool = pin.GeometryPool(self.model, world.geometry, threads)
+            for gdata in pool.getGeometryDatas():
+                for index in world.constant:
+                    gdata.deactivateCollisionPair(int(index))
+            world = self._screen = world._replace(pool=pool)
+        assert world.pool is not None
+        for gdata in world.pool.getGeometryDatas():
+            requests = gdata.collisionRequests
+            for index, margin in zip(world.pairs.tolist(), margins.tolist()):
+                requests[index].security_margin = margin
+        q_cols = np.asfortranarray(q_anchors.T)
+        return np.asarray(
+            pin.computeCollisionsInParallel(threads, world.pool, q_cols, True), dtype=bool
+        )
+
+    def _screen_world(self) -> _Screen | None:
+        """The screen's hull world and pair bounds (``None`` without a bound: a prism)."""
+        rho = reach_bounds(self.model, self.collision_model)
+        if rho is None:
+            return None
+        objects = self.collision_model.geometryObjects
+        moves = np.zeros(rho.shape, dtype=bool)
+        for index, obj in enumerate(objects):
+            for joint in supporting_joints(self.model, int(obj.parentJoint)):
+                moves[index, self.model.idx_qs[joint]] = True
+        geometry = self._hull_geometry()
+        gdata = geometry.createData()
+        pairs, weights, margins, constant = [], [], [], []
+        for index, pair in enumerate(self.collision_model.collisionPairs):
+            first, second = int(pair.first), int(pair.second)
+            margin = self.clearance if index >= self._self_pair_count else 0.0
+            if not (moves[first] ^ moves[second]).any():
+                constant.append(index)  # no joint changes its distance
+                continue
+            pairs.append(index)
+            weights.append(
+                rho[first] * (moves[first] & ~moves[second])
+                + rho[second] * (moves[second] & ~moves[first])
+            )
+            margins.append(margin)
+        blocked = False
+        if constant:
+            pin.updateGeometryPlacements(
+                self.model, self.data, geometry, gdata, pin.neutral(self.model)
+            )
+            for index in constant:
+                margin = self.clearance if index >= self._self_pair_count else 0.0
+                distance = pin.computeDistance(geometry, gdata, index).min_distance
+                allowance = SCREEN_ABSOLUTE_M + SCREEN_RELATIVE * abs(distance)
+                blocked = blocked or distance - margin - allowance <= 0
+        return _Screen(
+            geometry,
+            np.array(pairs, dtype=int),
+            np.array(weights).reshape(len(pairs), self.n),
+            np.array(margins),
+            np.array(constant, dtype=int),
+            blocked,
+            None,
         )
 
     def collision_causes(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
