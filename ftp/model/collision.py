@@ -189,6 +189,7 @@ class CollisionWorld:
         self._distance: tuple[pin.GeometryModel, pin.GeometryData] | None = None
         self._screen: _Screen | None = None
         self._screen_built = False
+        self._reach: np.ndarray | None = None
         self.self_pairs_origin = self_pairs_origin
 
     @property
@@ -532,50 +533,65 @@ class CollisionWorld:
             pin.computeCollisionsInParallel(threads, world.pool, q_cols, True), dtype=bool
         )
 
-    def _screen_world(self) -> _Screen | None:
-        """The screen's hull world and pair bounds (``None`` without a bound: a prism)."""
-        rho = reach_bounds(self.model, self.collision_model)
+    @property
+    def reach(self) -> np.ndarray | None:
+        """The reach bounds :math:`\\rho_{g,k}` (G, n) of every geometry and joint [m].
+
+        See :func:`~ftp.model.reach.reach_bounds` (rows in the order of
+        ``collision_model.geometryObjects``; ``None`` when a joint is not
+        revolute).
+        """
+        if self._reach is None:
+            self._reach = reach_bounds(self.model, self.collision_model)
+        return self._reach
+
+    @property
+    def pair_reach(self) -> np.ndarray | None:
+        """Bound :math:`w_{p,k}` (pairs, n) of each pair's change of distance per radian [m/rad].
+
+        For the pair of geometries :math:`(g, h)`, :math:`|d_p(q') - d_p(q)|
+        \\le \\sum_k w_{p,k} |\\operatorname{wrap}(q'_k - q_k)|` with
+        :math:`w_{p,k} = \\rho_{g,k}` when joint :math:`k` moves :math:`g` but
+        not :math:`h`, :math:`\\rho_{h,k}` when it moves :math:`h` but not
+        :math:`g`, and 0 otherwise (a joint that moves both moves them as one
+        rigid body; an obstacle moves with no joint). Rows in the order of
+        ``collision_model.collisionPairs``; ``None`` when a joint is not revolute.
+        """
+        rho = self.reach
         if rho is None:
             return None
-        objects = self.collision_model.geometryObjects
         moves = np.zeros(rho.shape, dtype=bool)
-        for index, obj in enumerate(objects):
+        for index, obj in enumerate(self.collision_model.geometryObjects):
             for joint in supporting_joints(self.model, int(obj.parentJoint)):
                 moves[index, self.model.idx_qs[joint]] = True
-        geometry = self._hull_geometry()
-        gdata = geometry.createData()
-        pairs, weights, margins, constant = [], [], [], []
+        weights = np.zeros((len(self.collision_model.collisionPairs), self.n))
         for index, pair in enumerate(self.collision_model.collisionPairs):
             first, second = int(pair.first), int(pair.second)
-            margin = self.clearance if index >= self._self_pair_count else 0.0
-            if not (moves[first] ^ moves[second]).any():
-                constant.append(index)  # no joint changes its distance
-                continue
-            pairs.append(index)
-            weights.append(
-                rho[first] * (moves[first] & ~moves[second])
-                + rho[second] * (moves[second] & ~moves[first])
-            )
-            margins.append(margin)
+            weights[index] = rho[first] * (moves[first] & ~moves[second])
+            weights[index] += rho[second] * (moves[second] & ~moves[first])
+        return weights
+
+    def _screen_world(self) -> _Screen | None:
+        """The screen's hull world and pair bounds (``None`` without a bound: a prism)."""
+        weights = self.pair_reach
+        if weights is None:
+            return None
+        geometry = self._hull_geometry()
+        gdata = geometry.createData()
+        margins = np.where(np.arange(len(weights)) >= self._self_pair_count, self.clearance, 0.0)
+        # a pair whose bound is zero is one no joint changes: measured once
+        constant = np.flatnonzero(~(weights > 0).any(axis=1))
+        moving = np.flatnonzero((weights > 0).any(axis=1))
         blocked = False
-        if constant:
+        if len(constant):
             pin.updateGeometryPlacements(
                 self.model, self.data, geometry, gdata, pin.neutral(self.model)
             )
-            for index in constant:
-                margin = self.clearance if index >= self._self_pair_count else 0.0
+            for index in constant.tolist():
                 distance = pin.computeDistance(geometry, gdata, index).min_distance
                 allowance = SCREEN_ABSOLUTE_M + SCREEN_RELATIVE * abs(distance)
-                blocked = blocked or distance - margin - allowance <= 0
-        return _Screen(
-            geometry,
-            np.array(pairs, dtype=int),
-            np.array(weights).reshape(len(pairs), self.n),
-            np.array(margins),
-            np.array(constant, dtype=int),
-            blocked,
-            None,
-        )
+                blocked = blocked or distance - margins[index] - allowance <= 0
+        return _Screen(geometry, moving, weights[moving], margins[moving], constant, blocked, None)
 
     def collision_causes(self, q_batch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What each posture of a batch touches: itself, and which obstacles.
