@@ -255,3 +255,43 @@ def subprocess_env() -> dict[str, str]:
     """The environment of an ``ftp`` subprocess: this checkout first on the path."""
     path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
     return {**os.environ, "PYTHONPATH": path}
+
+
+def geometry_points(shape: Any, rng: np.random.Generator, count: int = 64) -> np.ndarray:
+    """Points (K, 3) of a coal shape in its own frame: its extreme points and some inside.
+
+    A mesh or convex set gives its vertices; a box its corners; a sphere,
+    cylinder or capsule ``count`` points of its boundary (the farthest from
+    any axis lie there). Independent of coal's bounding boxes.
+    """
+    import coal
+
+    if isinstance(shape, coal.BVHModelBase):
+        return np.asarray(shape.vertices())
+    if isinstance(shape, coal.ConvexBase):
+        return np.asarray(shape.points())
+    if isinstance(shape, coal.Box):
+        signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+        return signs * np.asarray(shape.halfSide)
+    directions = rng.normal(size=(count, 3))
+    directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+    if isinstance(shape, coal.Sphere):
+        return shape.radius * directions
+    if isinstance(shape, (coal.Cylinder, coal.Capsule)):
+        angle = rng.uniform(0, 2 * np.pi, count)
+        z = rng.choice([-1.0, 1.0], count) * shape.halfLength
+        rim = np.column_stack([shape.radius * np.cos(angle), shape.radius * np.sin(angle), z])
+        if isinstance(shape, coal.Capsule):  # the caps' points beyond the rim
+            caps = shape.radius * directions
+            caps[:, 2] = np.abs(caps[:, 2]) * np.sign(z) + z
+            return np.vstack([rim, caps])
+        return rim
+    raise AssertionError(f"no points for coal shape {type(shape).__name__}")
+
+
+def executed_postures(
+    problem: ftp.PlanningProblem, plan: ftp.Plan, failures: Sequence[Failure | None]
+) -> np.ndarray:
+    """The executor's postures (rows, n) of a plan's runs with these failures, run by run."""
+    runs = [executor_run(problem, plan.times, plan.trajectory, f).postures for f in failures]
+    return np.concatenate([r.reshape(-1, r.shape[-1]) for r in runs])
