@@ -26,6 +26,7 @@ model. 1,000 obstacles load in about a second.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -50,6 +51,7 @@ __all__ = [
     "SCREEN_RELATIVE",
     "SCREEN_STRIDE",
     "Screened",
+    "query_each_alone",
 ]
 
 #: Most obstacles a collision world takes (their loading is cubic, see above).
@@ -72,6 +74,35 @@ SCREEN_RELATIVE = 1e-5
 #: Quantiles of the blocks' spreads that make the classes of a level of
 #: :meth:`CollisionWorld.screen` (one margin budget each).
 SCREEN_QUANTILES = (0.5, 0.9, 1.0)
+
+
+def query_each_alone(gdata: pin.GeometryData) -> None:
+    """Set every request of ``gdata`` to answer each query on its own, contacts included.
+
+    Pinocchio's requests (4.1 with coal 3) warm-start GJK from the pair's
+    previous query (``enable_cached_gjk_guess``) and ask for no contact
+    (``enable_contact`` false). Measured on the 342,572 preimage samples of
+    ``tasks/planar3r_paredis.toml`` (cylinder links in the plane of a
+    cylinder obstacle's mid-section): with those settings coal called 12
+    samples free whose links penetrate the obstacle, by up to 0.21 m (a
+    link's axis through the obstacle's axis, ``pin.computeDistance``
+    -0.21 m; one such posture is free even queried first, on fresh data), and
+    4 answers hung on the order of the batch. With coal's own defaults (no
+    cached guess, contact on) each one is found, in either order
+    (``tests/test_collision_screen.py``). A colliding pair then costs coal's
+    penetration step as well: that batch, 30 % of it in collision, 0.67 ->
+    1.45 s; a free posture costs the same.
+    """
+    with warnings.catch_warnings():
+        # coal 3 calls the flag deprecated, yet it overrides gjk_initial_guess
+        warnings.simplefilter("ignore", DeprecationWarning)
+        for request in gdata.collisionRequests:
+            request.enable_cached_gjk_guess = False
+            request.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+            request.enable_contact = True
+        for request in gdata.distanceRequests:
+            request.enable_cached_gjk_guess = False
+            request.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
 
 
 class Screened(NamedTuple):
@@ -346,6 +377,7 @@ class CollisionWorld:
         source = self.collision_model
         geometry = self._hull_geometry()
         gdata = geometry.createData()
+        query_each_alone(gdata)
         objects = source.geometryObjects
         for index, pair in enumerate(source.collisionPairs):
             moving = objects[pair.first].parentJoint or objects[pair.second].parentJoint
@@ -520,6 +552,7 @@ class CollisionWorld:
         if world.pool is None or world.pool.size() < threads:
             pool = pin.GeometryPool(self.model, world.geometry, threads)
             for gdata in pool.getGeometryDatas():
+                query_each_alone(gdata)
                 for index in world.constant:
                     gdata.deactivateCollisionPair(int(index))
             world = self._screen = world._replace(pool=pool)
@@ -578,6 +611,7 @@ class CollisionWorld:
             return None
         geometry = self._hull_geometry()
         gdata = geometry.createData()
+        query_each_alone(gdata)
         margins = np.where(np.arange(len(weights)) >= self._self_pair_count, self.clearance, 0.0)
         # a pair whose bound is zero is one no joint changes: measured once
         constant = np.flatnonzero(~(weights > 0).any(axis=1))
@@ -690,7 +724,8 @@ class CollisionWorld:
         return ids
 
     def _set_margins(self, gdata: pin.GeometryData) -> None:
-        """Margin 0 on self pairs, ``clearance`` on robot-obstacle pairs."""
+        """Margin 0 on self pairs, ``clearance`` on robot-obstacle pairs; each query alone."""
+        query_each_alone(gdata)
         for index, request in enumerate(gdata.collisionRequests):
             request.security_margin = self.clearance if index >= self._self_pair_count else 0.0
 

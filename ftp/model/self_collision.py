@@ -40,6 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import RobotError
+from .collision import query_each_alone
 
 __all__ = [
     "adjacent_links",
@@ -80,8 +81,9 @@ MAX_SRDF_BYTES = 4 << 20
 MAX_CACHE_BYTES = 4 << 20
 #: Environment variable naming the cache directory (overrides the default).
 CACHE_ENV = "FTP_CACHE_DIR"
-#: Version of the computation, part of the cache key.
-_VERSION = 1
+#: Version of the computation, part of the cache key (2: coal queried with
+#: :func:`~ftp.model.collision.query_each_alone`'s requests).
+_VERSION = 2
 _LIMIT = np.pi  # range of a joint without finite limits [rad]
 #: The size attributes of coal's primitive shapes (for :func:`model_description`).
 _SHAPE_SIZES = ("radius", "halfLength", "halfSide", "radii", "n", "d")
@@ -277,6 +279,7 @@ def sampled_pairs(
     geometry = collision.copy()
     apply_pairs(geometry, cands)
     gdata = geometry.createData()
+    query_each_alone(gdata)
     data = model.createData()
     lower, upper = _sample_box(model)
     neutral = np.clip(pin.neutral(model), lower, upper)
