@@ -40,6 +40,7 @@ from typing import Generic, NamedTuple, TypeVar
 
 import numpy as np
 
+from .. import kernels
 from ..angles import wrap
 from ..exceptions import FtpError, ShapeError
 from ..model.robot import Robot
@@ -49,9 +50,15 @@ from .resolution import DampedLeastSquares
 
 #: Postures whose joint limits and collisions are checked in one call (bounds the memory).
 CHECK_BLOCK = 1 << 16
+#: Runs the compiled executor simulates between two progress reports.
+RUN_BLOCK = 256
+#: Runs below which the compiled executor's block stays on one thread (a run is long).
+PARALLEL_RUNS = 8
 
 __all__ = [
     "CHECK_BLOCK",
+    "RUN_BLOCK",
+    "PARALLEL_RUNS",
     "Failure",
     "JointReference",
     "Execution",
@@ -224,6 +231,11 @@ class Executor:
         resolution: The redundancy-resolution law (shared with the planner).
         rate_hz: Control rate [Hz].
         check_collisions: Check every tick with coal (costly, but complete).
+        compiled: Simulate the runs in the compiled kernel
+            (:func:`ftp.kernels.execute_kernel`) where it applies: no
+            ``drive``, the runs share one start and a nominal run, and the
+            task space has a ``kernel_kind``; ``False``: always the numpy
+            loop, the reference the kernel is tested against (to 1e-12).
     """
 
     def __init__(
@@ -233,6 +245,7 @@ class Executor:
         resolution: DampedLeastSquares,
         rate_hz: float = 150.0,
         check_collisions: bool = True,
+        compiled: bool = True,
     ) -> None:
         if not (np.isfinite(rate_hz) and rate_hz > 0):
             raise FtpError(f"rate_hz must be a positive finite number [Hz] (got {rate_hz})")
@@ -241,6 +254,7 @@ class Executor:
         self.resolution = resolution
         self.rate_hz = float(rate_hz)
         self.check_collisions = check_collisions
+        self.compiled = bool(compiled)
         self.kmap = KinematicMap(robot.chain, robot.space)
 
     @property
@@ -315,6 +329,38 @@ class Executor:
         # (not with a drive: it is called with the rows simulated, and may be per run)
         share = nominal is not None and first.ndim == 1 and drive is None
         inputs = _TickInputs.of(self, times, reference if drive is None else None)
+        if share and self.compiled and self.robot.space.kernel_kind is not None:
+            assert nominal is not None
+            self._compiled_runs(record, inputs, times, first, windows, nominal, progress)
+        else:
+            self._numpy_runs(
+                record, inputs, times, q, windows, nominal if share else None, progress, drive
+            )
+        execution = record.finish(
+            times, self.rate_hz, windows, nominal if share else None, self._limits_and_collisions
+        )
+        if progress is not None:  # the last tick is done when its checks are
+            progress(len(times), len(times))
+        return execution
+
+    def _numpy_runs(
+        self,
+        record: _Recorder,
+        inputs: _TickInputs,
+        times: np.ndarray,
+        q: np.ndarray,
+        windows: _LockWindows,
+        nominal: int | None,
+        progress: Callable[[int, int], None] | None,
+        drive: NullSpaceDrive | None,
+    ) -> None:
+        """The runs tick by tick, all live runs at once in numpy, into ``record``.
+
+        With a ``nominal`` run, a run is simulated from the first tick at or
+        after its failure, from the nominal run's posture there.
+        """
+        batch, n = q.shape
+        share = nominal is not None
         law = self.resolution
         pull = law.nullspace_gain > 0
         live = np.ones(batch, dtype=bool)
@@ -356,12 +402,78 @@ class Executor:
             else:
                 qdot = qdot + np.zeros_like(q_live)
             q[rows] = q_live + period * qdot
-        execution = record.finish(
-            times, self.rate_hz, windows, nominal if share else None, self._limits_and_collisions
+
+    def _compiled_runs(
+        self,
+        record: _Recorder,
+        inputs: _TickInputs,
+        times: np.ndarray,
+        first: np.ndarray,
+        windows: _LockWindows,
+        nominal: int,
+        progress: Callable[[int, int], None] | None,
+    ) -> None:
+        """The runs of :meth:`_numpy_runs` with a nominal run, compiled, into ``record``.
+
+        The nominal run first, from ``first`` (n,); then every other run from
+        the first tick :math:`t_k \\ge t^*` of its failure, from the nominal
+        run's posture at that tick (a failure after the end: never), in
+        blocks of :data:`RUN_BLOCK` runs over threads
+        (:func:`ftp.kernels.execute_kernel`, :func:`ftp.kernels.run_rows`).
+        Longest runs first, dealt over the threads so that each gets about
+        the same ticks.
+        """
+        batch = len(windows.start)
+        ticks = len(times)
+        law = self.resolution
+        first_tick = np.searchsorted(times, windows.start, side="left").astype(np.int64)
+        first_tick[nominal] = 0
+        q_start = np.zeros((batch, self.robot.n))
+        q_start[nominal] = first
+        pull = inputs.reference is not None and law.nullspace_gain > 0
+        n, m = self.robot.n, self.robot.m
+        reference = inputs.reference if pull else None
+        feed_forward = inputs.feed_forward if pull else None
+        fixed = (
+            first_tick,
+            q_start,
+            np.ascontiguousarray(windows.joints, dtype=np.int64),
+            np.ascontiguousarray(windows.start, dtype=np.float64),
+            np.ascontiguousarray(windows.end, dtype=np.float64),
+            np.ascontiguousarray(times, dtype=np.float64),
+            np.ascontiguousarray(inputs.targets, dtype=np.float64),
+            np.ascontiguousarray(inputs.task_velocity, dtype=np.float64).reshape(-1, m),
+            np.zeros((0, n)) if reference is None else np.ascontiguousarray(reference),
+            np.zeros((0, n)) if feed_forward is None else np.ascontiguousarray(feed_forward),
+            pull,
+            float(law.gain),
+            float(law.nullspace_gain),
+            *self.kmap.kernel_arguments,
+            float(law.damping) ** 2,
+            float(law.threshold) ** 2,
+            record.postures,
+            record.position_error,
+            record.sigma_min,
+            record.simulated,
         )
-        if progress is not None:  # the last tick is done when its checks are
-            progress(len(times), len(times))
-        return execution
+        kernels.execute_kernel(0, 1, np.array([nominal], dtype=np.int64), *fixed)
+        live = (first_tick < ticks) & (np.arange(batch) != nominal)
+        q_start[live] = record.postures[nominal, first_tick[live]]
+        order = np.flatnonzero(live)
+        order = order[np.argsort(first_tick[order], kind="stable")]  # longest first
+        work = ticks - first_tick
+        total = float(work[nominal] + work[order].sum())
+        done = float(work[nominal])
+        threads = kernels.thread_count()
+        for begin in range(0, len(order), RUN_BLOCK):
+            block = order[begin : begin + RUN_BLOCK]
+            dealt = np.concatenate([block[i::threads] for i in range(threads)])
+            kernels.run_rows(
+                kernels.execute_kernel, len(dealt), dealt, *fixed, parallel_rows=PARALLEL_RUNS
+            )
+            done += float(work[block].sum())
+            if progress is not None:
+                progress(min(ticks - 1, int(ticks * done / total)), ticks)
 
     def nullspace_term(
         self,

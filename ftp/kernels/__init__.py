@@ -14,6 +14,7 @@ Jacobian), :mod:`~ftp.kernels.rotation` (the log map),
 :mod:`~ftp.kernels.linalg` (Gram, Cholesky, smallest eigenvalue, damped least
 squares, the floor tests), :mod:`~ftp.kernels.task` (task-space error and
 Jacobian), :mod:`~ftp.kernels.alternate` (whole alternate trajectories),
+:mod:`~ftp.kernels.execute` (whole executor runs),
 :mod:`~ftp.kernels.projection` (Newton steps and projections),
 :mod:`~ftp.kernels.torus` (wrapped angles), :mod:`~ftp.kernels.landing`
 (nearest samples and landings on a polyline) and :mod:`~ftp.kernels.mesh`
@@ -26,8 +27,9 @@ which keep the numpy-facing API. Pinocchio stays the reference:
 ``tests/test_kinematics.py`` checks the chain kernel against it to 1e-12 on
 every shipped arm; ``tests/test_kernels.py`` checks the linear algebra
 against numpy's SVD and solver, the log map against scipy, whole alternate
-trajectories against a re-implementation with Pinocchio and numpy, and the
-mesh kernels against the numpy code they replace.
+trajectories against a re-implementation with Pinocchio and numpy, the
+mesh kernels against the numpy code they replace; ``tests/test_verify.py``
+checks the executor's runs against its numpy loop.
 
 Compiled code is cached on disk (``cache=True``, numba's ``__pycache__``
 beside these files or ``NUMBA_CACHE_DIR``): the first run on a machine (or
@@ -46,6 +48,7 @@ from . import cache as _cache  # noqa: F401  (first: it empties a stale cache)
 from . import compiled as _compiled  # noqa: F401  (before any kernel: it times compiles)
 from .alternate import alternate_kernel
 from .chain import chain_kernel
+from .execute import execute_kernel
 from .landing import build_tree, locate_kernel
 from .linalg import (
     dls_inverse_kernel,
@@ -77,6 +80,7 @@ __all__ = [
     "reduced_sigma_kernel",
     "reduced_above_kernel",
     "alternate_kernel",
+    "execute_kernel",
     "newton_kernel",
     "project_kernel",
     "level_kernel",

@@ -18,6 +18,7 @@ from .jit import inline, jit
 __all__ = [
     "min_eig_sym",
     "dls_one",
+    "dls_factored",
     "dls_kernel",
     "dls_inverse_kernel",
     "gram_sigma_kernel",
@@ -213,6 +214,33 @@ def dls_one(
                 acc += jac[a, k] * y[a]
         out_x[k] = acc
     return sigma
+
+
+@inline
+def dls_factored(
+    jac: np.ndarray,
+    rhs: np.ndarray,
+    keep: np.ndarray,
+    g: np.ndarray,
+    y: np.ndarray,
+    out_x: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """:math:`J^T (J J^T + \\lambda^2 I)^{-1} b` again, from the factor :func:`dls_one` left.
+
+    After :func:`dls_one` of the same ``jac`` and ``keep``, ``g`` holds the
+    Cholesky factor of :math:`J J^T + \\lambda^2 I` (its lower triangle): a
+    second right-hand side costs two substitutions, not a Gram matrix, an
+    eigenvalue and a factorisation. The very :math:`\\lambda` of the first
+    call, as :func:`dls_inverse_kernel` computes it when ``want_sigma`` was set.
+    """
+    m, n = jac.shape
+    _cholesky_substitute(g, rhs, y)
+    for k in range(n):
+        acc = 0.0
+        if keep[k]:
+            for a in range(m):
+                acc += jac[a, k] * y[a]
+        out_x[k] = acc
 
 
 @jit

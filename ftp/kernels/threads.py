@@ -45,14 +45,18 @@ def thread_count() -> int:
     return value
 
 
-def run_rows(kernel: Callable[..., None], rows: int, *arrays: Any) -> None:
+def run_rows(
+    kernel: Callable[..., None], rows: int, *arrays: Any, parallel_rows: int = PARALLEL_ROWS
+) -> None:
     """Run ``kernel(start, stop, *arrays)`` over ``range(rows)`` in contiguous blocks.
 
-    One block per thread (:func:`thread_count`) when the batch has at least
-    :data:`PARALLEL_ROWS` rows, else one call on this thread. The kernels
+    One block per thread (:func:`thread_count`), each of at least
+    ``parallel_rows`` rows (:data:`PARALLEL_ROWS` by default; fewer for
+    kernels whose rows are long), else one call on this thread. The kernels
     write disjoint rows of their outputs, so the blocks do not interact.
     """
-    threads = 1 if rows < 2 * PARALLEL_ROWS else min(thread_count(), rows // PARALLEL_ROWS)
+    least = max(1, int(parallel_rows))
+    threads = 1 if rows < 2 * least else min(thread_count(), rows // least)
     if threads <= 1:
         kernel(0, rows, *arrays)
         return
