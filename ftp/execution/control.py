@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Generic, NamedTuple, TypeVar
+from typing import Any, Generic, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -434,7 +434,7 @@ class Executor:
         n, m = self.robot.n, self.robot.m
         reference = inputs.reference if pull else None
         feed_forward = inputs.feed_forward if pull else None
-        fixed = (
+        fixed: tuple[Any, ...] = (
             first_tick,
             q_start,
             np.ascontiguousarray(windows.joints, dtype=np.int64),
