@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import re
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -298,7 +299,6 @@ def test_verify_bad_input(rmms_task: ftp.Task, rmms_plan: ftp.Plan, planar_task:
         verify_trajectory(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory[:, :3])
     with pytest.raises(ftp.ShapeError):
         verify_trajectory(rmms_plan.problem, rmms_plan.times, rmms_plan.trajectory, np.array([]))
-    from dataclasses import replace
 
     with pytest.raises(ftp.FtpError, match="no fault-tolerant trajectory"):
         verify(replace(rmms_plan, trajectory=None))
@@ -510,48 +510,141 @@ def straightforward_run(
 FIELDS = ("postures", "position_error", "sigma_min", "within_limits", "collision", "locked")
 
 
+#: The records that are numbers (compared to 1e-12) and those that are booleans (exactly).
+REAL_FIELDS = ("postures", "position_error", "sigma_min")
+BOOLEAN_FIELDS = ("within_limits", "collision", "locked")
+#: How far the compiled executor's records may be from the numpy loop's (summation orders).
+COMPILED_TOLERANCE = 1e-12
+
+
+def assert_records_close(got: Execution, expected: Execution, tolerance: float) -> None:
+    """The real records within ``tolerance`` (absolute), the boolean ones equal."""
+    for name in REAL_FIELDS:
+        a, b = getattr(got, name), getattr(expected, name)
+        assert a.shape == b.shape and a.dtype == b.dtype, name
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=tolerance, err_msg=name)
+    for name in BOOLEAN_FIELDS:
+        a, b = getattr(got, name), getattr(expected, name)
+        assert a.dtype == b.dtype, name
+        np.testing.assert_array_equal(a, b, err_msg=name)
+
+
 def test_batched_executor_is_bit_identical_to_a_straightforward_loop(
     rmms_plan: ftp.Plan, pinv_trajectory: np.ndarray
 ) -> None:
-    """The executor's batched loop (the nominal run shared until a failure, the
-    path and reference evaluated for all ticks at once, limits and collisions
-    checked after the loop) gives every record, and so every verdict and
-    event of a verification, bit for bit as each run simulated on its own."""
+    """The executor's batched numpy loop (the nominal run shared until a failure,
+    the path and reference evaluated for all ticks at once, limits and
+    collisions checked after the loop) gives every record, and so every
+    verdict and event of a verification, bit for bit as each run simulated on
+    its own; the compiled executor (what ``verify_trajectory`` runs) gives them
+    to 1e-12, and exactly the same booleans, events and verdicts."""
     problem = rmms_plan.problem
     task, robot = problem.task, problem.robot
     law = DampedLeastSquares.from_settings(task.settings, task.controller)
-    executor = Executor(robot, task.path, law, task.controller.rate_hz)
+    executor = Executor(robot, task.path, law, task.controller.rate_hz, compiled=False)
     reference = JointReference(rmms_plan.times, pinv_trajectory)
     instants = np.array([0.0, 1.3, 3.05])
     failures: list[Failure | None] = [None]
     failures += [Failure(j, float(t)) for j in range(robot.n) for t in instants]
     failures += [Failure(1, 1.0, recovery_time=2.5)]  # a temporary failure: back to the pull
+    failures += [Failure(2, 0.0, recovery_time=0.4), Failure(3, task.duration + 1.0)]
     batched = executor.run(reference, failures)
     plain = straightforward_run(executor, reference, failures)
     for name in FIELDS:
         got, expected = getattr(batched, name), getattr(plain, name)
         assert got.dtype == expected.dtype, name
         np.testing.assert_array_equal(got, expected, err_msg=name)
+    compiled = Executor(robot, task.path, law, task.controller.rate_hz).run(reference, failures)
+    assert_records_close(compiled, plain, COMPILED_TOLERANCE)
     tolerance, floor = task.controller.position_tolerance, task.settings.sigma_min
     events = [first_event(batched, b, tolerance, floor, robot) for b in range(len(failures))]
     assert events == [first_event(plain, b, tolerance, floor, robot) for b in range(len(failures))]
-    # and verify_trajectory's verdicts are those of the straightforward runs
+    assert events == [
+        first_event(compiled, b, tolerance, floor, robot) for b in range(len(failures))
+    ]
+    # and verify_trajectory's verdicts (the compiled executor's) are the straightforward runs'
     v = verify_trajectory(problem, rmms_plan.times, pinv_trajectory, failure_times=instants)
     assert v.nominal_event == events[0]
     expected_events = {divmod(b - 1, len(instants)): e for b, e in enumerate(events) if b and e}
     expected_events = {k: e for k, e in expected_events.items() if k[0] < robot.n}
     assert v.events == expected_events
-    np.testing.assert_array_equal(
-        v.max_position_error, plain.max_position_error[1:-1].reshape(robot.n, len(instants))
+    np.testing.assert_allclose(
+        v.max_position_error,
+        plain.max_position_error[1:-3].reshape(robot.n, len(instants)),
+        rtol=0.0,
+        atol=COMPILED_TOLERANCE,
     )
-    np.testing.assert_array_equal(v.nominal.postures, plain.postures[:1])
+    np.testing.assert_allclose(v.nominal.postures, plain.postures[:1], rtol=0.0, atol=1e-12)
     # non-vacuity: runs fail (with events), leave the nominal run, a temporary
-    # failure returns to the pull; and a one-ulp change is caught
+    # failure returns to the pull, a failure after the end is the nominal run;
+    # and a one-ulp change is caught (bit for bit), a change of 2e-12 (to 1e-12)
     assert 0 < sum(e is not None for e in events[1:]) < len(failures) - 1
     late = batched.times > 4.0
-    assert np.abs(batched.postures[1:, late] - batched.postures[0, late]).max() > 1e-3
-    assert batched.locked[-1].any() and not batched.locked[-1, -1].any()
+    assert np.abs(batched.postures[1:-1, late] - batched.postures[0, late]).max() > 1e-3
+    assert batched.locked[-3].any() and not batched.locked[-3, -1].any()
+    assert not batched.locked[-1].any()
+    np.testing.assert_array_equal(compiled.postures[-1], compiled.postures[0])
+    assert np.abs(compiled.postures - batched.postures).max() > 0.0  # (not the numpy loop)
     nudged = batched.postures.copy()
     nudged[5, -1, 2] = np.nextafter(nudged[5, -1, 2], np.inf)
     with pytest.raises(AssertionError):
         np.testing.assert_array_equal(nudged, plain.postures)
+    moved = compiled.postures.copy()
+    moved[5, -1, 2] += 2 * COMPILED_TOLERANCE
+    with pytest.raises(AssertionError):
+        assert_records_close(replace(compiled, postures=moved), plain, COMPILED_TOLERANCE)
+
+
+@pytest.mark.parametrize(
+    ("name", "space"), [("xarm7_pose", "pose"), ("panda_axis", "axis"), ("planar4r", "xy")]
+)
+def test_compiled_executor_follows_the_numpy_loop(name: str, space: str) -> None:
+    """On a 7-joint pose task, a 7-joint tool-axis task and a planar position
+    task, the compiled executor gives the numpy loop's records to 1e-12 and
+    exactly its booleans and events: failures at t = 0, mid-path, at the last
+    tick, temporary ones (one from t = 0) and one after the end, with and
+    without the pull onto a reference."""
+    task = replace(ftp.load_task(ROOT / "tasks" / f"{name}.toml"), steps=4)
+    problem = ftp.PlanningProblem.from_task(task)
+    robot, duration = problem.robot, task.duration
+    assert robot.space.name == space and robot.space.kernel_kind is not None
+    plan = ftp.solve(problem)
+    # the least-norm run from the plan's start, then a reference pulling off it
+    start = plan.trajectory[0]
+    least_norm = pseudo_inverse(problem, start, plan.times)
+    reference = JointReference(plan.times, plan.trajectory)
+    law = DampedLeastSquares.from_settings(task.settings, task.controller)
+    failures: list[Failure | None] = [None]
+    failures += [Failure(j, t) for j in range(robot.n) for t in (0.0, 0.37 * duration, duration)]
+    failures += [Failure(1, 0.2 * duration, 0.6 * duration), Failure(0, 0.0, 0.1 * duration)]
+    failures += [Failure(robot.n - 1, duration + 1.0)]
+    tolerance, floor = task.controller.position_tolerance, task.settings.sigma_min
+    for followed in (reference, None):
+        runs = {}
+        for compiled in (True, False):
+            executor = Executor(robot, task.path, law, task.controller.rate_hz, compiled=compiled)
+            runs[compiled] = executor.run(followed, failures, start=start)
+        assert_records_close(runs[True], runs[False], COMPILED_TOLERANCE)
+        events = [
+            first_event(runs[False], b, tolerance, floor, robot) for b in range(len(failures))
+        ]
+        assert events == [
+            first_event(runs[True], b, tolerance, floor, robot) for b in range(len(failures))
+        ]
+        # non-vacuity: the failures move the arm off the nominal run; one
+        # after the end is the nominal run; a change of 2e-12 is caught
+        assert np.abs(runs[True].postures[1:-1] - runs[True].postures[0]).max() > 1e-3
+        np.testing.assert_array_equal(runs[True].postures[-1], runs[True].postures[0])
+        moved = runs[True].sigma_min.copy()
+        moved[-3, -1] += 2 * COMPILED_TOLERANCE
+        with pytest.raises(AssertionError):
+            assert_records_close(
+                replace(runs[True], sigma_min=moved), runs[False], COMPILED_TOLERANCE
+            )
+    # without a reference the nominal run is the least-norm trajectory
+    np.testing.assert_allclose(
+        JointReference(runs[True].times, runs[True].postures[0]).at(plan.times),
+        least_norm,
+        rtol=0.0,
+        atol=COMPILED_TOLERANCE,
+    )
