@@ -15,7 +15,7 @@ from conftest import wrap
 
 import ftp
 from ftp.exceptions import FtpError
-from ftp.execution.control import JointReference
+from ftp.execution.control import Executor, Failure, JointReference
 from ftp.execution.controller import Controller
 from ftp.execution.dense import PathReference, sample_times
 from ftp.execution.resolution import DampedLeastSquares
@@ -91,7 +91,13 @@ def test_controller_in_a_plain_loop_is_the_executor(rmms_plan: ftp.Plan) -> None
         locked = [2] if t >= 1.0 else None
         theta = theta + period * controller.step(theta, float(t), locked=locked, period=period)
         postures.append(theta)
-    assert np.array_equal(np.array(postures), run.postures)
+    # bit for bit the executor's numpy loop, to 1e-12 its compiled runs (``run``)
+    law = DampedLeastSquares.from_settings(task.settings, task.controller)
+    executor = Executor(robot, task.path, law, task.controller.rate_hz, compiled=False)
+    reference = JointReference(rmms_plan.times, rmms_plan.trajectory)
+    numpy_run = executor.run(reference, [None, Failure(2, 1.0)])
+    assert np.array_equal(np.array(postures), numpy_run.postures[1])
+    np.testing.assert_allclose(np.array(postures), run.postures, rtol=0.0, atol=1e-12)
     # non-vacuity: without the lock the loop is another run
     free = controller.step(run.postures[-50], float(run.times[-50]))
     assert free[2] != 0.0

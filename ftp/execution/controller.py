@@ -10,10 +10,12 @@
 
 with the locked joints' Jacobian columns zeroed, their velocities zero and the
 null-space term off while a joint is locked: the very arithmetic of one tick
-of :class:`~ftp.execution.control.Executor` (it calls the executor's own
-methods), so that stepping it in a plain loop,
-:math:`\\theta_{k+1} = \\theta_k + T\\,\\dot\\theta_k`, reproduces the
-executor's run bit for bit.
+of :class:`~ftp.execution.control.Executor`'s numpy loop (it calls the
+executor's own methods), so that stepping it in a plain loop,
+:math:`\\theta_{k+1} = \\theta_k + T\\,\\dot\\theta_k`, reproduces that
+loop's run bit for bit (``Executor(..., compiled=False)``), and the
+executor's compiled run (what ``ftp verify`` and :meth:`ftp.Plan.recovery`
+give) to rounding, within 1e-12 rad (``tests/test_recovery.py``).
 """
 
 from __future__ import annotations
