@@ -134,7 +134,10 @@ def test_locked_column_does_not_matter_in_the_executor(
     rmms_reference: JointReference,
 ) -> None:
     j, t_fail, duration = 2, 1.0, 2.0
-    executor = Executor(rmms_robot, rmms_task.path, rmms_law, 150.0, check_collisions=False)
+    # (the numpy loop, which reads the map's Jacobians; the kernel reads no locked column)
+    executor = Executor(
+        rmms_robot, rmms_task.path, rmms_law, 150.0, check_collisions=False, compiled=False
+    )
     kmap = executor.kmap
     tick = int(np.searchsorted(executor.ticks(duration), t_fail))
     runs = {}
@@ -544,7 +547,8 @@ def test_runs_follow_the_nominal_run_until_they_fail(rmms_plan):
     every run in full gives, exactly; and a run that has failed is simulated."""
     problem = rmms_plan.problem
     law = DampedLeastSquares.from_settings(problem.task.settings, problem.task.controller)
-    executor = Executor(problem.robot, problem.task.path, law, problem.task.controller.rate_hz)
+    rate = problem.task.controller.rate_hz
+    executor = Executor(problem.robot, problem.task.path, law, rate, compiled=False)
     reference = JointReference(problem.times, rmms_plan.trajectory)
     failures = [None, *(Failure(j, t) for j in range(problem.robot.n) for t in (1.0, 4.0, 7.5))]
     shared = executor.run(reference, failures, duration=9.0)
@@ -552,6 +556,15 @@ def test_runs_follow_the_nominal_run_until_they_fail(rmms_plan):
     full = executor.run(reference, failures, duration=9.0, start=starts)
     for name in ("postures", "position_error", "sigma_min", "within_limits", "collision", "locked"):
         np.testing.assert_array_equal(getattr(shared, name), getattr(full, name), err_msg=name)
+    # the compiled runs (shared too) to 1e-12, the booleans exactly
+    compiled = Executor(problem.robot, problem.task.path, law, rate)
+    kernel_run = compiled.run(reference, failures, duration=9.0)
+    for name in ("postures", "position_error", "sigma_min"):
+        np.testing.assert_allclose(
+            getattr(kernel_run, name), getattr(full, name), rtol=0.0, atol=1e-12, err_msg=name
+        )
+    for name in ("within_limits", "collision", "locked"):
+        np.testing.assert_array_equal(getattr(kernel_run, name), getattr(full, name), err_msg=name)
     # non-vacuity: the failed runs leave the nominal run
     late = shared.times > 8.0
     assert np.abs(shared.postures[1][late] - shared.postures[0][late]).max() > 1e-3
