@@ -30,6 +30,7 @@ LAYERS: list[set[str]] = [
         "execution.dense",
         "execution.events",
         "execution.velocity",
+        "execution.maxima",
         "execution.acceleration",
         "execution.limits",
         "execution.recovery",

@@ -60,6 +60,7 @@ import numpy as np
 from ..angles import wrap
 from .control import Execution
 from .limits import limits_in_degrees, over_limit_detail, ratio_summary
+from .maxima import RunMaxima, run_maxima
 
 __all__ = [
     "AccelerationMaxima",
@@ -177,10 +178,6 @@ def acceleration_detail(
     )
 
 
-#: Runs whose accelerations are reduced at once (bounds :meth:`AccelerationMaxima.of`'s memory).
-RUNS_AT_ONCE = 64
-
-
 @dataclass(frozen=True)
 class AccelerationMaxima:
     """The largest :math:`|\\ddot\\theta_j| / a_j` of a verification, per joint, and the lock steps.
@@ -201,26 +198,34 @@ class AccelerationMaxima:
     step_at_lock: np.ndarray
 
     @classmethod
-    def of(cls, run: Execution, limit: np.ndarray, nominal_row: int = 0) -> AccelerationMaxima:
-        """The maxima of a batch ``run`` whose row ``nominal_row`` has no failure."""
+    def of(
+        cls,
+        run: Execution,
+        limit: np.ndarray,
+        nominal_row: int = 0,
+        maxima: RunMaxima | None = None,
+    ) -> AccelerationMaxima:
+        """The maxima of a batch ``run`` whose row ``nominal_row`` has no failure.
+
+        Args:
+            run: The executor's record (B, T, n).
+            limit: Acceleration limits (n,) [rad/s^2], ``inf`` for none.
+            nominal_row: The run without failure.
+            maxima: :func:`~ftp.execution.maxima.run_maxima` of ``run`` with
+                these acceleration limits (and ``nominal_row``) when already computed.
+        """
         limit = np.asarray(limit, dtype=float)
-        n = len(limit)
-        nominal = acceleration_ratios(run.times, run.postures[nominal_row], limit).max(
-            axis=0, initial=0.0
+        if maxima is None or maxima.acceleration is None or maxima.step_at_lock is None:
+            maxima = run_maxima(run, np.full(len(limit), np.inf), limit, nominal_row)
+        assert maxima.acceleration is not None and maxima.step_at_lock is not None
+        others = np.delete(maxima.acceleration, nominal_row, axis=0)
+        steps = np.delete(maxima.step_at_lock, nominal_row, axis=0)
+        return cls(
+            limit,
+            maxima.acceleration[nominal_row],
+            others.max(axis=0, initial=0.0),
+            steps.max(axis=0, initial=0.0),
         )
-        after = np.zeros(n)
-        steps = np.zeros(n)
-        rows = [b for b in range(run.postures.shape[0]) if b != nominal_row]
-        for start in range(0, len(rows), RUNS_AT_ONCE):
-            chunk = rows[start : start + RUNS_AT_ONCE]
-            ratios = acceleration_ratios(run.times, run.postures[chunk], limit)  # (c, T - 2, n)
-            locked = np.asarray(run.locked[chunk])
-            failed = locked[:, 1:-1].any(axis=2) & ~step_ticks(locked)  # (c, T - 2)
-            ratios = np.where(failed[:, :, None], ratios, 0.0)
-            after = np.maximum(after, ratios.max(axis=(0, 1), initial=0.0))
-            jumps = lock_steps(run.times, run.postures[chunk], locked)  # (c, n)
-            steps = np.maximum(steps, jumps.max(axis=0, initial=0.0))
-        return cls(limit, nominal, after, steps)
 
     def summary(self, joint_names: Sequence[str]) -> dict[str, Any]:
         """``verify.json``'s ``"acceleration"``: limits [deg/s^2], ratios, lock steps."""

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ..exceptions import ShapeError
+from ..kernels import run_rows
+from ..kernels.records import after_failure_kernel, path_tail_kernel
 from ..model.robot import Robot
 from .control import Execution
 
-__all__ = ["AfterFailure", "CLEARANCE_INSTANTS", "clearance_ticks"]
+__all__ = ["AfterFailure", "CLEARANCE_INSTANTS", "RunNumbers", "clearance_ticks", "run_numbers"]
 
 
 #: Most planner step instants along the trajectory at which the obstacle
@@ -117,45 +119,32 @@ class AfterFailure:
             ShapeError: If the record has not ``1 + n F`` runs.
         """
         q = run.postures
-        batch, count, _ = q.shape
+        batch = q.shape[0]
         if batch != 1 + shape[0] * shape[1]:
             raise ShapeError("run.postures", f"(1 + {shape[0]} x {shape[1]}, T, n)", q.shape)
-        locked = np.any(run.locked, axis=2)
-        lock_tick = np.where(locked.any(axis=1), np.argmax(locked, axis=1), count)
-        rows = np.arange(batch)
-        # the velocity held over the period from tick k (0 at the last tick), at k = k*
-        at = np.clip(lock_tick, 0, max(count - 2, 0))
-        rate = 1.0 / np.diff(run.times)[at, None]
-        jump = np.linalg.norm((q[rows, at + 1] - q[rows, at]) - (q[0, at + 1] - q[0, at]), axis=1)
-        jump = jump * rate[:, 0]
-        jump[(lock_tick == count - 1) | (count < 2)] = 0.0  # both runs stop at the end
-        # joint-space path length from tick k to the end: tail[b, k] = sum_{k' >= k}
-        tail = np.zeros((batch, count + 1))
-        lengths = np.linalg.norm(np.diff(q, axis=1), axis=2)
-        tail[:, : count - 1] = np.cumsum(lengths[:, ::-1], axis=1)[:, ::-1]
-        extra = tail[rows, lock_tick] - tail[0, lock_tick]
-        never = lock_tick >= count
-        jump[never] = 0.0
-        extra[never] = 0.0
-        limit = np.minimum(q - robot.lower, robot.upper - q).min(axis=2)
+        numbers = run_numbers(run, robot)
+        lock_tick = numbers.lock_tick
         ticks = clearance_ticks(run.times, step_times, instants)
         clearance, nominal_clearance = _clearances(robot, q, ticks, lock_tick)
 
         def grid(values: np.ndarray) -> np.ndarray:
             return values[1:].reshape(shape)
 
+        nominal = q[0]
         return cls(
-            velocity_jump=grid(jump),
-            extra_path=grid(extra),
-            sigma_min=grid(_suffix_min(run.sigma_min)[rows, lock_tick]),
+            velocity_jump=grid(numbers.velocity_jump),
+            extra_path=grid(numbers.extra_path),
+            sigma_min=grid(numbers.sigma_min),
             clearance=grid(clearance),
-            limit_distance=grid(_suffix_min(limit)[rows, lock_tick]),
+            limit_distance=grid(numbers.limit_distance),
             lock_tick=grid(lock_tick),
             clearance_ticks=ticks,
             clearance_times=run.times[ticks],
             nominal_sigma_min=float(run.sigma_min[0].min()),
             nominal_clearance=nominal_clearance,
-            nominal_limit_distance=float(limit[0].min()),
+            nominal_limit_distance=float(
+                np.minimum(nominal - robot.lower, robot.upper - nominal).min()
+            ),
         )
 
     def summary(
@@ -222,6 +211,68 @@ class AfterFailure:
         }
 
 
+class RunNumbers(NamedTuple):
+    """Each run's numbers after its lock (B,), row 0 the nominal run (:func:`run_numbers`).
+
+    Attributes:
+        lock_tick: :math:`k^*`, the first tick with a joint locked; T when none.
+        velocity_jump: :attr:`AfterFailure.velocity_jump` of each run [rad/s].
+        extra_path: :attr:`AfterFailure.extra_path` [rad].
+        sigma_min: :attr:`AfterFailure.sigma_min` [m/rad].
+        limit_distance: :attr:`AfterFailure.limit_distance` [rad].
+    """
+
+    lock_tick: np.ndarray
+    velocity_jump: np.ndarray
+    extra_path: np.ndarray
+    sigma_min: np.ndarray
+    limit_distance: np.ndarray
+
+
+def run_numbers(run: Execution, robot: Robot) -> RunNumbers:
+    """The numbers of :class:`AfterFailure` but the clearances, for every run of a record.
+
+    One compiled pass per run (:func:`ftp.kernels.records.after_failure_kernel`,
+    threaded over the runs), from its lock tick :math:`k^*` on: the velocity
+    jump at :math:`k^*`, the path length from :math:`k^*` to the end minus the
+    nominal run's (row 0's, added from the end), and the smallest
+    :math:`\\sigma_{min}` and joint-limit distance from :math:`k^*` on (``inf``
+    for a run that never locks, NaN when a NaN is among them), each as the
+    numpy expressions of :class:`AfterFailure`'s formulas compute it, bit
+    for bit (``tests/test_records.py``).
+
+    Args:
+        run: The executor's record (B, T, n); row 0 is the nominal run.
+        robot: The arm (its joint limits).
+    """
+    postures = np.ascontiguousarray(run.postures, dtype=float)
+    locked = np.ascontiguousarray(run.locked, dtype=bool)
+    sigma = np.ascontiguousarray(run.sigma_min, dtype=float)
+    batch, count, _ = postures.shape
+    rate = 1.0 / np.diff(np.asarray(run.times, dtype=float))
+    tail = np.zeros(count + 1)
+    path_tail_kernel(postures, 0, tail)
+    lock_tick = np.empty(batch, dtype=np.int64)
+    jump, extra, sigma_after, limit_after = (np.empty(batch) for _ in range(4))
+    run_rows(
+        after_failure_kernel,
+        batch,
+        postures,
+        locked,
+        rate,
+        sigma,
+        np.ascontiguousarray(robot.lower, dtype=float),
+        np.ascontiguousarray(robot.upper, dtype=float),
+        tail,
+        lock_tick,
+        jump,
+        extra,
+        sigma_after,
+        limit_after,
+    )
+    return RunNumbers(lock_tick, jump, extra, sigma_after, limit_after)
+
+
 def clearance_ticks(times: np.ndarray, step_times: np.ndarray, instants: int) -> np.ndarray:
     """The ticks at which :class:`AfterFailure` measures clearances (C,), increasing.
 
@@ -263,13 +314,6 @@ def _clearances(
         distance = world.obstacle_distances(postures[rows, ticks[columns]])
         np.minimum.at(out, rows, distance)
     return out, float(nominal.min())
-
-
-def _suffix_min(values: np.ndarray) -> np.ndarray:
-    """``out[b, k] = min(values[b, k:])`` (B, T + 1), ``inf`` at ``k = T``."""
-    out = np.full((values.shape[0], values.shape[1] + 1), np.inf)
-    out[:, :-1] = np.minimum.accumulate(values[:, ::-1], axis=1)[:, ::-1]
-    return out
 
 
 def _finite(value: float) -> float | None:

@@ -19,12 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..kernels import run_rows
+from ..kernels.records import NO_OFFENCE, first_offence_kernel
 from ..model.robot import Robot
-from .acceleration import acceleration_detail, acceleration_ratios, held_accelerations, step_ticks
+from .acceleration import acceleration_detail, acceleration_ratios, held_accelerations
 from .control import Execution
 from .velocity import chord_velocities, velocity_detail, velocity_ratios
 
-__all__ = ["Event", "first_event", "limits_detail"]
+__all__ = ["Event", "KINDS", "first_event", "first_events", "limits_detail"]
 
 
 @dataclass(frozen=True)
@@ -43,10 +45,32 @@ class Event:
     detail: str
 
 
-def first_event(
-    run: Execution, b: int, tolerance: float, sigma_min: float, robot: Robot
-) -> Event | None:
-    """The earliest offending event of run ``b``, or ``None``.
+#: The kinds of :class:`Event`, in the order of the kernel's numbers (ftp.kernels.records).
+KINDS = ("tracking", "joint_limit", "collision", "singularity", "velocity", "acceleration")
+
+
+def first_events(
+    run: Execution,
+    tolerance: float,
+    sigma_min: float,
+    robot: Robot,
+    rows: Sequence[int] | np.ndarray | None = None,
+) -> list[Event | None]:
+    """The earliest offending event of each run of ``rows`` (every run by default), or ``None``.
+
+    A run is checked tick by tick, at each tick in this order: the position
+    error above ``tolerance``, a joint beyond its limits, a collision,
+    :math:`\\sigma_{min}` below ``sigma_min``, a velocity held over the period
+    from the tick above its limit (:func:`~ftp.execution.velocity.velocity_ratios`
+    above 1) and, when some joint has an acceleration limit, the acceleration
+    commanded at the tick above it
+    (:func:`~ftp.execution.acceleration.acceleration_ratios`; not at a tick
+    at which the locked joints change: a lock's velocity step is no
+    acceleration); the first tick at which one holds, and the first that holds
+    there, is the event (a NaN offends no check). All runs are scanned at once
+    (:func:`ftp.kernels.records.first_offence_kernel`, one pass per run up to
+    its first offence, threaded over the runs); the detail is written for the
+    offending runs only.
 
     A joint-limit event names the joints beyond their limits (``robot``'s,
     which the executor checked), each with its angle, the limit and the
@@ -54,29 +78,66 @@ def first_event(
     joints over their limits with :math:`|\\dot\\theta|` and
     :math:`|\\dot\\theta| / v` (:func:`~ftp.execution.velocity.velocity_detail`),
     an acceleration event those over theirs with :math:`|\\ddot\\theta|` and
-    :math:`|\\ddot\\theta| / a` (:func:`~ftp.execution.acceleration.acceleration_detail`);
-    without an acceleration limit (every :math:`a_j = \\infty`) none is computed.
+    :math:`|\\ddot\\theta| / a` (:func:`~ftp.execution.acceleration.acceleration_detail`).
+
+    Args:
+        run: The executor's record (B, T, n).
+        tolerance: Position tolerance [m].
+        sigma_min: The planner's singularity margin [m/rad].
+        robot: The arm (joint limits, velocity and acceleration limits, names).
+        rows: The runs to check; every run when ``None``.
     """
-    ratios = velocity_ratios(run.times, run.postures[b], robot.velocity_limit)  # (T - 1, n)
-    too_fast = np.append(ratios.max(axis=1, initial=0.0) > 1.0, False)
-    checks = {
-        "tracking": run.position_error[b] > tolerance,
-        "joint_limit": ~run.within_limits[b],
-        "collision": run.collision[b],
-        "singularity": run.sigma_min[b] < sigma_min,
-        "velocity": too_fast,
-    }
-    limited = bool(np.isfinite(robot.acceleration_limit).any())
-    if limited:
-        accelerating = acceleration_ratios(run.times, run.postures[b], robot.acceleration_limit)
-        accelerating[step_ticks(run.locked[b])] = 0.0  # a lock's velocity step is no acceleration
-        over = accelerating.max(axis=1, initial=0.0) > 1.0  # ticks 1 .. T - 2
-        checks["acceleration"] = np.concatenate([[False], over, [False]])[: len(run.times)]
-    first = {kind: int(np.argmax(bad)) for kind, bad in checks.items() if bad.any()}
-    if not first:
-        return None
-    kind = min(first, key=lambda k: first[k])
-    tick = first[kind]
+    batch = run.postures.shape[0]
+    chosen = np.arange(batch) if rows is None else np.asarray(rows, dtype=np.int64).reshape(-1)
+    velocity_limit = np.ascontiguousarray(robot.velocity_limit, dtype=float)
+    acceleration_limit = np.ascontiguousarray(robot.acceleration_limit, dtype=float)
+    ticks = np.empty(len(chosen), dtype=np.int64)
+    kinds = np.empty(len(chosen), dtype=np.int64)
+    run_rows(
+        first_offence_kernel,
+        len(chosen),
+        np.ascontiguousarray(chosen, dtype=np.int64),
+        np.ascontiguousarray(run.times, dtype=float),
+        np.ascontiguousarray(run.postures, dtype=float),
+        np.ascontiguousarray(run.position_error, dtype=float),
+        np.ascontiguousarray(run.within_limits, dtype=bool),
+        np.ascontiguousarray(run.collision, dtype=bool),
+        np.ascontiguousarray(run.sigma_min, dtype=float),
+        np.ascontiguousarray(run.locked, dtype=bool),
+        float(tolerance),
+        float(sigma_min),
+        velocity_limit,
+        bool(np.isfinite(velocity_limit).any()),
+        acceleration_limit,
+        bool(np.isfinite(acceleration_limit).any()),
+        ticks,
+        kinds,
+    )
+    return [
+        None
+        if tick == NO_OFFENCE
+        else _event(run, int(b), int(tick), KINDS[int(kind)], tolerance, sigma_min, robot)
+        for b, tick, kind in zip(chosen, ticks, kinds, strict=True)
+    ]
+
+
+def first_event(
+    run: Execution, b: int, tolerance: float, sigma_min: float, robot: Robot
+) -> Event | None:
+    """The earliest offending event of run ``b``, or ``None`` (:func:`first_events` of one run)."""
+    return first_events(run, tolerance, sigma_min, robot, [b])[0]
+
+
+def _event(
+    run: Execution,
+    b: int,
+    tick: int,
+    kind: str,
+    tolerance: float,
+    sigma_min: float,
+    robot: Robot,
+) -> Event:
+    """The :class:`Event` of run ``b``'s offence of ``kind`` at ``tick``, with its sentence."""
     t = float(run.times[tick])
     if kind == "tracking":
         detail = f"position error {run.position_error[b, tick]:.3g} m > {tolerance:g} m"
@@ -85,13 +146,13 @@ def first_event(
     elif kind == "collision":
         detail = "a link touches an obstacle"
     elif kind == "velocity":
-        velocities = chord_velocities(run.times[tick : tick + 2], run.postures[b, tick : tick + 2])
-        detail = velocity_detail(ratios[tick], velocities[0], robot.joint_names)
+        window = (run.times[tick : tick + 2], run.postures[b, tick : tick + 2])
+        ratios = velocity_ratios(*window, robot.velocity_limit)
+        detail = velocity_detail(ratios[0], chord_velocities(*window)[0], robot.joint_names)
     elif kind == "acceleration":
-        around = held_accelerations(
-            run.times[tick - 1 : tick + 2], run.postures[b, tick - 1 : tick + 2]
-        )
-        detail = acceleration_detail(accelerating[tick - 1], around[0], robot.joint_names)
+        window = (run.times[tick - 1 : tick + 2], run.postures[b, tick - 1 : tick + 2])
+        ratios = acceleration_ratios(*window, robot.acceleration_limit)
+        detail = acceleration_detail(ratios[0], held_accelerations(*window)[0], robot.joint_names)
     else:
         detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
     return Event(t, kind, detail)

@@ -62,6 +62,7 @@ from ..exceptions import FtpError
 from .acceleration import acceleration_ratios, shortest_duration_acceleration
 from .control import Execution
 from .limits import limits_in_degrees, over_limit_detail, ratio_summary
+from .maxima import RunMaxima, run_maxima
 
 __all__ = [
     "DurationTooShort",
@@ -271,10 +272,6 @@ def velocity_detail(ratios: np.ndarray, velocities: np.ndarray, joint_names: Seq
     return over_limit_detail(ratios, velocities, joint_names)
 
 
-#: Runs whose velocities are reduced at once (bounds the memory of :meth:`VelocityMaxima.of`).
-RUNS_AT_ONCE = 64
-
-
 @dataclass(frozen=True)
 class VelocityMaxima:
     """The largest :math:`|\\dot\\theta_j| / v_j` of a verification, per joint.
@@ -291,22 +288,27 @@ class VelocityMaxima:
     after_failure: np.ndarray
 
     @classmethod
-    def of(cls, run: Execution, limit: np.ndarray, nominal_row: int = 0) -> VelocityMaxima:
-        """The maxima of a batch ``run`` whose row ``nominal_row`` has no failure."""
+    def of(
+        cls,
+        run: Execution,
+        limit: np.ndarray,
+        nominal_row: int = 0,
+        maxima: RunMaxima | None = None,
+    ) -> VelocityMaxima:
+        """The maxima of a batch ``run`` whose row ``nominal_row`` has no failure.
+
+        Args:
+            run: The executor's record (B, T, n).
+            limit: Velocity limits (n,) [rad/s], ``inf`` for none.
+            nominal_row: The run without failure.
+            maxima: :func:`~ftp.execution.maxima.run_maxima` of ``run``
+                (``limit``, ``nominal_row``) when already computed.
+        """
         limit = np.asarray(limit, dtype=float)
-        n = len(limit)
-        nominal = velocity_ratios(run.times, run.postures[nominal_row], limit).max(
-            axis=0, initial=0.0
-        )
-        after = np.zeros(n)
-        rows = [b for b in range(run.postures.shape[0]) if b != nominal_row]
-        for start in range(0, len(rows), RUNS_AT_ONCE):
-            chunk = rows[start : start + RUNS_AT_ONCE]
-            ratios = velocity_ratios(run.times, run.postures[chunk], limit)  # (c, T - 1, n)
-            failed = np.asarray(run.locked[chunk, :-1].any(axis=2))  # (c, T - 1)
-            ratios = np.where(failed[:, :, None], ratios, 0.0)
-            after = np.maximum(after, ratios.max(axis=(0, 1), initial=0.0))
-        return cls(limit, nominal, after)
+        if maxima is None:
+            maxima = run_maxima(run, limit, None, nominal_row)
+        others = np.delete(maxima.velocity, nominal_row, axis=0)
+        return cls(limit, maxima.velocity[nominal_row], others.max(axis=0, initial=0.0))
 
     def summary(self, joint_names: Sequence[str]) -> dict[str, Any]:
         """``verify.json``'s ``"velocity"``: the limits [deg/s] and the largest ratios."""

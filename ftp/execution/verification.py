@@ -31,7 +31,8 @@ from ..settings import ControllerSettings
 from .acceleration import AccelerationMaxima
 from .after_failure import CLEARANCE_INSTANTS, AfterFailure
 from .control import Execution, Executor, Failure, JointReference
-from .events import Event, first_event, limits_detail
+from .events import Event, first_event, first_events, limits_detail
+from .maxima import run_maxima
 from .resolution import DampedLeastSquares
 from .velocity import VelocityMaxima
 
@@ -289,12 +290,17 @@ def verify_trajectory(
     sigma_min = task.settings.sigma_min
     events: dict[tuple[int, int], Event] = {}
     tolerated = np.ones((robot.n, len(instants)), dtype=bool)
+    found = first_events(run, controller.position_tolerance, sigma_min, robot)
     for b in range(1, len(failures)):
-        j, f = divmod(b - 1, len(instants))
-        event = first_event(run, b, controller.position_tolerance, sigma_min, robot)
+        event = found[b]
         if event is not None:
+            j, f = divmod(b - 1, len(instants))
             events[(j, f)] = event
             tolerated[j, f] = False
+    accelerating = bool(np.isfinite(robot.acceleration_limit).any())
+    maxima = run_maxima(
+        run, robot.velocity_limit, robot.acceleration_limit if accelerating else None
+    )
     after = AfterFailure.of(
         run, robot, np.asarray(times, dtype=float), (robot.n, len(instants)), clearance_instants
     )
@@ -315,7 +321,7 @@ def verify_trajectory(
         max_position_error=run.max_position_error[1:].reshape(robot.n, len(instants)),
         events=events,
         nominal_error=float(run.max_position_error[0]),
-        nominal_event=first_event(run, 0, controller.position_tolerance, sigma_min, robot),
+        nominal_event=found[0],
         rate_hz=controller.rate_hz,
         tolerance=controller.position_tolerance,
         times=run.times,
@@ -324,9 +330,9 @@ def verify_trajectory(
         elapsed_s=time.perf_counter() - clock,
         reference=reference,
         after_failure=after,
-        velocity=VelocityMaxima.of(run, robot.velocity_limit),
-        acceleration=AccelerationMaxima.of(run, robot.acceleration_limit)
-        if np.isfinite(robot.acceleration_limit).any()
+        velocity=VelocityMaxima.of(run, robot.velocity_limit, maxima=maxima),
+        acceleration=AccelerationMaxima.of(run, robot.acceleration_limit, maxima=maxima)
+        if accelerating
         else None,
     )
 
