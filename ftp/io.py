@@ -40,6 +40,8 @@ import json
 import os
 import stat
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -65,6 +67,9 @@ __all__ = [
     "csv_bytes",
     "json_bytes",
     "npz_bytes",
+    "NPZ_SAMPLE_BYTES",
+    "NPZ_STORE_ABOVE",
+    "NPZ_LEVEL",
 ]
 
 LOCK_NAME = ".ftp-lock"
@@ -557,8 +562,41 @@ def json_bytes(data: Any) -> bytes:
     return (json.dumps(data, indent=2) + "\n").encode()
 
 
+#: Members of at least this many bytes are deflated only if a sample of them shrinks.
+NPZ_SAMPLE_BYTES = 1 << 16
+#: A member whose sample deflates to more than this share of its size is stored as it is.
+NPZ_STORE_ABOVE = 0.9
+#: zlib's level for the members deflated: its fastest (what the slower levels save is small).
+NPZ_LEVEL = 1
+
+
 def npz_bytes(**arrays: np.ndarray) -> bytes:
-    """A compressed ``.npz`` archive in memory."""
+    """An ``.npz`` archive in memory, as :func:`numpy.load` reads it, deflated where that pays.
+
+    The archive :func:`numpy.savez_compressed` makes (a zip of ``<name>.npy``
+    members, written by :func:`numpy.lib.format.write_array`), but each member
+    deflated at zlib's fastest level (:data:`NPZ_LEVEL`) or, when the first
+    :data:`NPZ_SAMPLE_BYTES` of a larger one deflate to more than
+    :data:`NPZ_STORE_ABOVE` of their size, stored: floating-point samples
+    (a plan's postures) hardly shrink, and deflating them was most of the
+    time of writing a plan (on the planar example's plan, 11.2 MB: level 6
+    0.58 s, level 1 0.37 s for 0.7 % more, this 0.05 s for 6 % more; see
+    ``bench/postproc.py``).
+    """
     buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)  # type: ignore[arg-type]
+    with zipfile.ZipFile(buf, mode="w", allowZip64=True) as archive:
+        for name, value in arrays.items():
+            array = np.asanyarray(value)
+            member = io.BytesIO()
+            np.lib.format.write_array(member, array, allow_pickle=False)
+            content = member.getvalue()
+            method = zipfile.ZIP_DEFLATED
+            if len(content) >= NPZ_SAMPLE_BYTES:
+                sample = content[-NPZ_SAMPLE_BYTES:]  # the data's end: no header
+                if len(zlib.compress(sample, NPZ_LEVEL)) > NPZ_STORE_ABOVE * len(sample):
+                    method = zipfile.ZIP_STORED
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = method
+            info.external_attr = 0o600 << 16  # as numpy's members
+            archive.writestr(info, content, compress_type=method, compresslevel=NPZ_LEVEL)
     return buf.getvalue()
