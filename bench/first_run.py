@@ -28,6 +28,10 @@ Run (from the repository root)::
     .venv/bin/python bench/first_run.py --before main         # side by side with main
     .venv/bin/python bench/first_run.py --task tasks/rmms_circle.toml --repeats 1
     .venv/bin/python bench/first_run.py --after-install --task tasks/ur5_xyz.toml
+    .venv/bin/python bench/first_run.py --warm-only --before 8210905 --repeats 5
+
+``--warm-only`` leaves the cold runs out: the whole warm process of this
+worktree and REF side by side (the speed issue's "plan + certify" rows).
 """
 
 from __future__ import annotations
@@ -146,6 +150,9 @@ def main() -> None:
         action="store_true",
         help="fill the cold cache with `make warm-up` first (the first run after `make`)",
     )
+    parser.add_argument(
+        "--warm-only", action="store_true", help="no cold runs: warm processes side by side"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="ftp-first-run-") as tmp_text:
         tmp = Path(tmp_text)
@@ -159,19 +166,25 @@ def main() -> None:
             run_plan(source.root, args.task, source.warm_cache, args.threads)
         for index in range(max(1, args.repeats)):
             for source in sources:
-                cold = tmp / f"cold-{source.warm_cache.name}-{index}"
-                cold.mkdir()
-                if args.after_install:
-                    source.install_wall.append(warm_up(source.root, cold, args.threads))
-                wall, cpu = run_plan(source.root, args.task, cold, args.threads)
-                source.cold_wall.append(wall)
-                source.cold_cpu.append(cpu)
+                if not args.warm_only:
+                    cold = tmp / f"cold-{source.warm_cache.name}-{index}"
+                    cold.mkdir()
+                    if args.after_install:
+                        source.install_wall.append(warm_up(source.root, cold, args.threads))
+                    wall, cpu = run_plan(source.root, args.task, cold, args.threads)
+                    source.cold_wall.append(wall)
+                    source.cold_cpu.append(cpu)
                 wall, cpu = run_plan(source.root, args.task, source.warm_cache, args.threads)
                 source.warm_wall.append(wall)
                 source.warm_cpu.append(cpu)
+                cold_text = (
+                    f"cold {source.cold_wall[-1]:.1f} s (CPU {source.cold_cpu[-1]:.1f} s), "
+                    if source.cold_wall
+                    else ""
+                )
                 print(
-                    f"{source.label} run {index + 1}: cold {source.cold_wall[-1]:.1f} s "
-                    f"(CPU {source.cold_cpu[-1]:.1f} s), warm {wall:.1f} s (CPU {cpu:.1f} s)",
+                    f"{source.label} run {index + 1}: {cold_text}warm {wall:.1f} s "
+                    f"(CPU {cpu:.1f} s)",
                     file=sys.stderr,
                     flush=True,
                 )
@@ -180,6 +193,12 @@ def main() -> None:
     print(f"`ftp plan {args.task.name} --no-figures`, whole process, medians of {args.repeats}")
     print(f"(cold: {kind}; warm: every kernel in the cache)")
     print(f"(load averages {load_before[0]:.1f} before, {load_after[0]:.1f} after, 2 cores)\n")
+    if args.warm_only:
+        print("| source | warm wall s | warm CPU s |")
+        print("|---|---|---|")
+        for s in sources:
+            print(f"| {s.label} | {cell(s.warm_wall)} | {cell(s.warm_cpu)} |")
+        return
     print("| source | cold wall s | warm wall s | cold - warm s | cold CPU s | warm CPU s |")
     print("|---|---|---|---|---|---|")
     for s in sources:
