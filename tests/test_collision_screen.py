@@ -250,3 +250,43 @@ def test_bounds_scaled_down_make_the_screen_wrong(name: str, scale: float) -> No
     expected = world.collisions(batch)
     wrong = world.screen(batch, stride=128, reach_scale=scale).collision
     assert (expected & ~wrong).any()
+
+
+def test_a_flat_mesh_is_screened_as_itself() -> None:
+    """A plate's vertices are coplanar: coal's hull would crash the process; the mesh stays."""
+    import coal
+
+    model = pin.Model()
+    parent = 0
+    for index in range(3):
+        offset = pin.SE3(np.eye(3), np.array([0.5 if index else 0.0, 0.0, 0.0]))
+        parent = model.addJoint(parent, pin.JointModelRZ(), offset, f"j{index + 1}")
+    corners = np.array([[0, 0, 0], [0.3, 0, 0], [0, 0.1, 0], [0.3, 0.1, 0]], dtype=float)
+    plate = coal.BVHModelOBBRSS()
+    plate.beginModel(2, 4)
+    plate.addVertices(corners)
+    plate.addTriangles(np.array([[0, 1, 2], [1, 3, 2]]))
+    plate.endModel()
+    geometry = pin.GeometryModel()
+    box = coal.Box(0.1, 0.1, 0.1)
+    geometry.addGeometryObject(pin.GeometryObject("box", 1, 0, pin.SE3.Identity(), box))
+    geometry.addGeometryObject(pin.GeometryObject("plate", 3, 0, pin.SE3.Identity(), plate))
+    geometry.addCollisionPair(pin.CollisionPair(0, 1))
+    world = CollisionWorld(model, geometry)
+    angles = np.linspace(-np.pi, np.pi, 400)
+    batch = np.column_stack([np.zeros_like(angles), angles, np.roll(angles, 7)])
+    expected = world.collisions(batch)
+    assert expected.any() and not expected.all()  # the plate reaches the box in some rows
+    np.testing.assert_array_equal(world.collisions_along(batch), expected)
+
+
+def test_a_row_with_nan_goes_to_coal_alone() -> None:
+    """One NaN row among free ones: coal answers it, the screen still clears the others."""
+    world = shipped_robot("planar3r_paredis").world
+    free = np.tile([1.2, 0.0, 0.0], (200, 1)) + np.linspace(0.0, 0.01, 200)[:, None]
+    assert not world.collisions(free).any()
+    batch = free.copy()
+    batch[100] = np.nan
+    screened = world.screen(batch)
+    np.testing.assert_array_equal(screened.collision, world.collisions(batch))
+    assert screened.to_coal == 1

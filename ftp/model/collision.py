@@ -26,6 +26,7 @@ model. 1,000 obstacles load in about a second.
 
 from __future__ import annotations
 
+import threading
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -103,6 +104,18 @@ def query_each_alone(gdata: pin.GeometryData) -> None:
         for request in gdata.distanceRequests:
             request.enable_cached_gjk_guess = False
             request.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+
+
+def _spans_space(mesh: coal.BVHModelBase) -> bool:
+    """Whether a mesh's vertices span 3-D space (its convex hull has a volume).
+
+    The smallest singular value of the centred vertices against 1e-9 of the largest.
+    """
+    if mesh.num_vertices < 4:
+        return False
+    vertices = np.asarray(mesh.vertices(), dtype=float)
+    spread = np.linalg.svd(vertices - vertices.mean(axis=0), compute_uv=False)
+    return bool(spread[-1] > 1e-9 * max(spread[0], 1e-300))
 
 
 class Screened(NamedTuple):
@@ -220,6 +233,7 @@ class CollisionWorld:
         self._distance: tuple[pin.GeometryModel, pin.GeometryData] | None = None
         self._screen: _Screen | None = None
         self._screen_built = False
+        self._screen_lock = threading.Lock()
         self._reach: np.ndarray | None = None
         self.self_pairs_origin = self_pairs_origin
 
@@ -386,11 +400,16 @@ class CollisionWorld:
         return geometry, gdata
 
     def _hull_geometry(self) -> pin.GeometryModel:
-        """The collision model with each mesh replaced by its convex hull, all pairs kept."""
+        """The collision model with each mesh replaced by its convex hull, all pairs kept.
+
+        A mesh whose vertices do not span 3-D space (a flat plate, a line) is
+        kept as it is: coal's hull (qhull) crashes the process on it (coal
+        3.0.3), and the mesh is exact where its hull would be a lower bound.
+        """
         geometry = pin.GeometryModel()
         for obj in self.collision_model.geometryObjects:
             shape = obj.geometry
-            if isinstance(shape, coal.BVHModelBase) and shape.num_vertices >= 4:
+            if isinstance(shape, coal.BVHModelBase) and _spans_space(shape):
                 shape.buildConvexHull(False, "Qt")  # the mesh itself is left as it is
                 shape = shape.convex
             geometry.addGeometryObject(
@@ -502,23 +521,27 @@ class CollisionWorld:
         world = self._screen
         if world is None or world.blocked:
             return Screened(self.collisions(q_batch), 0, count)
-        left = np.arange(count)
+        finite = np.isfinite(q_batch).all(axis=1)
+        left = np.flatnonzero(finite)  # (a row with a NaN goes to coal: no bound holds there)
         anchors = 0
         stride = max(int(stride), 1)
         for level_stride in sorted({stride, max(stride // 4, 1), 1}, reverse=True):
             if len(left) == 0:
                 break
-            left, checked = self._clear_blocks(world, q_batch, left, level_stride, reach_scale)
+            left, checked = self._clear_blocks(q_batch, left, level_stride, reach_scale)
             anchors += checked
+        left = np.union1d(left, np.flatnonzero(~finite))
         collision = np.zeros(count, dtype=bool)
         if len(left):
             collision[left] = self.collisions(q_batch[left])
         return Screened(collision, anchors, len(left))
 
     def _clear_blocks(
-        self, world: _Screen, q_batch: np.ndarray, rows: np.ndarray, stride: int, scale: float
+        self, q_batch: np.ndarray, rows: np.ndarray, stride: int, scale: float
     ) -> tuple[np.ndarray, int]:
         """One level of :meth:`screen`: the rows of ``rows`` it leaves, and its anchors."""
+        world = self._screen
+        assert world is not None
         count = len(rows)
         blocks = -(-count // stride)
         padded = np.append(rows, np.full(blocks * stride - count, rows[-1])).reshape(blocks, stride)
@@ -536,7 +559,7 @@ class CollisionWorld:
             unclassed[members] = False
             raised = world.margins + scale * world.weights @ reach
             raised += SCREEN_ABSOLUTE_M + SCREEN_RELATIVE * raised
-            hit = self._anchor_contacts(world, q_batch[anchor[members]], raised)
+            hit = self._anchor_contacts(q_batch[anchor[members]], raised)
             cleared[members[~hit]] = True
             checked += len(members)
             if not unclassed.any():
@@ -544,27 +567,32 @@ class CollisionWorld:
         keep = ~np.repeat(cleared, stride)[:count]
         return rows[keep], checked
 
-    def _anchor_contacts(
-        self, world: _Screen, q_anchors: np.ndarray, margins: np.ndarray
-    ) -> np.ndarray:
-        """Whether each anchor (A,) has a pair of the hull world within its raised margin."""
+    def _anchor_contacts(self, q_anchors: np.ndarray, margins: np.ndarray) -> np.ndarray:
+        """Whether each anchor (A,) has a pair of the hull world within its raised margin.
+
+        The margins are set on the pool's requests and read by coal under one
+        lock: two threads screening with one world never mix their margins.
+        """
         threads = min(thread_count(), max(1, len(q_anchors) // COLLISION_ROWS))
-        if world.pool is None or world.pool.size() < threads:
-            pool = pin.GeometryPool(self.model, world.geometry, threads)
-            for gdata in pool.getGeometryDatas():
-                query_each_alone(gdata)
-                for index in world.constant:
-                    gdata.deactivateCollisionPair(int(index))
-            world = self._screen = world._replace(pool=pool)
-        assert world.pool is not None
-        for gdata in world.pool.getGeometryDatas():
-            requests = gdata.collisionRequests
-            for index, margin in zip(world.pairs.tolist(), margins.tolist()):
-                requests[index].security_margin = margin
-        q_cols = np.asfortranarray(q_anchors.T)
-        return np.asarray(
-            pin.computeCollisionsInParallel(threads, world.pool, q_cols, True), dtype=bool
-        )
+        with self._screen_lock:
+            world = self._screen
+            assert world is not None
+            if world.pool is None or world.pool.size() < threads:
+                pool = pin.GeometryPool(self.model, world.geometry, threads)
+                for gdata in pool.getGeometryDatas():
+                    query_each_alone(gdata)
+                    for index in world.constant:
+                        gdata.deactivateCollisionPair(int(index))
+                world = self._screen = world._replace(pool=pool)
+            assert world.pool is not None
+            for gdata in world.pool.getGeometryDatas():
+                requests = gdata.collisionRequests
+                for index, margin in zip(world.pairs.tolist(), margins.tolist()):
+                    requests[index].security_margin = margin
+            q_cols = np.asfortranarray(q_anchors.T)
+            return np.asarray(
+                pin.computeCollisionsInParallel(threads, world.pool, q_cols, True), dtype=bool
+            )
 
     @property
     def reach(self) -> np.ndarray | None:
