@@ -47,26 +47,25 @@ import ftp
 from ftp.certification import certification_instants
 from ftp.execution.acceleration import (
     AccelerationMaxima,
-    acceleration_detail,
     acceleration_ratios,
-    held_accelerations,
     lock_steps,
     step_ticks,
 )
 from ftp.execution.after_failure import run_numbers
 from ftp.execution.control import Execution, Executor, Failure, JointReference
-from ftp.execution.events import Event, first_events, limits_detail
+from ftp.execution.events import Event, first_events
 from ftp.execution.maxima import run_maxima
 from ftp.execution.resolution import DampedLeastSquares
 from ftp.execution.velocity import (
     VelocityMaxima,
-    chord_velocities,
-    velocity_detail,
     velocity_ratios,
 )
 from ftp.io import npz_bytes
 from ftp.model.robot import Robot
 from ftp.results.document import plan_arrays
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from test_records import oracle_first_event as old_first_event  # noqa: E402 (the tests' oracle)
 
 # --- the code before (ftp 8210905), to time it ---------------------------------------------
 
@@ -99,48 +98,6 @@ def old_run_numbers(run: Execution, robot: Robot) -> tuple[np.ndarray, ...]:
 
     sigma = suffix_min(run.sigma_min)[rows, lock_tick]
     return lock_tick, jump, extra, sigma, suffix_min(limit)[rows, lock_tick]
-
-
-def old_first_event(
-    run: Execution, b: int, tolerance: float, sigma_min: float, robot: Robot
-) -> Event | None:
-    """``first_event`` as it was, one run."""
-    ratios = velocity_ratios(run.times, run.postures[b], robot.velocity_limit)
-    too_fast = np.append(ratios.max(axis=1, initial=0.0) > 1.0, False)
-    checks = {
-        "tracking": run.position_error[b] > tolerance,
-        "joint_limit": ~run.within_limits[b],
-        "collision": run.collision[b],
-        "singularity": run.sigma_min[b] < sigma_min,
-        "velocity": too_fast,
-    }
-    if np.isfinite(robot.acceleration_limit).any():
-        accelerating = acceleration_ratios(run.times, run.postures[b], robot.acceleration_limit)
-        accelerating[step_ticks(run.locked[b])] = 0.0
-        over = accelerating.max(axis=1, initial=0.0) > 1.0
-        checks["acceleration"] = np.concatenate([[False], over, [False]])[: len(run.times)]
-    first = {kind: int(np.argmax(bad)) for kind, bad in checks.items() if bad.any()}
-    if not first:
-        return None
-    kind = min(first, key=lambda k: first[k])
-    tick = first[kind]
-    if kind == "tracking":
-        detail = f"position error {run.position_error[b, tick]:.3g} m > {tolerance:g} m"
-    elif kind == "joint_limit":
-        detail = limits_detail(run.postures[b, tick], robot.lower, robot.upper, robot.joint_names)
-    elif kind == "collision":
-        detail = "a link touches an obstacle"
-    elif kind == "velocity":
-        velocities = chord_velocities(run.times[tick : tick + 2], run.postures[b, tick : tick + 2])
-        detail = velocity_detail(ratios[tick], velocities[0], robot.joint_names)
-    elif kind == "acceleration":
-        around = held_accelerations(
-            run.times[tick - 1 : tick + 2], run.postures[b, tick - 1 : tick + 2]
-        )
-        detail = acceleration_detail(accelerating[tick - 1], around[0], robot.joint_names)
-    else:
-        detail = f"sigma_min {run.sigma_min[b, tick]:.3g} < {sigma_min:g} (singular)"
-    return Event(float(run.times[tick]), kind, detail)
 
 
 def old_maxima(run: Execution, velocity: np.ndarray, acceleration: np.ndarray) -> list[Any]:
