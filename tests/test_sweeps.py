@@ -8,6 +8,7 @@ worker SIGKILLed while it plans, a client interrupted part-way.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import pickle
 import signal
@@ -154,6 +155,17 @@ def test_verdicts_equal_plan_of_each_point_alone(mixed_run: tuple[Path, Path, in
         assert (row["blocking_joints"].split(";") if row["blocking_joints"] else []) == blocking
 
 
+def completed_points(out: Path) -> int:
+    """Points of a sweep's ``out`` whose ``point.json`` is a completion record (not pending)."""
+    count = 0
+    for record in out.glob("p*/point.json"):
+        try:
+            count += not json.loads(record.read_text()).get("pending", False)
+        except (OSError, ValueError):  # being replaced, or cut short
+            pass
+    return count
+
+
 @pytest.mark.slow  # Dask clusters started and stopped (make golden, CI)
 def test_interrupted_and_resumed_gives_the_same_table(
     tmp_path: Path, mixed_run: tuple[Path, Path, int, str]
@@ -165,7 +177,7 @@ def test_interrupted_and_resumed_gives_the_same_table(
         command, env=subprocess_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
     )
     deadline = time.monotonic() + 240
-    while not list(out.glob("p*/point.json")) and time.monotonic() < deadline:
+    while not completed_points(out) and time.monotonic() < deadline:
         assert process.poll() is None, process.stderr.read() if process.stderr else ""
         time.sleep(0.1)
     process.send_signal(signal.SIGINT)  # Ctrl-C, with one point done
@@ -173,7 +185,8 @@ def test_interrupted_and_resumed_gives_the_same_table(
         assert process.wait(timeout=60) == 130
     finally:
         process.kill()
-    done = len(list(out.glob("p*/point.json")))
+    # (a point.json can also be the pending record of a write the interrupt cut short)
+    done = completed_points(out)
     assert 1 <= done < 3
     code, stdout, _ = run_captured(["sweep", path, "--out", out, "--workers", 2, "-q"])
     assert code == 0
