@@ -240,7 +240,9 @@ def feasible(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray)
     collision and :math:`\\sigma_{min}(J)` of the whole arm above the floor.
     """
     robot = problem.robot
-    ok = problem.in_limits(postures) & ~robot.world.collisions(postures)
+    ok = problem.in_limits(postures)
+    inside = np.flatnonzero(ok)  # coal only where the limits hold (18 % of the Panda's samples)
+    ok[inside] = ~robot.world.collisions(postures[inside])
     _, jac = problem.kmap.error_and_jacobian(postures, target)
     floor = problem.sigma_floor
     return Feasible(
