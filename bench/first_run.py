@@ -110,11 +110,13 @@ def run_plan(root: Path, task: Path, cache: Path, threads: str | None) -> tuple[
     """
     env = source_env(root, cache, threads)
     with tempfile.TemporaryDirectory(prefix="ftp-first-run-") as out:
-        argv = [sys.executable, "-m", "ftp.cli", "plan", str(task), "--no-figures"]
+        argv = [sys.executable, "-m", "ftp.cli", "plan", str(task.resolve()), "--no-figures"]
         argv += ["--out", str(Path(out) / "plan")]
         cpu = child_cpu_seconds()
         start = time.perf_counter()
-        done = subprocess.run(argv, env=env, capture_output=True, text=True, cwd=REPO)
+        # not from the repository: ``-m`` puts the working directory first on
+        # sys.path, and its ftp/ would then be imported whatever ``root`` is
+        done = subprocess.run(argv, env=env, capture_output=True, text=True, cwd=out)
         wall = time.perf_counter() - start
         cpu = child_cpu_seconds() - cpu
     if done.returncode not in PLAN_EXIT_CODES:
