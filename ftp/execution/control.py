@@ -663,10 +663,19 @@ class _Recorder:
         within.reshape(-1)[which], collision.reshape(-1)[which] = checks(
             self.postures.reshape(-1, n), which
         )
-        waited = ~self.simulated
-        if nominal is not None and waited.any():
-            for field in (self.postures, self.position_error, self.sigma_min, within, collision):
-                field[waited] = np.broadcast_to(field[nominal], field.shape)[waited]
+        if nominal is not None:
+            fields = (self.postures, self.position_error, self.sigma_min, within, collision)
+            # a run waits from tick 0 until it joins, then stays simulated: the ticks
+            # it waited are a prefix, copied as one slice a run
+            joined = np.where(self.simulated.any(axis=1), self.simulated.argmax(axis=1), ticks)
+            if np.array_equal(self.simulated.sum(axis=1), ticks - joined):
+                for b in np.flatnonzero(joined > 0):
+                    for field in fields:
+                        field[b, : joined[b]] = field[nominal, : joined[b]]
+            else:  # (not a prefix: every waited tick on its own)
+                waited = ~self.simulated
+                for field in fields:
+                    field[waited] = np.broadcast_to(field[nominal], field.shape)[waited]
         active = windows.active(times)
         locked = np.zeros((batch, ticks, n), dtype=bool)
         runs = np.flatnonzero(windows.joints >= 0)
