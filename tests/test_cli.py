@@ -99,6 +99,22 @@ def test_info_shipped_task(capsys: pytest.CaptureFixture[str]) -> None:
     assert shown == pytest.approx(size.evaluations * SECONDS_PER_EVALUATION, rel=0.01)
 
 
+def test_info_names_the_motion_limits(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Velocity and acceleration limits per joint [deg] (a URDF gives no acceleration limit)."""
+    assert run(["info", str(SHIPPED)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert any(x.startswith("acceleration none") for x in lines)
+    limited = "[limits]\nacceleration_deg_s2 = [500, 400, 300]"
+    text = SHIPPED.read_text().replace("[limits]", limited)
+    task = tmp_path / "limited.toml"
+    task.write_text(text.replace('"../robots/', f'"{(ROOT / "robots").as_posix()}/'))
+    assert run(["info", str(task)]) == 0
+    (line,) = [x for x in capsys.readouterr().out.splitlines() if x.startswith("acceleration")]
+    names = ftp.load_task(task).build_robot().joint_names
+    expected = ", ".join(f"{n} {v}" for n, v in zip(names, (500, 400, 300), strict=True))
+    assert line == f"acceleration {expected} deg/s^2 (limits)"
+
+
 @pytest.mark.parametrize("command", ["info", "plan"])
 def test_bad_task_file_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], command: str

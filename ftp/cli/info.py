@@ -52,12 +52,13 @@ def run(args: argparse.Namespace) -> int:
             else f"duration {task.duration:g} s, "
         )
         + f"P = {task.steps} steps",
-        "velocity    "
-        + ", ".join(
-            f"{name} {np.rad2deg(v):.4g}" if np.isfinite(v) else f"{name} none"
-            for name, v in zip(robot.joint_names, robot.velocity_limit, strict=True)
-        )
-        + " deg/s (limits)",
+        "velocity    " + _limits_text(robot.joint_names, robot.velocity_limit, "deg/s"),
+        "acceleration "
+        + (
+            _limits_text(robot.joint_names, robot.acceleration_limit, "deg/s^2")
+            if np.isfinite(robot.acceleration_limit).any()
+            else "none (a URDF has none: [limits] acceleration_deg_s2 sets them)"
+        ),
         *_start_line(task),
         f"obstacles   {len(task.obstacles)}"
         + "".join(f"\n  - {o.name}: {o.kind} {o.params}" for o in task.obstacles),
@@ -88,6 +89,15 @@ def _start_line(task: Any) -> list[str]:
     if task.start is None:
         return []
     return [f"start       {degrees_text(task.start)} (on the path's first point)"]
+
+
+def _limits_text(names: list[str], limits_rad: np.ndarray, unit: str) -> str:
+    """``joint 180.5, other none deg/s (limits)``: per joint in degrees, ``none`` when infinite."""
+    values = ", ".join(
+        f"{name} {np.rad2deg(v):.4g}" if np.isfinite(v) else f"{name} none"
+        for name, v in zip(names, limits_rad, strict=True)
+    )
+    return f"{values} {unit} (limits)"
 
 
 def _structural_line(robot: Any) -> str:
