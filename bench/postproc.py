@@ -65,39 +65,12 @@ from ftp.model.robot import Robot
 from ftp.results.document import plan_arrays
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from test_records import oracle_first_event as old_first_event  # noqa: E402 (the tests' oracle)
+# the code before (ftp 8210905), to time it: the tests' oracles, and below
+from test_records import oracle_first_event as old_first_event  # noqa: E402
+from test_records import oracle_run_numbers  # noqa: E402
 
-# --- the code before (ftp 8210905), to time it ---------------------------------------------
-
-
-def old_run_numbers(run: Execution, robot: Robot) -> tuple[np.ndarray, ...]:
-    """``AfterFailure.of``'s numbers but the clearances, as numpy computed them."""
-    q = run.postures
-    batch, count, _ = q.shape
-    locked = np.any(run.locked, axis=2)
-    lock_tick = np.where(locked.any(axis=1), np.argmax(locked, axis=1), count)
-    rows = np.arange(batch)
-    at = np.clip(lock_tick, 0, max(count - 2, 0))
-    rate = 1.0 / np.diff(run.times)[at, None]
-    jump = np.linalg.norm((q[rows, at + 1] - q[rows, at]) - (q[0, at + 1] - q[0, at]), axis=1)
-    jump = jump * rate[:, 0]
-    jump[(lock_tick == count - 1) | (count < 2)] = 0.0
-    tail = np.zeros((batch, count + 1))
-    lengths = np.linalg.norm(np.diff(q, axis=1), axis=2)
-    tail[:, : count - 1] = np.cumsum(lengths[:, ::-1], axis=1)[:, ::-1]
-    extra = tail[rows, lock_tick] - tail[0, lock_tick]
-    never = lock_tick >= count
-    jump[never] = 0.0
-    extra[never] = 0.0
-    limit = np.minimum(q - robot.lower, robot.upper - q).min(axis=2)
-
-    def suffix_min(values: np.ndarray) -> np.ndarray:
-        out = np.full((values.shape[0], values.shape[1] + 1), np.inf)
-        out[:, :-1] = np.minimum.accumulate(values[:, ::-1], axis=1)[:, ::-1]
-        return out
-
-    sigma = suffix_min(run.sigma_min)[rows, lock_tick]
-    return lock_tick, jump, extra, sigma, suffix_min(limit)[rows, lock_tick]
+#: AfterFailure's per-run numbers compared and timed.
+NUMBERS = ("lock_tick", "velocity_jump", "extra_path", "sigma_min", "limit_distance")
 
 
 def old_maxima(run: Execution, velocity: np.ndarray, acceleration: np.ndarray) -> list[Any]:
@@ -223,9 +196,13 @@ def main() -> None:
     def old_events_limited() -> list[Event | None]:
         return [old_first_event(run, b, tolerance, margin, limited) for b in rows]
 
+    def old_run_numbers(run: Execution, robot: Robot) -> tuple[np.ndarray, ...]:
+        n = oracle_run_numbers(run, robot)
+        return tuple(n[k] for k in NUMBERS)  # type: ignore[misc]
+
     def new_numbers() -> tuple[np.ndarray, ...]:
         n = run_numbers(run, robot)
-        return n.lock_tick, n.velocity_jump, n.extra_path, n.sigma_min, n.limit_distance
+        return tuple(getattr(n, k) for k in NUMBERS)
 
     checks: list[tuple[str, Callable[[], Any], Callable[[], Any]]] = [
         ("AfterFailure's per-run numbers", lambda: old_run_numbers(run, robot), new_numbers),
