@@ -315,6 +315,15 @@ def _over_velocity(
 
 
 @inline
+def _any_locked(locked: np.ndarray, b: int, k: int) -> bool:  # pragma: no cover - compiled
+    """Whether run ``b`` has a joint locked at tick ``k``."""
+    for j in range(locked.shape[2]):
+        if locked[b, k, j]:
+            return True
+    return False
+
+
+@inline
 def _changes_locks(locked: np.ndarray, b: int, k: int) -> bool:  # pragma: no cover - compiled
     """Whether run ``b``'s locked joints at tick ``k`` differ from those at ``k - 1``."""
     for j in range(locked.shape[2]):
@@ -488,14 +497,8 @@ def motion_maxima_kernel(
         for j in range(n):
             velocity_max[b, j] = 0.0
         for k in range(count - 1):
-            if not every[b]:
-                held = False
-                for j in range(n):
-                    if locked[b, k, j]:
-                        held = True
-                        break
-                if not held:
-                    continue
+            if not every[b] and not _any_locked(locked, b, k):
+                continue
             period = times[k + 1] - times[k]
             for j in range(n):
                 ratio = (
@@ -509,14 +512,8 @@ def motion_maxima_kernel(
             acceleration_max[b, j] = 0.0
             step_max[b, j] = 0.0
         for k in range(1, count - 1):
-            if not every[b]:
-                held = False
-                for j in range(n):
-                    if locked[b, k, j]:
-                        held = True
-                        break
-                if not held or _changes_locks(locked, b, k):
-                    continue
+            if not every[b] and (not _any_locked(locked, b, k) or _changes_locks(locked, b, k)):
+                continue
             for j in range(n):
                 ratio = _acceleration_ratio(times, postures, b, k, j, acceleration_limit[j])
                 acceleration_max[b, j] = _keep_max(acceleration_max[b, j], ratio)
