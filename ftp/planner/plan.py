@@ -70,8 +70,9 @@ class Plan:
         region_path: The region sequence used, or ``None``.
         blocking: Why planning failed, or ``None``.
         timings: Wall time of each phase [s].
-        alternate_steps: Alternate-trajectory steps evaluated (posture, joint,
-            path step).
+        alternate_steps: Alternate trajectories traced (posture, joint, path
+            step): those of a posture in S for that joint's failure whose next
+            tolerant set is not empty (the others' values are 0 untraced).
         settings: Settings used.
         problem: The problem solved (the task as planned and its robot),
             so that the plan can be executed, verified and drawn without

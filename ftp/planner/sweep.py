@@ -121,8 +121,9 @@ class SweepResult(NamedTuple):
 
     Attributes:
         sets: The sets of every step, in path order.
-        alternate_steps: Alternate-trajectory steps evaluated (posture, joint,
-            path step).
+        alternate_steps: Alternate trajectories traced (posture, joint, path
+            step): those of a posture in S for that joint's failure whose next
+            tolerant set is not empty (the others' values are 0 untraced).
     """
 
     sets: list[StepSets]
@@ -240,15 +241,20 @@ def feasible(problem: PlanningProblem, postures: np.ndarray, target: np.ndarray)
     collision and :math:`\\sigma_{min}(J)` of the whole arm above the floor.
     """
     robot = problem.robot
+    n = robot.n
     ok = problem.in_limits(postures)
     inside = np.flatnonzero(ok)  # coal only where the limits hold (18 % of the Panda's samples)
     ok[inside] = ~robot.world.collisions(postures[inside])
-    _, jac = problem.kmap.error_and_jacobian(postures, target)
-    floor = problem.sigma_floor
-    return Feasible(
-        ok[None, :] & reduced_above_floor(jac, floor),
-        ok & (smallest_singular_values(jac) > floor),
-    )
+    # the singular values only where the limits and coal hold: elsewhere both sets say no
+    inside = np.flatnonzero(ok)
+    in_s = np.zeros((n, len(postures)), dtype=bool)
+    passable = np.zeros(len(postures), dtype=bool)
+    if inside.size:
+        _, jac = problem.kmap.error_and_jacobian(postures[inside], target)
+        floor = problem.sigma_floor
+        in_s[:, inside] = reduced_above_floor(jac, floor)
+        passable[inside] = smallest_singular_values(jac) > floor
+    return Feasible(in_s, passable)
 
 
 def trace_alternate(
@@ -452,11 +458,9 @@ def sweep_tolerant_sets(
         The :class:`SweepResult` ``(sets per step, alternate-trajectory steps
         evaluated)``.
     """
-    n = problem.robot.n
     last = problem.steps - 1
     sets: list[StepSets | None] = [None] * problem.steps
     evaluated = 0
-    eye = np.eye(n, dtype=bool)
     for k in range(last, -1, -1):
         pre = preimages[k]
         in_s, passable = feasible(problem, pre.postures, problem.targets[k])
@@ -465,24 +469,52 @@ def sweep_tolerant_sets(
         else:
             nxt = sets[k + 1]
             assert nxt is not None
-            count = pre.size
-            starts = np.tile(pre.postures, (n, 1))
-            locked = np.repeat(eye, count, axis=0)
-            ends, ok = trace_alternate(problem, starts, locked, k)
-            value = np.empty(n * count)
-            landed = np.empty(n * count, dtype=bool)
-            nxt_pre = preimages[k + 1]
-            for j in range(n):
-                block = slice(j * count, (j + 1) * count)
-                value[block], landed[block] = nxt_pre.landing_value(
-                    nxt.tolerance[j], ends[block], j, problem.spacing
-                )
-            landed &= ok
-            tolerance = in_s * np.where(landed, value, 0.0).reshape(n, count)
-            evaluated += n * count
+            tolerance, traced = _step_tolerance(problem, pre, in_s, nxt, preimages[k + 1], k)
+            evaluated += traced
         swept = sets[k] = StepSets(pre, in_s, tolerance, passable)
         if on_step is not None:
             on_step(k, swept)
         if progress:
             progress("tolerant sets", last - k + 1, problem.steps)
     return SweepResult([s for s in sets if s is not None], evaluated)
+
+
+def _step_tolerance(
+    problem: PlanningProblem,
+    pre: Preimage,
+    in_s: np.ndarray,
+    nxt: StepSets,
+    nxt_pre: Preimage,
+    k: int,
+) -> tuple[np.ndarray, int]:
+    """:math:`F_j^{t_k}` membership values (n, N) and the alternate trajectories traced.
+
+    A sample's value for joint ``j`` is 0 when it is outside S for that
+    failure, whatever its alternate trajectory does (paper eq. 5: the
+    tolerant set is a subset of S), and 0 when no sample of
+    :math:`F_j^{t_{k+1}}` has a value above 0 (the interpolated landing
+    value is then 0 wherever it lands). So only the other (sample, joint)
+    pairs are traced; each trajectory is computed on its own, so their
+    values are those of tracing all of them.
+    """
+    n, count = in_s.shape
+    tolerance = np.zeros((n, count))
+    reachable: np.ndarray = np.any(nxt.tolerance > 0.0, axis=1)
+    active: np.ndarray = in_s & reachable[:, None]
+    samples = [np.flatnonzero(active[j]) for j in range(n)]
+    total = sum(len(rows) for rows in samples)
+    if total == 0:
+        return tolerance, 0
+    starts = pre.postures[np.concatenate(samples)]
+    locked = np.zeros((total, n), dtype=bool)
+    bounds = np.cumsum([0, *(len(rows) for rows in samples)])
+    for j in range(n):
+        locked[bounds[j] : bounds[j + 1], j] = True
+    ends, ok = trace_alternate(problem, starts, locked, k)
+    for j, rows in enumerate(samples):
+        if not len(rows):
+            continue
+        block = slice(bounds[j], bounds[j + 1])
+        value, landed = nxt_pre.landing_value(nxt.tolerance[j], ends[block], j, problem.spacing)
+        tolerance[j, rows] = np.where(landed & ok[block], value, 0.0)
+    return tolerance, total

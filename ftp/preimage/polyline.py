@@ -182,15 +182,19 @@ class PreimagePolyline(Preimage):
         joint: int = -1,
         spacing: float = 0.0,
     ) -> tuple[Location, Landing]:
-        """:func:`ftp.kernels.locate_kernel` on a batch (with the landing when ``joint >= 0``)."""
+        """:func:`ftp.kernels.locate_kernel` on a batch (with the landing when ``joint >= 0``).
+
+        Each row is located on its own, so a batch split over threads
+        (:func:`ftp.kernels.run_rows`) gives the same answer.
+        """
         q = np.ascontiguousarray(np.atleast_2d(q_batch), dtype=np.float64)
         count = len(q)
         a = np.empty(count, dtype=np.int64)
         b = np.empty(count, dtype=np.int64)
         s, dist, value = np.empty(count), np.empty(count), np.empty(count)
         landed = np.empty(count, dtype=np.bool_)
-        kernels.locate_kernel(
-            0,
+        kernels.run_rows(  # rows apart, over threads for large batches
+            kernels.locate_kernel,
             count,
             q,
             self._kernel_postures,
