@@ -329,3 +329,94 @@ def test_user_urdf_arm_plans_through_a_task_file(tmp_path: Path) -> None:
     else:  # a clear report: which steps and which joints
         assert plan.blocking is not None and plan.blocking.empty_steps
         assert any(name in str(plan.blocking) for name in robot.joint_names)
+
+
+def geometry_differences(ours: pin.GeometryModel, theirs: pin.GeometryModel) -> list[str]:
+    """What differs between two geometry models: names, joints, frames, placements, meshes."""
+    out = []
+    if ours.ngeoms != theirs.ngeoms:
+        return [f"{ours.ngeoms} geometries, not {theirs.ngeoms}"]
+    for a, b in zip(ours.geometryObjects, theirs.geometryObjects):
+        same = (a.name, a.parentJoint, a.parentFrame, a.meshPath) == (
+            b.name,
+            b.parentJoint,
+            b.parentFrame,
+            b.meshPath,
+        )
+        if not same or not a.placement.isApprox(b.placement, 1e-15):
+            out.append(a.name)
+    return out
+
+
+def model_differences(ours: pin.Model, theirs: pin.Model) -> list[str]:
+    """What differs between two kinematic models: joints, placements, limits, references."""
+    out = []
+    if list(ours.names) != list(theirs.names) or ours.nq != theirs.nq:
+        return ["joints"]
+    for j in range(ours.njoints):
+        if not ours.jointPlacements[j].isApprox(theirs.jointPlacements[j], 1e-15):
+            out.append(f"placement of {ours.names[j]}")
+    for field in ("lowerPositionLimit", "upperPositionLimit", "velocityLimit", "armature"):
+        if not np.array_equal(getattr(ours, field), getattr(theirs, field)):
+            out.append(field)
+    if [f.name for f in ours.frames] != [f.name for f in theirs.frames]:
+        out.append("frames")
+
+    def references(model: pin.Model) -> dict[str, list[float]]:
+        return {e.key(): list(e.data()) for e in model.referenceConfigurations}
+
+    if references(ours) != references(theirs):
+        out.append("reference configurations")
+    return out
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "ur10", "xarm7", "kinova", "solo12"])
+def test_collision_only_loading_is_the_loaders_result(name: str) -> None:
+    """The loader's recipe without its visual meshes gives the loader's robot; the visuals later.
+
+    ``load_example`` follows ``RobotLoader.__init__`` with the collision
+    geometry only (the visual meshes take most of a loader's time) and
+    parses the visual geometry on first use; the loader itself is the
+    independent answer (ur10: no SRDF; kinova: continuous joints; solo12: a
+    free flyer and rotor parameters).
+    """
+    from example_robot_data import robots_loader
+
+    from ftp.model.example import load_example
+
+    loaded = load_example(name)
+    theirs = robots_loader.loader(name)
+    robot = theirs.robot
+    assert model_differences(loaded.model, robot.model) == []
+    assert geometry_differences(loaded.collision, robot.collision_model) == []
+    np.testing.assert_array_equal(loaded.reference, robot.q0)
+    expected_srdf = theirs.srdf_path if type(theirs).srdf_filename else None
+    assert loaded.srdf_path == expected_srdf
+    assert geometry_differences(loaded.visual(), robot.visual_model) == []
+    # not vacuous: the comparisons see a moved geometry and a changed limit
+    moved = robot.visual_model.copy()
+    moved.geometryObjects[0].placement.translation += np.array([1e-9, 0.0, 0.0])
+    assert geometry_differences(loaded.visual(), moved) == [moved.geometryObjects[0].name]
+    changed = robot.model.copy()
+    changed.upperPositionLimit = changed.upperPositionLimit + 1e-12
+    assert model_differences(loaded.model, changed) == ["upperPositionLimit"]
+
+
+def test_arm_visual_geometry_is_built_when_first_asked_for() -> None:
+    """An example arm's visual model is the loader's, reduced to the chain like its collisions."""
+    from example_robot_data import robots_loader
+
+    arm = ftp.load_example_robot("panda", "panda_hand_tcp").arm
+    assert callable(arm._visual)  # noqa: SLF001 - not built by loading the arm
+    robot = robots_loader.loader("panda").robot
+    off_chain = [
+        j for j in range(1, robot.model.njoints) if robot.model.names[j] not in arm.joint_names
+    ]
+    _, (collision, visual) = pin.buildReducedModel(
+        robot.model, [robot.collision_model, robot.visual_model], off_chain, robot.q0
+    )
+    assert geometry_differences(arm.visual_model, visual) == []
+    assert [g.name for g in arm.collision_model.geometryObjects] == [
+        g.name for g in collision.geometryObjects
+    ]
+    assert not callable(arm._visual)  # noqa: SLF001 - built once, then kept

@@ -9,7 +9,7 @@ task space, limits overrides, obstacles and clearance, is
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -40,8 +40,9 @@ class Arm:
         name: Display name.
         urdf_text: The URDF the model came from (kept so the arm can be
             rebuilt in another process), or ``None``.
-        visual_model: Visual geometry for viewers; the collision geometry
-            when ``None``.
+        visual_model: Visual geometry for viewers, or a function that builds
+            it (called once, when a viewer first asks: visual meshes take
+            most of a loader's time); the collision geometry when ``None``.
         reference_posture: A posture to start from [rad], shape (n,): the
             loader's reference posture for example-robot-data arms; the
             model's neutral posture when ``None``.
@@ -51,7 +52,6 @@ class Arm:
         model: The kinematic model (not modified after construction).
         collision_model: The arm's geometry and self pairs (each task's
             collision world copies it).
-        visual_model: Visual geometry for viewers.
         chain: The vectorised forward kinematics of the tip.
         joint_names: The joints' URDF names, in model order.
         lower: The model's lower joint limits [rad], shape (n,); ``-inf``
@@ -76,7 +76,7 @@ class Arm:
         tip: str,
         name: str = "robot",
         urdf_text: str | None = None,
-        visual_model: pin.GeometryModel | None = None,
+        visual_model: pin.GeometryModel | Callable[[], pin.GeometryModel] | None = None,
         reference_posture: Sequence[float] | np.ndarray | None = None,
         self_pairs_origin: str = "given with the collision model",
     ) -> None:
@@ -102,12 +102,22 @@ class Arm:
             for name, low, high in zip(self.joint_names, self.lower, self.upper)
             if low == -np.inf and high == np.inf
         )
-        self.visual_model = (collision_model if visual_model is None else visual_model).copy()
+        source = collision_model if visual_model is None else visual_model
+        self._visual: pin.GeometryModel | Callable[[], pin.GeometryModel] = (
+            source if callable(source) else source.copy()
+        )
         q_ref = pin.neutral(model) if reference_posture is None else reference_posture
         self.reference_posture = np.array(q_ref, dtype=float)
         if self.reference_posture.shape != (self.n,):
             raise ShapeError("reference_posture", f"({self.n},)", self.reference_posture.shape)
         self.self_pairs_origin = self_pairs_origin
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry for viewers (built on first use when given as a function)."""
+        if callable(self._visual):
+            self._visual = self._visual()
+        return self._visual
 
     @property
     def n(self) -> int:

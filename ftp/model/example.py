@@ -12,8 +12,11 @@ with the SRDF adjacency rule, once per robot and cached
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
+from os.path import join
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,18 +38,32 @@ from .self_collision import (
 __all__ = ["example_arm", "example_robot_names", "load_example"]
 
 
+class _OffChain(NamedTuple):
+    """The joints off the chain to a tip, and the posture they are locked at."""
+
+    joints: list[int]
+    posture: np.ndarray
+
+    def reduced(self, model: pin.Model, geometry: pin.GeometryModel) -> pin.GeometryModel:
+        """``geometry`` (of ``model``) on the reduced model: ``pin.buildReducedModel``'s."""
+        if not self.joints:
+            return geometry
+        return pin.buildReducedModel(model, geometry, self.joints, self.posture)[1]
+
+
 def _lock_joints_off_chain(
     model: pin.Model,
     collision: pin.GeometryModel,
-    visual: pin.GeometryModel,
     tip: str,
     q_lock: np.ndarray | None = None,
-) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+) -> tuple[pin.Model, pin.GeometryModel, _OffChain]:
     """Reduce a model to the chain of joints from the root to ``tip``.
 
     Joints off that chain (gripper fingers, other branches) are locked with
     ``pin.buildReducedModel`` at ``q_lock`` (the neutral posture when
-    ``None``). Frames, and the geometry of the locked links, are kept.
+    ``None``). Frames, and the geometry of the locked links, are kept; the
+    returned :class:`_OffChain` reduces another geometry model (the visual
+    one) the same way.
     """
     frame = model.frames[model.getFrameId(tip)]
     chain = set()
@@ -55,11 +72,12 @@ def _lock_joints_off_chain(
         chain.add(joint)
         joint = int(model.parents[joint])
     locked = [j for j in range(1, model.njoints) if j not in chain]
-    if not locked:
-        return model, collision, visual
     q0 = pin.neutral(model) if q_lock is None else np.asarray(q_lock, dtype=float)
-    reduced, (geom, vis) = pin.buildReducedModel(model, [collision, visual], locked, q0)
-    return reduced, geom, vis
+    off_chain = _OffChain(locked, q0)
+    if not locked:
+        return model, collision, off_chain
+    reduced, geom = pin.buildReducedModel(model, collision, locked, q0)
+    return reduced, geom, off_chain
 
 
 def _set_self_collision_pairs(
@@ -105,23 +123,25 @@ def _set_self_collision_pairs(
 
 @dataclass(frozen=True)
 class _ExampleRobot:
-    """What one example-robot-data loader delivers (cached, copied on use)."""
+    """What one example-robot-data loader delivers (cached, copied on use).
+
+    ``visual`` builds the visual geometry of ``model`` (once; cached): the
+    visual meshes (COLLADA files on most arms) take most of a loader's time
+    (0.6 s of 0.67 s on the Panda) and only a viewer needs them.
+    """
 
     model: pin.Model
     collision: pin.GeometryModel
-    visual: pin.GeometryModel
+    visual: Callable[[], pin.GeometryModel]
     srdf_path: str | None
     reference: np.ndarray
 
 
-@functools.lru_cache(maxsize=8)
-def load_example(name: str) -> _ExampleRobot:
-    """Run the example-robot-data loader ``name`` once (meshes are parsed here)."""
-    from example_robot_data import robots_loader
-
+def _loaded(call: Callable[[], object], name: str) -> object:
+    """``call()``, the loaders' assorted exceptions and native output as one :class:`RobotError`."""
     with captured_stderr() as native:
         try:
-            inst = robots_loader.loader(name)
+            result = call()
         except Exception as exc:  # the loaders raise assorted types (OSError, ValueError)
             error: Exception | None = exc
         else:
@@ -129,19 +149,84 @@ def load_example(name: str) -> _ExampleRobot:
     if error is not None:
         detail = " ".join((str(error) + " " + native.text).split())
         raise RobotError(f"cannot load example-robot-data model {name!r}: {detail}") from None
-    srdf_path = None
-    if inst.srdf_filename:  # from the class: some loaders reset inst.srdf_path
-        srdf_path = str(Path(inst.model_path, inst.path, inst.srdf_subpath, inst.srdf_filename))
-        if not Path(srdf_path).is_file():  # pragma: no cover - a broken installation
-            srdf_path = None
-    wrapper = inst.robot
-    return _ExampleRobot(
-        wrapper.model,
-        wrapper.collision_model,
-        wrapper.visual_model,
-        srdf_path,
-        np.array(wrapper.q0, dtype=float),
+    return result
+
+
+@functools.lru_cache(maxsize=8)
+def load_example(name: str) -> _ExampleRobot:
+    """Run the example-robot-data loader ``name`` once, its visual meshes when first asked for.
+
+    A loader class that keeps the package's own recipe
+    (``RobotLoader.__init__``, a URDF) is followed step by step here with
+    the collision geometry only: its model, collision geometry, SRDF
+    parameters and reference posture are the loader's
+    (``tests/test_example_robots.py`` compares them with the loader's own
+    result), and its visual geometry is parsed from the same URDF and
+    package directory on first use. A loader with its own ``__init__`` runs
+    as it is.
+    """
+    from example_robot_data import robots_loader
+    from example_robot_data.utils import RobotLoader
+
+    cls = robots_loader.ROBOTS.get(name)
+    plain = cls is not None and cls.__init__ is RobotLoader.__init__
+    if not plain or not cls.urdf_filename or cls.sdf_filename:
+        inst = _loaded(lambda: robots_loader.loader(name), name)
+        wrapper = inst.robot  # type: ignore[attr-defined]
+        visual = wrapper.visual_model
+        return _ExampleRobot(
+            wrapper.model,
+            wrapper.collision_model,
+            lambda: visual,
+            _srdf_path(inst, inst.model_path),  # type: ignore[attr-defined]
+            np.array(wrapper.q0, dtype=float),
+        )
+    return _loaded(lambda: _load_collision_only(cls), name)  # type: ignore[return-value]
+
+
+def _srdf_path(loader: Any, model_path: str) -> str | None:
+    """A loader's SRDF file, or ``None`` (none, or missing from a broken installation).
+
+    From the loader's ``srdf_filename`` (some loaders reset ``srdf_path``).
+    """
+    if not loader.srdf_filename:
+        return None
+    path = Path(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
+    return str(path) if path.is_file() else None
+
+
+def _load_collision_only(cls: Any) -> _ExampleRobot:
+    """``RobotLoader.__init__``'s steps for the loader class ``cls``, without the visual meshes."""
+    from example_robot_data.utils import getModelPath, readParamsFromSrdf
+
+    relative = join(cls.path, cls.urdf_subpath, cls.urdf_filename)
+    model_path = cls.model_path if cls.model_path is not None else getModelPath(relative)
+    urdf = join(model_path, relative)
+    package_dirs = [join(model_path, "../..")]
+    root = pin.JointModelFreeFlyer() if cls.free_flyer else None
+    model = pin.buildModelFromUrdf(urdf) if root is None else pin.buildModelFromUrdf(urdf, root)
+    collision = pin.buildGeomFromUrdf(
+        model, urdf, pin.GeometryType.COLLISION, package_dirs=package_dirs
     )
+    srdf_path = _srdf_path(cls, model_path)
+    if cls.srdf_filename:
+        srdf_file = join(model_path, cls.path, cls.srdf_subpath, cls.srdf_filename)
+        q0 = readParamsFromSrdf(model, srdf_file, False, cls.has_rotor_parameters, cls.ref_posture)
+    else:
+        q0 = pin.neutral(model)
+    if cls.free_flyer:  # RobotLoader.addFreeFlyerJointLimits
+        upper, lower = model.upperPositionLimit, model.lowerPositionLimit
+        upper[:7], lower[:7] = 1, -1
+        model.upperPositionLimit, model.lowerPositionLimit = upper, lower
+
+    @functools.cache
+    def visual() -> pin.GeometryModel:
+        with captured_stderr():
+            return pin.buildGeomFromUrdf(
+                model, urdf, pin.GeometryType.VISUAL, package_dirs=package_dirs
+            )
+
+    return _ExampleRobot(model, collision, visual, srdf_path, np.array(q0, dtype=float))
 
 
 def example_robot_names() -> list[str]:
@@ -180,8 +265,8 @@ def example_arm(name: str, tip: str, srdf: Srdf | None = None) -> Arm:
     model = pin.Model(loaded.model)
     if not model.existFrame(tip):
         raise FrameNotFound(tip, [f.name for f in model.frames][1:])
-    model, collision, visual = _lock_joints_off_chain(
-        model, loaded.collision.copy(), loaded.visual.copy(), tip, loaded.reference
+    model, collision, off_chain = _lock_joints_off_chain(
+        model, loaded.collision.copy(), tip, loaded.reference
     )
     # the reference posture reduced to the chain, one angle per joint (continuous: atan2)
     full = angles_from_configuration(loaded.model, loaded.reference)
@@ -195,7 +280,7 @@ def example_arm(name: str, tip: str, srdf: Srdf | None = None) -> Arm:
         collision,
         tip,
         name=name,
-        visual_model=visual,
+        visual_model=lambda: off_chain.reduced(loaded.model, loaded.visual().copy()),
         reference_posture=reference,
         self_pairs_origin=origin,
     )

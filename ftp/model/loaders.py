@@ -32,9 +32,9 @@ from the root to the tip (fingers) are locked.
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import pinocchio as pin
 
@@ -92,24 +92,49 @@ __all__ = [
 ]
 
 
+_Built = TypeVar("_Built")
+
+
 def _build_models(
     urdf_text: str, dirs: Sequence[str], where: str
-) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """Model, collision and visual geometry from URDF text (meshes looked up in ``dirs``).
+) -> tuple[pin.Model, pin.GeometryModel, Callable[[], pin.GeometryModel]]:
+    """Model and collision geometry from URDF text (meshes looked up in ``dirs``), visuals later.
 
     Continuous joints become revolute joints of one angle without limits
     (:func:`~ftp.model.continuous.revolute_model`) before the geometry is built.
+    The third result builds the visual geometry when a viewer first asks
+    (visual meshes take most of a load's time and only a viewer reads them;
+    the meshes were checked with the others, :func:`check_meshes`).
     """
     check_urdf_text(urdf_text, where)  # every URDF passes here: bounded, before Pinocchio
+    model = _parsed(
+        lambda: revolute_model(pin.buildModelFromXML(urdf_text)).model, urdf_text, where
+    )
+    collision = _parsed(
+        lambda: pin.buildGeomFromUrdfString(
+            model, urdf_text, pin.GeometryType.COLLISION, package_dirs=list(dirs)
+        ),
+        urdf_text,
+        where,
+    )
+
+    def visual() -> pin.GeometryModel:
+        return _parsed(
+            lambda: pin.buildGeomFromUrdfString(
+                model, urdf_text, pin.GeometryType.VISUAL, package_dirs=list(dirs)
+            ),
+            urdf_text,
+            where,
+        )
+
+    return model, collision, visual
+
+
+def _parsed(build: Callable[[], _Built], urdf_text: str, where: str) -> _Built:
+    """``build()``, Pinocchio's errors and urdfdom's output as one :class:`RobotError`."""
     with captured_stderr() as native:
         try:
-            model = revolute_model(pin.buildModelFromXML(urdf_text)).model
-            collision = pin.buildGeomFromUrdfString(
-                model, urdf_text, pin.GeometryType.COLLISION, package_dirs=list(dirs)
-            )
-            visual = pin.buildGeomFromUrdfString(
-                model, urdf_text, pin.GeometryType.VISUAL, package_dirs=list(dirs)
-            )
+            result = build()
         except (RuntimeError, ValueError) as exc:
             error: Exception | None = exc
         else:
@@ -117,7 +142,7 @@ def _build_models(
     if error is not None:
         detail = _urdfdom_detail(error, native.text, urdf_text)
         raise RobotError(f"cannot parse URDF {where}: {detail}")
-    return model, collision, visual
+    return result
 
 
 #: urdfdom's own source locations ("at line 243 in .../model.cpp"): not the user's file.
