@@ -15,9 +15,17 @@ The public names are resolved lazily (PEP 562): ``import ftp`` (and so the
 NetworkX or matplotlib; the first use of, e.g., ``ftp.plan`` does.
 """
 
+import os as _os
 import typing as _typing
 from importlib import import_module as _import_module
 from importlib import metadata as _metadata
+
+# Coal's batched checks run on OpenMP threads (Pinocchio's computeCollisionsInParallel);
+# by default they spin on the cores after each batch, where the kernels' own threads
+# (ftp.kernels.threads) run next: a tolerant-set sweep's alternate trajectories took
+# 0.65-0.68 s with passive waiting, 0.84-1.07 s without. libgomp reads the setting when
+# it is loaded (with Pinocchio), so only before that; a user's own setting stands.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 if _typing.TYPE_CHECKING:  # what mypy and IDEs see; at run time, ``__getattr__`` below
     from .certification import certify

@@ -128,3 +128,24 @@ def test_an_unknown_name_is_an_attribute_error() -> None:
     with pytest.raises(AttributeError, match="no attribute 'no_such_name'"):
         ftp.no_such_name  # noqa: B018
     assert not hasattr(ftp, "no_such_name")
+
+
+@pytest.mark.parametrize(("preset", "expected"), [(None, "PASSIVE"), ("ACTIVE", "ACTIVE")])
+def test_openmp_threads_wait_passively_unless_the_user_says(
+    preset: str | None, expected: str
+) -> None:
+    """``import ftp`` sets ``OMP_WAIT_POLICY`` before Pinocchio loads libgomp; a preset stands.
+
+    The spinning OpenMP threads of coal's batched checks otherwise take the
+    cores from the kernels' threads that run next (``ftp/__init__.py``).
+    """
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    if preset is not None:
+        env["OMP_WAIT_POLICY"] = preset
+    env["PYTHONPATH"] = os.pathsep.join([str(SOURCE_ROOT), os.environ.get("PYTHONPATH", "")])
+    probe = "import os, ftp, sys; print(os.environ['OMP_WAIT_POLICY'], 'pinocchio' in sys.modules)"
+    result = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == [expected, "False"]  # set, and Pinocchio not loaded yet
