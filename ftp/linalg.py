@@ -172,7 +172,14 @@ def smallest_singular_values(jacobians: np.ndarray, locked: np.ndarray | None = 
     jac = _batch(jacobians)
     count, _, n = jac.shape
     out = np.empty(count)
-    kernels.run_rows(kernels.gram_sigma_kernel, count, jac, _keep_mask(locked, count, n), out)
+    kernels.run_rows(
+        kernels.gram_sigma_kernel,
+        count,
+        jac,
+        _keep_mask(locked, count, n),
+        out,
+        parallel_rows=kernels.CHEAP_ROWS,
+    )
     return out
 
 
@@ -200,5 +207,12 @@ def reduced_above_floor(jacobians: np.ndarray, floor: float) -> np.ndarray:
     jac = _batch(jacobians)
     count, _, n = jac.shape
     out = np.empty((n, count), dtype=np.bool_)
-    kernels.run_rows(kernels.reduced_above_kernel, count, jac, float(floor) ** 2, out)
+    kernels.run_rows(
+        kernels.reduced_above_kernel,
+        count,
+        jac,
+        float(floor) ** 2,
+        out,
+        parallel_rows=kernels.CHEAP_ROWS,
+    )
     return out

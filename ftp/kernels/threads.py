@@ -15,10 +15,15 @@ import numpy as np
 
 from ..exceptions import InvalidSetting
 
-__all__ = ["PARALLEL_ROWS", "thread_count", "run_rows"]
+__all__ = ["PARALLEL_ROWS", "CHEAP_ROWS", "thread_count", "run_rows"]
 
 #: Rows below which a batch stays on the calling thread.
 PARALLEL_ROWS = 256
+#: The same for kernels of well under a microsecond a row (the chain, the
+#: landings, the floor tests): below it, handing half a batch to another
+#: thread costs more than it saves (1,700 planar chain rows: 0.23 ms on one
+#: thread, 0.33 ms on two).
+CHEAP_ROWS = 4096
 
 _pool: ThreadPoolExecutor | None = None
 _pool_pid = -1
@@ -50,7 +55,8 @@ def run_rows(
 ) -> None:
     """Run ``kernel(start, stop, *arrays)`` over ``range(rows)`` in contiguous blocks.
 
-    One block per thread (:func:`thread_count`), each of at least
+    One block per thread (:func:`thread_count`), the first on the calling
+    thread and the others on a pool of ``threads - 1``, each of at least
     ``parallel_rows`` rows (:data:`PARALLEL_ROWS` by default; fewer for
     kernels whose rows are long), else one call on this thread. The kernels
     write disjoint rows of their outputs, so the blocks do not interact.
@@ -62,12 +68,16 @@ def run_rows(
         return
     global _pool, _pool_pid
     # a forked child inherits the pool but not its threads: it makes its own
-    if _pool is None or _pool_pid != os.getpid() or _pool._max_workers < threads:  # noqa: SLF001
-        _pool = ThreadPoolExecutor(max_workers=threads, thread_name_prefix="ftp-kernel")
+    if _pool is None or _pool_pid != os.getpid() or _pool._max_workers < threads - 1:  # noqa: SLF001
+        _pool = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="ftp-kernel")
         _pool_pid = os.getpid()
     bounds = np.linspace(0, rows, threads + 1).astype(int)
+    # the pool runs every block but the first, this thread the first: one hand-off fewer
     futures = [
-        _pool.submit(kernel, int(a), int(b), *arrays) for a, b in zip(bounds[:-1], bounds[1:])
+        _pool.submit(kernel, int(a), int(b), *arrays) for a, b in zip(bounds[1:-1], bounds[2:])
     ]
-    for future in futures:
-        future.result()
+    try:
+        kernel(0, int(bounds[1]), *arrays)
+    finally:
+        for future in futures:
+            future.result()
