@@ -1,10 +1,12 @@
 """Small dense linear algebra, one matrix at a time, compiled.
 
 The Gram matrix :math:`J J^T` of the kept columns, its Cholesky solve, its
-smallest eigenvalue (Jacobi), the Cholesky test against a floor, and the
-damped least-squares step built from them; the kernels behind
-:mod:`ftp.linalg`. ``tests/test_kernels.py`` checks them against numpy's SVD
-and solver.
+smallest eigenvalue (Householder tridiagonalisation, then implicit QL steps
+with Wilkinson shifts), the Cholesky test against a floor, and the damped
+least-squares step built from them; the kernels behind :mod:`ftp.linalg`.
+``tests/test_kernels.py`` checks them against numpy's SVD and solver,
+``tests/test_min_eig.py`` the eigenvalue against numpy's ``eigvalsh`` and the
+cyclic Jacobi method it replaced.
 """
 
 from __future__ import annotations
@@ -31,10 +33,11 @@ __all__ = [
 def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
     """Smallest eigenvalue of the symmetric (m, m) matrix ``g`` (not modified).
 
-    Closed forms for m <= 2; cyclic Jacobi rotations otherwise (``work`` is
-    an (m, m) scratch array), swept until the off-diagonal part is below
-    ``1e-30`` of the matrix's squared Frobenius norm: for these sizes a few
-    sweeps, accurate to rounding like LAPACK's ``syevd``.
+    Closed forms for m <= 2; otherwise (``work`` an (m, m) scratch array)
+    :func:`_tridiagonal_min_eig`: a Householder reduction to a tridiagonal
+    matrix, then implicit QL steps with Wilkinson shifts on its eigenvalues
+    only, accurate to rounding like LAPACK's ``syevd`` (absolute error a small
+    multiple of :math:`\\epsilon \\|G\\|`). NaN or infinite entries give NaN.
     """
     m = g.shape[0]
     if m == 1:
@@ -43,54 +46,160 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
         a, b, c = g[0, 0], g[0, 1], g[1, 1]
         half = 0.5 * (a - c)
         return 0.5 * (a + c) - math.sqrt(half * half + b * b)
-    return _jacobi_min_eig(g, work)
+    return _tridiagonal_min_eig(g, work)
+
+
+#: Double precision's machine epsilon :math:`2^{-52}`.
+_EPS = 2.0**-52
+#: The QL steps allowed per eigenvalue before giving up (LAPACK's ``MAXIT``).
+_STEPS_PER_EIGENVALUE = 30
 
 
 @jit
-def _jacobi_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
-    """Smallest eigenvalue of a symmetric (m, m) ``g``, m >= 3, by cyclic Jacobi rotations.
+def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Smallest eigenvalue of a symmetric (m, m) ``g``, m >= 3 (its lower triangle is read).
 
-    Not inlined (a call, compiled once for every kernel): the sweeps
-    outweigh the call, and inlined they were the largest part of each
+    1. Scale by the power of two :math:`2^{-e}` that brings :math:`\\max |g_{ij}|`
+       into :math:`[\\tfrac12, 1)` (exact: no rounding, no overflow or underflow
+       in the squares below); the eigenvalue is scaled back by :math:`2^e`.
+    2. Householder tridiagonalisation (LAPACK ``sytd2``, lower): for
+       :math:`k = 0 \\dots m-3`, the reflector :math:`H = I - \\tau v v^T`,
+       :math:`v_0 = 1`, maps :math:`x = A_{k+1:,k}` to :math:`\\beta e_0`,
+       :math:`\\beta = -\\mathrm{sign}(x_0) \\|x\\|`, :math:`\\tau = (\\beta - x_0)/\\beta`,
+       :math:`v_{1:} = x_{1:}/(x_0 - \\beta)`; the trailing block becomes
+       :math:`H A_{22} H = A_{22} - v w^T - w v^T` with :math:`p = \\tau A_{22} v`,
+       :math:`w = p - \\tfrac12 \\tau (p^T v) v`. An orthogonal similarity, so
+       the tridiagonal :math:`T` (diagonal :math:`d`, off-diagonal :math:`e`) has
+       the eigenvalues of :math:`G` up to a backward error :math:`O(\\epsilon \\|G\\|)`.
+    3. Implicit QL on :math:`T` without eigenvectors (``tqli``, Golub & Van Loan
+       8.3): an off-diagonal :math:`|e_i| \\le \\tfrac12 \\epsilon (|d_i| + |d_{i+1}|)`
+       splits :math:`T`; otherwise one QL step on the unreduced block
+       :math:`l..r`, :math:`T - \\mu I = QL`, :math:`T \\leftarrow LQ + \\mu I`, by a
+       chain of Givens rotations chasing the bulge from the bottom, with the
+       Wilkinson shift :math:`\\mu` (the eigenvalue of the leading 2 x 2 block
+       nearer :math:`d_l`): cubic convergence, two or three steps per
+       eigenvalue. Each step is an orthogonal similarity too.
+
+    At most :data:`_STEPS_PER_EIGENVALUE` steps per eigenvalue (for finite
+    input never reached; NaN then, like LAPACK's failure flag). ``work``
+    holds :math:`A` (lower triangle), :math:`v` in the row above it and
+    :math:`p, w` in the column left of it, then :math:`d` and :math:`e` in its
+    last two rows. Not inlined (a call, compiled once for every kernel): the
+    loops outweigh the call, and inlined they were a large part of each
     kernel's compile time.
     """
     m = g.shape[0]
-    total = 0.0
+    largest = 0.0
     for i in range(m):
-        for j in range(m):
-            work[i, j] = g[i, j]
-            total += g[i, j] * g[i, j]
-    for _sweep in range(50):
-        off = 0.0
-        for i in range(m):
-            for j in range(i + 1, m):
-                off += work[i, j] * work[i, j]
-        if off <= 1e-30 * total or off == 0.0:
-            break
-        for i in range(m - 1):
-            for j in range(i + 1, m):
-                gij = work[i, j]
-                if gij == 0.0:
-                    continue
-                theta = (work[j, j] - work[i, i]) / (2.0 * gij)
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(m):
-                    wki = work[k, i]
-                    wkj = work[k, j]
-                    work[k, i] = c * wki - s * wkj
-                    work[k, j] = s * wki + c * wkj
-                for k in range(m):
-                    wik = work[i, k]
-                    wjk = work[j, k]
-                    work[i, k] = c * wik - s * wjk
-                    work[j, k] = s * wik + c * wjk
-    smallest = work[0, 0]
+        for j in range(i + 1):
+            a = abs(g[i, j])
+            if a > largest:
+                largest = a
+            elif not a <= largest:  # NaN
+                return math.nan
+    if largest == 0.0:
+        return 0.0
+    if largest == math.inf:
+        return math.nan
+    exponent = math.frexp(largest)[1]
+    scale = math.ldexp(1.0, -exponent)
+    for i in range(m):
+        for j in range(i + 1):
+            work[i, j] = g[i, j] * scale
+    # 2. tridiagonalisation: d_k = work[k, k], e_k = work[k, k + 1]
+    for k in range(m - 2):
+        x0 = work[k + 1, k]
+        tail = 0.0
+        for i in range(k + 2, m):
+            tail += work[i, k] * work[i, k]
+        if tail == 0.0:
+            work[k, k + 1] = x0
+            continue
+        norm = math.sqrt(x0 * x0 + tail)
+        beta = -norm if x0 >= 0.0 else norm
+        tau = (beta - x0) / beta
+        inverse = 1.0 / (x0 - beta)
+        work[k, k + 1] = 1.0  # v, with v_0 = 1
+        for i in range(k + 2, m):
+            work[k, i] = work[i, k] * inverse
+        for i in range(k + 1, m):  # p = tau A22 v, from the lower triangle
+            work[i, k] = 0.0
+        for i in range(k + 1, m):
+            vi = work[k, i]
+            acc = work[i, i] * vi
+            for j in range(k + 1, i):
+                aij = work[i, j]
+                acc += aij * work[k, j]
+                work[j, k] += aij * vi
+            work[i, k] += acc
+        pv = 0.0
+        for i in range(k + 1, m):
+            work[i, k] *= tau
+            pv += work[i, k] * work[k, i]
+        half = -0.5 * tau * pv
+        for i in range(k + 1, m):  # w = p - tau/2 (p.v) v
+            work[i, k] += half * work[k, i]
+        for i in range(k + 1, m):
+            vi, wi = work[k, i], work[i, k]
+            for j in range(k + 1, i + 1):
+                work[i, j] -= vi * work[j, k] + wi * work[k, j]
+        work[k, k + 1] = beta
+    work[m - 2, m - 1] = work[m - 1, m - 2]
+    for j in range(m - 1):  # d into the last row, e into the one before (after d_{m-2})
+        work[m - 1, j] = work[j, j]
+    for j in range(m - 1):
+        work[m - 2, j] = work[j, j + 1]
+    work[m - 2, m - 1] = 0.0
+    d = work[m - 1]
+    e = work[m - 2]
+    # 3. implicit QL with Wilkinson shifts
+    budget = _STEPS_PER_EIGENVALUE * m
+    for low in range(m):
+        while True:
+            high = low
+            while high < m - 1:
+                if abs(e[high]) <= 0.5 * _EPS * (abs(d[high]) + abs(d[high + 1])):
+                    break
+                high += 1
+            if high == low:
+                break
+            budget -= 1
+            if budget < 0:
+                return math.nan
+            f = (d[low + 1] - d[low]) / (2.0 * e[low])
+            r = math.hypot(f, 1.0)
+            f = d[high] - d[low] + e[low] / (f + (r if f >= 0.0 else -r))
+            s = 1.0
+            c = 1.0
+            p = 0.0
+            underflow = False
+            for i in range(high - 1, low - 1, -1):
+                h = s * e[i]
+                b = c * e[i]
+                r = math.sqrt(h * h + f * f)
+                e[i + 1] = r
+                if r == 0.0:  # both underflowed: T splits at i + 1
+                    d[i + 1] -= p
+                    e[high] = 0.0
+                    underflow = True
+                    break
+                s = h / r
+                c = f / r
+                f = d[i + 1] - p
+                r = (d[i] - f) * s + 2.0 * c * b
+                p = s * r
+                d[i + 1] = f + p
+                f = c * r - b
+            if underflow:
+                continue
+            d[low] -= p
+            e[low] = f
+            e[high] = 0.0
+    smallest = d[0]
     for i in range(1, m):
-        if work[i, i] < smallest:
-            smallest = work[i, i]
-    return smallest
+        if d[i] < smallest:
+            smallest = d[i]
+    return math.ldexp(smallest, exponent) + 0.0  # (+ 0.0: no -0.0)
 
 
 @inline
