@@ -35,9 +35,13 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
 
     Closed forms for m <= 2; otherwise (``work`` an (m, m) scratch array)
     :func:`_tridiagonal_min_eig`: a Householder reduction to a tridiagonal
-    matrix, then implicit QL steps with Wilkinson shifts on its eigenvalues
-    only, accurate to rounding like LAPACK's ``syevd`` (absolute error a small
-    multiple of :math:`\\epsilon \\|G\\|`). NaN or infinite entries give NaN.
+    matrix, then root-free implicit QL steps with Wilkinson shifts on its
+    eigenvalues only, until the smallest is known; accurate to rounding like
+    LAPACK's ``syevd`` (absolute error a small multiple of
+    :math:`\\epsilon \\|G\\|`), several times faster than the cyclic Jacobi
+    sweeps used before (``bench/min_eig.py``). NaN or infinite entries give
+    NaN; a zero result is +0.0 (the callers take
+    :math:`\\sqrt{\\max(\\lambda, 0)}`).
     """
     m = g.shape[0]
     if m == 1:
@@ -49,8 +53,9 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
     return _tridiagonal_min_eig(g, work)
 
 
-#: Double precision's machine epsilon :math:`2^{-52}`.
+#: Double precision's machine epsilon :math:`2^{-52}`, and its square.
 _EPS = 2.0**-52
+_EPS2 = _EPS * _EPS
 #: The QL steps allowed per eigenvalue before giving up (LAPACK's ``MAXIT``).
 _STEPS_PER_EIGENVALUE = 30
 
@@ -59,9 +64,9 @@ _STEPS_PER_EIGENVALUE = 30
 def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
     """Smallest eigenvalue of a symmetric (m, m) ``g``, m >= 3 (its lower triangle is read).
 
-    1. Scale by the power of two :math:`2^{-e}` that brings :math:`\\max |g_{ij}|`
+    1. Scale by the power of two :math:`2^{-s}` that brings :math:`\\max |g_{ij}|`
        into :math:`[\\tfrac12, 1)` (exact: no rounding, no overflow or underflow
-       in the squares below); the eigenvalue is scaled back by :math:`2^e`.
+       in the squares below); the eigenvalue is scaled back by :math:`2^s`.
     2. Householder tridiagonalisation (LAPACK ``sytd2``, lower): for
        :math:`k = 0 \\dots m-3`, the reflector :math:`H = I - \\tau v v^T`,
        :math:`v_0 = 1`, maps :math:`x = A_{k+1:,k}` to :math:`\\beta e_0`,
@@ -71,19 +76,32 @@ def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: n
        :math:`w = p - \\tfrac12 \\tau (p^T v) v`. An orthogonal similarity, so
        the tridiagonal :math:`T` (diagonal :math:`d`, off-diagonal :math:`e`) has
        the eigenvalues of :math:`G` up to a backward error :math:`O(\\epsilon \\|G\\|)`.
-    3. Implicit QL on :math:`T` without eigenvectors (``tqli``, Golub & Van Loan
-       8.3): an off-diagonal :math:`|e_i| \\le \\tfrac12 \\epsilon (|d_i| + |d_{i+1}|)`
-       splits :math:`T`; otherwise one QL step on the unreduced block
-       :math:`l..r`, :math:`T - \\mu I = QL`, :math:`T \\leftarrow LQ + \\mu I`, by a
-       chain of Givens rotations chasing the bulge from the bottom, with the
-       Wilkinson shift :math:`\\mu` (the eigenvalue of the leading 2 x 2 block
-       nearer :math:`d_l`): cubic convergence, two or three steps per
-       eigenvalue. Each step is an orthogonal similarity too.
+    3. Implicit QL on :math:`T` without eigenvectors, in the root-free form of
+       Pal, Walker and Kahan on :math:`e_i^2` (LAPACK ``sterf``; Golub & Van
+       Loan 8.3): :math:`e_i^2 \\le \\epsilon^2 (|d_i d_{i+1}| + \\tfrac14)`
+       splits :math:`T` (a perturbation below :math:`\\epsilon \\|A\\|`, as
+       :math:`\\|A\\| \\ge \\tfrac12`); a 1 x 1 block is an eigenvalue, a 2 x 2 block
+       has the closed form :math:`\\lambda_{1,2} = \\tfrac12 (a + c \\pm \\sqrt{(a - c)^2 + 4 b^2})`
+       (the smaller one as :math:`(ac - b^2)/\\lambda_{1}`, no cancellation);
+       a larger unreduced block :math:`l..r` gets one QL step
+       :math:`T - \\mu I = QL`, :math:`T \\leftarrow LQ + \\mu I` (an orthogonal
+       similarity, a chain of Givens rotations chasing the bulge up from
+       :math:`r`), with the Wilkinson shift :math:`\\mu` (the eigenvalue of the
+       top 2 x 2 block nearer :math:`d_l`; cubic convergence of :math:`e_l`),
+       except :math:`\\mu = 0` in the very first step: QL is inverse iteration
+       at the top, so the eigenvalue of smallest magnitude (for a Gram matrix
+       the smallest) tends to be the first one found. Only the smallest is
+       wanted: once an eigenvalue :math:`\\lambda` is known, a block whose
+       :math:`T_{l..r} - \\lambda I` has positive pivots :math:`q_l = d_l - \\lambda`,
+       :math:`q_i = d_i - \\lambda - e_{i-1}^2 / q_{i-1}` (Sylvester's inertia:
+       no eigenvalue below :math:`\\lambda`) is skipped, so that usually one
+       eigenvalue is computed, not all m (on random Gram matrices, m = 5..7:
+       under five QL steps in all on average, against 11 to 14 for all of them).
 
     At most :data:`_STEPS_PER_EIGENVALUE` steps per eigenvalue (for finite
     input never reached; NaN then, like LAPACK's failure flag). ``work``
     holds :math:`A` (lower triangle), :math:`v` in the row above it and
-    :math:`p, w` in the column left of it, then :math:`d` and :math:`e` in its
+    :math:`p, w` in the column left of it, then :math:`d` and :math:`e^2` in its
     last two rows. Not inlined (a call, compiled once for every kernel): the
     loops outweigh the call, and inlined they were a large part of each
     kernel's compile time.
@@ -152,53 +170,70 @@ def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: n
     work[m - 2, m - 1] = 0.0
     d = work[m - 1]
     e = work[m - 2]
-    # 3. implicit QL with Wilkinson shifts
-    budget = _STEPS_PER_EIGENVALUE * m
-    for low in range(m):
-        while True:
-            high = low
-            while high < m - 1:
-                if abs(e[high]) <= 0.5 * _EPS * (abs(d[high]) + abs(d[high + 1])):
-                    break
-                high += 1
-            if high == low:
-                break
-            budget -= 1
-            if budget < 0:
-                return math.nan
-            f = (d[low + 1] - d[low]) / (2.0 * e[low])
-            r = math.hypot(f, 1.0)
-            f = d[high] - d[low] + e[low] / (f + (r if f >= 0.0 else -r))
-            s = 1.0
-            c = 1.0
-            p = 0.0
-            underflow = False
-            for i in range(high - 1, low - 1, -1):
-                h = s * e[i]
-                b = c * e[i]
-                r = math.sqrt(h * h + f * f)
-                e[i + 1] = r
-                if r == 0.0:  # both underflowed: T splits at i + 1
-                    d[i + 1] -= p
-                    e[high] = 0.0
-                    underflow = True
-                    break
-                s = h / r
-                c = f / r
-                f = d[i + 1] - p
-                r = (d[i] - f) * s + 2.0 * c * b
-                p = s * r
-                d[i + 1] = f + p
-                f = c * r - b
-            if underflow:
+    # 3. root-free implicit QL on e_i^2; blocks that cannot hold a smaller eigenvalue skipped
+    for j in range(m - 1):
+        e[j] = e[j] * e[j]
+    steps = 0
+    smallest = math.inf
+    tested = -1
+    low = 0
+    while low < m:
+        high = low  # the unreduced block low..high
+        while high < m - 1 and e[high] > _EPS2 * (abs(d[high] * d[high + 1]) + 0.25):
+            high += 1
+        if high == low:  # an eigenvalue
+            smallest = min(smallest, d[low])
+            low += 1
+            continue
+        if tested != low and smallest < math.inf:
+            tested = low  # T_block - smallest I positive definite: nothing smaller in it
+            pivot = d[low] - smallest
+            i = low + 1
+            while pivot > 0.0 and i <= high:
+                pivot = d[i] - smallest - e[i - 1] / pivot
+                i += 1
+            if pivot > 0.0:
+                low = high + 1
                 continue
-            d[low] -= p
-            e[low] = f
-            e[high] = 0.0
-    smallest = d[0]
-    for i in range(1, m):
-        if d[i] < smallest:
-            smallest = d[i]
+        if high == low + 1:  # a 2 x 2 block: its eigenvalues, the smaller one by the determinant
+            a, c = d[low], d[low + 1]
+            root = math.sqrt((a - c) * (a - c) + 4.0 * e[low])
+            if a + c == 0.0:
+                smallest = min(smallest, -0.5 * root)
+            else:
+                big = 0.5 * (a + c + root) if a + c > 0.0 else 0.5 * (a + c - root)
+                smallest = min(smallest, big, (a * c - e[low]) / big)
+            low += 2
+            continue
+        steps += 1
+        if steps > _STEPS_PER_EIGENVALUE * m:
+            return math.nan
+        if steps == 1 and low == 0:
+            shift = 0.0  # a first unshifted step: the smallest |lambda| emerges at the top
+        else:  # Wilkinson: the eigenvalue of the top 2 x 2 block nearer d_low
+            root_e = math.sqrt(e[low])
+            f = (d[low + 1] - d[low]) / (2.0 * root_e)
+            r = math.sqrt(f * f + 1.0) if abs(f) < 1e150 else abs(f)
+            shift = d[low] - root_e / (f + (r if f >= 0.0 else -r))
+        c = 1.0
+        s = 0.0
+        gamma = d[high] - shift
+        p = gamma * gamma
+        for i in range(high - 1, low - 1, -1):  # the bulge chased up, e_i^2 and c^2, s^2 only
+            bb = e[i]
+            r = p + bb
+            if i != high - 1:
+                e[i + 1] = s * r
+            old_c = c
+            inverse = 1.0 / r
+            c = p * inverse
+            s = bb * inverse
+            old_gamma = gamma
+            gamma = c * (d[i] - shift) - s * old_gamma
+            d[i + 1] = old_gamma + (d[i] - gamma)
+            p = gamma * gamma / c if c != 0.0 else old_c * bb
+        e[low] = s * p
+        d[low] = shift + gamma
     return math.ldexp(smallest, exponent) + 0.0  # (+ 0.0: no -0.0)
 
 
