@@ -4,8 +4,8 @@ For m = 3, 5, 6, 7 it builds one batch of ``--count`` Gram matrices
 :math:`J J^T` (random (m, m + 1) ``J`` of mixed scales) and times, on this
 thread, ``ftp.kernels.min_eig_sym`` (Householder tridiagonalisation, implicit
 QL with Wilkinson shifts) and the cyclic Jacobi method it replaced (copied
-here, compiled with the same numba options, called like the kernels call
-it), each over the whole batch, alternately, ``--rounds`` times after an
+here, compiled with the same numba options but not cached, called like the
+kernels call it), each over the whole batch, alternately, ``--rounds`` times after an
 untimed warm-up; it prints the medians [ns per matrix], their ratio and the
 largest difference of the two answers relative to :math:`\\max(1, \\|G\\|_F)`.
 
@@ -41,7 +41,8 @@ from ftp import kernels
 
 SIZES = (3, 5, 6, 7)
 
-_njit = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
+#: Not cached: a cached batch would keep an outdated ``min_eig_sym`` (numba issue #1833).
+_njit = nb.njit(cache=False, nogil=True, fastmath=False, error_model="numpy")
 
 
 @_njit
