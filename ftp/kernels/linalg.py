@@ -1,10 +1,12 @@
 """Small dense linear algebra, one matrix at a time, compiled.
 
 The Gram matrix :math:`J J^T` of the kept columns, its Cholesky solve, its
-smallest eigenvalue (Jacobi), the Cholesky test against a floor, and the
-damped least-squares step built from them; the kernels behind
-:mod:`ftp.linalg`. ``tests/test_kernels.py`` checks them against numpy's SVD
-and solver.
+smallest eigenvalue (Householder tridiagonalisation, then implicit QL steps
+with Wilkinson shifts), the Cholesky test against a floor, and the damped
+least-squares step built from them; the kernels behind :mod:`ftp.linalg`.
+``tests/test_kernels.py`` checks them against numpy's SVD and solver,
+``tests/test_min_eig.py`` the eigenvalue against numpy's ``eigvalsh`` and the
+cyclic Jacobi method it replaced.
 """
 
 from __future__ import annotations
@@ -31,10 +33,15 @@ __all__ = [
 def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
     """Smallest eigenvalue of the symmetric (m, m) matrix ``g`` (not modified).
 
-    Closed forms for m <= 2; cyclic Jacobi rotations otherwise (``work`` is
-    an (m, m) scratch array), swept until the off-diagonal part is below
-    ``1e-30`` of the matrix's squared Frobenius norm: for these sizes a few
-    sweeps, accurate to rounding like LAPACK's ``syevd``.
+    Closed forms for m <= 2; otherwise (``work`` an (m, m) scratch array)
+    :func:`_tridiagonal_min_eig`: a Householder reduction to a tridiagonal
+    matrix, then root-free implicit QL steps with Wilkinson shifts on its
+    eigenvalues only, until the smallest is known; accurate to rounding like
+    LAPACK's ``syevd`` (absolute error a small multiple of
+    :math:`\\epsilon \\|G\\|`), several times faster than the cyclic Jacobi
+    sweeps used before (``bench/min_eig.py``). NaN or infinite entries give
+    NaN; a zero result is +0.0 (the callers take
+    :math:`\\sqrt{\\max(\\lambda, 0)}`).
     """
     m = g.shape[0]
     if m == 1:
@@ -43,54 +50,191 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
         a, b, c = g[0, 0], g[0, 1], g[1, 1]
         half = 0.5 * (a - c)
         return 0.5 * (a + c) - math.sqrt(half * half + b * b)
-    return _jacobi_min_eig(g, work)
+    return _tridiagonal_min_eig(g, work)
+
+
+#: Double precision's machine epsilon :math:`2^{-52}`, and its square.
+_EPS = 2.0**-52
+_EPS2 = _EPS * _EPS
+#: The QL steps allowed per eigenvalue before giving up (LAPACK's ``MAXIT``).
+_STEPS_PER_EIGENVALUE = 30
 
 
 @jit
-def _jacobi_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
-    """Smallest eigenvalue of a symmetric (m, m) ``g``, m >= 3, by cyclic Jacobi rotations.
+def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Smallest eigenvalue of a symmetric (m, m) ``g``, m >= 3 (its lower triangle is read).
 
-    Not inlined (a call, compiled once for every kernel): the sweeps
-    outweigh the call, and inlined they were the largest part of each
+    1. Scale by the power of two :math:`2^{-s}` that brings :math:`\\max |g_{ij}|`
+       into :math:`[\\tfrac12, 1)` (exact: no rounding, no overflow or underflow
+       in the squares below); the eigenvalue is scaled back by :math:`2^s`.
+    2. Householder tridiagonalisation (LAPACK ``sytd2``, lower): for
+       :math:`k = 0 \\dots m-3`, the reflector :math:`H = I - \\tau v v^T`,
+       :math:`v_0 = 1`, maps :math:`x = A_{k+1:,k}` to :math:`\\beta e_0`,
+       :math:`\\beta = -\\mathrm{sign}(x_0) \\|x\\|`, :math:`\\tau = (\\beta - x_0)/\\beta`,
+       :math:`v_{1:} = x_{1:}/(x_0 - \\beta)`; the trailing block becomes
+       :math:`H A_{22} H = A_{22} - v w^T - w v^T` with :math:`p = \\tau A_{22} v`,
+       :math:`w = p - \\tfrac12 \\tau (p^T v) v`. An orthogonal similarity, so
+       the tridiagonal :math:`T` (diagonal :math:`d`, off-diagonal :math:`e`) has
+       the eigenvalues of :math:`G` up to a backward error :math:`O(\\epsilon \\|G\\|)`.
+    3. Implicit QL on :math:`T` without eigenvectors, in the root-free form of
+       Pal, Walker and Kahan on :math:`e_i^2` (LAPACK ``sterf``; Golub & Van
+       Loan 8.3): :math:`e_i^2 \\le \\epsilon^2 (|d_i d_{i+1}| + \\tfrac14)`
+       splits :math:`T` (a perturbation below :math:`\\epsilon \\|A\\|`, as
+       :math:`\\|A\\| \\ge \\tfrac12`); a 1 x 1 block is an eigenvalue, a 2 x 2 block
+       has the closed form :math:`\\lambda_{1,2} = \\tfrac12 (a + c \\pm \\sqrt{(a - c)^2 + 4 b^2})`
+       (the smaller one as :math:`(ac - b^2)/\\lambda_{1}`, no cancellation);
+       a larger unreduced block :math:`l..r` gets one QL step
+       :math:`T - \\mu I = QL`, :math:`T \\leftarrow LQ + \\mu I` (an orthogonal
+       similarity, a chain of Givens rotations chasing the bulge up from
+       :math:`r`), with the Wilkinson shift :math:`\\mu` (the eigenvalue of the
+       top 2 x 2 block nearer :math:`d_l`; cubic convergence of :math:`e_l`),
+       except :math:`\\mu = 0` in the very first step: QL is inverse iteration
+       at the top, so the eigenvalue of smallest magnitude (for a Gram matrix
+       the smallest) tends to be the first one found. Only the smallest is
+       wanted: once an eigenvalue :math:`\\lambda` is known, a block whose
+       :math:`T_{l..r} - \\lambda I` has positive pivots :math:`q_l = d_l - \\lambda`,
+       :math:`q_i = d_i - \\lambda - e_{i-1}^2 / q_{i-1}` (Sylvester's inertia:
+       no eigenvalue below :math:`\\lambda`) is skipped, so that usually one
+       eigenvalue is computed, not all m (on random Gram matrices, m = 5..7:
+       under five QL steps in all on average, against 11 to 14 for all of them).
+
+    At most :data:`_STEPS_PER_EIGENVALUE` steps per eigenvalue (for finite
+    input never reached; NaN then, like LAPACK's failure flag). ``work``
+    holds :math:`A` (lower triangle), :math:`v` in the row above it and
+    :math:`p, w` in the column left of it, then :math:`d` and :math:`e^2` in its
+    last two rows. Not inlined (a call, compiled once for every kernel): the
+    loops outweigh the call, and inlined they were a large part of each
     kernel's compile time.
     """
     m = g.shape[0]
-    total = 0.0
+    largest = 0.0
     for i in range(m):
-        for j in range(m):
-            work[i, j] = g[i, j]
-            total += g[i, j] * g[i, j]
-    for _sweep in range(50):
-        off = 0.0
-        for i in range(m):
-            for j in range(i + 1, m):
-                off += work[i, j] * work[i, j]
-        if off <= 1e-30 * total or off == 0.0:
-            break
-        for i in range(m - 1):
-            for j in range(i + 1, m):
-                gij = work[i, j]
-                if gij == 0.0:
-                    continue
-                theta = (work[j, j] - work[i, i]) / (2.0 * gij)
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta + 1.0))
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(m):
-                    wki = work[k, i]
-                    wkj = work[k, j]
-                    work[k, i] = c * wki - s * wkj
-                    work[k, j] = s * wki + c * wkj
-                for k in range(m):
-                    wik = work[i, k]
-                    wjk = work[j, k]
-                    work[i, k] = c * wik - s * wjk
-                    work[j, k] = s * wik + c * wjk
-    smallest = work[0, 0]
-    for i in range(1, m):
-        if work[i, i] < smallest:
-            smallest = work[i, i]
-    return smallest
+        for j in range(i + 1):
+            a = abs(g[i, j])
+            if a > largest:
+                largest = a
+            elif not a <= largest:  # NaN
+                return math.nan
+    if largest == 0.0:
+        return 0.0
+    if largest == math.inf:
+        return math.nan
+    exponent = math.frexp(largest)[1]
+    scale = math.ldexp(1.0, -exponent)
+    for i in range(m):
+        for j in range(i + 1):
+            work[i, j] = g[i, j] * scale
+    # 2. tridiagonalisation: d_k = work[k, k], e_k = work[k, k + 1]
+    for k in range(m - 2):
+        x0 = work[k + 1, k]
+        tail = 0.0
+        for i in range(k + 2, m):
+            tail += work[i, k] * work[i, k]
+        if tail == 0.0:
+            work[k, k + 1] = x0
+            continue
+        norm = math.sqrt(x0 * x0 + tail)
+        beta = -norm if x0 >= 0.0 else norm
+        tau = (beta - x0) / beta
+        inverse = 1.0 / (x0 - beta)
+        work[k, k + 1] = 1.0  # v, with v_0 = 1
+        for i in range(k + 2, m):
+            work[k, i] = work[i, k] * inverse
+        for i in range(k + 1, m):  # p = tau A22 v, from the lower triangle
+            work[i, k] = 0.0
+        for i in range(k + 1, m):
+            vi = work[k, i]
+            acc = work[i, i] * vi
+            for j in range(k + 1, i):
+                aij = work[i, j]
+                acc += aij * work[k, j]
+                work[j, k] += aij * vi
+            work[i, k] += acc
+        pv = 0.0
+        for i in range(k + 1, m):
+            work[i, k] *= tau
+            pv += work[i, k] * work[k, i]
+        half = -0.5 * tau * pv
+        for i in range(k + 1, m):  # w = p - tau/2 (p.v) v
+            work[i, k] += half * work[k, i]
+        for i in range(k + 1, m):
+            vi, wi = work[k, i], work[i, k]
+            for j in range(k + 1, i + 1):
+                work[i, j] -= vi * work[j, k] + wi * work[k, j]
+        work[k, k + 1] = beta
+    work[m - 2, m - 1] = work[m - 1, m - 2]
+    for j in range(m - 1):  # d into the last row, e into the one before (after d_{m-2})
+        work[m - 1, j] = work[j, j]
+    for j in range(m - 1):
+        work[m - 2, j] = work[j, j + 1]
+    work[m - 2, m - 1] = 0.0
+    d = work[m - 1]
+    e = work[m - 2]
+    # 3. root-free implicit QL on e_i^2; blocks that cannot hold a smaller eigenvalue skipped
+    for j in range(m - 1):
+        e[j] = e[j] * e[j]
+    steps = 0
+    smallest = math.inf
+    tested = -1
+    low = 0
+    while low < m:
+        high = low  # the unreduced block low..high
+        while high < m - 1 and e[high] > _EPS2 * (abs(d[high] * d[high + 1]) + 0.25):
+            high += 1
+        if high == low:  # an eigenvalue
+            smallest = min(smallest, d[low])
+            low += 1
+            continue
+        if tested != low and smallest < math.inf:
+            tested = low  # T_block - smallest I positive definite: nothing smaller in it
+            pivot = d[low] - smallest
+            i = low + 1
+            while pivot > 0.0 and i <= high:
+                pivot = d[i] - smallest - e[i - 1] / pivot
+                i += 1
+            if pivot > 0.0:
+                low = high + 1
+                continue
+        if high == low + 1:  # a 2 x 2 block: its eigenvalues, the smaller one by the determinant
+            a, c = d[low], d[low + 1]
+            root = math.sqrt((a - c) * (a - c) + 4.0 * e[low])
+            if a + c == 0.0:
+                smallest = min(smallest, -0.5 * root)
+            else:
+                big = 0.5 * (a + c + root) if a + c > 0.0 else 0.5 * (a + c - root)
+                smallest = min(smallest, big, (a * c - e[low]) / big)
+            low += 2
+            continue
+        steps += 1
+        if steps > _STEPS_PER_EIGENVALUE * m:
+            return math.nan
+        if steps == 1 and low == 0:
+            shift = 0.0  # a first unshifted step: the smallest |lambda| emerges at the top
+        else:  # Wilkinson: the eigenvalue of the top 2 x 2 block nearer d_low
+            root_e = math.sqrt(e[low])
+            f = (d[low + 1] - d[low]) / (2.0 * root_e)
+            r = math.sqrt(f * f + 1.0) if abs(f) < 1e150 else abs(f)
+            shift = d[low] - root_e / (f + (r if f >= 0.0 else -r))
+        c = 1.0
+        s = 0.0
+        gamma = d[high] - shift
+        p = gamma * gamma
+        for i in range(high - 1, low - 1, -1):  # the bulge chased up, e_i^2 and c^2, s^2 only
+            bb = e[i]
+            r = p + bb
+            if i != high - 1:
+                e[i + 1] = s * r
+            old_c = c
+            inverse = 1.0 / r
+            c = p * inverse
+            s = bb * inverse
+            old_gamma = gamma
+            gamma = c * (d[i] - shift) - s * old_gamma
+            d[i + 1] = old_gamma + (d[i] - gamma)
+            p = gamma * gamma / c if c != 0.0 else old_c * bb
+        e[low] = s * p
+        d[low] = shift + gamma
+    return math.ldexp(smallest, exponent) + 0.0  # (+ 0.0: no -0.0)
 
 
 @inline
