@@ -22,10 +22,11 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
+import ftp  # first: it sets OMP_WAIT_POLICY before Pinocchio loads libgomp
+
+# isort: split
 import numpy as np
 import pinocchio as pin
-
-import ftp
 
 #: The repository (worktree) the benchmarks belong to.
 REPO = Path(__file__).resolve().parent.parent

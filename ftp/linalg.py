@@ -13,7 +13,7 @@ mask (locked joints), :math:`G = J J^T` and
   when :math:`\\sigma_{min} < \\epsilon` (else :math:`c`), solved by Cholesky;
 - :func:`smallest_singular_values` is :math:`\\sigma_{min}(J) =
   \\sqrt{\\lambda_{min}(G)}`, the eigenvalue by closed form for m <= 2 and
-  cyclic Jacobi otherwise;
+  Householder tridiagonalisation and implicit QL otherwise;
 - :func:`reduced_smallest_singular_values` is :math:`\\sigma_{min}` of
   :math:`J` without column ``j``, for every ``j`` (the reduced arms), and
   :func:`reduced_above_floor` whether it exceeds a floor (a Cholesky test
@@ -172,14 +172,7 @@ def smallest_singular_values(jacobians: np.ndarray, locked: np.ndarray | None = 
     jac = _batch(jacobians)
     count, _, n = jac.shape
     out = np.empty(count)
-    kernels.run_rows(
-        kernels.gram_sigma_kernel,
-        count,
-        jac,
-        _keep_mask(locked, count, n),
-        out,
-        parallel_rows=kernels.CHEAP_ROWS,
-    )
+    kernels.run_rows(kernels.gram_sigma_kernel, count, jac, _keep_mask(locked, count, n), out)
     return out
 
 
@@ -207,12 +200,5 @@ def reduced_above_floor(jacobians: np.ndarray, floor: float) -> np.ndarray:
     jac = _batch(jacobians)
     count, _, n = jac.shape
     out = np.empty((n, count), dtype=np.bool_)
-    kernels.run_rows(
-        kernels.reduced_above_kernel,
-        count,
-        jac,
-        float(floor) ** 2,
-        out,
-        parallel_rows=kernels.CHEAP_ROWS,
-    )
+    kernels.run_rows(kernels.reduced_above_kernel, count, jac, float(floor) ** 2, out)
     return out

@@ -17,11 +17,13 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import ftp  # first: it sets OMP_WAIT_POLICY before Pinocchio loads libgomp (ftp/__init__.py)
+
+# isort: split
 import numpy as np
 import pinocchio as pin
 import pytest
 
-import ftp
 from ftp.cli import main
 from ftp.execution.control import Execution, Executor, Failure, JointReference
 from ftp.execution.resolution import DampedLeastSquares

@@ -356,7 +356,8 @@ def model_differences(ours: pin.Model, theirs: pin.Model) -> list[str]:
     for j in range(ours.njoints):
         if not ours.jointPlacements[j].isApprox(theirs.jointPlacements[j], 1e-15):
             out.append(f"placement of {ours.names[j]}")
-    for field in ("lowerPositionLimit", "upperPositionLimit", "velocityLimit", "armature"):
+    fields = ("lowerPositionLimit", "upperPositionLimit", "velocityLimit", "effortLimit")
+    for field in (*fields, "armature", "rotorInertia", "rotorGearRatio"):
         if not np.array_equal(getattr(ours, field), getattr(theirs, field)):
             out.append(field)
     if [f.name for f in ours.frames] != [f.name for f in theirs.frames]:

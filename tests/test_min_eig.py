@@ -170,3 +170,44 @@ def test_the_comparison_rejects_wrong_answers():
         g = gram_matrices(rng, 1, m, m)[0]
         g = g / np.linalg.norm(g, 2)
         assert not agrees(jacobi_min_eig(g, sweeps=1), g, np.linalg.eigvalsh(g)[0])
+
+
+@pytest.mark.parametrize("sizes", [(3, 2), (2, 3), (1, 3, 2), (3, 3), (2, 2, 3), (4, 3), (3, 1, 3)])
+@pytest.mark.parametrize("where", ["first", "last", "middle"])
+def test_split_tridiagonal_blocks_each_may_hold_the_smallest(sizes, where):
+    """A block-diagonal matrix tridiagonalises into split blocks (2 x 2 and larger).
+
+    Each block is a dense Gram matrix; the one holding the smallest
+    eigenvalue is the first, the last or a middle one, so the test that
+    skips a block holding nothing smaller both passes and fails, and the 2 x
+    2 closed form and the QL steps each find it.
+    """
+    rng = np.random.default_rng(sum(sizes) * 7 + len(where))
+    blocks = []
+    for size in sizes:
+        jac = rng.normal(size=(size, size + 2))
+        blocks.append(jac @ jac.T + 5.0 * np.eye(size))  # eigenvalues above 5
+    index = {"first": 0, "last": len(sizes) - 1, "middle": len(sizes) // 2}[where]
+    jac = rng.normal(size=(sizes[index], sizes[index]))
+    low = jac @ jac.T
+    blocks[index] = low / np.linalg.norm(low, 2) * 1e-3  # eigenvalues at most 1e-3
+    m = sum(sizes)
+    g = np.zeros((m, m))
+    start = 0
+    for block in blocks:
+        g[start : start + len(block), start : start + len(block)] = block
+        start += len(block)
+    got = assert_both_oracles(g)
+    assert got <= 1e-3
+
+
+def test_subnormal_matrices_scale_without_overflow():
+    """Entries below 2^-1022: the scaling by 2^-exponent in two factors stays finite."""
+    rng = np.random.default_rng(3)
+    jac = rng.normal(size=(4, 6))
+    g = jac @ jac.T
+    tiny = g * 2.0**-1060  # subnormal entries
+    got = kernel_min_eig(tiny)
+    want = float(np.linalg.eigvalsh(g)[0]) * 2.0**-1060
+    assert math.isfinite(got)
+    assert abs(got - want) <= 1e-13 * np.linalg.norm(g, 2) * 2.0**-1060 + 5e-324 * 64

@@ -607,3 +607,22 @@ def test_a_dtd_is_refused(declaration: str, tmp_path: Path) -> None:
     head, sep, rest = urdf.partition("<robot")
     with pytest.raises(RobotError, match="DOCTYPE or ENTITY"):
         load_urdf_string(head + declaration + "\n" + sep + rest, "tip", space="xy")
+
+
+def test_visual_meshes_are_checked_again_when_a_viewer_reads_them(layout: Layout) -> None:
+    """The visual geometry is parsed on first use; its meshes are checked again then.
+
+    A mesh that was fine at load and is replaced by a huge file before a
+    viewer asks is refused (one RobotError naming it), not parsed.
+    """
+    (layout.folder / "meshes").mkdir()
+    write_stl(layout.folder / "meshes" / "v.stl")
+    visual = '<visual><geometry><mesh filename="meshes/v.stl"/></geometry></visual>'
+    robot_file = layout.robot("urdf", geometry=visual)
+    robot = ftp.load_task(layout.task(robot_file)).build_robot()
+    fine = ftp.load_task(layout.task(robot_file)).build_robot().visual_model
+    assert any(g.meshPath.endswith("v.stl") for g in fine.geometryObjects)  # parsed, on use
+    with (layout.folder / "meshes" / "v.stl").open("wb") as fh:  # sparse: 96 MB on paper
+        fh.truncate(96 * 2**20)
+    with pytest.raises(ftp.RobotError, match=r"v\.stl.*96\.0 MB"):
+        _ = robot.visual_model

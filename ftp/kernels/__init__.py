@@ -62,11 +62,10 @@ from .mesh import group_argmin, ladder_kernel, level_kernel
 from .projection import newton_kernel, project_kernel
 from .rotation import rotvec_kernel
 from .task import KIND_AXIS, KIND_POSE, KIND_POSITION
-from .threads import CHEAP_ROWS, PARALLEL_ROWS, run_rows, thread_count
+from .threads import PARALLEL_ROWS, run_rows, thread_count
 
 __all__ = [
     "PARALLEL_ROWS",
-    "CHEAP_ROWS",
     "KIND_POSITION",
     "KIND_POSE",
     "KIND_AXIS",

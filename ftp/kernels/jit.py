@@ -18,6 +18,6 @@ jit = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy")
 #: Helpers of the kernels, inlined into them: half the time of a call (arrays passed
 #: as arguments cost more than the arithmetic here), but compiled again at every call
 #: site. So each kernel calls each inlined helper from one place, and the large helpers
-#: that a task may not need (a pose's and a tool axis's rows, Jacobi sweeps) are
+#: that a task may not need (a pose's and a tool axis's rows, the smallest eigenvalue) are
 #: :data:`jit` functions instead: called, compiled once for every kernel.
 inline = nb.njit(cache=True, nogil=True, fastmath=False, error_model="numpy", inline="always")

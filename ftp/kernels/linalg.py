@@ -39,9 +39,9 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
     eigenvalues only, until the smallest is known; accurate to rounding like
     LAPACK's ``syevd`` (absolute error a small multiple of
     :math:`\\epsilon \\|G\\|`), several times faster than the cyclic Jacobi
-    sweeps used before (``bench/min_eig.py``). NaN or infinite entries give
-    NaN; a zero result is +0.0 (the callers take
-    :math:`\\sqrt{\\max(\\lambda, 0)}`).
+    sweeps used before (``bench/min_eig.py``). NaN or infinite entries (in
+    the lower triangle, the one read) give NaN; a zero result is +0.0 (the
+    callers take :math:`\\sqrt{\\max(\\lambda, 0)}`).
     """
     m = g.shape[0]
     if m == 1:
@@ -99,7 +99,9 @@ def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: n
        under five QL steps in all on average, against 11 to 14 for all of them).
 
     At most :data:`_STEPS_PER_EIGENVALUE` steps per eigenvalue (for finite
-    input never reached; NaN then, like LAPACK's failure flag). ``work``
+    input never reached; then the result is Gershgorin's lower bound of what
+    is left, :math:`\\min_i d_i - |e_{i-1}| - |e_i|`, on the safe side of every
+    floor test, instead of LAPACK's failure flag). ``work``
     holds :math:`A` (lower triangle), :math:`v` in the row above it and
     :math:`p, w` in the column left of it, then :math:`d` and :math:`e^2` in its
     last two rows. Not inlined (a call, compiled once for every kernel): the
@@ -120,10 +122,11 @@ def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: n
     if largest == math.inf:
         return math.nan
     exponent = math.frexp(largest)[1]
-    scale = math.ldexp(1.0, -exponent)
+    half = -exponent // 2  # 2^-exponent in two exact factors: one overflows below 2^-1022
+    scale_a, scale_b = math.ldexp(1.0, half), math.ldexp(1.0, -exponent - half)
     for i in range(m):
         for j in range(i + 1):
-            work[i, j] = g[i, j] * scale
+            work[i, j] = g[i, j] * scale_a * scale_b
     # 2. tridiagonalisation: d_k = work[k, k], e_k = work[k, k + 1]
     for k in range(m - 2):
         x0 = work[k + 1, k]
@@ -206,8 +209,13 @@ def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: n
             low += 2
             continue
         steps += 1
-        if steps > _STEPS_PER_EIGENVALUE * m:
-            return math.nan
+        if steps > _STEPS_PER_EIGENVALUE * m:  # (never seen): a Gershgorin bound of the rest
+            for i in range(low, m):
+                radius = math.sqrt(e[i - 1]) if i > low else 0.0
+                if i < m - 1:
+                    radius += math.sqrt(e[i])
+                smallest = min(smallest, d[i] - radius)
+            break
         if steps == 1 and low == 0:
             shift = 0.0  # a first unshifted step: the smallest |lambda| emerges at the top
         else:  # Wilkinson: the eigenvalue of the top 2 x 2 block nearer d_low

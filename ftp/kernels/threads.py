@@ -7,24 +7,21 @@ the calling thread), else the cores this process may use.
 from __future__ import annotations
 
 import os
+import threading
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Any
 
 import numpy as np
 
 from ..exceptions import InvalidSetting
 
-__all__ = ["PARALLEL_ROWS", "CHEAP_ROWS", "thread_count", "run_rows"]
+__all__ = ["PARALLEL_ROWS", "thread_count", "run_rows"]
 
 #: Rows below which a batch stays on the calling thread.
 PARALLEL_ROWS = 256
-#: The same for kernels of well under a microsecond a row (the chain, the
-#: landings, the floor tests): below it, handing half a batch to another
-#: thread costs more than it saves (1,700 planar chain rows: 0.23 ms on one
-#: thread, 0.33 ms on two).
-CHEAP_ROWS = 4096
 
+_PREFIX = "ftp-kernel"
 _pool: ThreadPoolExecutor | None = None
 _pool_pid = -1
 
@@ -63,13 +60,15 @@ def run_rows(
     """
     least = max(1, int(parallel_rows))
     threads = 1 if rows < 2 * least else min(thread_count(), rows // least)
+    if threading.current_thread().name.startswith(_PREFIX):
+        threads = 1  # called from a pool thread: the pool may have no thread to spare
     if threads <= 1:
         kernel(0, rows, *arrays)
         return
     global _pool, _pool_pid
     # a forked child inherits the pool but not its threads: it makes its own
     if _pool is None or _pool_pid != os.getpid() or _pool._max_workers < threads - 1:  # noqa: SLF001
-        _pool = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix="ftp-kernel")
+        _pool = ThreadPoolExecutor(max_workers=threads - 1, thread_name_prefix=_PREFIX)
         _pool_pid = os.getpid()
     bounds = np.linspace(0, rows, threads + 1).astype(int)
     # the pool runs every block but the first, this thread the first: one hand-off fewer
@@ -79,5 +78,6 @@ def run_rows(
     try:
         kernel(0, int(bounds[1]), *arrays)
     finally:
-        for future in futures:
-            future.result()
+        wait(futures)  # every block ends before the arrays are read (or an error raised)
+    for future in futures:
+        future.result()

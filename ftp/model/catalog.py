@@ -32,14 +32,13 @@ import re
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import pinocchio as pin
 
 from ..exceptions import FtpError, RobotError
 from .continuous import revolute_model
-from .example import example_robot_names, load_example
+from .example import example_robot_names, load_example, recipe_urdf
 from .kinematics import SerialChain, joint_kind
 from .native import captured_stderr
 from .task_space import plannable_spaces
@@ -198,14 +197,10 @@ def model_arms(name: str) -> tuple[ExampleArm, ...] | str:
 
 def _kinematic_model(name: str, loader: Any) -> pin.Model:
     """The model's kinematic tree: from its URDF without meshes, else from its loader."""
-    from example_robot_data.robots_loader import RobotLoader, getModelPath
-
-    own_build = loader.__init__ is not RobotLoader.__init__
-    if getattr(loader, "urdf_filename", "") and not own_build:
-        relative = str(Path(loader.path, loader.urdf_subpath, loader.urdf_filename))
+    recipe = recipe_urdf(loader)
+    if recipe is not None:
         with captured_stderr():
-            root = loader.model_path or getModelPath(relative)
-            return pin.buildModelFromUrdf(str(Path(root, relative)))
+            return pin.buildModelFromUrdf(recipe.urdf)
     return pin.Model(load_example(name).model)
 
 

@@ -35,7 +35,7 @@ from .self_collision import (
     without_adjacent_links,
 )
 
-__all__ = ["example_arm", "example_robot_names", "load_example"]
+__all__ = ["RecipeUrdf", "example_arm", "example_robot_names", "load_example", "recipe_urdf"]
 
 
 class _OffChain(NamedTuple):
@@ -166,11 +166,10 @@ def load_example(name: str) -> _ExampleRobot:
     as it is.
     """
     from example_robot_data import robots_loader
-    from example_robot_data.utils import RobotLoader
 
     cls = robots_loader.ROBOTS.get(name)
-    plain = cls is not None and cls.__init__ is RobotLoader.__init__
-    if not plain or not cls.urdf_filename or cls.sdf_filename:
+    recipe = None if cls is None else recipe_urdf(cls)
+    if recipe is None:
         inst = _loaded(lambda: robots_loader.loader(name), name)
         wrapper = inst.robot  # type: ignore[attr-defined]
         visual = wrapper.visual_model
@@ -181,7 +180,30 @@ def load_example(name: str) -> _ExampleRobot:
             _srdf_path(inst, inst.model_path),  # type: ignore[attr-defined]
             np.array(wrapper.q0, dtype=float),
         )
-    return _loaded(lambda: _load_collision_only(cls), name)  # type: ignore[return-value]
+    return _loaded(lambda: _load_collision_only(cls, recipe, name), name)  # type: ignore[return-value]
+
+
+class RecipeUrdf(NamedTuple):
+    """Where ``RobotLoader.__init__`` reads a loader class's URDF."""
+
+    model_path: str
+    urdf: str
+
+
+def recipe_urdf(cls: Any) -> RecipeUrdf | None:
+    """The URDF of an example-robot-data loader class that keeps ``RobotLoader.__init__``.
+
+    ``None`` for a loader with its own ``__init__`` or an SDF model: only
+    running it says what it builds.
+    """
+    from example_robot_data.utils import RobotLoader, getModelPath
+
+    if cls.__init__ is not RobotLoader.__init__ or not cls.urdf_filename or cls.sdf_filename:
+        return None
+    relative = join(cls.path, cls.urdf_subpath, cls.urdf_filename)
+    with captured_stderr():
+        model_path = cls.model_path if cls.model_path is not None else getModelPath(relative)
+    return RecipeUrdf(model_path, join(model_path, relative))
 
 
 def _srdf_path(loader: Any, model_path: str) -> str | None:
@@ -195,13 +217,11 @@ def _srdf_path(loader: Any, model_path: str) -> str | None:
     return str(path) if path.is_file() else None
 
 
-def _load_collision_only(cls: Any) -> _ExampleRobot:
+def _load_collision_only(cls: Any, recipe: RecipeUrdf, name: str) -> _ExampleRobot:
     """``RobotLoader.__init__``'s steps for the loader class ``cls``, without the visual meshes."""
-    from example_robot_data.utils import getModelPath, readParamsFromSrdf
+    from example_robot_data.utils import readParamsFromSrdf
 
-    relative = join(cls.path, cls.urdf_subpath, cls.urdf_filename)
-    model_path = cls.model_path if cls.model_path is not None else getModelPath(relative)
-    urdf = join(model_path, relative)
+    model_path, urdf = recipe
     package_dirs = [join(model_path, "../..")]
     root = pin.JointModelFreeFlyer() if cls.free_flyer else None
     model = pin.buildModelFromUrdf(urdf) if root is None else pin.buildModelFromUrdf(urdf, root)
@@ -221,10 +241,12 @@ def _load_collision_only(cls: Any) -> _ExampleRobot:
 
     @functools.cache
     def visual() -> pin.GeometryModel:
-        with captured_stderr():
+        def build() -> pin.GeometryModel:
             return pin.buildGeomFromUrdf(
                 model, urdf, pin.GeometryType.VISUAL, package_dirs=package_dirs
             )
+
+        return _loaded(build, name)
 
     return _ExampleRobot(model, collision, visual, srdf_path, np.array(q0, dtype=float))
 

@@ -222,7 +222,6 @@ class SerialChain:
             tip_rot if rotation else _NO_ROTATION,
             tip_pos,
             jac,
-            parallel_rows=kernels.CHEAP_ROWS,
         )
         return ChainState(tip_rot, tip_pos, jac)
 

@@ -96,15 +96,19 @@ _Built = TypeVar("_Built")
 
 
 def _build_models(
-    urdf_text: str, dirs: Sequence[str], where: str
+    urdf_text: str,
+    dirs: Sequence[str],
+    where: str,
+    recheck: Callable[[], None] | None = None,
 ) -> tuple[pin.Model, pin.GeometryModel, Callable[[], pin.GeometryModel]]:
     """Model and collision geometry from URDF text (meshes looked up in ``dirs``), visuals later.
 
     Continuous joints become revolute joints of one angle without limits
     (:func:`~ftp.model.continuous.revolute_model`) before the geometry is built.
     The third result builds the visual geometry when a viewer first asks
-    (visual meshes take most of a load's time and only a viewer reads them;
-    the meshes were checked with the others, :func:`check_meshes`).
+    (visual meshes take most of a load's time and only a viewer reads them);
+    ``recheck`` runs first there: the mesh checks again (:func:`check_meshes`),
+    since a file may have changed since the load checked it.
     """
     check_urdf_text(urdf_text, where)  # every URDF passes here: bounded, before Pinocchio
     model = _parsed(
@@ -119,6 +123,8 @@ def _build_models(
     )
 
     def visual() -> pin.GeometryModel:
+        if recheck is not None:
+            recheck()
         return _parsed(
             lambda: pin.buildGeomFromUrdfString(
                 model, urdf_text, pin.GeometryType.VISUAL, package_dirs=list(dirs)
@@ -293,7 +299,10 @@ def _text_arm(
     """The one build of an arm from URDF text: meshes checked, models, self pairs."""
     if not trusted:
         check_meshes(urdf_text, place)
-    model, collision, visual = _build_models(urdf_text, place.search_dirs, place.robot_file)
+    recheck = None if trusted else (lambda: check_meshes(urdf_text, place))
+    model, collision, visual = _build_models(
+        urdf_text, place.search_dirs, place.robot_file, recheck
+    )
     pairs = _set_urdf_self_pairs(model, collision, urdf_text, srdf)
     return Arm(
         model,

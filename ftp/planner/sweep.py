@@ -455,8 +455,8 @@ def sweep_tolerant_sets(
             (a viewer streams the sets from it).
 
     Returns:
-        The :class:`SweepResult` ``(sets per step, alternate-trajectory steps
-        evaluated)``.
+        The :class:`SweepResult` ``(sets per step, alternate trajectories
+        traced)``.
     """
     last = problem.steps - 1
     sets: list[StepSets | None] = [None] * problem.steps

@@ -210,7 +210,6 @@ class PreimagePolyline(Preimage):
             dist,
             value,
             landed,
-            parallel_rows=kernels.CHEAP_ROWS,
         )
         return Location(a, b, s, dist), Landing(value, landed)
 
