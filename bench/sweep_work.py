@@ -8,10 +8,11 @@ Three measurements, each side by side in one run:
    trajectories traced (``Plan.alternate_steps``) against the n N_k summed
    over the steps k < P - 1 that tracing every one would take.
 2. **The visual meshes parsed on first use** (``ftp/model/example.py``):
-   in fresh interpreters, ``ftp.load_example_robot("panda", ...)`` against
-   example-robot-data's own ``robots_loader.loader("panda")`` (which parses
-   the visual meshes too), and the first ``robot.visual_model`` after the
-   former; medians of ``--repeats``.
+   in fresh interpreters, the modules imported first,
+   ``ftp.load_example_robot("panda", ...)`` against example-robot-data's own
+   ``robots_loader.loader("panda")`` (which parses the visual meshes too),
+   and the first ``robot.visual_model`` after the former; medians of
+   ``--repeats``.
 3. **OpenMP threads waiting passively** (``import ftp`` sets
    ``OMP_WAIT_POLICY=PASSIVE``): the planar example planned in fresh
    interpreters with ``OMP_WAIT_POLICY=ACTIVE`` and ``PASSIVE``, interleaved,
@@ -39,14 +40,16 @@ import ftp
 
 LOAD_WORKER = """
 import json, sys, time
-start = time.perf_counter()
 if sys.argv[1] == "loader":
     from example_robot_data import robots_loader
+    start = time.perf_counter()
     robots_loader.loader("panda")
     print(json.dumps({"load_s": time.perf_counter() - start}))
 else:
     import ftp
-    robot = ftp.load_example_robot("panda", "panda_hand_tcp", space="pose")
+    from ftp.model.loaders import load_example_robot
+    start = time.perf_counter()
+    robot = load_example_robot("panda", "panda_hand_tcp", space="pose")
     loaded = time.perf_counter()
     robot.visual_model
     print(json.dumps({"load_s": loaded - start, "visual_s": time.perf_counter() - loaded}))

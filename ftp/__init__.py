@@ -22,8 +22,8 @@ from importlib import metadata as _metadata
 
 # Coal's batched checks run on OpenMP threads (Pinocchio's computeCollisionsInParallel);
 # by default they spin on the cores after each batch, where the kernels' own threads
-# (ftp.kernels.threads) run next: a tolerant-set sweep's alternate trajectories took
-# 0.65-0.68 s with passive waiting, 0.84-1.07 s without. libgomp reads the setting when
+# (ftp.kernels.threads) run next (bench/sweep_work.py measures the planar sweep's
+# alternate trajectories either way). libgomp reads the setting when
 # it is loaded (with Pinocchio), so only before that; a user's own setting stands.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
