@@ -1,6 +1,6 @@
 """Benchmark: the work the planner leaves out, and what it saves.
 
-Three measurements, each side by side in one run:
+Four measurements, each side by side in one run:
 
 1. **The sweep's pruning** (``ftp/planner/sweep.py``: no alternate trajectory
    for a (sample, joint) outside S or whose next tolerant set is empty): for
@@ -18,6 +18,11 @@ Three measurements, each side by side in one run:
    interpreters with ``OMP_WAIT_POLICY=ACTIVE`` and ``PASSIVE``, interleaved,
    ``--repeats`` times: the medians of the tolerant-set phase and of the
    alternate-trajectory kernel's calls summed.
+4. **The collision screen's levels** (``ftp/model/collision.py``: blocks of
+   32, 16, 8, 4, 2, 1 rows): ``panda_pose``'s certification runs (three
+   failure instants per step) checked with those levels and with the
+   quartering ones used before (32, 8, 1), interleaved, ``--repeats`` times:
+   anchors checked, the screen's time, and whether the verdicts are equal.
 
 Run (from the repository root)::
 
@@ -132,7 +137,60 @@ def main() -> None:
             f"| {policy} | {statistics.median(phase):.2f} ({runs_text(phase)}) | "
             f"{statistics.median(kernel):.2f} ({runs_text(kernel)}) |"
         )
+    screen_levels(args.repeats)
     print(f"\nload {os.getloadavg()[0]:.1f} at the end")
+
+
+def screen_levels(repeats: int) -> None:
+    """Anchors and time of the screen on panda_pose's certification runs, both level lists."""
+    import numpy as np
+
+    from ftp.certification import certification_instants
+    from ftp.execution.verification import verify_trajectory
+    from ftp.model import collision
+
+    plan = ftp.plan(load_shipped("panda_pose"), certified=False)
+    problem = plan.problem
+    instants = certification_instants(problem.times, 3)
+    halvings = collision._halvings  # noqa: SLF001
+    lists = {"32, 16, 8, 4, 2, 1": halvings, "32, 8, 1": lambda stride: [stride, stride // 4, 1]}
+    original = collision.CollisionWorld.screen
+    found: dict[str, list[tuple[int, float]]] = {name: [] for name in lists}
+    answers: dict[str, tuple[np.ndarray, tuple[str, ...]]] = {}
+
+    def run(name: str) -> None:
+        spent = [0, 0.0]
+
+        def screen(self, q_batch, *args, **kwargs):  # type: ignore[no-untyped-def]
+            start = time.perf_counter()
+            result = original(self, q_batch, *args, **kwargs)
+            spent[0] += result.anchors
+            spent[1] += time.perf_counter() - start
+            return result
+
+        collision._halvings = lists[name]  # type: ignore[assignment]  # noqa: SLF001
+        collision.CollisionWorld.screen = screen  # type: ignore[method-assign]
+        try:
+            check = verify_trajectory(problem, plan.times, plan.trajectory, instants, None, None)
+        finally:
+            collision._halvings = halvings  # noqa: SLF001
+            collision.CollisionWorld.screen = original  # type: ignore[method-assign]
+        found[name].append((spent[0], spent[1]))
+        answers[name] = (check.tolerated, tuple(check.event_lines(5)))
+
+    run("32, 8, 1")  # (the hull world and its pool built before the timing)
+    found["32, 8, 1"].clear()
+    for _ in range(repeats):
+        for name in lists:
+            run(name)
+    (tolerated_a, lines_a), (tolerated_b, lines_b) = answers.values()
+    equal = np.array_equal(tolerated_a, tolerated_b) and lines_a == lines_b
+    print("\n| panda_pose certification, screen levels | anchors | screen [s] |")
+    print("| --- | --- | --- |")
+    for name, rows in found.items():
+        times = [t for _, t in rows]
+        print(f"| {name} | {rows[0][0]:,} | {statistics.median(times):.2f} ({runs_text(times)}) |")
+    print(f"verdicts and first events equal: {equal}")
 
 
 if __name__ == "__main__":

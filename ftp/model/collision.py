@@ -77,6 +77,19 @@ SCREEN_RELATIVE = 1e-5
 SCREEN_QUANTILES = (0.5, 0.9, 1.0)
 
 
+def _halvings(stride: int) -> list[int]:
+    """The screen's block sizes: ``stride``, half of it, ... down to 1.
+
+    Halving rather than quartering: on ``panda_pose``'s certification the
+    levels 32, 8, 1 checked 68,320 anchors, 32, 16, 8, 4, 2, 1 checked
+    50,745 (``bench/sweep_work.py``), each row the same answer.
+    """
+    levels = [stride]
+    while levels[-1] > 1:
+        levels.append(levels[-1] // 2)
+    return levels
+
+
 def query_each_alone(gdata: pin.GeometryData) -> None:
     """Set every request of ``gdata`` to answer each query on its own, contacts included.
 
@@ -495,7 +508,7 @@ class CollisionWorld:
         :data:`SCREEN_QUANTILES` of the spreads left, joint by joint; one
         margin budget :math:`s` per class, one batched coal call each). The
         rows of the blocks not cleared go to the next level, with blocks of
-        ``stride // 4`` rows, then of one row (its own anchor: :math:`s = 0`,
+        half as many rows, and so on down to one row (its own anchor: :math:`s = 0`,
         only the hulls' check). The rows left after it go to
         :meth:`collisions`: each colliding row is coal's answer. The pairs no
         joint moves (a link fixed to the world, against an obstacle or a
@@ -525,7 +538,7 @@ class CollisionWorld:
         left = np.flatnonzero(finite)  # (a row with a NaN goes to coal: no bound holds there)
         anchors = 0
         stride = max(int(stride), 1)
-        for level_stride in sorted({stride, max(stride // 4, 1), 1}, reverse=True):
+        for level_stride in _halvings(stride):
             if len(left) == 0:
                 break
             left, checked = self._clear_blocks(q_batch, left, level_stride, reach_scale)
