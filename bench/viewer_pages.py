@@ -17,9 +17,11 @@ import argparse
 import tempfile
 from pathlib import Path
 
+from common import TASKS  # (imports ftp first: OMP_WAIT_POLICY)
+
+# isort: split
 import numpy as np
 import pinocchio as pin
-from common import TASKS
 
 import ftp
 from ftp.viz.viewer import Viewer

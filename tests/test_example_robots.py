@@ -421,3 +421,21 @@ def test_arm_visual_geometry_is_built_when_first_asked_for() -> None:
         g.name for g in collision.geometryObjects
     ]
     assert not callable(arm._visual)  # noqa: SLF001 - built once, then kept
+
+
+def test_a_loader_whose_files_are_missing_is_a_robot_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The recipe's URDF lookup fails as the loader would: one RobotError naming the model."""
+    from example_robot_data import robots_loader
+    from example_robot_data.utils import RobotLoader
+
+    from ftp.model.example import load_example
+
+    class Nowhere(RobotLoader):
+        path = "nowhere_description"
+        urdf_filename = "nowhere.urdf"
+
+    monkeypatch.setitem(robots_loader.ROBOTS, "nowhere_test_arm", Nowhere)
+    with pytest.raises(
+        ftp.RobotError, match="cannot load example-robot-data model 'nowhere_test_arm'"
+    ):
+        load_example("nowhere_test_arm")

@@ -525,3 +525,39 @@ def test_torus_tree_finds_the_nearest_sample(size, n, seed):
     np.testing.assert_allclose(brute[np.arange(50), found], brute.min(axis=1), rtol=0, atol=1e-12)
     if size > 1:  # non-vacuity: the farthest sample is not the answer
         assert not np.allclose(brute[np.arange(50), brute.argmax(axis=1)], brute.min(axis=1))
+
+
+def test_run_rows_waits_for_every_block_and_nests_without_deadlock(monkeypatch):
+    """A block's error arrives once every block is done; a call from a pool thread runs inline."""
+    import threading
+    import time
+
+    monkeypatch.setenv("FTP_THREADS", "2")
+    out = np.zeros(1000)
+
+    def failing(start: int, stop: int, target: np.ndarray) -> None:
+        if start == 0:  # the calling thread's block fails at once
+            raise ValueError("first block")
+        time.sleep(0.2)  # the pool's block is still writing then
+        target[start:stop] = 1.0
+
+    with pytest.raises(ValueError, match="first block"):
+        kernels.run_rows(failing, len(out), out)
+    assert (out[500:] == 1.0).all()  # the other block had ended before the error was raised
+
+    names: list[str] = []
+
+    def inner(start: int, stop: int, target: np.ndarray) -> None:
+        names.append(threading.current_thread().name)
+        target[start:stop] += 1.0
+
+    def outer(start: int, stop: int, target: np.ndarray) -> None:
+        kernels.run_rows(inner, len(target), target)  # each outer block: every row once
+
+    nested = np.zeros(4 * kernels.PARALLEL_ROWS)
+    worker = threading.Thread(target=kernels.run_rows, args=(outer, 1000, nested), daemon=True)
+    worker.start()
+    worker.join(timeout=30)
+    assert not worker.is_alive()  # no deadlock on the one-thread pool
+    assert (nested == 2.0).all()  # two outer blocks, each running the inner over every row
+    assert any(n.startswith("ftp-kernel") for n in names)  # one of them inline on the pool

@@ -211,3 +211,28 @@ def test_subnormal_matrices_scale_without_overflow():
     want = float(np.linalg.eigvalsh(g)[0]) * 2.0**-1060
     assert math.isfinite(got)
     assert abs(got - want) <= 1e-13 * np.linalg.norm(g, 2) * 2.0**-1060 + 5e-324 * 64
+
+
+def test_the_step_limit_returns_a_lower_bound(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With no QL step allowed, the Gershgorin bound of the tridiagonal matrix: below the answer.
+
+    The branch never runs on finite input within the real limit; the Python
+    function behind the kernel reads the limit from the module, so it can be
+    set to 0 here.
+    """
+    from ftp.kernels import linalg
+
+    monkeypatch.setattr(linalg, "_STEPS_PER_EIGENVALUE", 0)
+    rng = np.random.default_rng(11)
+    for m in (3, 5, 7):
+        jac = rng.normal(size=(m, m + 1))
+        g = jac @ jac.T
+        bound = linalg._tridiagonal_min_eig.py_func(g, np.empty((m, m)))  # noqa: SLF001
+        exact = float(np.linalg.eigvalsh(g)[0])
+        assert math.isfinite(bound)
+        assert bound <= exact + 1e-12 * np.linalg.norm(g, 2)
+        # not vacuous: the real limit gives the eigenvalue itself, a bound does not
+        monkeypatch.setattr(linalg, "_STEPS_PER_EIGENVALUE", 30)
+        assert agrees(linalg._tridiagonal_min_eig.py_func(g, np.empty((m, m))), g, exact)  # noqa: SLF001
+        monkeypatch.setattr(linalg, "_STEPS_PER_EIGENVALUE", 0)
+        assert bound < exact - 1e-6

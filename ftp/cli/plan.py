@@ -166,7 +166,7 @@ def _plan_and_report(
         f"found = {str(result.found).lower()}"
         + (f", {verdict}" if result.found else "")
         + f", P = {len(result.times)}, max regions per step = {max(regions) if regions else 0}, "
-        f"{result.alternate_steps} alternate-trajectory steps, {elapsed:.2f} s -> {out}"
+        f"{result.alternate_steps} alternate trajectories traced, {elapsed:.2f} s -> {out}"
     )
     compiled = compiled_so_far()
     if compiled.kernels:

@@ -39,9 +39,9 @@ def min_eig_sym(g: np.ndarray, work: np.ndarray) -> float:  # pragma: no cover -
     eigenvalues only, until the smallest is known; accurate to rounding like
     LAPACK's ``syevd`` (absolute error a small multiple of
     :math:`\\epsilon \\|G\\|`), several times faster than the cyclic Jacobi
-    sweeps used before (``bench/min_eig.py``). NaN or infinite entries (in
-    the lower triangle, the one read) give NaN; a zero result is +0.0 (the
-    callers take :math:`\\sqrt{\\max(\\lambda, 0)}`).
+    sweeps used before (``bench/min_eig.py``). For m >= 3, NaN or infinite
+    entries (in the lower triangle, the one read) give NaN; a zero result is
+    +0.0 (the callers take :math:`\\sqrt{\\max(\\lambda, 0)}`).
     """
     m = g.shape[0]
     if m == 1:
@@ -66,7 +66,9 @@ def _tridiagonal_min_eig(g: np.ndarray, work: np.ndarray) -> float:  # pragma: n
 
     1. Scale by the power of two :math:`2^{-s}` that brings :math:`\\max |g_{ij}|`
        into :math:`[\\tfrac12, 1)` (exact: no rounding, no overflow or underflow
-       in the squares below); the eigenvalue is scaled back by :math:`2^s`.
+       in the squares below; applied as two powers of two, since :math:`2^{-s}`
+       alone overflows for subnormal entries); the eigenvalue is scaled back by
+       :math:`2^s`.
     2. Householder tridiagonalisation (LAPACK ``sytd2``, lower): for
        :math:`k = 0 \\dots m-3`, the reflector :math:`H = I - \\tau v v^T`,
        :math:`v_0 = 1`, maps :math:`x = A_{k+1:,k}` to :math:`\\beta e_0`,

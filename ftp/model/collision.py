@@ -82,7 +82,8 @@ def _halvings(stride: int) -> list[int]:
 
     Halving rather than quartering: on ``panda_pose``'s certification the
     levels 32, 8, 1 checked 68,320 anchors, 32, 16, 8, 4, 2, 1 checked
-    50,745 (``bench/sweep_work.py``), each row the same answer.
+    50,745 (``bench/sweep_work.py``); the screen is coal's answer whatever
+    its levels (``tests/test_collision_screen.py``).
     """
     levels = [stride]
     while levels[-1] > 1:

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from os.path import join
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 import pinocchio as pin
@@ -127,7 +127,8 @@ class _ExampleRobot:
 
     ``visual`` builds the visual geometry of ``model`` (once; cached): the
     visual meshes (COLLADA files on most arms) take most of a loader's time
-    (0.6 s of 0.67 s on the Panda) and only a viewer needs them.
+    (0.64 s of 0.68 s on the Panda, ``bench/sweep_work.py``) and only a viewer
+    needs them.
     """
 
     model: pin.Model
@@ -137,7 +138,10 @@ class _ExampleRobot:
     reference: np.ndarray
 
 
-def _loaded(call: Callable[[], object], name: str) -> object:
+_Loaded = TypeVar("_Loaded")
+
+
+def _loaded(call: Callable[[], _Loaded], name: str) -> _Loaded:
     """``call()``, the loaders' assorted exceptions and native output as one :class:`RobotError`."""
     with captured_stderr() as native:
         try:
@@ -168,19 +172,19 @@ def load_example(name: str) -> _ExampleRobot:
     from example_robot_data import robots_loader
 
     cls = robots_loader.ROBOTS.get(name)
-    recipe = None if cls is None else recipe_urdf(cls)
+    recipe = None if cls is None else _loaded(lambda: recipe_urdf(cls), name)
     if recipe is None:
         inst = _loaded(lambda: robots_loader.loader(name), name)
-        wrapper = inst.robot  # type: ignore[attr-defined]
+        wrapper = inst.robot
         visual = wrapper.visual_model
         return _ExampleRobot(
             wrapper.model,
             wrapper.collision_model,
             lambda: visual,
-            _srdf_path(inst, inst.model_path),  # type: ignore[attr-defined]
+            _srdf_path(inst, inst.model_path),
             np.array(wrapper.q0, dtype=float),
         )
-    return _loaded(lambda: _load_collision_only(cls, recipe, name), name)  # type: ignore[return-value]
+    return _loaded(lambda: _load_collision_only(cls, recipe, name), name)
 
 
 class RecipeUrdf(NamedTuple):
