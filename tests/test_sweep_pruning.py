@@ -144,3 +144,27 @@ def test_membership_in_s_matters_where_the_pruning_skips() -> None:
             )
             landing_outside_s += int((landed & ok[block] & (value > 0.0) & ~in_s[j]).sum())
     assert landing_outside_s > 100  # 1,459 at this resolution
+
+
+def test_pruned_sweep_equals_everything_on_the_numpy_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A task space the kernel does not evaluate (``kernel_kind`` None): numpy traces, same sets."""
+    from ftp.planner import sweep
+
+    task = ftp.load_task(TASKS / "planar3r_paredis.toml")
+    problem = PlanningProblem.from_task(replace(task, steps=12))
+    preimages = compute_preimages(problem)
+    monkeypatch.setattr(type(problem.kmap.space), "kernel_kind", None)
+    calls = []
+    reference_path = sweep.trace_alternate_reference
+
+    def counted(*args):  # type: ignore[no-untyped-def]
+        calls.append(1)
+        return reference_path(*args)
+
+    monkeypatch.setattr(sweep, "trace_alternate_reference", counted)
+    swept = sweep_tolerant_sets(problem, preimages)
+    assert calls  # the numpy path ran
+    reference, traced_all = _sweep_everything(problem, preimages)
+    for got, want in zip(swept.sets, reference):
+        np.testing.assert_array_equal(got.tolerance, want.tolerance)
+    assert 0 < swept.alternate_steps < traced_all
