@@ -505,11 +505,10 @@ def _step_tolerance(
     total = sum(len(rows) for rows in samples)
     if total == 0:
         return tolerance, 0
+    counts = [len(rows) for rows in samples]
     starts = pre.postures[np.concatenate(samples)]
-    locked = np.zeros((total, n), dtype=bool)
-    bounds = np.cumsum([0, *(len(rows) for rows in samples)])
-    for j in range(n):
-        locked[bounds[j] : bounds[j + 1], j] = True
+    locked = np.repeat(np.eye(n, dtype=bool), counts, axis=0)  # joint j for its block of rows
+    bounds = np.cumsum([0, *counts])
     ends, ok = trace_alternate(problem, starts, locked, k)
     for j, rows in enumerate(samples):
         if not len(rows):
